@@ -3,10 +3,10 @@
 //
 // Several entry points of one pipeline family, because a CPU rasteriser runs every
 // instruction (both sides of a branch) on every pixel it covers: `fs_main` draws the world
-// (sky, ground, horizon) over the whole director; `vs_ladder`/`fs_ladder` the pitch ladder
-// and chevrons on a strip of geometry through the centre; `fs_scale`, `fs_pointer` and
-// `fs_symbol` the fixed marks, with premultiplied alpha, each only inside its own scissor
-// rectangle; `fs_fail` the ATT FAIL cross.
+// (sky, ground, horizon) over the whole director; `fs_ladder` the pitch ladder and chevrons,
+// `fs_scale`, `fs_pointer` and `fs_symbol` the fixed marks, with premultiplied alpha, each
+// only on small quads around its shapes (`vs_quads`, worked out on the CPU); `fs_fail` the
+// ATT FAIL cross.
 
 struct Uniforms {
     // Viewport in framebuffer pixels: x, y, width, height.
@@ -25,9 +25,6 @@ struct Uniforms {
     pointer_right_slip: vec4<f32>,
     // cos and sin of the roll.
     roll_cs: vec4<f32>,
-    // The ladder's strip on screen: unit direction of "up" (xy, y down) through the centre,
-    // half-width and half-length in pixels.
-    ladder: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> u: Uniforms;
@@ -165,14 +162,10 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     return to_target(col);
 }
 
-// The ladder's strip: a quad around the line through the centre along "up" on screen.
+// The overlay's quads (see src/render/pieces.rs): vertices in pixels from the director's
+// centre, y down, to its clip space.
 @vertex
-fn vs_ladder(@builtin(vertex_index) i: u32) -> VsOut {
-    let corner = vec2<f32>(select(-1.0, 1.0, (i & 1u) == 1u), select(-1.0, 1.0, i >= 2u));
-    let along = u.ladder.xy;
-    let across = vec2<f32>(-along.y, along.x);
-    let px = along * corner.y * u.ladder.w + across * corner.x * u.ladder.z;
-    // Pixels from the director's centre to its clip space (y up).
+fn vs_quads(@location(0) px: vec2<f32>) -> VsOut {
     let half = u.rect.zw * 0.5;
     var out: VsOut;
     out.pos = vec4<f32>(px.x / half.x, -px.y / half.y, 0.0, 1.0);

@@ -57,7 +57,7 @@ fn frame(d: &Display, w: u32, h: u32) -> Vec<u8> {
     let gpu = gpu.get_or_insert_with(|| {
         Headless::new().expect("a GPU adapter: CI installs Mesa's lavapipe (mesa-vulkan-drivers)")
     });
-    gpu.render(d, w, h).unwrap()
+    gpu.render(d, w, h).unwrap().to_vec()
 }
 
 fn px(img: &[u8], w: u32, x: u32, y: u32) -> [u8; 3] {
@@ -292,5 +292,49 @@ fn snapshot_of_the_window_with_its_controls() {
             let _ = app_ui(ui, &controls);
         })
         .unwrap();
-    check_snapshot("window-controls", &img, w, h).unwrap();
+    check_snapshot("window-controls", img, w, h).unwrap();
+}
+
+/// The ladder and the fixed marks are drawn only on small quads worked out on the CPU
+/// (src/render/pieces.rs). Over many attitudes, upright, steep, inverted and at ±90°, the
+/// frame must be byte for byte the one the same shaders give over the whole director.
+#[test]
+fn overlay_quads_leave_every_pixel_as_the_whole_director_would() {
+    let mut gpu = GPU
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let gpu = gpu.get_or_insert_with(|| Headless::new().expect("a GPU adapter"));
+    let mut seed: u64 = 7;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (seed >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let mut bad = Vec::new();
+    for i in 0..60 {
+        let pitch = match i % 4 {
+            0 => 60.0 + next() * 30.0,
+            1 => -90.0 + next() * 30.0,
+            _ => next() * 180.0 - 90.0,
+        };
+        let mut d = Display::at(next() * 360.0, pitch, next() * 360.0 - 180.0);
+        if i % 3 == 0 {
+            d.frame.slip = Some(next() * 2.0 - 1.0);
+        }
+        let (w, h) = if i % 2 == 0 { (1280, 800) } else { (480, 800) };
+        let quads = gpu.render(&d, w, h).unwrap().to_vec();
+        gpu.set_whole_overlay(true);
+        let whole = gpu.render(&d, w, h).unwrap().to_vec();
+        gpu.set_whole_overlay(false);
+        let differ = quads
+            .chunks(4)
+            .zip(whole.chunks(4))
+            .filter(|(a, b)| a != b)
+            .count();
+        if differ > 0 {
+            bad.push(format!("{d:?} {w}x{h}: {differ} pixels differ"));
+        }
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
 }

@@ -6,6 +6,7 @@
 //! [`Pipelines::paint_attitude`] / [`Pipelines::paint_heading`] (one draw each).
 
 pub mod offscreen;
+pub mod pieces;
 
 use bytemuck::{Pod, Zeroable};
 use glam::{EulerRot, Mat3};
@@ -69,16 +70,6 @@ struct AttitudeUniforms {
     pointer_tip_left: [f32; 4],
     pointer_right_slip: [f32; 4],
     roll_cs: [f32; 4],
-    ladder: [f32; 4],
-}
-
-/// The whole-pixel intersection of a float rectangle with a clip rectangle, if not empty.
-fn intersect(r: [f32; 4], clip: [u32; 4]) -> Option<[u32; 4]> {
-    let x0 = r[0].floor().max(clip[0] as f32);
-    let y0 = r[1].floor().max(clip[1] as f32);
-    let x1 = (r[0] + r[2]).ceil().min((clip[0] + clip[2]) as f32);
-    let y1 = (r[1] + r[3]).ceil().min((clip[1] + clip[3]) as f32);
-    (x1 > x0 && y1 > y0).then_some([x0 as u32, y0 as u32, (x1 - x0) as u32, (y1 - y0) as u32])
 }
 
 /// `v` turned by `angle` (rad, counter-clockwise on a y-down screen is negative).
@@ -93,11 +84,11 @@ struct HeadingUniforms {
     params: [f32; 4],
 }
 
-/// Pixel rectangles `[x, y, width, height]` of the director's fixed marks, from the last
-/// [`Pipelines::prepare`]: the overlay runs only there.
+/// From the last [`Pipelines::prepare`]: how many overlay vertices each pipeline draws, and
+/// whether the frame is ATT FAIL.
 #[derive(Clone, Copy, Debug, Default)]
-struct OverlayRects {
-    rects: [[f32; 4]; 3],
+struct Drawn {
+    counts: [u32; 4],
     failed: bool,
 }
 
@@ -105,11 +96,14 @@ struct OverlayRects {
 pub struct Pipelines {
     attitude: wgpu::RenderPipeline,
     attitude_fail: wgpu::RenderPipeline,
-    ladder: wgpu::RenderPipeline,
-    /// Roll scale, bank pointer and slip bar, aircraft symbol: one pipeline each, each drawn
-    /// in its own rectangle.
-    marks: [wgpu::RenderPipeline; 3],
-    overlay_rects: std::sync::Mutex<OverlayRects>,
+    /// Ladder, roll scale, bank pointer and slip bar, aircraft symbol: one pipeline each,
+    /// each drawn only on its quads of [`pieces`].
+    overlay: [wgpu::RenderPipeline; 4],
+    overlay_vertices: wgpu::Buffer,
+    drawn: std::sync::Mutex<Drawn>,
+    /// Draw the overlay shaders over the whole director instead of on their quads (slow;
+    /// the reference the quads are tested against).
+    whole: std::sync::atomic::AtomicBool,
     heading: wgpu::RenderPipeline,
     heading_fail: wgpu::RenderPipeline,
     attitude_uniforms: wgpu::Buffer,
@@ -149,16 +143,13 @@ fn pipeline_with(
             module,
             entry_point: Some(vertex),
             compilation_options: wgpu::PipelineCompilationOptions::default(),
-            buffers: &[],
-        },
-        primitive: wgpu::PrimitiveState {
-            topology: if vertex == "vs_main" {
-                wgpu::PrimitiveTopology::TriangleList
+            buffers: if vertex == "vs_quads" {
+                &QUAD_VERTEX
             } else {
-                wgpu::PrimitiveTopology::TriangleStrip
+                &[]
             },
-            ..Default::default()
         },
+        primitive: wgpu::PrimitiveState::default(),
         depth_stencil: None,
         multisample: wgpu::MultisampleState::default(),
         fragment: Some(wgpu::FragmentState {
@@ -178,6 +169,14 @@ fn pipeline_with(
         cache: None,
     })
 }
+
+/// `vs_quads`' one attribute: a vertex in pixels from the director's centre.
+const QUAD_VERTEX: [Option<wgpu::VertexBufferLayout<'static>>; 1] =
+    [Some(wgpu::VertexBufferLayout {
+        array_stride: 8,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &wgpu::vertex_attr_array![0 => Float32x2],
+    })];
 
 fn uniform_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -244,32 +243,28 @@ impl Pipelines {
                 format,
                 ("attitude fail", "fs_fail", None),
             ),
-            ladder: pipeline_with(
-                device,
-                &attitude_module,
-                &pipeline_layout,
-                format,
-                (
-                    "attitude ladder",
-                    "vs_ladder",
-                    "fs_ladder",
-                    Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
-                ),
-            ),
-            marks: ["fs_scale", "fs_pointer", "fs_symbol"].map(|entry| {
-                pipeline(
+            overlay: ["fs_ladder", "fs_scale", "fs_pointer", "fs_symbol"].map(|entry| {
+                pipeline_with(
                     device,
                     &attitude_module,
                     &pipeline_layout,
                     format,
                     (
                         entry,
+                        "vs_quads",
                         entry,
                         Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
                     ),
                 )
             }),
-            overlay_rects: std::sync::Mutex::new(OverlayRects::default()),
+            overlay_vertices: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("overlay quads"),
+                size: (pieces::MAX_VERTICES * 8) as u64,
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            drawn: std::sync::Mutex::new(Drawn::default()),
+            whole: std::sync::atomic::AtomicBool::new(false),
             heading: pipeline(
                 device,
                 &heading_module,
@@ -306,30 +301,7 @@ impl Pipelines {
         let slip = frame.slip.unwrap_or(0.0).clamp(-1.0, 1.0) * 0.05 * m;
         let slip_centre = rot(glam::Vec2::new(slip, -r + 0.065 * m), -roll);
         let (sy, cy) = frame.yaw_rad.sin_cos();
-        // The ladder's strip: along world "up" as it appears on screen through the centre
-        // (x right, y down), wide enough for the rungs' and chevrons' ±5° and their edges.
-        let up_body = c.transpose() * glam::Vec3::new(0.0, 0.0, -1.0);
-        let up_screen = glam::Vec2::new(up_body.y, up_body.z);
-        let along = up_screen
-            .try_normalize()
-            .unwrap_or(glam::Vec2::new(0.0, -1.0));
-        let k = pixels_per_degree(adi_px[3]);
-        let ladder = [
-            along.x,
-            along.y,
-            6.5 * k,
-            adi_px[2].hypot(adi_px[3]) * 0.5 + 4.0,
-        ];
-        // Where the overlay runs: the roll-scale band, around the pointer and slip bar, and
-        // around the aircraft symbol (pixels, relative to the framebuffer).
-        let centre = glam::Vec2::new(adi_px[0] + adi_px[2] / 2.0, adi_px[1] + adi_px[3] / 2.0);
-        let outer = r + 0.07 * m;
-        let band = [
-            centre.x - outer * 0.9,
-            centre.y - outer,
-            outer * 1.8,
-            outer - 0.45 * (r - 0.09 * m) + 2.0,
-        ];
+        // The bank pointer's and slip bar's box, then every overlay piece.
         let corners = [
             tip,
             left,
@@ -341,16 +313,23 @@ impl Pipelines {
             (glam::Vec2::splat(f32::MAX), glam::Vec2::splat(f32::MIN)),
             |(lo, hi), v| (lo.min(*v), hi.max(*v)),
         );
-        let pointer = [
-            centre.x + lo.x - 4.0,
-            centre.y + lo.y - 4.0,
-            hi.x - lo.x + 8.0,
-            hi.y - lo.y + 8.0,
-        ];
-        let symbol = [centre.x - 0.32 * m, centre.y - 0.06 * m, 0.64 * m, 0.12 * m];
-        if let Ok(mut o) = self.overlay_rects.lock() {
-            *o = OverlayRects {
-                rects: [band, pointer, symbol],
+        let pointer = [lo.x - 4.0, lo.y - 4.0, hi.x + 4.0, hi.y + 4.0];
+        let size = glam::Vec2::new(adi_px[2], adi_px[3]);
+        let p = if self.whole.load(std::sync::atomic::Ordering::Relaxed) {
+            pieces::whole(size)
+        } else {
+            pieces::pieces(
+                c,
+                frame.yaw_rad,
+                pixels_per_degree(adi_px[3]),
+                size,
+                pointer,
+            )
+        };
+        queue.write_buffer(&self.overlay_vertices, 0, bytemuck::cast_slice(&p.vertices));
+        if let Ok(mut d) = self.drawn.lock() {
+            *d = Drawn {
+                counts: p.counts,
                 failed: frame.failed,
             };
         }
@@ -369,7 +348,6 @@ impl Pipelines {
             pointer_tip_left: [tip.x, tip.y, left.x, left.y],
             pointer_right_slip: [right.x, right.y, slip_centre.x, slip_centre.y],
             roll_cs: [roll.cos(), roll.sin(), 0.0, 0.0],
-            ladder,
         };
         queue.write_buffer(&self.attitude_uniforms, 0, bytemuck::bytes_of(&a));
         let h = HeadingUniforms {
@@ -384,38 +362,43 @@ impl Pipelines {
         queue.write_buffer(&self.heading_uniforms, 0, bytemuck::bytes_of(&h));
     }
 
-    /// Draws the attitude director into the pass's current viewport; the fixed marks go
-    /// over it inside `clip_px` (`[x, y, width, height]`, the scissor the pass has now),
-    /// which is restored afterwards.
-    pub fn paint_attitude(&self, pass: &mut wgpu::RenderPass<'_>, clip_px: [u32; 4]) {
-        let o = self.overlay_rects.lock().map(|o| *o).unwrap_or_default();
-        pass.set_pipeline(if o.failed {
+    /// Runs the ladder and mark shaders over the whole director from the next
+    /// [`Pipelines::prepare`] on, when `whole`: the slow reference that shows the quads of
+    /// [`pieces`] leave every pixel as it would be.
+    pub fn set_whole_overlay(&self, whole: bool) {
+        self.whole
+            .store(whole, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// Draws the attitude director into the pass's current viewport: the world over all of
+    /// it, then the ladder and the fixed marks on their quads.
+    pub fn paint_attitude(&self, pass: &mut wgpu::RenderPass<'_>) {
+        let d = self.drawn.lock().map(|d| *d).unwrap_or_default();
+        pass.set_pipeline(if d.failed {
             &self.attitude_fail
         } else {
             &self.attitude
         });
         pass.set_bind_group(0, &self.attitude_bind, &[]);
         pass.draw(0..3, 0..1);
-        if o.failed {
+        if d.failed {
             return;
         }
-        pass.set_pipeline(&self.ladder);
-        pass.set_bind_group(0, &self.attitude_bind, &[]);
-        pass.draw(0..4, 0..1);
-        for (mark, r) in self.marks.iter().zip(o.rects) {
-            if let Some([x, y, w, h]) = intersect(r, clip_px) {
-                pass.set_pipeline(mark);
+        pass.set_vertex_buffer(0, self.overlay_vertices.slice(..));
+        let mut first = 0;
+        for (pipeline, n) in self.overlay.iter().zip(d.counts) {
+            if n > 0 {
+                pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, &self.attitude_bind, &[]);
-                pass.set_scissor_rect(x, y, w, h);
-                pass.draw(0..3, 0..1);
+                pass.draw(first..first + n, 0..1);
             }
+            first += n;
         }
-        pass.set_scissor_rect(clip_px[0], clip_px[1], clip_px[2], clip_px[3]);
     }
 
     /// Draws the heading tape into the pass's current viewport.
     pub fn paint_heading(&self, pass: &mut wgpu::RenderPass<'_>) {
-        let failed = self.overlay_rects.lock().is_ok_and(|o| o.failed);
+        let failed = self.drawn.lock().is_ok_and(|d| d.failed);
         pass.set_pipeline(if failed {
             &self.heading_fail
         } else {

@@ -77,6 +77,8 @@ pub struct Target {
     width: u32,
     height: u32,
     padded_row: u32,
+    /// The last frame read back, tightly packed: kept, so a frame costs no allocation.
+    pixels: Vec<u8>,
 }
 
 impl Target {
@@ -113,6 +115,7 @@ impl Target {
             width,
             height,
             padded_row,
+            pixels: Vec::new(),
         }
     }
 
@@ -151,7 +154,7 @@ impl Target {
     ///
     /// # Errors
     /// [`GpuError::Readback`] when the buffer cannot be mapped.
-    pub fn read(&self, device: &wgpu::Device) -> Result<Vec<u8>, GpuError> {
+    pub fn read(&mut self, device: &wgpu::Device) -> Result<&[u8], GpuError> {
         let slice = self.readback.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
@@ -170,14 +173,19 @@ impl Target {
             .get_mapped_range()
             .map_err(|e| GpuError::Readback(e.to_string()))?;
         let row = self.width as usize * 4;
-        let mut out = Vec::with_capacity(row * self.height as usize);
-        for y in 0..self.height as usize {
-            let start = y * self.padded_row as usize;
-            out.extend_from_slice(&data[start..start + row]);
+        self.pixels.clear();
+        if row == self.padded_row as usize {
+            self.pixels
+                .extend_from_slice(&data[..row * self.height as usize]);
+        } else {
+            for y in 0..self.height as usize {
+                let start = y * self.padded_row as usize;
+                self.pixels.extend_from_slice(&data[start..start + row]);
+            }
         }
         drop(data);
         self.readback.unmap();
-        Ok(out)
+        Ok(&self.pixels)
     }
 }
 

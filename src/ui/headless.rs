@@ -27,7 +27,14 @@ impl Headless {
         let mut renderer = egui_wgpu::Renderer::new(
             &gpu.device,
             offscreen::FORMAT,
-            egui_wgpu::RendererOptions::PREDICTABLE,
+            // The window's options (eframe with `dithering: false`), so that both hosts give
+            // the same pixels; texture filtering by the adapter, as eframe does.
+            egui_wgpu::RendererOptions {
+                msaa_samples: 0,
+                depth_stencil_format: None,
+                dithering: false,
+                predictable_texture_filtering: false,
+            },
         );
         register_pipelines(&mut renderer, &gpu.device, offscreen::FORMAT);
         Ok(Self {
@@ -45,6 +52,18 @@ impl Headless {
         &self.ctx
     }
 
+    /// Runs the director's overlay shaders over the whole director instead of on their
+    /// quads (see [`crate::render::Pipelines::set_whole_overlay`]): for tests.
+    pub fn set_whole_overlay(&mut self, whole: bool) {
+        if let Some(p) = self
+            .renderer
+            .callback_resources
+            .get::<crate::render::Pipelines>()
+        {
+            p.set_whole_overlay(whole);
+        }
+    }
+
     /// The adapter frames are made on.
     #[must_use]
     pub fn adapter(&self) -> &str {
@@ -60,7 +79,7 @@ impl Headless {
         width: u32,
         height: u32,
         mut ui_fn: impl FnMut(&mut egui::Ui),
-    ) -> Result<Vec<u8>, GpuError> {
+    ) -> Result<&[u8], GpuError> {
         if self
             .target
             .as_ref()
@@ -68,7 +87,7 @@ impl Headless {
         {
             self.target = Some(Target::new(&self.gpu.device, width, height));
         }
-        let Some(target) = self.target.as_ref() else {
+        let Some(target) = self.target.as_mut() else {
             return Err(GpuError::Readback("no target".to_owned()));
         };
         let input = || egui::RawInput {
@@ -147,7 +166,7 @@ impl Headless {
     ///
     /// # Errors
     /// [`GpuError`] when the frame cannot be read back.
-    pub fn render(&mut self, d: &Display, width: u32, height: u32) -> Result<Vec<u8>, GpuError> {
+    pub fn render(&mut self, d: &Display, width: u32, height: u32) -> Result<&[u8], GpuError> {
         self.render_ui(width, height, |ui| cockpit_ui(ui, d))
     }
 }

@@ -142,19 +142,12 @@ impl egui_wgpu::CallbackTrait for DirectorCallback {
 
     fn paint(
         &self,
-        info: egui::PaintCallbackInfo,
+        _info: egui::PaintCallbackInfo,
         pass: &mut wgpu::RenderPass<'static>,
         resources: &egui_wgpu::CallbackResources,
     ) {
         if let Some(p) = resources.get::<Pipelines>() {
-            let c = info.clip_rect_in_pixels();
-            let clip = [
-                c.left_px.max(0) as u32,
-                c.top_px.max(0) as u32,
-                c.width_px.max(0) as u32,
-                c.height_px.max(0) as u32,
-            ];
-            p.paint_attitude(pass, clip);
+            p.paint_attitude(pass);
         }
     }
 }
