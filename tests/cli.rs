@@ -276,3 +276,50 @@ fn without_a_display_the_window_says_so_and_points_to_render() {
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
+
+fn png_pixels(path: &Path) -> (u32, u32, Vec<u8>) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+/// One renderer, two hosts: the real eframe window (under Xvfb, read back by eframe's
+/// screenshot) and the headless host show byte-identical pixels for the same paused moment
+/// of a replay, here coasting through the demo's GPS outage.
+#[test]
+fn the_window_shows_exactly_the_headless_frame() {
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/demo.mcap");
+    let shot = tmp("window.png");
+    let run = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x1024x24"])
+        .arg(env!("CARGO_BIN_EXE_glass-ahrs"))
+        .arg("replay")
+        .arg(&demo)
+        .args(["--paused", "--start", "540", "--screenshot"])
+        .arg(&shot)
+        .output()
+        .expect("xvfb-run (Debian's xvfb; tests/run installs it)");
+    ok(&run);
+    let (w, h, window) = png_pixels(&shot);
+    let headless = tmp("headless.png");
+    ok(&bin()
+        .arg("render")
+        .arg(&demo)
+        .args(["--at", "540", "--window", "--size"])
+        .arg(format!("{w}x{h}"))
+        .arg("-o")
+        .arg(&headless)
+        .output()
+        .unwrap());
+    let (_, _, frame) = png_pixels(&headless);
+    let differ = window
+        .chunks(4)
+        .zip(frame.chunks(4))
+        .filter(|(a, b)| a != b)
+        .count();
+    assert_eq!(window.len(), frame.len());
+    assert_eq!(differ, 0, "{differ} of {} pixels differ", w * h);
+}

@@ -83,6 +83,10 @@ pub struct RenderArgs {
     /// Night palette.
     #[arg(long)]
     pub night: bool,
+    /// The whole replay window (controls and status line) as `replay --paused --start AT`
+    /// shows it, not the cockpit screen alone; needs a recording.
+    #[arg(long)]
+    pub window: bool,
     /// Frame size in pixels, `WIDTHxHEIGHT`.
     #[arg(long, default_value = "800x480")]
     pub size: String,
@@ -218,6 +222,13 @@ pub struct WindowArgs {
     /// Playback speed, × real time (1 to 16).
     #[arg(long)]
     pub speed: Option<f64>,
+    /// Start paused.
+    #[arg(long)]
+    pub paused: bool,
+    /// Save the window's pixels to this PNG a few frames in, then close (with `--paused`,
+    /// once the player holds still at `--start`).
+    #[arg(long, value_name = "FILE.png")]
+    pub screenshot: Option<PathBuf>,
 }
 
 /// Runs the parsed command line.
@@ -261,8 +272,15 @@ fn window(input: &Path, args: &FilterArgs, w: &WindowArgs) -> Result<()> {
     use crate::ui::app::{WindowOptions, run_window};
     // The window asks for repaints itself at 20 Hz; the player needs no callback here.
     let player = Player::start(input, |p| filter_config(args, p), || {})?;
-    for c in WindowOptions::initial_controls(w.start, w.speed) {
+    for c in WindowOptions::initial_controls(w.paused, w.start, w.speed) {
         player.control(c);
+    }
+    if w.paused && w.screenshot.is_some() {
+        // The screenshot shows the paused state, not whatever the first frame caught.
+        let at = w.start.unwrap_or(0.0);
+        if crate::ui::app::settle(&player, at, std::time::Duration::from_secs(20)).is_none() {
+            bail!("{}: could not hold the replay at {at} s", input.display());
+        }
     }
     let name = input.file_name().map_or_else(
         || input.display().to_string(),
@@ -275,6 +293,7 @@ fn window(input: &Path, args: &FilterArgs, w: &WindowArgs) -> Result<()> {
             fullscreen: w.fullscreen,
             night: w.night,
             quit_after_secs: w.quit_after,
+            screenshot: w.screenshot.clone(),
         },
     )?;
     Ok(())
@@ -297,6 +316,9 @@ pub fn parse_size(text: &str) -> Result<(u32, u32)> {
 fn render(a: &RenderArgs) -> Result<()> {
     use crate::ui::{Display, headless::Headless};
     let (w, h) = parse_size(&a.size)?;
+    if a.window {
+        return render_window(a, w, h);
+    }
     let display = if let Some(input) = &a.input {
         let Some(at) = a.at else {
             bail!(
@@ -347,7 +369,38 @@ fn render(a: &RenderArgs) -> Result<()> {
     };
     let mut gpu = Headless::new()?;
     let rgba = gpu.render(&display, w, h)?;
-    let png = crate::render::offscreen::encode_png(w, h, &rgba)?;
+    let png = crate::render::offscreen::encode_png(w, h, rgba)?;
+    std::fs::write(&a.output, png)
+        .with_context(|| format!("{}: cannot write", a.output.display()))?;
+    Ok(())
+}
+
+/// `render FILE --at T --window`: the replay window, paused at `T`, headless.
+fn render_window(a: &RenderArgs, w: u32, h: u32) -> Result<()> {
+    use crate::replay::player::Player;
+    use crate::ui::app::{Controls, app_ui, apply_style, settle};
+    let (Some(input), Some(at)) = (&a.input, a.at) else {
+        bail!("render --window: give a recording and --at SECONDS");
+    };
+    let player = Player::start(input, |p| filter_config(&FilterArgs::default(), p), || {})?;
+    let Some(snap) = settle(&player, at, std::time::Duration::from_secs(20)) else {
+        bail!("{}: could not hold the replay at {at} s", input.display());
+    };
+    let controls = Controls {
+        snap,
+        night: a.night,
+        fullscreen: false,
+        name: input.file_name().map_or_else(
+            || input.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        ),
+    };
+    let mut gpu = crate::ui::headless::Headless::new()?;
+    apply_style(gpu.context());
+    let rgba = gpu.render_ui(w, h, |ui| {
+        let _ = app_ui(ui, &controls);
+    })?;
+    let png = crate::render::offscreen::encode_png(w, h, rgba)?;
     std::fs::write(&a.output, png)
         .with_context(|| format!("{}: cannot write", a.output.display()))?;
     Ok(())

@@ -7,6 +7,8 @@
 
 use super::{Display, cockpit_ui, install_fonts, mm_ss, register_pipelines};
 use crate::replay::player::{Control, Player, Snapshot};
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 /// Window settings from the command line.
@@ -18,13 +20,22 @@ pub struct WindowOptions {
     pub night: bool,
     /// Close after this many seconds (scripts, screenshots, CI).
     pub quit_after_secs: Option<f64>,
+    /// Save the window's pixels to this PNG a few frames in, then close.
+    pub screenshot: Option<PathBuf>,
 }
 
 impl WindowOptions {
-    /// Controls to send before the first frame (start position, speed).
+    /// Controls to send before the first frame (paused, start position, speed).
     #[must_use]
-    pub fn initial_controls(at_secs: Option<f64>, speed: Option<f64>) -> Vec<Control> {
+    pub fn initial_controls(
+        paused: bool,
+        at_secs: Option<f64>,
+        speed: Option<f64>,
+    ) -> Vec<Control> {
         let mut c = Vec::new();
+        if paused {
+            c.push(Control::Pause);
+        }
         if let Some(s) = speed {
             c.push(Control::Speed(s));
         }
@@ -35,6 +46,43 @@ impl WindowOptions {
     }
 }
 
+/// Pauses `player` at `at_secs` and waits (up to `timeout`) until it holds still there with
+/// an estimate: the state a paused window and a headless render of it both show.
+#[must_use]
+pub fn settle(player: &Player, at_secs: f64, timeout: Duration) -> Option<Snapshot> {
+    let until = Instant::now() + timeout;
+    let mut asked = None::<Instant>;
+    while Instant::now() < until {
+        let snap = player.snapshot();
+        let (start, end) = snap.span_ns;
+        let target = start
+            .saturating_add((at_secs.max(0.0) * 1e9) as u64)
+            .min(end);
+        if !snap.playing && snap.playhead_ns == target && snap.estimate.is_some() {
+            return Some(snap);
+        }
+        // (Again) when the player moved on between the pause and the seek.
+        if asked.is_none_or(|t| t.elapsed() > Duration::from_millis(200)) {
+            player.control(Control::Pause);
+            player.control(Control::Seek(at_secs));
+            asked = Some(Instant::now());
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    None
+}
+
+/// A screenshot asked for on the command line: where it goes and how it went.
+struct Screenshot {
+    path: PathBuf,
+    frames: u32,
+    asked: bool,
+    result: Arc<Mutex<Option<Result<(), String>>>>,
+}
+
+/// Frames drawn before the screenshot is taken (egui lays its panels out in the first).
+const SCREENSHOT_AFTER_FRAMES: u32 = 5;
+
 /// The eframe app.
 pub struct CockpitApp {
     player: Player,
@@ -42,6 +90,7 @@ pub struct CockpitApp {
     fullscreen: bool,
     quit_at: Option<Instant>,
     name: String,
+    screenshot: Option<Screenshot>,
 }
 
 /// Height of the control bar, points: large enough for a finger.
@@ -55,6 +104,7 @@ impl CockpitApp {
         player: Player,
         name: String,
         opts: &WindowOptions,
+        screenshot_result: Arc<Mutex<Option<Result<(), String>>>>,
     ) -> Self {
         apply_style(&cc.egui_ctx);
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
@@ -68,6 +118,12 @@ impl CockpitApp {
                 .quit_after_secs
                 .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0))),
             name,
+            screenshot: opts.screenshot.clone().map(|path| Screenshot {
+                path,
+                frames: 0,
+                asked: false,
+                result: screenshot_result,
+            }),
         }
     }
 }
@@ -227,10 +283,41 @@ impl eframe::App for CockpitApp {
         }
         // At least 20 Hz even when nothing else asks for a frame.
         ctx.request_repaint_after(Duration::from_millis(50));
-        if self.quit_at.is_some_and(|t| Instant::now() >= t) {
+        let mut close = self.quit_at.is_some_and(|t| Instant::now() >= t);
+        if let Some(shot) = &mut self.screenshot {
+            shot.frames += 1;
+            if !shot.asked && shot.frames >= SCREENSHOT_AFTER_FRAMES {
+                shot.asked = true;
+                let (path, result, ctx2) =
+                    (shot.path.clone(), Arc::clone(&shot.result), ctx.clone());
+                ctx.request_screenshot(move |image| {
+                    let written = save_png(&path, &image);
+                    *result.lock().unwrap_or_else(PoisonError::into_inner) = Some(written);
+                    ctx2.request_repaint();
+                });
+            }
+            close |= shot
+                .result
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .is_some();
+        }
+        if close {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
     }
+}
+
+/// Writes an egui screenshot as an RGBA PNG.
+fn save_png(path: &std::path::Path, image: &egui::ColorImage) -> Result<(), String> {
+    let rgba: Vec<u8> = image
+        .pixels
+        .iter()
+        .flat_map(egui::Color32::to_array)
+        .collect();
+    let (w, h) = (image.size[0] as u32, image.size[1] as u32);
+    let png = crate::render::offscreen::encode_png(w, h, &rgba).map_err(|e| e.to_string())?;
+    std::fs::write(path, png).map_err(|e| format!("{}: cannot write: {e}", path.display()))
 }
 
 /// Why the window could not run.
@@ -244,6 +331,9 @@ pub enum WindowError {
     /// Anything else eframe reported.
     #[error("the cockpit window failed: {0}")]
     Other(String),
+    /// `--screenshot` could not be taken or written.
+    #[error("screenshot: {0}")]
+    Screenshot(String),
 }
 
 /// Opens the window on `player` until it is closed.
@@ -257,10 +347,15 @@ pub fn run_window(player: Player, name: String, opts: &WindowOptions) -> Result<
             .with_inner_size([1024.0, 700.0])
             .with_min_inner_size([320.0, 240.0])
             .with_fullscreen(opts.fullscreen),
+        // No dithering noise in egui's shader: the window then shows exactly the pixels of
+        // the headless frames (same renderer options), which the snapshot tests check.
+        dithering: false,
         ..Default::default()
     };
     let mut slot = Some(player);
     let opts2 = opts.clone();
+    let shot = Arc::new(Mutex::new(None));
+    let shot2 = Arc::clone(&shot);
     let result = eframe::run_native(
         "glass-ahrs",
         native,
@@ -268,11 +363,21 @@ pub fn run_window(player: Player, name: String, opts: &WindowOptions) -> Result<
             let Some(player) = slot.take() else {
                 return Err("the window was created twice".into());
             };
-            Ok(Box::new(CockpitApp::new(cc, player, name, &opts2)))
+            Ok(Box::new(CockpitApp::new(cc, player, name, &opts2, shot2)))
         }),
     );
     match result {
-        Ok(()) => Ok(()),
+        Ok(()) => match (
+            &opts.screenshot,
+            shot.lock().unwrap_or_else(PoisonError::into_inner).take(),
+        ) {
+            (None, _) | (Some(_), Some(Ok(()))) => Ok(()),
+            (Some(_), Some(Err(e))) => Err(WindowError::Screenshot(e)),
+            (Some(p), None) => Err(WindowError::Screenshot(format!(
+                "{}: the window closed before the screenshot was taken",
+                p.display()
+            ))),
+        },
         Err(eframe::Error::WinitEventLoop(e)) => Err(WindowError::NoDisplay(e.to_string())),
         Err(e) => {
             let text = e.to_string();
