@@ -40,6 +40,7 @@ fn main() {
                 );
                 if i % 50 == 0 {
                     d.mode = glass_ahrs::fusion::Mode::Coasting;
+                    d.aided = [false; 3];
                     d.coast_secs = f64::from(i);
                 }
                 let t = Instant::now();

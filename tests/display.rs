@@ -211,7 +211,15 @@ fn snapshots_of_what_the_pilot_sees() {
         d.mode = Mode::Coasting;
         d.coast_secs = 83.0;
         d.sigma_deg = [2.4; 3];
+        d.aided = [false; 3];
         d.frame.slip = Some(0.3);
+    };
+    // A heading source alone: yaw aided, pitch and roll coasting.
+    let partial = |d: &mut Display| {
+        d.mode = Mode::Coasting;
+        d.coast_secs = 95.0;
+        d.sigma_deg = [0.1, 0.9, 1.1];
+        d.aided = [true, false, false];
     };
     let fail = |d: &mut Display| {
         d.mode = Mode::Failed;
@@ -234,6 +242,12 @@ fn snapshots_of_what_the_pilot_sees() {
         ("heading-001", with(&none, 1.0, 0.0, 0.0), 400, 240),
         ("flag-aligning", with(&aligning, 120.0, 2.0, 5.0), 400, 240),
         ("flag-gps-lost", with(&lost, 200.0, -3.0, -15.0), 400, 240),
+        (
+            "flag-gps-partial",
+            with(&partial, 200.0, -3.0, -15.0),
+            400,
+            240,
+        ),
         ("flag-att-fail", with(&fail, 0.0, 0.0, 0.0), 400, 240),
         ("night", with(&night, 30.0, 3.0, 10.0), 400, 240),
         ("small-320x200", with(&none, 10.0, 5.0, 15.0), 320, 200),
@@ -265,6 +279,7 @@ fn snapshot_of_the_window_with_its_controls() {
         mode: Mode::Coasting,
         sigma_rad: [0.8f64.to_radians(); 3],
         coast_secs: 127.0,
+        aided: [false; 3],
     };
     let controls = Controls {
         snap: Snapshot {

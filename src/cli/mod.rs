@@ -47,6 +47,8 @@ pub enum RenderFlag {
     Aligning,
     /// Coasting without GPS attitude (with `--coast` and `--sigma`).
     GpsLost,
+    /// Heading alone aided by GPS, pitch and roll coasting (with `--coast` and `--sigma`).
+    GpsPartial,
     /// Attitude failed: the red cross.
     Fail,
 }
@@ -358,6 +360,13 @@ fn render(a: &RenderArgs) -> Result<()> {
                 d.mode = fusion::Mode::Coasting;
                 d.coast_secs = a.coast;
                 d.sigma_deg = [a.sigma; 3];
+                d.aided = [false; 3];
+            }
+            Some(RenderFlag::GpsPartial) => {
+                d.mode = fusion::Mode::Coasting;
+                d.coast_secs = a.coast;
+                d.sigma_deg = [0.1, a.sigma, a.sigma];
+                d.aided = [true, false, false];
             }
             Some(RenderFlag::Fail) => {
                 d.mode = fusion::Mode::Failed;

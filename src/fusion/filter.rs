@@ -145,6 +145,30 @@ pub struct GpsAttitude {
     pub sigma_rad: Option<[f64; 3]>,
 }
 
+/// A GPS measurement of part of the attitude: the direction of one antenna baseline (a
+/// moving-base pair's RELPOSNED), or its heading alone (`$GPHDT`). It aids only the axes it
+/// observes; see [`Ahrs::correct_baseline`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BaselineFix {
+    /// The baseline's direction in body axes (any length): `[1, 0, 0]` for antennas along
+    /// the fuselage, `[0, 1, 0]` for wingtip to wingtip.
+    pub body: [f64; 3],
+    /// True heading of the baseline, rad.
+    pub heading_rad: f64,
+    /// Elevation of the baseline above the horizontal, rad (positive: its far end up);
+    /// `None` for a heading-only source.
+    pub elevation_rad: Option<f64>,
+    /// 1σ of heading and elevation, rad, when the receiver gives them; else the noise
+    /// model's yaw and pitch 1σ.
+    pub sigma_rad: Option<[f64; 2]>,
+    /// Receiver's verdict; `false` is never fused.
+    pub valid: bool,
+}
+
+/// 99.9 % points of the chi-square distribution with 1 and 2 degrees of freedom: the gates of
+/// heading-only and baseline fixes (the full fix's 3-dof point is [`Config::gate_chi2`]).
+const GATE_CHI2_PARTIAL: [f64; 2] = [10.83, 13.82];
+
 /// How an accepted fix was used.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Correction {
@@ -158,6 +182,11 @@ pub enum Correction {
     /// Fused with the constant gain.
     Constant {
         /// Normalised innovation squared.
+        nis: f64,
+    },
+    /// A baseline or heading fused with the Kalman gain for the axes it observes.
+    Partial {
+        /// Normalised innovation squared (1 or 2 dof).
         nis: f64,
     },
     /// The attitude was reset to the fix (after a failure or persistent rejection).
@@ -182,6 +211,18 @@ pub enum Rejection {
     /// No gyro sample yet: nothing to correct.
     #[error("no gyro sample has arrived yet")]
     NoGyro,
+    /// A baseline or heading alone cannot start (or restart after a failure) the filter: it
+    /// leaves pitch or roll unknown. A full attitude must come first.
+    #[error(
+        "a heading or baseline alone cannot align the filter; it needs a full GPS attitude first"
+    )]
+    NeedsFullAttitude,
+    /// The baseline points within 5° of the vertical: its heading means nothing.
+    #[error("the antenna baseline is near vertical; its heading is undefined")]
+    Geometry,
+    /// Partial fixes need the quaternion filter (`--paper` takes full attitudes only).
+    #[error("the paper's filter takes full GPS attitudes only")]
+    Unsupported,
     /// The innovation failed the chi-square gate.
     #[error("innovation rejected by the chi-square gate (NIS {nis:.1})")]
     Gated {
@@ -213,6 +254,11 @@ pub struct Counters {
     pub gps_stale: u64,
     /// Attitude resets to GPS.
     pub resets: u64,
+    /// Baseline or heading fixes fused (also counted in `gps_accepted`).
+    pub gps_partial: u64,
+    /// Baseline or heading fixes that could not be used: before a full attitude, near
+    /// vertical, or with the paper's filter.
+    pub gps_unusable: u64,
 }
 
 /// The filter's output at the latest gyro time.
@@ -228,8 +274,13 @@ pub struct Estimate {
     pub mode: Mode,
     /// The filter's own 1σ `[yaw, pitch, roll]`, rad, clamped to [0, π] (π/2 for pitch).
     pub sigma_rad: [f64; 3],
-    /// Seconds since the last accepted GPS fix (0 while aided).
+    /// Seconds since the axis aided longest ago was last aided by GPS (0 while every axis
+    /// is aided).
     pub coast_secs: f64,
+    /// Which axes `[yaw, pitch, roll]` GPS aids now (an accepted fix observing the axis
+    /// within the aiding timeout): all three with a full attitude source, yaw alone with a
+    /// heading source. An axis not aided coasts on the gyros, its 1σ growing.
+    pub aided: [bool; 3],
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -272,7 +323,9 @@ pub struct Ahrs {
     rate: Vector3<f64>,
     /// Recent `(time, attitude)` of the quaternion filter for fixes that lag the gyro.
     history: History,
-    last_accepted_ns: Option<u64>,
+    /// Time each Euler axis `[yaw, pitch, roll]` was last observed by an accepted fix (all
+    /// three by a full attitude, some by a baseline or heading).
+    aided_ns: [Option<u64>; 3],
     consecutive_rejections: u32,
     /// Innovation of the last gated-out fix, to tell a persistent offset from random jumps.
     last_rejected_innovation: Option<Vector3<f64>>,
@@ -380,7 +433,7 @@ impl Ahrs {
             t_ns: None,
             rate: Vector3::zeros(),
             history: History::new(),
-            last_accepted_ns: None,
+            aided_ns: [None; 3],
             consecutive_rejections: 0,
             last_rejected_innovation: None,
             converged: false,
@@ -471,29 +524,10 @@ impl Ahrs {
     /// # Errors
     /// A [`Rejection`] saying why the fix was not fused; it is also counted.
     pub fn correct(&mut self, t_ns: u64, fix: &GpsAttitude) -> Result<Correction, Rejection> {
-        if !fix.valid {
-            self.counters.gps_invalid += 1;
-            return Err(Rejection::Invalid);
-        }
         let sigma_ok = fix
             .sigma_rad
             .is_none_or(|s| s.iter().all(|x| x.is_finite() && *x > 0.0));
-        if !fix.attitude.is_finite() || !sigma_ok {
-            self.counters.gps_non_finite += 1;
-            return Err(Rejection::NonFinite);
-        }
-        let Some(now_ns) = self.t_ns else {
-            return Err(Rejection::NoGyro);
-        };
-        let age_secs = secs_between(t_ns, now_ns);
-        if age_secs > self.cfg.max_gyro_gap_secs {
-            // Fixes keep coming but the gyro has gone quiet: stale gyro data.
-            self.failed = true;
-        }
-        if age_secs > self.cfg.max_gyro_gap_secs || age_secs.abs() > self.cfg.max_gps_age_secs {
-            self.counters.gps_stale += 1;
-            return Err(Rejection::Stale { age_secs });
-        }
+        self.admit(t_ns, fix.valid, fix.attitude.is_finite() && sigma_ok)?;
         let design_r = self.cfg.noise.gps_covariance_euler();
         let r_euler = match fix.sigma_rad {
             Some(s) => Matrix3::from_diagonal(&Vector3::from(s).map(|x| x * x)),
@@ -533,7 +567,7 @@ impl Ahrs {
             self.apply(&(self.steady.gain * innovation));
             self.cov.t_ns = t_ns;
             self.cov.q_at_t = self.quaternion();
-            self.last_accepted_ns = Some(t_ns);
+            self.aided_ns = [Some(t_ns); 3];
             self.counters.gps_accepted += 1;
             return Ok(Correction::Constant { nis });
         }
@@ -558,9 +592,148 @@ impl Ahrs {
             self.cov.steady = true;
             self.cov.p = self.steady.posterior;
         }
-        self.last_accepted_ns = Some(t_ns);
+        self.aided_ns = [Some(t_ns); 3];
         self.counters.gps_accepted += 1;
         Ok(correction)
+    }
+
+    /// The checks every fix passes first: the receiver's flag, finite values, a gyro time
+    /// close enough to the fix's.
+    fn admit(&mut self, t_ns: u64, valid: bool, finite: bool) -> Result<(), Rejection> {
+        if !valid {
+            self.counters.gps_invalid += 1;
+            return Err(Rejection::Invalid);
+        }
+        if !finite {
+            self.counters.gps_non_finite += 1;
+            return Err(Rejection::NonFinite);
+        }
+        let Some(now_ns) = self.t_ns else {
+            return Err(Rejection::NoGyro);
+        };
+        let age_secs = secs_between(t_ns, now_ns);
+        if age_secs > self.cfg.max_gyro_gap_secs {
+            // Fixes keep coming but the gyro has gone quiet: stale gyro data.
+            self.failed = true;
+        }
+        if age_secs > self.cfg.max_gyro_gap_secs || age_secs.abs() > self.cfg.max_gps_age_secs {
+            self.counters.gps_stale += 1;
+            return Err(Rejection::Stale { age_secs });
+        }
+        Ok(())
+    }
+
+    /// Measurement update from a baseline's direction or heading alone, stamped `t_ns`: a
+    /// Kalman update of the observed directions only (1 or 2 rows), with the covariance
+    /// propagated to the fix. Yaw counts as aided by any such fix; pitch when it has an
+    /// elevation and the baseline points mostly fore–aft; roll when it has an elevation and
+    /// points mostly across. The other axes coast, their 1σ growing, and the mode says so.
+    ///
+    /// # Errors
+    /// A [`Rejection`] saying why the fix was not fused; it is also counted.
+    pub fn correct_baseline(
+        &mut self,
+        t_ns: u64,
+        fix: &BaselineFix,
+    ) -> Result<Correction, Rejection> {
+        let body = Vector3::from(fix.body);
+        let sigma_ok = fix
+            .sigma_rad
+            .is_none_or(|s| s.iter().all(|x| x.is_finite() && *x > 0.0));
+        let finite = fix.heading_rad.is_finite()
+            && fix.elevation_rad.is_none_or(f64::is_finite)
+            && body.iter().all(|x| x.is_finite())
+            && body.norm() > 1e-9
+            && sigma_ok;
+        self.admit(t_ns, fix.valid, finite)?;
+        let Attitude::Quat(q) = self.att else {
+            self.counters.gps_unusable += 1;
+            return Err(Rejection::Unsupported);
+        };
+        if !self.initialized || self.failed {
+            self.counters.gps_unusable += 1;
+            return Err(Rejection::NeedsFullAttitude);
+        }
+        let b = body.normalize();
+        let predicted = self.quaternion_at(t_ns, &q);
+        let rot = predicted.to_rotation_matrix();
+        let bn = rot * b;
+        let horizontal2 = bn.x * bn.x + bn.y * bn.y;
+        let measured_horizontal = fix.elevation_rad.is_none_or(|e| e.cos() > 0.087);
+        if horizontal2 < 0.087 * 0.087 || !measured_horizontal {
+            self.counters.gps_unusable += 1;
+            return Err(Rejection::Geometry);
+        }
+        // d(nav baseline)/d(body-frame error) = −R [b×].
+        let d_bn = -(rot.matrix() * b.cross_matrix());
+        let heading_row = (Vector3::new(-bn.y, bn.x, 0.0) / horizontal2).transpose() * d_bn;
+        let heading_innovation = wrap_pi(fix.heading_rad - bn.y.atan2(bn.x));
+        let default_sigma = [
+            self.cfg.noise.gps_sigma_rad[0],
+            self.cfg.noise.gps_sigma_rad[1],
+        ];
+        let sigma = fix.sigma_rad.unwrap_or(default_sigma);
+        let (h, z, r): (nalgebra::DMatrix<f64>, nalgebra::DVector<f64>, Vec<f64>) = match fix
+            .elevation_rad
+        {
+            None => (
+                nalgebra::DMatrix::from_row_slice(1, 3, heading_row.as_slice()),
+                nalgebra::DVector::from_vec(vec![heading_innovation]),
+                vec![sigma[0] * sigma[0]],
+            ),
+            Some(elevation) => {
+                // Elevation = asin(−down): d/d(down) = −1/cos(elevation).
+                let elev_pred = (-bn.z).clamp(-1.0, 1.0).asin();
+                let elev_row = (Vector3::new(0.0, 0.0, -1.0 / elev_pred.cos())).transpose() * d_bn;
+                let mut h = nalgebra::DMatrix::zeros(2, 3);
+                h.row_mut(0).copy_from_slice(heading_row.as_slice());
+                h.row_mut(1).copy_from_slice(elev_row.as_slice());
+                (
+                    h,
+                    nalgebra::DVector::from_vec(vec![heading_innovation, elevation - elev_pred]),
+                    vec![sigma[0] * sigma[0], sigma[1] * sigma[1]],
+                )
+            }
+        };
+        let m = z.len();
+        self.fold_covariance(t_ns);
+        let p = nalgebra::DMatrix::from_column_slice(6, 6, self.cov.p.as_slice());
+        let mut h6 = nalgebra::DMatrix::zeros(m, 6);
+        h6.view_mut((0, 0), (m, 3)).copy_from(&h);
+        let rm = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(r));
+        let s = &h6 * &p * h6.transpose() + &rm;
+        let Some(s_inv) = s.clone().try_inverse() else {
+            self.counters.gps_unusable += 1;
+            return Err(Rejection::Geometry);
+        };
+        let nis = (z.transpose() * &s_inv * &z)[(0, 0)];
+        let passes = nis <= GATE_CHI2_PARTIAL[m - 1];
+        if self.cfg.gating && !passes {
+            self.counters.gps_gated += 1;
+            return Err(Rejection::Gated { nis });
+        }
+        let k = &p * h6.transpose() * &s_inv;
+        let dx = &k * &z;
+        self.apply(&Vector6::from_iterator(dx.iter().copied()));
+        let ikh = nalgebra::DMatrix::<f64>::identity(6, 6) - &k * &h6;
+        let post = &ikh * &p * ikh.transpose() + &k * &rm * k.transpose();
+        let post = (&post + post.transpose()) * 0.5;
+        self.cov.p = Matrix6::from_iterator(post.iter().copied());
+        self.cov.t_ns = t_ns;
+        self.cov.q_at_t = self.quaternion();
+        self.cov.steady = false;
+        self.aided_ns[0] = Some(t_ns);
+        if fix.elevation_rad.is_some() {
+            if b.x.abs() >= 0.5 {
+                self.aided_ns[1] = Some(t_ns);
+            }
+            if b.y.abs() >= 0.5 {
+                self.aided_ns[2] = Some(t_ns);
+            }
+        }
+        self.counters.gps_accepted += 1;
+        self.counters.gps_partial += 1;
+        Ok(Correction::Partial { nis })
     }
 
     /// A fix that failed the gate: counted, and a reset once enough agreeing ones came.
@@ -611,9 +784,15 @@ impl Ahrs {
         } else {
             [PI, FRAC_PI_2, PI]
         };
-        let coast_secs = match (self.t_ns, self.last_accepted_ns) {
+        let coast_secs = match (self.t_ns, self.oldest_aiding_ns()) {
             (Some(now), Some(last)) if self.coasting() => secs_between(now, last),
             _ => 0.0,
+        };
+        let aided = match self.t_ns {
+            Some(now) if self.initialized && !self.failed => self
+                .aided_ns
+                .map(|t| t.is_some_and(|t| secs_between(now, t) <= self.cfg.aiding_timeout_secs)),
+            _ => [false; 3],
         };
         Estimate {
             time_ns: self.t_ns,
@@ -622,6 +801,7 @@ impl Ahrs {
             mode,
             sigma_rad,
             coast_secs,
+            aided,
         }
     }
 
@@ -644,15 +824,22 @@ impl Ahrs {
         }
     }
 
+    /// The oldest of the axes' latest aiding times (`None` before the first fix).
+    fn oldest_aiding_ns(&self) -> Option<u64> {
+        let [a, b, c] = self.aided_ns;
+        Some(a?.min(b?).min(c?))
+    }
+
+    /// Coasting: some axis has had no aiding for longer than the timeout.
     fn coasting(&self) -> bool {
-        match (self.t_ns, self.last_accepted_ns) {
+        match (self.t_ns, self.oldest_aiding_ns()) {
             (Some(now), Some(last)) => secs_between(now, last) > self.cfg.aiding_timeout_secs,
             _ => false,
         }
     }
 
     fn update_coast_failure(&mut self, now_ns: u64) {
-        let Some(last) = self.last_accepted_ns else {
+        let Some(last) = self.oldest_aiding_ns() else {
             return;
         };
         let coast_ns = now_ns.saturating_sub(last);
@@ -827,7 +1014,7 @@ impl Ahrs {
         self.failed = false;
         self.consecutive_rejections = 0;
         self.last_rejected_innovation = None;
-        self.last_accepted_ns = Some(t_ns);
+        self.aided_ns = [Some(t_ns); 3];
         self.counters.gps_accepted += 1;
         if first {
             Correction::Initialized

@@ -10,6 +10,7 @@ pub mod gain;
 
 pub use attitude::{Euler, wrap_deg, wrap_pi};
 pub use filter::{
-    Ahrs, Config, Correction, Counters, Estimate, Formulation, GpsAttitude, Mode, Rejection,
+    Ahrs, BaselineFix, Config, Correction, Counters, Estimate, Formulation, GpsAttitude, Mode,
+    Rejection,
 };
 pub use gain::{GainError, NoiseModel, SteadyState};

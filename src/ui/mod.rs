@@ -26,6 +26,8 @@ pub struct Display {
     pub coast_secs: f64,
     /// The filter's 1σ `[yaw, pitch, roll]`, degrees.
     pub sigma_deg: [f32; 3],
+    /// Axes `[yaw, pitch, roll]` GPS aids now (a heading source aids yaw alone).
+    pub aided: [bool; 3],
     /// Night palette for the text and controls.
     pub night: bool,
 }
@@ -53,6 +55,7 @@ impl Display {
             mode: if failed { Mode::Failed } else { est.mode },
             coast_secs: est.coast_secs,
             sigma_deg: est.sigma_rad.map(|s| s.to_degrees() as f32),
+            aided: est.aided,
             night,
         }
     }
@@ -70,6 +73,7 @@ impl Display {
             mode: Mode::Aided,
             coast_secs: 0.0,
             sigma_deg: [0.1; 3],
+            aided: [true; 3],
             night: false,
         }
     }
@@ -328,8 +332,18 @@ fn flags(ui: &egui::Ui, d: &Display, adi: Rect) {
             size,
         ),
         Mode::Coasting => {
-            let sigma = d.sigma_deg.iter().copied().fold(0.0f32, f32::max);
-            let text = format!("GPS ATT LOST {}  ±{:.1}°", mm_ss(d.coast_secs), sigma);
+            // The 1σ of the axes that coast; with a heading or baseline source some axes
+            // stay aided, and the flag says so.
+            let sigma = (0..3)
+                .filter(|i| !d.aided[*i])
+                .map(|i| d.sigma_deg[i])
+                .fold(0.0f32, f32::max);
+            let what = if d.aided.iter().any(|a| *a) {
+                "GPS ATT PARTIAL"
+            } else {
+                "GPS ATT LOST"
+            };
+            let text = format!("{what} {}  ±{:.1}°", mm_ss(d.coast_secs), sigma);
             flag(
                 &painter,
                 top,
