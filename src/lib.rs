@@ -12,5 +12,6 @@ pub mod fusion;
 pub mod record;
 pub mod render;
 pub mod replay;
+pub mod sensor;
 pub mod sim;
 pub mod ui;

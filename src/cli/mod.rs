@@ -3,6 +3,8 @@
 //! Each command is a plain function over paths so tests can call it; `main.rs` only parses
 //! and reports errors. See [`run`].
 
+pub mod live;
+
 use crate::eval::{self, FusedSample, TruthSample};
 use crate::fusion::{self, Ahrs, Config};
 use crate::record::{self, AttitudeMsg, Message, Reader, Topic, Writer, WriterOptions, round_dp};
@@ -38,6 +40,11 @@ pub enum Command {
     /// Render one display frame headless to a PNG: at a given attitude, or of a recording
     /// at a given time.
     Render(RenderArgs),
+    /// The cockpit display (or, `--headless`, fusion and recording) driven by serial sensors.
+    Live(live::LiveArgs),
+    /// On level ground at rest: measure the antenna array's offset and save it to the
+    /// aircraft file.
+    Level(live::LevelArgs),
 }
 
 /// A flag to show in a rendered frame.
@@ -255,6 +262,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Replay(a)) if a.text => replay(&a.input, a.every, &a.filter),
         Some(Command::Replay(a)) => window(&a.input, &a.filter, &a.window),
         Some(Command::Render(a)) => render(&a),
+        Some(Command::Live(a)) => live::live(&a),
+        Some(Command::Level(a)) => live::level(&a),
         None => {
             let demo = demo_recording();
             if !demo.exists() {

@@ -73,16 +73,19 @@ pub enum Topic {
     Attitude,
     /// `/truth/attitude`
     Truth,
+    /// `/gps/baseline`: a partial GPS attitude (extension, docs/recordings.md).
+    GpsBaseline,
 }
 
 impl Topic {
     /// Every topic, in a fixed order.
-    pub const ALL: [Topic; 5] = [
+    pub const ALL: [Topic; 6] = [
         Topic::Gyro,
         Topic::Accel,
         Topic::GpsAttitude,
         Topic::Attitude,
         Topic::Truth,
+        Topic::GpsBaseline,
     ];
 
     /// MCAP topic name.
@@ -94,6 +97,7 @@ impl Topic {
             Topic::GpsAttitude => "/gps/attitude",
             Topic::Attitude => "/ahrs/attitude",
             Topic::Truth => "/truth/attitude",
+            Topic::GpsBaseline => "/gps/baseline",
         }
     }
 
@@ -106,6 +110,7 @@ impl Topic {
             Topic::GpsAttitude => "glass_ahrs.GpsAttitude",
             Topic::Attitude => "glass_ahrs.Attitude",
             Topic::Truth => "glass_ahrs.Truth",
+            Topic::GpsBaseline => "glass_ahrs.GpsBaseline",
         }
     }
 
@@ -118,6 +123,7 @@ impl Topic {
             Topic::GpsAttitude => include_str!("schemas/GpsAttitude.json"),
             Topic::Attitude => include_str!("schemas/Attitude.json"),
             Topic::Truth => include_str!("schemas/Truth.json"),
+            Topic::GpsBaseline => include_str!("schemas/GpsBaseline.json"),
         }
     }
 
@@ -164,6 +170,26 @@ pub struct GpsAttitudeMsg {
     /// Optional 1σ `[yaw, pitch, roll]`, °.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma_deg: Option<[f64; 3]>,
+}
+
+/// `/gps/baseline` body: one antenna baseline's direction, or its heading alone.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GpsBaselineMsg {
+    /// True heading of the baseline, °.
+    pub heading_deg: f64,
+    /// Elevation above the horizontal, ° (heading-only sources have none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elevation_deg: Option<f64>,
+    /// Baseline length, m, when known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length_m: Option<f64>,
+    /// 1σ `[heading, elevation]`, °.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_deg: Option<[f64; 2]>,
+    /// The baseline's direction in body axes.
+    pub body: [f64; 3],
+    /// Source validity flag.
+    pub valid: bool,
 }
 
 /// `/ahrs/attitude` body.
@@ -286,6 +312,8 @@ pub enum Message {
     Attitude(AttitudeMsg),
     /// `/truth/attitude`
     Truth(TruthMsg),
+    /// `/gps/baseline`
+    GpsBaseline(GpsBaselineMsg),
 }
 
 impl Message {
@@ -298,6 +326,7 @@ impl Message {
             Message::GpsAttitude(_) => Topic::GpsAttitude,
             Message::Attitude(_) => Topic::Attitude,
             Message::Truth(_) => Topic::Truth,
+            Message::GpsBaseline(_) => Topic::GpsBaseline,
         }
     }
 
@@ -312,6 +341,7 @@ impl Message {
             Message::GpsAttitude(m) => serde_json::to_vec(m),
             Message::Attitude(m) => Ok(m.to_json()),
             Message::Truth(m) => serde_json::to_vec(m),
+            Message::GpsBaseline(m) => serde_json::to_vec(m),
         }
     }
 
@@ -329,6 +359,7 @@ impl Message {
             Topic::GpsAttitude => Message::GpsAttitude(parse(data)?),
             Topic::Attitude => Message::Attitude(parse(data)?),
             Topic::Truth => Message::Truth(parse(data)?),
+            Topic::GpsBaseline => Message::GpsBaseline(parse(data)?),
         };
         msg.check()?;
         Ok(msg)
@@ -387,6 +418,21 @@ impl Message {
                     return Err("`sigma_deg` must hold three non-negative numbers".to_string());
                 }
                 Ok(())
+            }
+            Message::GpsBaseline(m) => {
+                finite("heading_deg", m.heading_deg)?;
+                for v in [m.elevation_deg, m.length_m].into_iter().flatten() {
+                    finite("elevation_deg/length_m", v)?;
+                }
+                for v in m.body {
+                    finite("body", v)?;
+                }
+                match m.sigma_deg {
+                    Some(s) if !s.iter().all(|x| x.is_finite() && *x > 0.0) => {
+                        Err("`sigma_deg` must hold two positive numbers".to_string())
+                    }
+                    _ => Ok(()),
+                }
             }
             Message::Truth(m) => {
                 finite("yaw_deg", m.yaw_deg)?;

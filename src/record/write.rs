@@ -340,7 +340,8 @@ pub struct Writer {
     topics: HashMap<Topic, u16>,
     /// Channels of copied messages: input channel id → output channel id.
     copied: HashMap<u16, u16>,
-    pose_channel: Option<u16>,
+    /// Channels of topics outside [`Topic`] (pose, raw serial bytes, …), by topic name.
+    extra_channels: HashMap<String, u16>,
     message_count: u64,
     channel_counts: BTreeMap<u16, u64>,
     start_ns: Option<u64>,
@@ -410,7 +411,7 @@ impl Writer {
             channel_list: Vec::new(),
             topics: HashMap::new(),
             copied: HashMap::new(),
-            pose_channel: None,
+            extra_channels: HashMap::new(),
             message_count: 0,
             channel_counts: BTreeMap::new(),
             start_ns: None,
@@ -581,21 +582,41 @@ impl Writer {
     /// # Errors
     /// [`RecordError`] on an I/O failure.
     pub fn write_pose_encoded(&mut self, log_time_ns: u64, data: &[u8]) -> Result<(), RecordError> {
-        let channel_id = if let Some(id) = self.pose_channel {
-            id
+        self.write_extra(
+            log_time_ns,
+            super::POSE_TOPIC,
+            (super::POSE_SCHEMA_NAME, super::POSE_SCHEMA),
+            data,
+        )
+    }
+
+    /// Writes a JSON body on a topic outside [`Topic`], with its JSON Schema `(name, text)`;
+    /// the channel is made on first use.
+    ///
+    /// # Errors
+    /// [`RecordError`] on an I/O failure.
+    pub fn write_extra(
+        &mut self,
+        log_time_ns: u64,
+        topic: &str,
+        (schema_name, schema): (&str, &str),
+        data: &[u8],
+    ) -> Result<(), RecordError> {
+        let channel_id = if let Some(id) = self.extra_channels.get(topic) {
+            *id
         } else {
             let schema_id = self.schema_id(SchemaKey {
-                name: super::POSE_SCHEMA_NAME.to_string(),
+                name: schema_name.to_string(),
                 encoding: "jsonschema".to_string(),
-                data: super::POSE_SCHEMA.as_bytes().to_vec(),
+                data: schema.as_bytes().to_vec(),
             });
             let id = self.channel_id(ChannelKey {
-                topic: super::POSE_TOPIC.to_string(),
+                topic: topic.to_string(),
                 schema_id,
                 encoding: "json".to_string(),
                 metadata: BTreeMap::new(),
             });
-            self.pose_channel = Some(id);
+            self.extra_channels.insert(topic.to_string(), id);
             id
         };
         self.write_raw(channel_id, log_time_ns, log_time_ns, data)

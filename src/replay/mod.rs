@@ -6,8 +6,10 @@
 //! to the time: a seek costs at most one chunk's worth of fusion, never a rescan from the
 //! start. [`feed`] is the one place a decoded message meets the filter.
 
-use crate::fusion::{Ahrs, Config, Estimate, Euler, GainError, GpsAttitude};
-use crate::record::{Channels, GpsAttitudeMsg, GyroMsg, Message, Reader, Record, RecordError};
+use crate::fusion::{Ahrs, BaselineFix, Config, Estimate, Euler, GainError, GpsAttitude};
+use crate::record::{
+    Channels, GpsAttitudeMsg, GpsBaselineMsg, GyroMsg, Message, Reader, Record, RecordError,
+};
 use std::fs::File;
 use std::io::BufReader;
 
@@ -52,6 +54,18 @@ pub fn gps_fix(m: &GpsAttitudeMsg) -> GpsAttitude {
     }
 }
 
+/// The filter's input for a `/gps/baseline` message.
+#[must_use]
+pub fn baseline_fix(m: &GpsBaselineMsg) -> BaselineFix {
+    BaselineFix {
+        body: m.body,
+        heading_rad: m.heading_deg.to_radians(),
+        elevation_rad: m.elevation_deg.map(f64::to_radians),
+        sigma_rad: m.sigma_deg.map(|s| s.map(f64::to_radians)),
+        valid: m.valid,
+    }
+}
+
 /// The filter's input for a gyro message, rad/s.
 #[must_use]
 pub fn gyro_rate(m: &GyroMsg) -> Vector3<f64> {
@@ -69,6 +83,10 @@ pub fn feed(filter: &mut Ahrs, t_ns: u64, msg: &Message) -> bool {
         Message::GpsAttitude(g) => {
             // A rejected fix is counted by the filter itself.
             let _ = filter.correct(t_ns, &gps_fix(g));
+            false
+        }
+        Message::GpsBaseline(b) => {
+            let _ = filter.correct_baseline(t_ns, &baseline_fix(b));
             false
         }
         _ => false,

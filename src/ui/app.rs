@@ -378,6 +378,18 @@ pub fn run_window(player: Player, name: String, opts: &WindowOptions) -> Result<
                 p.display()
             ))),
         },
+        Err(e) => window_result(Err(e)),
+    }
+}
+
+/// What `eframe::run_native` returned, as a [`WindowError`]: no display server is one
+/// sentence, never a panic.
+///
+/// # Errors
+/// [`WindowError::NoDisplay`] or [`WindowError::Other`].
+pub fn window_result(result: Result<(), eframe::Error>) -> Result<(), WindowError> {
+    match result {
+        Ok(()) => Ok(()),
         Err(eframe::Error::WinitEventLoop(e)) => Err(WindowError::NoDisplay(e.to_string())),
         Err(e) => {
             let text = e.to_string();

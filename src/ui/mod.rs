@@ -6,6 +6,7 @@
 
 pub mod app;
 pub mod headless;
+pub mod live;
 
 use crate::fusion::{Estimate, Mode};
 use crate::render::{self, Frame, Pipelines};

@@ -1,0 +1,358 @@
+//! What a frame says: GPS attitude (full, heading, one baseline) and gyro rates, in the
+//! sensor's own axes, before mounting.
+//!
+//! - `$--HDT` with the `nmea` crate.
+//! - `$PASHR` (both layouts) and the `$GYRO` line by hand: no maintained crate decodes them
+//!   (the `nmea` crate has no Ashtech proprietary sentences).
+//! - UBX NAV-ATT, NAV-RELPOSNED (the 64-byte moving-base form) and ESF-RAW with the `ublox`
+//!   crate (protocol 27), after the flags it would panic on are checked here.
+
+use super::framing::Frame;
+
+/// One decoded measurement, in the source's axes and units (SI).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Reading {
+    /// A full attitude of the antenna array: `[heading, pitch, roll]`, rad.
+    Attitude {
+        /// Heading, pitch, roll, rad.
+        euler_rad: [f64; 3],
+        /// 1σ heading, pitch, roll, rad, when the source gives them.
+        sigma_rad: Option<[f64; 3]>,
+        /// The source's verdict.
+        valid: bool,
+        /// Receiver time of week, ms (UBX), to pair epochs and stamp them.
+        itow_ms: Option<u32>,
+    },
+    /// The antenna baseline's heading, and its elevation when the source gives it.
+    Baseline {
+        /// True heading of the baseline, rad.
+        heading_rad: f64,
+        /// Elevation above the horizontal, rad (RELPOSNED); `None` for HDT.
+        elevation_rad: Option<f64>,
+        /// Baseline length, m, when known.
+        length_m: Option<f64>,
+        /// 1σ heading and elevation, rad, when known.
+        sigma_rad: Option<[f64; 2]>,
+        /// The source's verdict (RELPOSNED flags).
+        valid: bool,
+        /// Receiver time of week, ms.
+        itow_ms: Option<u32>,
+    },
+    /// Body rates of the gyro unit's own axes `[x, y, z]`, rad/s.
+    Gyro {
+        /// Rates, rad/s, sensor axes.
+        rate_rad_per_sec: [f64; 3],
+        /// The sensor's own time stamp, µs ($GYRO) or its ESF-RAW tag (ms-ish), if any.
+        device_time_us: Option<u64>,
+    },
+}
+
+/// Why a frame with a good checksum said nothing usable.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum DecodeError {
+    /// A message this program does not use (counted as `unknown`).
+    #[error("unknown message {0}")]
+    Unknown(String),
+    /// A known message whose fields do not parse.
+    #[error("{kind}: {reason}")]
+    Malformed {
+        /// The message.
+        kind: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+fn malformed(kind: &'static str, reason: impl Into<String>) -> DecodeError {
+    DecodeError::Malformed {
+        kind,
+        reason: reason.into(),
+    }
+}
+
+/// Decodes one frame. Most frames give one reading; ESF-RAW can give several gyro samples.
+///
+/// # Errors
+/// [`DecodeError`] for messages not used here or whose fields do not parse.
+pub fn decode(frame: &Frame) -> Result<Vec<Reading>, DecodeError> {
+    match frame {
+        Frame::Nmea { body, line } => decode_nmea(body, line).map(|r| vec![r]),
+        Frame::Ubx { class, id, payload } => decode_ubx(*class, *id, payload),
+    }
+}
+
+fn field<'a>(fields: &[&'a str], i: usize) -> &'a str {
+    fields.get(i).copied().unwrap_or("")
+}
+
+fn num(kind: &'static str, fields: &[&str], i: usize, what: &str) -> Result<f64, DecodeError> {
+    let s = field(fields, i).trim();
+    let x: f64 = s
+        .parse()
+        .map_err(|_| malformed(kind, format!("{what} is {s:?}, not a number")))?;
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(malformed(kind, format!("{what} is not finite")))
+    }
+}
+
+fn opt_num(fields: &[&str], i: usize) -> Option<f64> {
+    field(fields, i)
+        .trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|x| x.is_finite())
+}
+
+fn decode_nmea(body: &str, line: &str) -> Result<Reading, DecodeError> {
+    let fields: Vec<&str> = body.split(',').collect();
+    let head = fields[0];
+    if head.len() == 6 && head.ends_with("HDT") {
+        return decode_hdt(line);
+    }
+    match head {
+        "$PASHR" if field(&fields, 1) == "HPR" => decode_pashr_hpr(&fields),
+        "$PASHR" => decode_pashr_rt300(&fields),
+        "$GYRO" => decode_gyro_line(&fields),
+        _ => Err(DecodeError::Unknown(
+            head.trim_start_matches('$').to_owned(),
+        )),
+    }
+}
+
+/// `$--HDT,x.x,T*hh` (any talker: GP, HE, GN), with the `nmea` crate.
+fn decode_hdt(line: &str) -> Result<Reading, DecodeError> {
+    const KIND: &str = "HDT";
+    match nmea::parse_str(line) {
+        Ok(nmea::ParseResult::HDT(h)) => match h.heading {
+            Some(deg) if deg.is_finite() => Ok(Reading::Baseline {
+                // The crate parses into an f32; its shortest decimal form is the sentence's
+                // own number (up to 7 digits), which f64 then holds exactly.
+                heading_rad: format!("{deg}")
+                    .parse::<f64>()
+                    .unwrap_or(f64::from(deg))
+                    .to_radians(),
+                elevation_rad: None,
+                length_m: None,
+                sigma_rad: None,
+                valid: true,
+                itow_ms: None,
+            }),
+            // An empty heading: the receiver has none this epoch.
+            _ => Ok(Reading::Baseline {
+                heading_rad: 0.0,
+                elevation_rad: None,
+                length_m: None,
+                sigma_rad: None,
+                valid: false,
+                itow_ms: None,
+            }),
+        },
+        Ok(_) => Err(malformed(KIND, "not an HDT sentence")),
+        Err(e) => Err(malformed(KIND, e.to_string())),
+    }
+}
+
+/// `$PASHR,hhmmss.sss,HHH.HH,T,RRR.RR,PPP.PP,xxx.xx,a.aaa,b.bbb,c.ccc,d,e*hh`: the RT300
+/// attitude form (heading, roll, pitch, heave, roll/pitch/heading accuracy, aiding status
+/// 0 none / 1 GPS / 2 GPS and GAMS, IMU status 1 satisfactory).
+fn decode_pashr_rt300(f: &[&str]) -> Result<Reading, DecodeError> {
+    const KIND: &str = "PASHR";
+    let heading = num(KIND, f, 2, "heading")?;
+    let roll = num(KIND, f, 4, "roll")?;
+    let pitch = num(KIND, f, 5, "pitch")?;
+    let sigma = match (opt_num(f, 9), opt_num(f, 8), opt_num(f, 7)) {
+        (Some(h), Some(p), Some(r)) if h > 0.0 && p > 0.0 && r > 0.0 => {
+            Some([h.to_radians(), p.to_radians(), r.to_radians()])
+        }
+        _ => None,
+    };
+    let aiding = opt_num(f, 10).unwrap_or(0.0);
+    let imu = opt_num(f, 11).unwrap_or(0.0);
+    if !(-90.0..=90.0).contains(&pitch) {
+        return Err(malformed(KIND, format!("pitch {pitch}° is out of range")));
+    }
+    Ok(Reading::Attitude {
+        euler_rad: [heading.to_radians(), pitch.to_radians(), roll.to_radians()],
+        sigma_rad: sigma,
+        valid: aiding >= 1.0 && imu >= 1.0 && field(f, 3) == "T",
+        itow_ms: None,
+    })
+}
+
+/// `$PASHR,HPR,hhmmss.ss,heading,pitch,roll,carrier rms,baseline rms,ambiguity,mode,
+/// status,pdop*hh`, the Ashtech attitude form. Valid when the integer ambiguity is fixed
+/// (`0`) and heading, pitch and roll are all there.
+fn decode_pashr_hpr(f: &[&str]) -> Result<Reading, DecodeError> {
+    const KIND: &str = "PASHR,HPR";
+    let (Some(heading), Some(pitch), Some(roll)) = (opt_num(f, 3), opt_num(f, 4), opt_num(f, 5))
+    else {
+        // Empty fields: no attitude this epoch.
+        if field(f, 3).is_empty() {
+            return Ok(Reading::Attitude {
+                euler_rad: [0.0; 3],
+                sigma_rad: None,
+                valid: false,
+                itow_ms: None,
+            });
+        }
+        return Err(malformed(KIND, "heading, pitch or roll is not a number"));
+    };
+    if !(-90.0..=90.0).contains(&pitch) {
+        return Err(malformed(KIND, format!("pitch {pitch}° is out of range")));
+    }
+    Ok(Reading::Attitude {
+        euler_rad: [heading.to_radians(), pitch.to_radians(), roll.to_radians()],
+        sigma_rad: None,
+        valid: field(f, 8).trim() == "0",
+        itow_ms: None,
+    })
+}
+
+/// `$GYRO,t_us,p,q,r*hh`: the simple line protocol for hobby IMUs (docs/sensors.md):
+/// microseconds of the sensor's clock, then the rates about its x, y, z axes in °/s.
+fn decode_gyro_line(f: &[&str]) -> Result<Reading, DecodeError> {
+    const KIND: &str = "GYRO";
+    if f.len() != 5 {
+        return Err(malformed(
+            KIND,
+            format!("{} fields, expected t_us,p,q,r", f.len() - 1),
+        ));
+    }
+    let t_us: u64 = field(f, 1).trim().parse().map_err(|_| {
+        malformed(
+            KIND,
+            format!("time {:?} is not whole microseconds", field(f, 1)),
+        )
+    })?;
+    let p = num(KIND, f, 2, "p")?;
+    let q = num(KIND, f, 3, "q")?;
+    let r = num(KIND, f, 4, "r")?;
+    Ok(Reading::Gyro {
+        rate_rad_per_sec: [p.to_radians(), q.to_radians(), r.to_radians()],
+        device_time_us: Some(t_us),
+    })
+}
+
+/// ESF-RAW data types of the three gyro axes (u-blox interface description: 14 x, 13 y,
+/// 5 z), scaled 2⁻¹² °/s, signed 24-bit.
+const ESF_GYRO_X: u8 = 14;
+const ESF_GYRO_Y: u8 = 13;
+const ESF_GYRO_Z: u8 = 5;
+
+fn decode_ubx(class: u8, id: u8, payload: &[u8]) -> Result<Vec<Reading>, DecodeError> {
+    use ublox::UbxProtocol;
+    use ublox::proto27::{PacketRef, Proto27};
+    // The crate's RELPOSNED flags panic on carrSoln = 3 (reserved) whenever they are read or
+    // printed: refuse such a frame before it gets there.
+    if (class, id) == (0x01, 0x3C) && payload.len() >= 64 {
+        let flags = u32::from_le_bytes([payload[60], payload[61], payload[62], payload[63]]);
+        if (flags >> 3) & 0x3 == 3 {
+            return Err(malformed("NAV-RELPOSNED", "carrSoln is 3 (reserved)"));
+        }
+    }
+    let name = format!("UBX {class:02X}-{id:02X}");
+    let packet = match Proto27::match_packet(class, id, payload) {
+        Ok(p) => p,
+        Err(e) => return Err(malformed("UBX", format!("{name}: {e}"))),
+    };
+    match packet {
+        PacketRef::NavAtt(a) => {
+            let euler = [a.vehicle_heading(), a.vehicle_pitch(), a.vehicle_roll()];
+            let acc = [
+                a.vehicle_heading_accuracy(),
+                a.vehicle_pitch_accuracy(),
+                a.vehicle_roll_accuracy(),
+            ];
+            let sigma_ok = acc.iter().all(|s| *s > 0.0 && s.is_finite());
+            Ok(vec![Reading::Attitude {
+                euler_rad: euler.map(f64::to_radians),
+                sigma_rad: sigma_ok.then(|| acc.map(f64::to_radians)),
+                // NAV-ATT has no validity flag; an attitude with no accuracy is not one.
+                valid: sigma_ok,
+                itow_ms: Some(a.itow()),
+            }])
+        }
+        PacketRef::NavRelPosNed(r) => {
+            let flags = r.flags_raw();
+            // As ArduPilot's moving-base yaw: gnssFixOK, diffSoln, relPosValid, carrSoln
+            // fixed, relPosHeadingValid, and neither refPosMiss nor refObsMiss.
+            let gnss_fix_ok = flags & 0x1 != 0;
+            let diff_soln = flags & 0x2 != 0;
+            let rel_pos_valid = flags & 0x4 != 0;
+            let carr_fixed = (flags >> 3) & 0x3 == 2;
+            let ref_pos_miss = flags & 0x40 != 0;
+            let ref_obs_miss = flags & 0x80 != 0;
+            let heading_valid = flags & 0x100 != 0;
+            let valid = gnss_fix_ok
+                && diff_soln
+                && rel_pos_valid
+                && carr_fixed
+                && heading_valid
+                && !ref_pos_miss
+                && !ref_obs_miss;
+            let n = r.rel_pos_n_cm() + r.rel_pos_hp_n_mm() * 0.1;
+            let e = r.rel_pos_e_cm() + r.rel_pos_hp_e_mm() * 0.1;
+            let d = r.rel_pos_d_cm() + r.rel_pos_hp_d_mm() * 0.1;
+            let horizontal = n.hypot(e);
+            let length_cm = r.rel_pos_length_cm() + r.rel_pos_hp_length_mm() * 0.1;
+            let elevation = (-d).atan2(horizontal);
+            let acc_heading = r.acc_heading_degrees().to_radians();
+            let acc_d_cm = r.acc_d_mm() * 0.1;
+            let sigma = (acc_heading > 0.0 && length_cm > 0.0 && acc_d_cm > 0.0)
+                .then(|| [acc_heading, (acc_d_cm / length_cm).atan()]);
+            Ok(vec![Reading::Baseline {
+                heading_rad: r.rel_pos_heading_degrees().to_radians(),
+                elevation_rad: Some(elevation),
+                length_m: Some(length_cm * 0.01),
+                sigma_rad: sigma,
+                valid,
+                itow_ms: Some(r.itow()),
+            }])
+        }
+        PacketRef::EsfRaw(raw) => {
+            let mut rate = [None; 3];
+            let mut tag = None;
+            let mut out = Vec::new();
+            for block in raw.data() {
+                // Signed 24-bit field, 2⁻¹² °/s.
+                let v = f64::from((block.data_field << 8).cast_signed() >> 8) / 4096.0;
+                let axis = match block.data_type {
+                    ESF_GYRO_X => 0,
+                    ESF_GYRO_Y => 1,
+                    ESF_GYRO_Z => 2,
+                    _ => continue,
+                };
+                if rate[axis].is_some() {
+                    // A second sample of the same axis: the previous triple is complete or
+                    // never will be.
+                    if let [Some(x), Some(y), Some(z)] = rate {
+                        out.push(gyro(x, y, z, tag));
+                    }
+                    rate = [None; 3];
+                }
+                rate[axis] = Some(v);
+                tag = Some(u64::from(block.sensor_time_tag));
+                if let [Some(x), Some(y), Some(z)] = rate {
+                    out.push(gyro(x, y, z, tag));
+                    rate = [None; 3];
+                }
+            }
+            if out.is_empty() {
+                return Err(DecodeError::Unknown(
+                    "UBX ESF-RAW without gyro data".to_owned(),
+                ));
+            }
+            Ok(out)
+        }
+        _ => Err(DecodeError::Unknown(name)),
+    }
+}
+
+fn gyro(x: f64, y: f64, z: f64, tag: Option<u64>) -> Reading {
+    Reading::Gyro {
+        rate_rad_per_sec: [x.to_radians(), y.to_radians(), z.to_radians()],
+        device_time_us: tag,
+    }
+}

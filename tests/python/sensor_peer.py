@@ -1,0 +1,378 @@
+"""A serial sensor on a real pseudo-terminal, for glass-ahrs' live tests.
+
+An independent generator: NMEA sentences are built by pynmea2 and UBX frames by pyubx2
+(their own encoders and checksums); the values expected back are what those libraries read
+back from the bytes they made. The device side owns the pty master; the program under
+test opens the slave through a symlink, like a real /dev/ttyUSB0, and the symlink is
+removed and made again to pull and replug the "cable".
+
+    sensor_peer.py script --link PATH --out DIR     the decoding test stream
+    sensor_peer.py rate --link PATH --out DIR --secs S
+                                                    1 kHz gyro + 10 Hz GPS for S seconds
+
+It writes DIR/expect.json (the readings in order, per topic), DIR/sent-N.bin (every byte
+written on connection N) and DIR/timeline.json (when it pulled the port).
+"""
+
+import argparse
+import json
+import os
+import pty
+import random
+import struct
+import sys
+import time
+import tty
+
+import pynmea2
+from pynmea2.types.proprietary import ash
+from pyubx2 import GET, UBXMessage, UBXReader
+
+
+class Device:
+    """A pty whose slave is reachable at `link`."""
+
+    def __init__(self, link):
+        self.link = link
+        self.master, self.slave = pty.openpty()
+        # Raw: no echo, no CR/NL translation before the program under test sets it.
+        tty.setraw(self.slave)
+        name = os.ttyname(self.slave)
+        tmp = link + ".tmp"
+        if os.path.lexists(tmp):
+            os.unlink(tmp)
+        os.symlink(name, tmp)
+        os.replace(tmp, link)
+        self.sent = bytearray()
+
+    def write(self, data, pause=0.0):
+        view = memoryview(data)
+        while view:
+            n = os.write(self.master, view)
+            view = view[n:]
+        self.sent += data
+        if pause:
+            time.sleep(pause)
+
+    def pull(self):
+        os.unlink(self.link)
+        os.close(self.master)
+        os.close(self.slave)
+
+
+def nmea_checksum_line(body):
+    """`$BODY*hh\\r\\n` with the checksum from pynmea2's own routine."""
+    return ("$%s*%02X\r\n" % (body, pynmea2.NMEASentence.checksum(body))).encode()
+
+
+class Script:
+    def __init__(self, seed):
+        self.rng = random.Random(seed)
+        self.expect = {"/imu/gyro": [], "/gps/attitude": [], "/gps/baseline": []}
+        self.t_us = 1_000_000
+        self.itow = 100_000
+
+    # --- generators; each returns bytes and notes what must be decoded from them ---
+
+    def gyro_line(self):
+        self.t_us += 10_000
+        p, q, r = (round(self.rng.uniform(-30, 30), 4) for _ in range(3))
+        body = "GYRO,%d,%.4f,%.4f,%.4f" % (self.t_us, p, q, r)
+        self.expect["/imu/gyro"].append({"p_dps": p, "q_dps": q, "r_dps": r})
+        return nmea_checksum_line(body)
+
+    def hdt(self, empty=False):
+        h = "" if empty else "%.2f" % self.rng.uniform(0, 359.99)
+        msg = pynmea2.HDT("GP", "HDT", (h, "T"))
+        back = pynmea2.parse(str(msg))
+        if back.heading is None:
+            self.expect["/gps/baseline"].append({"heading_deg": 0.0, "valid": False})
+        else:
+            self.expect["/gps/baseline"].append({"heading_deg": float(back.heading), "valid": True})
+        return (str(msg) + "\r\n").encode()
+
+    def pashr_rt300(self, aided=True):
+        fields = [
+            "R",
+            "085335.000",
+            "%.2f" % self.rng.uniform(0, 359.99),
+            "T",
+            "%+06.2f" % self.rng.uniform(-60, 60),
+            "%+06.2f" % self.rng.uniform(-30, 30),
+            "+00.00",
+            "0.101",
+            "0.113",
+            "0.267",
+            "1" if aided else "0",
+            "1",
+        ]
+        msg = ash.ASHRATT("ASH", fields)
+        back = pynmea2.parse(str(msg))
+        self.expect["/gps/attitude"].append(
+            {
+                "yaw_deg": float(back.true_heading),
+                "pitch_deg": float(back.pitch),
+                "roll_deg": float(back.roll),
+                "valid": aided,
+                "sigma_deg": [
+                    float(back.heading_accuracy),
+                    float(back.pitch_accuracy),
+                    float(back.roll_accuracy),
+                ],
+            }
+        )
+        return (str(msg) + "\r\n").encode()
+
+    def pashr_hpr(self, fixed=True):
+        fields = [
+            "R",
+            "HPR",
+            "085335.00",
+            "%.2f" % self.rng.uniform(0, 359.99),
+            "%+06.2f" % self.rng.uniform(-30, 30),
+            "%+07.2f" % self.rng.uniform(-60, 60),
+            "0.003",
+            "0.021",
+            "0" if fixed else "1",
+            "0",
+            "0",
+            "1.9",
+        ]
+        msg = ash.ASHRHPR("ASH", fields)
+        back = pynmea2.parse(str(msg))
+        self.expect["/gps/attitude"].append(
+            {
+                "yaw_deg": float(back.heading),
+                "pitch_deg": float(back.pitch),
+                "roll_deg": float(back.roll),
+                "valid": fixed,
+            }
+        )
+        return (str(msg) + "\r\n").encode()
+
+    def nav_att(self, accurate=True):
+        self.itow += 100
+        m = UBXMessage(
+            "NAV",
+            "NAV-ATT",
+            GET,
+            iTOW=self.itow,
+            version=0,
+            roll=round(self.rng.uniform(-60, 60), 5),
+            pitch=round(self.rng.uniform(-30, 30), 5),
+            heading=round(self.rng.uniform(0, 359.9), 5),
+            accRoll=0.5,
+            accPitch=0.4,
+            accHeading=0.9 if accurate else 0.0,
+        )
+        b = m.serialize()
+        back = UBXReader.parse(b)
+        e = {
+            "yaw_deg": back.heading,
+            "pitch_deg": back.pitch,
+            "roll_deg": back.roll,
+            "valid": accurate,
+        }
+        if accurate:
+            e["sigma_deg"] = [back.accHeading, back.accPitch, back.accRoll]
+        self.expect["/gps/attitude"].append(e)
+        return b
+
+    def relposned(self, carr=2, ref_obs_miss=0, heading_valid=1):
+        self.itow += 100
+        n, e, d = (self.rng.randint(-150, 150) for _ in range(3))
+        m = UBXMessage(
+            "NAV",
+            "NAV-RELPOSNED",
+            GET,
+            version=1,
+            iTOW=self.itow,
+            relPosN=n,
+            relPosE=e,
+            relPosD=d,
+            relPosLength=max(1, round((n * n + e * e + d * d) ** 0.5)),
+            relPosHeading=round(self.rng.uniform(0, 359.9), 5),
+            _HPrelPosN=0.12,
+            _HPrelPosE=-0.07,
+            _HPrelPosD=0.05,
+            accN=0.5,
+            accE=0.5,
+            accD=1.2,
+            accLength=0.5,
+            accHeading=0.25,
+            gnssFixOK=1,
+            diffSoln=1,
+            relPosValid=1,
+            carrSoln=carr,
+            isMoving=1,
+            refObsMiss=ref_obs_miss,
+            relPosHeadingValid=heading_valid,
+        )
+        b = m.serialize()
+        back = UBXReader.parse(b)
+        if carr != 3:
+            horizontal = (back.relPosN ** 2 + back.relPosE ** 2) ** 0.5
+            import math
+
+            self.expect["/gps/baseline"].append(
+                {
+                    "heading_deg": back.relPosHeading,
+                    "elevation_deg": math.degrees(math.atan2(-back.relPosD, horizontal)),
+                    "length_m": back.relPosLength / 100.0,
+                    "valid": carr == 2 and ref_obs_miss == 0 and heading_valid == 1,
+                }
+            )
+        return b
+
+    def esf_raw(self):
+        payload = struct.pack("<I", 0)
+        rates = []
+        for axis_type in (14, 13, 5):
+            raw = self.rng.randint(-(2**23), 2**23 - 1)
+            payload += struct.pack("<I", (axis_type << 24) | (raw & 0xFFFFFF))
+            payload += struct.pack("<I", 1234)
+            rates.append(raw / 4096.0)
+        b = UBXMessage("ESF", "ESF-RAW", GET, payload=payload).serialize()
+        # Read back by pyubx2, then the 24-bit fields by the interface description.
+        back = UBXReader.parse(b)
+        vals = []
+        for i in (1, 2, 3):
+            word = struct.unpack("<I", getattr(back, "data_%02d" % i))[0]
+            v = word & 0xFFFFFF
+            if v & 0x800000:
+                v -= 1 << 24
+            vals.append(v / 4096.0)
+        assert vals == rates
+        self.expect["/imu/gyro"].append({"p_dps": vals[0], "q_dps": vals[1], "r_dps": vals[2]})
+        return b
+
+    def junk(self, ending=b""):
+        n = self.rng.randint(1, 40)
+        body = bytes(self.rng.choice(b"abcxyz0123\x00\xff\x7f,*\r\n") for _ in range(n))
+        return body + ending
+
+    @staticmethod
+    def corrupt(frame):
+        """The frame with one payload byte changed: its checksum no longer matches."""
+        b = bytearray(frame)
+        i = len(b) // 2
+        b[i] = (b[i] + 1) % 256 if b[i] not in (ord("$"), 0xB5, ord("*")) else b[i]
+        if bytes(b) == frame:
+            b[i - 1] ^= 0x01
+        return bytes(b)
+
+
+def script(args):
+    s = Script(7)
+    timeline = {}
+    dev = Device(args.link)
+    time.sleep(args.settle)
+    messages = [
+        s.hdt,
+        s.pashr_rt300,
+        s.pashr_hpr,
+        s.nav_att,
+        s.relposned,
+        s.esf_raw,
+    ]
+    # 1. Every kind, between gyro lines, with junk runs that end in partial sync
+    #    sequences, corrupted copies (never to be decoded) and invalid epochs.
+    endings = [b"", b"\xb5", b"$", b"\xb5\x62", b"$GP", b"\xb5\xb5"]
+    for k in range(60):
+        dev.write(s.gyro_line())
+        dev.write(s.junk(endings[k % len(endings)]))
+        dev.write(messages[k % len(messages)]())
+        if k % 5 == 0:
+            # Corrupt a frame whose readings were not noted: it must be lost alone.
+            scratch = Script(1000 + k)
+            dev.write(Script.corrupt(scratch.nav_att()))
+            dev.write(Script.corrupt(scratch.hdt()))
+        time.sleep(0.004)
+    dev.write(s.hdt(empty=True))
+    dev.write(s.pashr_rt300(aided=False))
+    dev.write(s.pashr_hpr(fixed=False))
+    dev.write(s.nav_att(accurate=False))
+    dev.write(s.relposned(carr=1))
+    dev.write(s.relposned(ref_obs_miss=1))
+    dev.write(s.relposned(heading_valid=0))
+    # carrSoln = 3 is reserved: the ublox crate would panic on it; glass-ahrs refuses it.
+    dev.write(s.relposned(carr=3))
+    dev.write(s.gyro_line())
+    # 2. Split writes at every byte boundary.
+    for make in (s.hdt, s.nav_att, s.gyro_line):
+        for cut in range(1, 60):
+            frame = make()
+            cut = min(cut, len(frame) - 1)
+            dev.write(frame[:cut], pause=0.002)
+            dev.write(frame[cut:], pause=0.002)
+    # 3. Pull the cable.
+    dev.write(s.gyro_line())
+    time.sleep(0.05)
+    sent = [bytes(dev.sent)]
+    dev.pull()
+    timeline["pulled_after_last_write"] = True
+    time.sleep(args.gap)
+    # 4. Plug it back in: the program must pick it up without a restart.
+    dev = Device(args.link)
+    time.sleep(args.settle)
+    for k in range(20):
+        dev.write(s.gyro_line())
+        dev.write(messages[k % len(messages)]())
+        time.sleep(0.004)
+    time.sleep(0.05)
+    sent.append(bytes(dev.sent))
+    dev.pull()
+    finish(args, s.expect, sent, timeline)
+
+
+def rate(args):
+    """1 kHz $GYRO lines and 10 Hz NAV-ATT for --secs seconds, in real time."""
+    s = Script(3)
+    dev = Device(args.link)
+    time.sleep(args.settle)
+    start = time.monotonic()
+    n = 0
+    while True:
+        now = time.monotonic() - start
+        if now >= args.secs:
+            break
+        target = int(now * 1000) + 1
+        chunk = bytearray()
+        while n < target:
+            chunk += s.gyro_line()
+            if n % 100 == 0:
+                chunk += s.nav_att()
+            n += 1
+        dev.write(bytes(chunk))
+        time.sleep(0.001)
+    time.sleep(0.05)
+    sent = [bytes(dev.sent)]
+    dev.pull()
+    finish(args, s.expect, sent, {"secs": args.secs, "gyro": n})
+
+
+def finish(args, expect, sent, timeline):
+    os.makedirs(args.out, exist_ok=True)
+    for i, b in enumerate(sent):
+        with open(os.path.join(args.out, "sent-%d.bin" % i), "wb") as f:
+            f.write(b)
+    with open(os.path.join(args.out, "timeline.json"), "w") as f:
+        json.dump(timeline, f)
+    with open(os.path.join(args.out, "expect.json"), "w") as f:
+        json.dump(expect, f)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("mode", choices=["script", "rate"])
+    ap.add_argument("--link", required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--secs", type=float, default=10.0)
+    ap.add_argument("--settle", type=float, default=0.8)
+    ap.add_argument("--gap", type=float, default=1.0)
+    args = ap.parse_args()
+    {"script": script, "rate": rate}[args.mode](args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

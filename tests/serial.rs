@@ -1,0 +1,271 @@
+//! `glass-ahrs live` over real pseudo-terminals, fed by an independent generator
+//! (`tests/python/sensor_peer.py`: pynmea2 and pyubx2 build the messages). Every value decoded
+//! is checked against what the generator encoded, across junk runs, bad checksums, split
+//! writes at every byte boundary and a pulled and replugged port.
+
+// Tests may unwrap: a panic is a failed test with its reason.
+#![allow(clippy::unwrap_used)]
+
+use glass_ahrs::record::{Message, Reader};
+use glass_ahrs::sensor::decode::decode;
+use glass_ahrs::sensor::framing::Framer;
+use glass_ahrs::sensor::live::unbase64;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("glass-ahrs-serial-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn peer(mode: &str, dir: &Path, extra: &[&str]) -> Child {
+    Command::new("python3")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/sensor_peer.py"))
+        .arg(mode)
+        .arg("--link")
+        .arg(dir.join("gps"))
+        .arg("--out")
+        .arg(dir)
+        .args(extra)
+        .spawn()
+        .expect("python3 with pynmea2 and pyubx2 (tests/run installs them)")
+}
+
+fn live(dir: &Path, idle: &str) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
+        .arg("live")
+        .arg("--port")
+        .arg(format!("{}:921600", dir.join("gps").display()))
+        .args(["--headless", "--exit-when-idle", idle, "--record"])
+        .arg(dir.join("live.mcap"))
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn wait(mut child: Child, secs: u64, what: &str) -> String {
+    let until = Instant::now() + Duration::from_secs(secs);
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut err = String::new();
+            if let Some(mut e) = child.stderr.take() {
+                use std::io::Read;
+                let _ = e.read_to_string(&mut err);
+            }
+            assert!(status.success(), "{what}: {status}\n{err}");
+            return err;
+        }
+        if Instant::now() > until {
+            let _ = child.kill();
+            panic!("{what} did not finish in {secs} s");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol
+}
+
+fn wrap(d: f64) -> f64 {
+    (d + 180.0).rem_euclid(360.0) - 180.0
+}
+
+/// What a live recording holds, by topic, in file order.
+struct Recorded {
+    gyro: Vec<glass_ahrs::record::GyroMsg>,
+    att: Vec<glass_ahrs::record::GpsAttitudeMsg>,
+    base: Vec<glass_ahrs::record::GpsBaselineMsg>,
+    raw: Vec<u8>,
+    /// `(log time, event, log time of the latest raw bytes before it)`.
+    events: Vec<(u64, String, u64)>,
+}
+
+fn read_recording(path: &Path) -> Recorded {
+    let mut gyro = Vec::new();
+    let mut att = Vec::new();
+    let mut base = Vec::new();
+    let mut raw = Vec::new();
+    let mut events = Vec::new();
+    let mut last_raw_ns = 0;
+    for rec in Reader::open(path).unwrap() {
+        let rec = rec.unwrap();
+        let t = rec.log_time_ns();
+        match rec.decode().unwrap() {
+            Some(Message::Gyro(g)) => gyro.push(g),
+            Some(Message::GpsAttitude(a)) => att.push(a),
+            Some(Message::GpsBaseline(b)) => base.push(b),
+            Some(_) => {}
+            None if rec.topic_name() == "/raw/gps" => {
+                let v: Value = serde_json::from_slice(&rec.raw.data).unwrap();
+                raw.extend(unbase64(v["data_base64"].as_str().unwrap()).unwrap());
+                last_raw_ns = t;
+            }
+            None if rec.topic_name() == "/sensor/event" => {
+                let v: Value = serde_json::from_slice(&rec.raw.data).unwrap();
+                events.push((t, v["event"].as_str().unwrap().to_owned(), last_raw_ns));
+            }
+            None => panic!("unexpected topic {}", rec.topic_name()),
+        }
+    }
+
+    Recorded {
+        gyro,
+        att,
+        base,
+        raw,
+        events,
+    }
+}
+
+fn check_attitudes(att: &[glass_ahrs::record::GpsAttitudeMsg], want: &[Value]) {
+    // Full attitudes: PASHR (both layouts) and NAV-ATT, with validity and 1σ.
+    assert_eq!(att.len(), want.len(), "attitudes");
+    for (i, (a, w)) in att.iter().zip(want).enumerate() {
+        assert_eq!(
+            a.valid,
+            w["valid"].as_bool().unwrap(),
+            "attitude {i}: {a:?} vs {w}"
+        );
+        if !a.valid && w.get("sigma_deg").is_none() && w["yaw_deg"].is_null() {
+            continue;
+        }
+        assert!(
+            close(wrap(a.yaw_deg - w["yaw_deg"].as_f64().unwrap()), 0.0, 1e-6),
+            "attitude {i}: {a:?} vs {w}"
+        );
+        assert!(
+            close(a.pitch_deg, w["pitch_deg"].as_f64().unwrap(), 1e-6),
+            "attitude {i}: {a:?} vs {w}"
+        );
+        assert!(
+            close(
+                wrap(a.roll_deg - w["roll_deg"].as_f64().unwrap()),
+                0.0,
+                1e-6
+            ),
+            "attitude {i}: {a:?} vs {w}"
+        );
+        match (a.sigma_deg, w.get("sigma_deg")) {
+            (Some(s), Some(ws)) => {
+                for k in 0..3 {
+                    assert!(
+                        close(s[k], ws[k].as_f64().unwrap(), 1e-6),
+                        "attitude {i} sigma: {a:?} vs {w}"
+                    );
+                }
+            }
+            (None, None) => {}
+            _ => panic!("attitude {i} sigma: {a:?} vs {w}"),
+        }
+    }
+}
+
+fn check_baselines(base: &[glass_ahrs::record::GpsBaselineMsg], want: &[Value]) {
+    // Baselines and headings: HDT and NAV-RELPOSNED, flags as ArduPilot reads them; the
+    // carrSoln = 3 frame is refused, not decoded.
+    assert_eq!(base.len(), want.len(), "baselines");
+    for (i, (b, w)) in base.iter().zip(want).enumerate() {
+        assert_eq!(
+            b.valid,
+            w["valid"].as_bool().unwrap(),
+            "baseline {i}: {b:?} vs {w}"
+        );
+        if !b.valid && w.get("elevation_deg").is_none() {
+            continue;
+        }
+        assert!(
+            close(
+                wrap(b.heading_deg - w["heading_deg"].as_f64().unwrap()),
+                0.0,
+                1e-6
+            ),
+            "baseline {i}: {b:?} vs {w}"
+        );
+        if let Some(e) = w.get("elevation_deg") {
+            assert!(
+                close(b.elevation_deg.unwrap(), e.as_f64().unwrap(), 1e-6),
+                "baseline {i}: {b:?} vs {w}"
+            );
+            assert!(
+                close(b.length_m.unwrap(), w["length_m"].as_f64().unwrap(), 1e-9),
+                "baseline {i}"
+            );
+        } else {
+            assert!(b.elevation_deg.is_none());
+        }
+    }
+}
+
+#[test]
+fn every_value_decoded_from_real_ptys_matches_the_generator() {
+    let dir = tmp("script");
+    // The program starts first and waits for the port to appear.
+    let program = live(&dir, "2.5");
+    std::thread::sleep(Duration::from_millis(300));
+    let generator = peer("script", &dir, &[]);
+    wait(generator, 60, "the generator");
+    let stderr = wait(program, 30, "glass-ahrs live");
+
+    let expect: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("expect.json")).unwrap()).unwrap();
+    let Recorded {
+        gyro,
+        att,
+        base,
+        raw,
+        events,
+    } = read_recording(&dir.join("live.mcap"));
+
+    // Gyro: every $GYRO line and ESF-RAW triple, in order, to the digit.
+    let want = expect["/imu/gyro"].as_array().unwrap();
+    assert_eq!(gyro.len(), want.len(), "gyro samples");
+    for (i, (g, w)) in gyro.iter().zip(want).enumerate() {
+        for (got, key) in [(g.p_dps, "p_dps"), (g.q_dps, "q_dps"), (g.r_dps, "r_dps")] {
+            assert!(
+                close(got, w[key].as_f64().unwrap(), 1e-9),
+                "gyro {i} {key}: {got} vs {w}"
+            );
+        }
+    }
+    check_attitudes(&att, expect["/gps/attitude"].as_array().unwrap());
+    check_baselines(&base, expect["/gps/baseline"].as_array().unwrap());
+
+    // The raw topic holds every byte the generator wrote, on both connections, so the flight
+    // can be decoded again: and decoding it again gives the same number of readings.
+    let mut sent = std::fs::read(dir.join("sent-0.bin")).unwrap();
+    sent.extend(std::fs::read(dir.join("sent-1.bin")).unwrap());
+    assert_eq!(raw.len(), sent.len(), "raw bytes recorded");
+    assert!(raw == sent, "raw bytes differ");
+    let mut framer = Framer::new();
+    framer.push(&raw);
+    let mut again = 0;
+    while let Some(f) = framer.next_frame() {
+        again += decode(&f).map_or(0, |r| r.len());
+    }
+    assert_eq!(again, gyro.len() + att.len() + base.len());
+
+    // The pulled port: reported lost within 300 ms of its last bytes, then connected again.
+    let kinds: Vec<&str> = events.iter().map(|e| e.1.as_str()).collect();
+    let lost_after_data: Vec<_> = events.iter().filter(|e| e.1 == "lost" && e.2 > 0).collect();
+    assert!(!lost_after_data.is_empty(), "{kinds:?}");
+    let first = lost_after_data[0];
+    assert!(
+        first.0 - first.2 <= 50_000_000 + 300_000_000,
+        "lost {} ms after the last bytes: more than the 50 ms the generator waits before pulling plus 300 ms",
+        (first.0 - first.2) / 1_000_000
+    );
+    assert!(
+        kinds.iter().filter(|k| **k == "connected").count() >= 2,
+        "{kinds:?}"
+    );
+    // And the summary names the counters.
+    assert!(
+        stderr.contains("bad checksum") && stderr.contains("resyncs"),
+        "{stderr}"
+    );
+}
