@@ -178,6 +178,17 @@ fn drive(
     Ok(())
 }
 
+/// This process's CPU time (all threads, user and system), s, from `/proc/self/stat`
+/// (Linux; fields 14 and 15 in clock ticks of 1/100 s).
+fn process_cpu_secs() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // The command name may hold spaces: count fields after its closing parenthesis.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 /// `glass-ahrs live`.
 ///
 /// # Errors
@@ -207,6 +218,7 @@ pub fn live(a: &LiveArgs) -> Result<()> {
     let mut session = Session::new(aircraft, filter_config(&a.filter, None), &names, recorder)?;
     let ports = Ports::open(&specs)?;
     let stop = Arc::new(AtomicBool::new(false));
+    let started = std::time::Instant::now();
     if a.headless {
         let s2 = Arc::clone(&stop);
         // Ctrl-C or SIGTERM: stop and finish the recording. A second handler cannot be set
@@ -222,6 +234,13 @@ pub fn live(a: &LiveArgs) -> Result<()> {
             "live: {} gyro samples, {} GPS fixes fused ({} partial), {} gated out, {} stale, {} invalid",
             c.gyro_samples, c.gps_accepted, c.gps_partial, c.gps_gated, c.gps_stale, c.gps_invalid
         );
+        if let Some(cpu) = process_cpu_secs() {
+            let wall = started.elapsed().as_secs_f64();
+            eprintln!(
+                "live: {cpu:.2} s of CPU in {wall:.1} s ({:.1} % of one core)",
+                100.0 * cpu / wall.max(1e-9)
+            );
+        }
         for s in &snap.sources {
             eprintln!("  {}", s.line(0));
         }

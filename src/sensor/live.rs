@@ -275,6 +275,8 @@ struct Source {
     last_arrival_ns: Option<u64>,
     /// iTOW of the latest full attitude: a baseline of the same epoch adds nothing.
     last_full_itow: Option<u32>,
+    /// First `(sensor µs, host ns)` of its gyro clock, to check the clock's rate.
+    gyro_clock_start: Option<(u64, u64)>,
 }
 
 /// One live session.
@@ -378,6 +380,7 @@ impl Session {
                     itow_clock: ClockMap::default(),
                     last_arrival_ns: None,
                     last_full_itow: None,
+                    gyro_clock_start: None,
                 }
             })
             .collect();
@@ -608,9 +611,12 @@ impl Session {
             Some(_) => {}
         }
         let t = match device_time_us {
-            Some(us) => self.sources[source]
-                .device_clock
-                .map(i128::from(us) * 1000, host_ns),
+            Some(us) => {
+                self.check_gyro_clock(source, us, host_ns)?;
+                self.sources[source]
+                    .device_clock
+                    .map(i128::from(us) * 1000, host_ns)
+            }
             None => t_arrival,
         };
         let rate = self.aircraft.gyro_to_body(&rate_rad_per_sec);
@@ -629,6 +635,34 @@ impl Session {
                 }),
             )?;
             w.write(t, &Message::Attitude(crate::cli::attitude_message(&est)))?;
+        }
+        Ok(())
+    }
+
+    /// A sensor clock that runs more than 5 % fast or slow against the host's stamps its
+    /// samples wrongly (they are then dropped as out of order, or bunched): say so.
+    fn check_gyro_clock(
+        &mut self,
+        source: usize,
+        us: u64,
+        host_ns: u64,
+    ) -> Result<(), RecordError> {
+        let (us0, host0) = *self.sources[source]
+            .gyro_clock_start
+            .get_or_insert((us, host_ns));
+        let host_s = host_ns.saturating_sub(host0) as f64 * 1e-9;
+        if us < us0 {
+            // The sensor restarted its clock.
+            self.sources[source].gyro_clock_start = Some((us, host_ns));
+        } else if host_s >= 10.0 {
+            let ratio = (us - us0) as f64 * 1e-6 / host_s;
+            if (ratio - 1.0).abs() > 0.05 {
+                let text = format!(
+                    "{}: the gyro's own clock (t_us) runs {ratio:.2}× the host's; its samples are mistimed",
+                    self.sources[source].status.port
+                );
+                self.warn(host_ns, source, text)?;
+            }
         }
         Ok(())
     }

@@ -66,8 +66,9 @@ def nmea_checksum_line(body):
 
 
 class Script:
-    def __init__(self, seed):
+    def __init__(self, seed, gyro_dt_us=10_000):
         self.rng = random.Random(seed)
+        self.gyro_dt_us = gyro_dt_us
         self.expect = {"/imu/gyro": [], "/gps/attitude": [], "/gps/baseline": []}
         self.t_us = 1_000_000
         self.itow = 100_000
@@ -75,7 +76,7 @@ class Script:
     # --- generators; each returns bytes and notes what must be decoded from them ---
 
     def gyro_line(self):
-        self.t_us += 10_000
+        self.t_us += self.gyro_dt_us
         p, q, r = (round(self.rng.uniform(-30, 30), 4) for _ in range(3))
         body = "GYRO,%d,%.4f,%.4f,%.4f" % (self.t_us, p, q, r)
         self.expect["/imu/gyro"].append({"p_dps": p, "q_dps": q, "r_dps": r})
@@ -327,7 +328,7 @@ def script(args):
 
 def rate(args):
     """1 kHz $GYRO lines and 10 Hz NAV-ATT for --secs seconds, in real time."""
-    s = Script(3)
+    s = Script(3, gyro_dt_us=1000)
     dev = Device(args.link)
     time.sleep(args.settle)
     start = time.monotonic()

@@ -1,0 +1,8 @@
+// The product's decoders, compiled in from src/sensor (they need nothing else of the crate).
+#[allow(dead_code)]
+#[path = "../../src/sensor/framing.rs"]
+pub mod framing;
+
+#[allow(dead_code)]
+#[path = "../../src/sensor/decode.rs"]
+pub mod decode;
