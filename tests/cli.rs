@@ -323,3 +323,27 @@ fn the_window_shows_exactly_the_headless_frame() {
     assert_eq!(window.len(), frame.len());
     assert_eq!(differ, 0, "{differ} of {} pixels differ", w * h);
 }
+
+/// The live window opens under Xvfb with a port that is not there (it shows the source lost
+/// and keeps retrying), and closes cleanly after `--quit-after`.
+#[test]
+fn the_live_window_runs_with_a_missing_port() {
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1024x700x24"])
+        .arg(env!("CARGO_BIN_EXE_glass-ahrs"))
+        .args([
+            "live",
+            "--port",
+            "/nonexistent/ttyUSB9",
+            "--quit-after",
+            "2",
+        ])
+        .output()
+        .expect("xvfb-run (Debian's xvfb; tests/run installs it)");
+    ok(&out);
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("/nonexistent/ttyUSB9"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -353,3 +353,75 @@ fn overlay_quads_leave_every_pixel_as_the_whole_director_would() {
     }
     assert!(bad.is_empty(), "{bad:#?}");
 }
+
+/// The live window: the gyro's port is fine, the GPS's was pulled. The director shows the
+/// lost source's flag, the panel each source's state and counters and the latest warning.
+#[test]
+fn snapshot_of_the_live_window_with_a_lost_source() {
+    use glass_ahrs::fusion::{Counters, Estimate, Euler};
+    use glass_ahrs::sensor::live::{Link, LiveSnapshot, SourceCounters, SourceStatus};
+    use glass_ahrs::ui::app::apply_style;
+    use glass_ahrs::ui::live::live_ui;
+    let mut gpu = Headless::new().unwrap();
+    apply_style(gpu.context());
+    let now = 600_000_000_000;
+    let source = |port: &str, link: Link, last: u64, sends: &[&'static str]| SourceStatus {
+        port: port.to_owned(),
+        link,
+        counters: SourceCounters {
+            frames: glass_ahrs::sensor::framing::FrameCounters {
+                frames: 12_034,
+                bad_checksum: 3,
+                junk_bytes: 40,
+                resyncs: 2,
+            },
+            unknown: 17,
+            malformed: 0,
+            readings: 12_000,
+            lost: 1,
+        },
+        last_byte_ns: Some(last),
+        sends: sends.iter().copied().collect(),
+    };
+    let snap = LiveSnapshot {
+        estimate: Some(Estimate {
+            time_ns: Some(now),
+            attitude: Euler::from_degrees(75.0, 3.0, -12.0),
+            bias_rad_per_sec: [
+                0.01f64.to_radians(),
+                -0.02f64.to_radians(),
+                0.005f64.to_radians(),
+            ],
+            mode: Mode::Coasting,
+            sigma_rad: [0.3f64.to_radians(); 3],
+            coast_secs: 4.0,
+            aided: [false; 3],
+        }),
+        last_gyro_ns: Some(now - 10_000_000),
+        now_ns: now,
+        counters: Counters {
+            gps_accepted: 1200,
+            ..Counters::default()
+        },
+        sources: vec![
+            source("/dev/ttyACM0", Link::Connected, now - 5_000_000, &["gyro"]),
+            source(
+                "/dev/ttyUSB0",
+                Link::Lost("the device disappeared".to_owned()),
+                now - 4_000_000_000,
+                &["attitude", "baseline"],
+            ),
+        ],
+        warnings: vec![
+            "/dev/ttyUSB0: RELPOSNED baseline 0.92 m against 1.20 m in the aircraft file; not used"
+                .to_owned(),
+        ],
+    };
+    let (w, h) = (1024, 700);
+    let img = gpu
+        .render_ui(w, h, |ui| {
+            let _ = live_ui(ui, &snap, false, false);
+        })
+        .unwrap();
+    check_snapshot("live-source-lost", img, w, h).unwrap();
+}

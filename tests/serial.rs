@@ -269,3 +269,38 @@ fn every_value_decoded_from_real_ptys_matches_the_generator() {
         "{stderr}"
     );
 }
+
+#[test]
+fn level_measures_the_antenna_offset_and_saves_it() {
+    let dir = tmp("level");
+    let file = dir.join("plane.toml");
+    std::fs::write(&file, "[gyro]\nx_axis = \"forward\"\ny_axis = \"right\"\n").unwrap();
+    let program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
+        .arg("level")
+        .arg("--port")
+        .arg(dir.join("gps"))
+        .arg("--aircraft")
+        .arg(&file)
+        .args(["--secs", "6", "--heading", "120"])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let generator = peer("level", &dir, &["--secs", "7", "--settle", "0.3"]);
+    wait(generator, 30, "the generator");
+    let stderr = wait(program, 30, "glass-ahrs level");
+    let a = glass_ahrs::sensor::mount::Aircraft::load(&file).unwrap();
+    let [h, p, r] = a.antenna.offset_deg;
+    // 0.05° noise on ~50 attitudes: the means are within 0.05° of the truth.
+    assert!(
+        close(p, 1.5, 0.05) && close(r, -0.8, 0.05),
+        "{p} {r}\n{stderr}"
+    );
+    assert!(close(h, 3.0, 0.05), "heading offset {h}\n{stderr}");
+    let rest = a.level.unwrap().gyro_rest_dps;
+    assert!(
+        close(rest[0], 0.02, 0.01) && close(rest[2], 0.03, 0.01),
+        "{rest:?}"
+    );
+    // The gyro section is kept as it was.
+    assert_eq!(a.gyro, glass_ahrs::sensor::mount::GyroMount::default());
+}

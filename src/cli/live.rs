@@ -379,17 +379,19 @@ pub fn level(a: &LevelArgs) -> Result<()> {
         bail!("level: --secs must be at least 5");
     }
     let m = measure_level(&specs, &aircraft, a.secs)?;
-    aircraft.antenna.offset_deg[1] = m.pitch_deg;
-    aircraft.antenna.offset_deg[2] = m.roll_deg;
+    // Thousandths of a degree: far below what the GPS resolves, and readable in the file.
+    let round = |x: f64| (x * 1000.0).round() / 1000.0;
+    aircraft.antenna.offset_deg[1] = round(m.pitch_deg);
+    aircraft.antenna.offset_deg[2] = round(m.roll_deg);
     if let Some(h) = a.heading {
-        aircraft.antenna.offset_deg[0] = crate::fusion::wrap_deg(m.heading_deg - h);
+        aircraft.antenna.offset_deg[0] = round(crate::fusion::wrap_deg(m.heading_deg - h));
     }
     aircraft.level = Some(LevelRecord {
         when_unix_s: std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.as_secs()),
         secs: a.secs,
-        gyro_rest_dps: m.gyro_rest_dps,
+        gyro_rest_dps: m.gyro_rest_dps.map(|x| (x * 1e4).round() / 1e4),
     });
     aircraft.save(&a.aircraft)?;
     eprintln!(

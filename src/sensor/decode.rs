@@ -42,7 +42,8 @@ pub enum Reading {
     Gyro {
         /// Rates, rad/s, sensor axes.
         rate_rad_per_sec: [f64; 3],
-        /// The sensor's own time stamp, µs ($GYRO) or its ESF-RAW tag (ms-ish), if any.
+        /// The sensor's own time stamp, µs (`$GYRO`). ESF-RAW's sensor time tag has no
+        /// documented unit: those samples are stamped at arrival.
         device_time_us: Option<u64>,
     },
 }
@@ -311,48 +312,215 @@ fn decode_ubx(class: u8, id: u8, payload: &[u8]) -> Result<Vec<Reading>, DecodeE
                 itow_ms: Some(r.itow()),
             }])
         }
-        PacketRef::EsfRaw(raw) => {
-            let mut rate = [None; 3];
-            let mut tag = None;
-            let mut out = Vec::new();
-            for block in raw.data() {
-                // Signed 24-bit field, 2⁻¹² °/s.
-                let v = f64::from((block.data_field << 8).cast_signed() >> 8) / 4096.0;
-                let axis = match block.data_type {
-                    ESF_GYRO_X => 0,
-                    ESF_GYRO_Y => 1,
-                    ESF_GYRO_Z => 2,
-                    _ => continue,
-                };
-                if rate[axis].is_some() {
-                    // A second sample of the same axis: the previous triple is complete or
-                    // never will be.
-                    if let [Some(x), Some(y), Some(z)] = rate {
-                        out.push(gyro(x, y, z, tag));
-                    }
-                    rate = [None; 3];
-                }
-                rate[axis] = Some(v);
-                tag = Some(u64::from(block.sensor_time_tag));
-                if let [Some(x), Some(y), Some(z)] = rate {
-                    out.push(gyro(x, y, z, tag));
-                    rate = [None; 3];
-                }
-            }
-            if out.is_empty() {
-                return Err(DecodeError::Unknown(
-                    "UBX ESF-RAW without gyro data".to_owned(),
-                ));
-            }
-            Ok(out)
-        }
+        PacketRef::EsfRaw(raw) => esf_gyro(
+            raw.data()
+                .map(|b| (b.data_type, b.data_field, b.sensor_time_tag)),
+        ),
+        // One of ours that the crate would not take (a wrong length): malformed.
+        _ if matches!((class, id), (0x01, 0x05 | 0x3C) | (0x10, 0x03)) => Err(malformed(
+            "UBX",
+            format!("{name}: {} bytes is not a length it has", payload.len()),
+        )),
         _ => Err(DecodeError::Unknown(name)),
     }
 }
 
-fn gyro(x: f64, y: f64, z: f64, tag: Option<u64>) -> Reading {
+/// Gyro triples from ESF-RAW blocks `(data type, 24-bit field, sensor time tag)`; several
+/// triples in one message are spread over time by the session.
+fn esf_gyro(blocks: impl Iterator<Item = (u8, u32, u32)>) -> Result<Vec<Reading>, DecodeError> {
+    let mut rate = [None; 3];
+    let mut out = Vec::new();
+    for (data_type, field, _time_tag) in blocks {
+        // Signed 24-bit field, 2⁻¹² °/s.
+        let v = f64::from((field << 8).cast_signed() >> 8) / 4096.0;
+        let axis = match data_type {
+            ESF_GYRO_X => 0,
+            ESF_GYRO_Y => 1,
+            ESF_GYRO_Z => 2,
+            _ => continue,
+        };
+        if rate[axis].is_some() {
+            // A second sample of the same axis: the previous triple is complete or never
+            // will be.
+            if let [Some(x), Some(y), Some(z)] = rate {
+                out.push(gyro(x, y, z));
+            }
+            rate = [None; 3];
+        }
+        rate[axis] = Some(v);
+        if let [Some(x), Some(y), Some(z)] = rate {
+            out.push(gyro(x, y, z));
+            rate = [None; 3];
+        }
+    }
+    if out.is_empty() {
+        return Err(DecodeError::Unknown(
+            "UBX ESF-RAW without gyro data".to_owned(),
+        ));
+    }
+    Ok(out)
+}
+
+fn gyro(x: f64, y: f64, z: f64) -> Reading {
     Reading::Gyro {
         rate_rad_per_sec: [x.to_radians(), y.to_radians(), z.to_radians()],
-        device_time_us: tag,
+        device_time_us: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sensor::framing::{Framer, nmea_line, ubx_frame};
+
+    fn one(bytes: &[u8]) -> Result<Vec<Reading>, DecodeError> {
+        let mut f = Framer::new();
+        f.push(bytes);
+        decode(&f.next_frame().expect("a frame"))
+    }
+
+    #[test]
+    fn gyro_lines_decode_or_say_what_is_wrong() {
+        let r = one(nmea_line("GYRO,1234567,1.5,-2.25,90").as_bytes()).unwrap();
+        let Reading::Gyro {
+            rate_rad_per_sec,
+            device_time_us,
+        } = r[0]
+        else {
+            panic!("{r:?}");
+        };
+        assert_eq!(device_time_us, Some(1_234_567));
+        assert!((rate_rad_per_sec[2] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        for (bad, what) in [
+            ("GYRO,1,2,3", "fields"),
+            ("GYRO,-5,1,2,3", "microseconds"),
+            ("GYRO,5,1,x,3", "not a number"),
+            ("GYRO,5,1,inf,3", "not finite"),
+        ] {
+            let e = one(nmea_line(bad).as_bytes()).unwrap_err().to_string();
+            assert!(e.contains(what), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn pashr_forms_and_hdt() {
+        let rt = one(nmea_line(
+            "PASHR,085335.000,224.19,T,-01.26,+00.83,+00.00,0.101,0.113,0.267,1,1",
+        )
+        .as_bytes())
+        .unwrap();
+        let Reading::Attitude {
+            euler_rad,
+            sigma_rad: Some(sigma),
+            valid: true,
+            ..
+        } = rt[0]
+        else {
+            panic!("{rt:?}");
+        };
+        assert!((euler_rad[0].to_degrees() - 224.19).abs() < 1e-9);
+        assert!(
+            (euler_rad[1].to_degrees() - 0.83).abs() < 1e-9,
+            "pitch is the 5th field"
+        );
+        assert!(
+            (euler_rad[2].to_degrees() + 1.26).abs() < 1e-9,
+            "roll is the 4th field"
+        );
+        assert!((sigma[0].to_degrees() - 0.267).abs() < 1e-9);
+        let hpr = one(
+            nmea_line("PASHR,HPR,085335.00,224.19,-01.26,+00.83,0.003,0.021,1,0,0,1.9").as_bytes(),
+        )
+        .unwrap();
+        assert!(
+            matches!(hpr[0], Reading::Attitude { valid: false, .. }),
+            "float ambiguity"
+        );
+        let e = one(nmea_line("PASHR,HPR,1,10,95,0,0,0,0").as_bytes()).unwrap_err();
+        assert!(e.to_string().contains("out of range"), "{e}");
+        let hdt = one(b"$HEHDT,341.8,T*21\r\n").unwrap();
+        assert!(matches!(
+            hdt[0],
+            Reading::Baseline {
+                elevation_rad: None,
+                valid: true,
+                ..
+            }
+        ));
+        assert!(matches!(
+            one(nmea_line("GPGGA,1,2").as_bytes()),
+            Err(DecodeError::Unknown(_))
+        ));
+    }
+
+    #[test]
+    fn ubx_flags_and_fields() {
+        // NAV-RELPOSNED (64 bytes): 1 m north, 1 m up; flags gnssFixOK, diffSoln,
+        // relPosValid, carrSoln fixed, relPosHeadingValid.
+        let mut p = vec![0u8; 64];
+        p[0] = 1;
+        p[4..8].copy_from_slice(&5000u32.to_le_bytes());
+        p[8..12].copy_from_slice(&100i32.to_le_bytes());
+        p[16..20].copy_from_slice(&(-100i32).to_le_bytes());
+        p[20..24].copy_from_slice(&141i32.to_le_bytes());
+        let flags: u32 = 0x1 | 0x2 | 0x4 | (2 << 3) | 0x100;
+        p[60..64].copy_from_slice(&flags.to_le_bytes());
+        let r = one(&ubx_frame(0x01, 0x3C, &p)).unwrap();
+        let Reading::Baseline {
+            elevation_rad: Some(el),
+            valid: true,
+            itow_ms: Some(5000),
+            ..
+        } = r[0]
+        else {
+            panic!("{r:?}");
+        };
+        assert!((el.to_degrees() - 45.0).abs() < 1e-9);
+        for bad in [
+            flags & !0x100,
+            flags | 0x80,
+            flags | 0x40,
+            (flags & !(3 << 3)) | (1 << 3),
+        ] {
+            p[60..64].copy_from_slice(&bad.to_le_bytes());
+            assert!(
+                matches!(
+                    one(&ubx_frame(0x01, 0x3C, &p)).unwrap()[0],
+                    Reading::Baseline { valid: false, .. }
+                ),
+                "{bad:#x}"
+            );
+        }
+        // carrSoln = 3 would panic inside the crate: refused here.
+        p[60..64].copy_from_slice(&(flags | (3 << 3)).to_le_bytes());
+        assert!(matches!(
+            one(&ubx_frame(0x01, 0x3C, &p)),
+            Err(DecodeError::Malformed { .. })
+        ));
+        // ESF-RAW: 24-bit signed fields, 2^-12 °/s.
+        let mut e = vec![0u8; 4];
+        for (t, v) in [(14u32, -4096i32), (13, 8192), (5, -1)] {
+            e.extend_from_slice(&((t << 24) | (v.cast_unsigned() & 0xFF_FFFF)).to_le_bytes());
+            e.extend_from_slice(&7u32.to_le_bytes());
+        }
+        let g = one(&ubx_frame(0x10, 0x03, &e)).unwrap();
+        let Reading::Gyro {
+            rate_rad_per_sec, ..
+        } = g[0]
+        else {
+            panic!("{g:?}")
+        };
+        let dps = rate_rad_per_sec.map(f64::to_degrees);
+        assert!(
+            (dps[0] + 1.0).abs() < 1e-12
+                && (dps[1] - 2.0).abs() < 1e-12
+                && (dps[2] + 1.0 / 4096.0).abs() < 1e-12,
+            "{dps:?}"
+        );
+        // A NAV-ATT of the wrong length is malformed, not a panic.
+        assert!(matches!(
+            one(&ubx_frame(0x01, 0x05, &[0; 31])),
+            Err(DecodeError::Malformed { .. })
+        ));
     }
 }

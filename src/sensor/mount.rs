@@ -244,7 +244,7 @@ impl Aircraft {
     /// # Errors
     /// [`MountError::Io`] when it cannot be written.
     pub fn save(&self, path: &Path) -> Result<(), MountError> {
-        let text = toml::to_string_pretty(self).map_err(|e| MountError::Value {
+        let text = toml::to_string(self).map_err(|e| MountError::Value {
             path: path.display().to_string(),
             what: e.to_string(),
         })?;

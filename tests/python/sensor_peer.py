@@ -9,6 +9,8 @@ removed and made again to pull and replug the "cable".
     sensor_peer.py script --link PATH --out DIR     the decoding test stream
     sensor_peer.py rate --link PATH --out DIR --secs S
                                                     1 kHz gyro + 10 Hz GPS for S seconds
+    sensor_peer.py level --link PATH --out DIR --secs S
+                                                    at rest, array pitched 1.5°, rolled -0.8°
 
 It writes DIR/expect.json (the readings in order, per topic), DIR/sent-N.bin (every byte
 written on connection N) and DIR/timeline.json (when it pulled the port).
@@ -352,6 +354,32 @@ def rate(args):
     finish(args, s.expect, sent, {"secs": args.secs, "gyro": n})
 
 
+def level(args):
+    """At rest on level ground with the array mounted pitched +1.5° and rolled -0.8°:
+    10 Hz PASHR attitudes (with 0.05° noise) and 100 Hz $GYRO lines of bias plus noise, for
+    --secs seconds."""
+    s = Script(5)
+    dev = Device(args.link)
+    time.sleep(args.settle)
+    start = time.monotonic()
+    k = 0
+    while time.monotonic() - start < args.secs:
+        s.t_us += 10_000
+        body = "GYRO,%d,%.4f,%.4f,%.4f" % (
+            s.t_us, 0.02 + s.rng.gauss(0, 0.05), -0.01 + s.rng.gauss(0, 0.05), 0.03 + s.rng.gauss(0, 0.05))
+        dev.write(nmea_checksum_line(body))
+        if k % 10 == 0:
+            fields = ["R", "120000.000", "%.2f" % (123.0 + s.rng.gauss(0, 0.05)), "T",
+                      "%+.2f" % (-0.8 + s.rng.gauss(0, 0.05)), "%+.2f" % (1.5 + s.rng.gauss(0, 0.05)),
+                      "+0.00", "0.05", "0.05", "0.10", "1", "1"]
+            dev.write((str(ash.ASHRATT("ASH", fields)) + "\r\n").encode())
+        k += 1
+        time.sleep(0.01)
+    sent = [bytes(dev.sent)]
+    dev.pull()
+    finish(args, s.expect, sent, {})
+
+
 def finish(args, expect, sent, timeline):
     os.makedirs(args.out, exist_ok=True)
     for i, b in enumerate(sent):
@@ -365,14 +393,14 @@ def finish(args, expect, sent, timeline):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("mode", choices=["script", "rate"])
+    ap.add_argument("mode", choices=["script", "rate", "level"])
     ap.add_argument("--link", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--secs", type=float, default=10.0)
     ap.add_argument("--settle", type=float, default=0.8)
     ap.add_argument("--gap", type=float, default=1.0)
     args = ap.parse_args()
-    {"script": script, "rate": rate}[args.mode](args)
+    {"script": script, "rate": rate, "level": level}[args.mode](args)
 
 
 if __name__ == "__main__":

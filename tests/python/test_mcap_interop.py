@@ -131,3 +131,39 @@ def test_a_recording_from_the_official_writer_is_read_and_fused_by_ours(tmp_path
     assert report["bias_convergence_s"] is not None
     counts, _ = read_all(out)
     assert counts["/ahrs/attitude"] == 6000
+
+
+def test_a_live_recording_from_serial_ports_passes_the_official_reader(tmp_path):
+    """`glass-ahrs live --record` on a real pty fed by the sensor peer (pynmea2, pyubx2):
+    every message, the raw bytes and the sensor events included, passes CRC validation and
+    its schema; the raw topic holds exactly the bytes sent."""
+    import base64
+    import sys
+    import time
+
+    out = tmp_path / "live.mcap"
+    live = subprocess.Popen(
+        [str(BIN), "live", "--port", str(tmp_path / "gps"), "--headless",
+         "--exit-when-idle", "2", "--record", str(out)],
+        stderr=subprocess.PIPE, text=True,
+    )
+    time.sleep(0.3)
+    peer = subprocess.run(
+        [sys.executable, str(ROOT / "tests" / "python" / "sensor_peer.py"), "script",
+         "--link", str(tmp_path / "gps"), "--out", str(tmp_path)],
+        capture_output=True, text=True,
+    )
+    assert peer.returncode == 0, peer.stderr
+    _, err = live.communicate(timeout=60)
+    assert live.returncode == 0, err
+    counts, summary = read_all(out)
+    for topic in ["/imu/gyro", "/gps/attitude", "/gps/baseline", "/ahrs/attitude",
+                  "/raw/gps", "/sensor/event"]:
+        assert counts.get(topic, 0) > 0, (topic, counts)
+    assert summary.statistics.message_count == sum(counts.values())
+    raw = b""
+    with open(out, "rb") as f:
+        for _, channel, message in make_reader(f, validate_crcs=True).iter_messages(topics=["/raw/gps"]):
+            raw += base64.b64decode(json.loads(message.data)["data_base64"])
+    sent = (tmp_path / "sent-0.bin").read_bytes() + (tmp_path / "sent-1.bin").read_bytes()
+    assert raw == sent
