@@ -6,6 +6,7 @@
 //! shown by [`ui`] through the wgpu pipelines of [`render`]. [`replay`] gives random access
 //! to a recording's fused state. [`cli`] holds the commands.
 
+pub mod allan;
 pub mod cli;
 pub mod eval;
 pub mod fusion;

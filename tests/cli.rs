@@ -347,3 +347,14 @@ fn the_live_window_runs_with_a_missing_port() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn live_lists_the_serial_ports() {
+    let out = bin().args(["live", "--list-ports"]).output().unwrap();
+    let text = ok(&out);
+    // Whatever this machine has: one port a line (path, tab, kind), or a plain sentence.
+    assert!(
+        text == "no serial ports found\n" || text.lines().all(|l| l.split('\t').count() == 2),
+        "{text}"
+    );
+}

@@ -304,3 +304,41 @@ fn level_measures_the_antenna_offset_and_saves_it() {
     // The gyro section is kept as it was.
     assert_eq!(a.gyro, glass_ahrs::sensor::mount::GyroMount::default());
 }
+
+#[test]
+fn ctrl_c_ends_a_headless_session_with_the_recording_finished() {
+    let dir = tmp("sigint");
+    let out = dir.join("live.mcap");
+    let program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
+        .arg("live")
+        .arg("--port")
+        .arg(dir.join("gps"))
+        .arg("--headless")
+        .arg("--record")
+        .arg(&out)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut generator = peer("rate", &dir, &["--secs", "30", "--settle", "0.3"]);
+    std::thread::sleep(Duration::from_millis(2500));
+    let status = Command::new("kill")
+        .args(["-INT", &program.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let stderr = wait(program, 10, "glass-ahrs live after SIGINT");
+    // Nobody reads the port any more: stop the generator too.
+    let _ = generator.kill();
+    let _ = generator.wait();
+    let mut reader = Reader::open(&out).unwrap();
+    let mut gyro = 0;
+    for rec in &mut reader {
+        if rec.unwrap().topic_name() == "/imu/gyro" {
+            gyro += 1;
+        }
+    }
+    // Closed properly: summary and footer written, nothing to warn about.
+    assert!(reader.take_warnings().is_empty(), "{stderr}");
+    assert!(gyro > 1000, "{gyro} gyro samples\n{stderr}");
+    assert!(stderr.contains("gyro samples"), "{stderr}");
+}
