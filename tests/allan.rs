@@ -60,3 +60,130 @@ fn white_noise_alone_is_a_random_constant_bias() {
     assert!((f.arw.value - n).abs() <= f.arw.pm95, "{f:?}");
     assert_eq!(f.bias_model, "random constant", "{f:?}");
 }
+
+fn bin() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
+}
+
+fn run_ok(cmd: &mut std::process::Command) -> String {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("glass-ahrs-allan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// `sim --scenario static` with each profile, analysed by `allan --json`: the profile's own
+/// parameters come back within the stated 95 % intervals, with the bias model the paper
+/// found (random walk for the Horizon, random constant for the fiber-optic gyro), and the
+/// chart is written.
+#[test]
+fn allan_returns_the_simulated_profiles() {
+    for (profile, n, k, model) in [
+        ("horizon", 0.05, 3f64.sqrt() * 0.05 / 300.0, "random walk"),
+        ("fog", 0.002, 0.0, "random constant"),
+    ] {
+        let rec = tmp(&format!("static-{profile}.mcap"));
+        run_ok(
+            bin()
+                .args([
+                    "sim",
+                    "--scenario",
+                    "static",
+                    "--duration",
+                    "36000",
+                    "--seed",
+                    "1",
+                ])
+                .args(["--gyro", profile, "-o"])
+                .arg(&rec),
+        );
+        let chart = tmp(&format!("static-{profile}.png"));
+        let json: serde_json::Value = serde_json::from_str(&run_ok(
+            bin()
+                .arg("allan")
+                .arg(&rec)
+                .arg("--json")
+                .arg("--chart")
+                .arg(&chart),
+        ))
+        .unwrap();
+        for axis in ["p", "q", "r"] {
+            let a = &json["axes"][axis];
+            let fit = &a["fit"];
+            let got_n = fit["arw_deg_per_sqrt_s"].as_f64().unwrap();
+            let pm_n = fit["arw_deg_per_sqrt_s_pm95"].as_f64().unwrap();
+            assert!(
+                (got_n - n).abs() <= pm_n,
+                "{profile} {axis}: N {got_n} ± {pm_n} vs {n}"
+            );
+            let got_k = fit["rrw_dps_per_sqrt_s"].as_f64().unwrap();
+            let pm_k = fit["rrw_dps_per_sqrt_s_pm95"].as_f64().unwrap();
+            assert!(
+                (got_k - k).abs() <= pm_k,
+                "{profile} {axis}: K {got_k} ± {pm_k} vs {k}"
+            );
+            assert_eq!(fit["bias_model"], model, "{profile} {axis}");
+            assert!(fit["bias_instability_dps"].as_f64().is_some());
+            let taus = a["tau_s"].as_array().unwrap();
+            assert_eq!(taus.len(), a["adev_dps"].as_array().unwrap().len());
+            // Octaves from the sample interval up to a third of the record.
+            assert!((taus[0].as_f64().unwrap() - 0.05).abs() < 1e-12);
+            assert!(taus.last().unwrap().as_f64().unwrap() <= 36000.0 / 3.0);
+        }
+        assert!(std::fs::metadata(&chart).unwrap().len() > 10_000);
+    }
+}
+
+#[test]
+fn allan_evaluates_exactly_the_tau_given_and_refuses_others() {
+    let rec = tmp("short.mcap");
+    run_ok(
+        bin()
+            .args([
+                "sim",
+                "--scenario",
+                "static",
+                "--duration",
+                "3600",
+                "--seed",
+                "2",
+                "-o",
+            ])
+            .arg(&rec),
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&run_ok(bin().arg("allan").arg(&rec).args([
+            "--json",
+            "--no-chart",
+            "--tau",
+            "1,10,100",
+        ])))
+        .unwrap();
+    assert_eq!(
+        json["axes"]["q"]["tau_s"],
+        serde_json::json!([1.0, 10.0, 100.0])
+    );
+    let out = bin()
+        .arg("allan")
+        .arg(&rec)
+        .args(["--no-chart", "--tau", "0.07"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("multiple of the sample interval"));
+    // A recording without gyro data says so.
+    let empty = tmp("empty.mcap");
+    std::fs::write(&empty, b"not an mcap").unwrap();
+    let out = bin().arg("allan").arg(&empty).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("empty.mcap"));
+}

@@ -12,6 +12,8 @@
 //!   each with a 95 % interval, and the bias model that follows (random walk or random
 //!   constant).
 
+pub mod chart;
+
 use serde::Serialize;
 
 /// One τ of an Allan-deviation curve.

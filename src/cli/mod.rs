@@ -3,6 +3,7 @@
 //! Each command is a plain function over paths so tests can call it; `main.rs` only parses
 //! and reports errors. See [`run`].
 
+pub mod allan;
 pub mod live;
 
 use crate::eval::{self, FusedSample, TruthSample};
@@ -42,6 +43,8 @@ pub enum Command {
     Render(RenderArgs),
     /// The cockpit display (or, `--headless`, fusion and recording) driven by serial sensors.
     Live(live::LiveArgs),
+    /// Allan deviation of a recording at rest: noise terms, chart, table, `--json`.
+    Allan(allan::AllanArgs),
     /// On level ground at rest: measure the antenna array's offset and save it to the
     /// aircraft file.
     Level(live::LevelArgs),
@@ -263,6 +266,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Replay(a)) => window(&a.input, &a.filter, &a.window),
         Some(Command::Render(a)) => render(&a),
         Some(Command::Live(a)) => live::live(&a),
+        Some(Command::Allan(a)) => allan::allan(&a),
         Some(Command::Level(a)) => live::level(&a),
         None => {
             let demo = demo_recording();
@@ -624,14 +628,14 @@ impl std::fmt::Display for PassSummary {
 
 /// A one-line progress bar on stderr for files of more than 5 MB, when stderr is a
 /// terminal; silent otherwise (pipes, CI, tests).
-struct Progress {
+pub(crate) struct Progress {
     total_bytes: u64,
     shown: bool,
     next_update: std::time::Instant,
 }
 
 impl Progress {
-    fn new(input: &Path) -> Self {
+    pub(crate) fn new(input: &Path) -> Self {
         use std::io::IsTerminal;
         let total_bytes = std::fs::metadata(input).map_or(0, |m| m.len());
         let shown = std::io::stderr().is_terminal() && total_bytes > 5_000_000;
@@ -642,7 +646,7 @@ impl Progress {
         }
     }
 
-    fn update(&mut self, done_bytes: u64) {
+    pub(crate) fn update(&mut self, done_bytes: u64) {
         if !self.shown || std::time::Instant::now() < self.next_update {
             return;
         }
@@ -658,7 +662,7 @@ impl Progress {
         );
     }
 
-    fn finish(&self) {
+    pub(crate) fn finish(&self) {
         if self.shown {
             eprint!("\r{}\r", " ".repeat(50));
         }
