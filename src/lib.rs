@@ -10,6 +10,7 @@ pub mod allan;
 pub mod cli;
 pub mod eval;
 pub mod fusion;
+pub mod gains;
 pub mod record;
 pub mod render;
 pub mod replay;

@@ -187,3 +187,94 @@ fn allan_evaluates_exactly_the_tau_given_and_refuses_others() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("empty.mcap"));
 }
+
+/// The bundled default gains are exactly what the documented commands make (docs/tuning.md):
+/// a 10-hour `sim --scenario static` recording, `allan --json`, `tune`.
+#[test]
+fn the_bundled_gains_are_what_tune_makes() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (profile, bias) in [("horizon", "0.041667"), ("fog", "0.008333")] {
+        let rec = tmp(&format!("static-{profile}.mcap"));
+        run_ok(
+            bin()
+                .args(["sim", "--scenario", "static", "--gyro", profile])
+                .args(["--duration", "36000", "--seed", "1", "-o"])
+                .arg(&rec),
+        );
+        let json = tmp(&format!("static-{profile}.json"));
+        let out = run_ok(bin().arg("allan").arg(&rec).args(["--json", "--no-chart"]));
+        std::fs::write(&json, out).unwrap();
+        let gains = tmp(&format!("{profile}.toml"));
+        run_ok(
+            bin()
+                .arg("tune")
+                .arg(&json)
+                .arg("--gps-static")
+                .arg(&rec)
+                .args(["--bias-initial-dps", bias, "-o"])
+                .arg(&gains),
+        );
+        let made = std::fs::read_to_string(&gains).unwrap();
+        let bundled =
+            std::fs::read_to_string(root.join(format!("assets/gains/{profile}.toml"))).unwrap();
+        // The file names in `made_by` differ only by the temporary directory's absence.
+        assert_eq!(made, bundled, "assets/gains/{profile}.toml is stale");
+    }
+}
+
+#[test]
+fn fuse_with_the_bundled_gains_is_the_default_and_bad_gains_are_refused() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let rec = tmp("taxi.mcap");
+    run_ok(
+        bin()
+            .args(["sim", "--scenario", "taxi", "--seed", "3", "-o"])
+            .arg(&rec),
+    );
+    let (a, b) = (tmp("taxi-default.mcap"), tmp("taxi-gains.mcap"));
+    run_ok(bin().arg("fuse").arg(&rec).arg("-o").arg(&a));
+    run_ok(
+        bin()
+            .arg("fuse")
+            .arg(&rec)
+            .arg("-o")
+            .arg(&b)
+            .arg("--gains")
+            .arg(root.join("assets/gains/horizon.toml")),
+    );
+    assert!(std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap());
+    // A gain edited by hand no longer matches its noise model: refused, naming the file.
+    let text = std::fs::read_to_string(root.join("assets/gains/horizon.toml")).unwrap();
+    let edited = tmp("edited.toml");
+    std::fs::write(
+        &edited,
+        text.replace("gps_interval_s = 0.5", "gps_interval_s = 0.2"),
+    )
+    .unwrap();
+    let out = bin()
+        .arg("fuse")
+        .arg(&rec)
+        .arg("-o")
+        .arg(tmp("x.mcap"))
+        .arg("--gains")
+        .arg(&edited)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("edited.toml") && err.contains("[gain]"),
+        "{err}"
+    );
+    // tune without the GPS noise says what it needs.
+    let out = bin()
+        .arg("tune")
+        .arg(&edited)
+        .arg("-o")
+        .arg(tmp("y.toml"))
+        .output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("GPS"),
+        "{out:?}"
+    );
+}

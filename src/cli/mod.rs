@@ -5,6 +5,7 @@
 
 pub mod allan;
 pub mod live;
+pub mod tune;
 
 use crate::eval::{self, FusedSample, TruthSample};
 use crate::fusion::{self, Ahrs, Config};
@@ -45,6 +46,8 @@ pub enum Command {
     Live(live::LiveArgs),
     /// Allan deviation of a recording at rest: noise terms, chart, table, `--json`.
     Allan(allan::AllanArgs),
+    /// A gains file from an `allan --json` result and the GPS attitude noise.
+    Tune(tune::TuneArgs),
     /// On level ground at rest: measure the antenna array's offset and save it to the
     /// aircraft file.
     Level(live::LevelArgs),
@@ -168,10 +171,27 @@ pub struct FilterArgs {
     /// Constant gain only (no time-varying start-up gain).
     #[arg(long)]
     pub constant_gain: bool,
-    /// A noise model given by a library caller, overriding `--profile` (a `--gains FILE`
-    /// option will set it once gains files exist).
+    /// A gains file (`glass-ahrs tune`): the filter is designed from its noise model
+    /// instead of the profile's.
+    #[arg(long, value_name = "FILE.toml")]
+    pub gains: Option<PathBuf>,
+    /// A noise model given by a library caller (or loaded from `--gains`), overriding
+    /// `--profile`.
     #[arg(skip)]
     pub noise: Option<fusion::NoiseModel>,
+}
+
+impl FilterArgs {
+    /// Loads `--gains` into the noise model.
+    ///
+    /// # Errors
+    /// The gains file's error, naming it.
+    pub fn load_gains(mut self) -> Result<Self> {
+        if let Some(path) = &self.gains {
+            self.noise = Some(crate::gains::Gains::load(path)?.noise.to_model());
+        }
+        Ok(self)
+    }
 }
 
 /// `fuse` arguments.
@@ -250,7 +270,7 @@ pub struct WindowArgs {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Sim(a)) => sim(&a),
-        Some(Command::Fuse(a)) => fuse(&a.input, &a.output, &a.filter).map(|s| {
+        Some(Command::Fuse(a)) => fuse(&a.input, &a.output, &a.filter.load_gains()?).map(|s| {
             eprintln!("{s}");
         }),
         Some(Command::Eval(a)) => {
@@ -262,11 +282,15 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Some(Command::Replay(a)) if a.text => replay(&a.input, a.every, &a.filter),
-        Some(Command::Replay(a)) => window(&a.input, &a.filter, &a.window),
+        Some(Command::Replay(a)) if a.text => replay(&a.input, a.every, &a.filter.load_gains()?),
+        Some(Command::Replay(a)) => window(&a.input, &a.filter.load_gains()?, &a.window),
         Some(Command::Render(a)) => render(&a),
-        Some(Command::Live(a)) => live::live(&a),
+        Some(Command::Live(mut a)) => {
+            a.filter = a.filter.load_gains()?;
+            live::live(&a)
+        }
         Some(Command::Allan(a)) => allan::allan(&a),
+        Some(Command::Tune(a)) => tune::tune(&a),
         Some(Command::Level(a)) => live::level(&a),
         None => {
             let demo = demo_recording();

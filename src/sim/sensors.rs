@@ -71,9 +71,31 @@ impl GyroProfile {
         }
     }
 
-    /// The filter's noise model for this gyro and the default GPS attitude model.
+    /// The filter's default noise model for this gyro: the bundled gains file
+    /// (`assets/gains/<profile>.toml`), made by `glass-ahrs tune` from the Allan analysis of
+    /// a 10-hour `sim --scenario static` recording of this profile (docs/tuning.md), as the
+    /// paper designs its gain from the Allan chart.
     #[must_use]
     pub fn noise_model(self) -> NoiseModel {
+        let (text, name) = match self {
+            GyroProfile::Horizon => (
+                include_str!("../../assets/gains/horizon.toml"),
+                "assets/gains/horizon.toml",
+            ),
+            GyroProfile::Fog => (
+                include_str!("../../assets/gains/fog.toml"),
+                "assets/gains/fog.toml",
+            ),
+        };
+        // A test checks both files parse and are what the documented commands make; if one
+        // ever did not, the profile's own parameters are the next best design.
+        crate::gains::Gains::parse(text, name)
+            .map_or_else(|_| self.exact_noise_model(), |g| g.noise.to_model())
+    }
+
+    /// The noise model with the profile's exact simulated parameters.
+    #[must_use]
+    pub fn exact_noise_model(self) -> NoiseModel {
         let p = self.params();
         let gps = GpsModel::default();
         NoiseModel {
