@@ -243,6 +243,16 @@ fn fuse_with_the_bundled_gains_is_the_default_and_bad_gains_are_refused() {
             .arg(root.join("assets/gains/horizon.toml")),
     );
     assert!(std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap());
+    // replay (and live, which shares the filter options) load it too.
+    let text = run_ok(
+        bin()
+            .arg("replay")
+            .arg(&rec)
+            .arg("--text")
+            .arg("--gains")
+            .arg(root.join("assets/gains/fog.toml")),
+    );
+    assert!(!text.is_empty());
     // A gain edited by hand no longer matches its noise model: refused, naming the file.
     let text = std::fs::read_to_string(root.join("assets/gains/horizon.toml")).unwrap();
     let edited = tmp("edited.toml");
