@@ -11,6 +11,7 @@ pub mod cli;
 pub mod eval;
 pub mod fusion;
 pub mod gains;
+pub mod gnss;
 pub mod record;
 pub mod render;
 pub mod replay;

@@ -4,6 +4,7 @@
 //! and reports errors. See [`run`].
 
 pub mod allan;
+pub mod gnss;
 pub mod live;
 pub mod tune;
 
@@ -48,6 +49,8 @@ pub enum Command {
     Allan(allan::AllanArgs),
     /// A gains file from an `allan --json` result and the GPS attitude noise.
     Tune(tune::TuneArgs),
+    /// Carrier-phase GPS attitude tools.
+    Gnss(gnss::GnssArgs),
     /// On level ground at rest: measure the antenna array's offset and save it to the
     /// aircraft file.
     Level(live::LevelArgs),
@@ -291,6 +294,7 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Some(Command::Allan(a)) => allan::allan(&a),
         Some(Command::Tune(a)) => tune::tune(&a),
+        Some(Command::Gnss(a)) => gnss::gnss(&a),
         Some(Command::Level(a)) => live::level(&a),
         None => {
             let demo = demo_recording();

@@ -1,0 +1,222 @@
+//! The accuracy study of the paper's Fig. 5: pitch, roll and yaw 1σ against baseline length
+//! for the known- and unknown-line-bias algorithms, 5 mm of phase noise, 6 satellites.
+
+use super::constellation::{Constellation, Observer};
+use super::solve::{LineBias, solve_with_integers};
+use super::{Array, solve};
+use crate::fusion::Euler;
+use egui::{Align2, Color32, FontFamily, FontId, Pos2, Rect, Shape, Stroke, Vec2};
+
+/// One row of the study: the rms over a day of geometries of each 1σ, degrees.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Row {
+    /// Baseline length, m (both baselines, perpendicular).
+    pub length_m: f64,
+    /// Known line bias: `[yaw, pitch, roll]` 1σ, °.
+    pub known_deg: [f64; 3],
+    /// Unknown line bias: `[yaw, pitch, roll]` 1σ, °.
+    pub unknown_deg: [f64; 3],
+}
+
+/// The baseline lengths of the study, m.
+pub const LENGTHS_M: [f64; 11] = [0.1, 0.15, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 5.0];
+
+/// The study: over a day (every 10 minutes), the six highest satellites above `mask_deg`,
+/// the array level heading north; `sigma_m` the single-difference phase noise.
+#[must_use]
+pub fn study(sigma_m: f64, mask_deg: f64) -> Vec<Row> {
+    let sky = Constellation::walker_24_6_1();
+    let here = Observer::stanford();
+    let level = Euler::from_degrees(0.0, 0.0, 0.0).to_quaternion();
+    let mut rows = Vec::new();
+    for &length in &LENGTHS_M {
+        let array = Array::square(length);
+        let mut sums = [[0.0; 3]; 2];
+        let mut n = 0;
+        for k in 0..144 {
+            let mut los = sky.visible(&here, f64::from(k) * 600.0, mask_deg.to_radians());
+            if los.len() < 6 {
+                continue;
+            }
+            los.sort_by(|a, b| a.1.z.total_cmp(&b.1.z));
+            los.truncate(6);
+            let sights =
+                solve::phases(&array, &level, &los, [0.0; 2], || 0.0, |_, _| 0.0, |_, _| 0);
+            let ints = vec![[0, 0]; sights.len()];
+            let mut ok = true;
+            for (a, bias) in [LineBias::Known([0.0; 2]), LineBias::Unknown]
+                .into_iter()
+                .enumerate()
+            {
+                match solve_with_integers(&array, &sights, &ints, bias, sigma_m, &level) {
+                    Ok(sol) => {
+                        let s = sol.sigma_euler();
+                        for i in 0..3 {
+                            sums[a][i] += s[i].to_degrees().powi(2);
+                        }
+                    }
+                    Err(_) => ok = false,
+                }
+            }
+            if ok {
+                n += 1;
+            }
+        }
+        // No epoch with six satellites above the mask: zeros, which the caller refuses.
+        let rms = |a: usize| [0, 1, 2].map(|i| (sums[a][i] / f64::from(n.max(1))).sqrt());
+        rows.push(Row {
+            length_m: length,
+            known_deg: rms(0),
+            unknown_deg: rms(1),
+        });
+    }
+    rows
+}
+
+/// The baseline length each algorithm needs for `target_deg` in pitch and roll (the worse
+/// of the two), by the 1/L law between the study's lengths.
+#[must_use]
+pub fn length_for(rows: &[Row], target_deg: f64) -> [f64; 2] {
+    [0, 1].map(|a| {
+        // σ·L is constant (σ ∝ 1/L): average it over the rows.
+        let k: f64 = rows
+            .iter()
+            .map(|r| {
+                let s = if a == 0 { r.known_deg } else { r.unknown_deg };
+                s[1].max(s[2]) * r.length_m
+            })
+            .sum::<f64>()
+            / rows.len().max(1) as f64;
+        k / target_deg
+    })
+}
+
+/// The study as a log-log chart (egui), like the paper's Fig. 5.
+#[allow(clippy::too_many_lines, reason = "one drawing, read top to bottom")]
+pub fn chart_ui(ui: &egui::Ui, rows: &[Row]) {
+    let full = ui.max_rect();
+    let painter = ui.painter();
+    painter.rect_filled(full, 0.0, Color32::WHITE);
+    let plot = Rect::from_min_max(
+        full.min + Vec2::new(90.0, 56.0),
+        full.max - Vec2::new(30.0, 70.0),
+    );
+    let text = Color32::from_gray(30);
+    let font = FontId::new(14.0, FontFamily::Proportional);
+    painter.text(
+        Pos2::new(full.center().x, full.min.y + 26.0),
+        Align2::CENTER_CENTER,
+        "Attitude 1σ against baseline length (5 mm phase noise, 6 satellites)",
+        FontId::new(19.0, FontFamily::Proportional),
+        text,
+    );
+    let (x0, x1, y0, y1) = (-1i32, 1i32, -3i32, 1i32);
+    let x_of = |l: f64| {
+        plot.min.x + plot.width() * ((l.log10() - f64::from(x0)) / f64::from(x1 - x0)) as f32
+    };
+    let y_of = |v: f64| {
+        plot.max.y
+            - plot.height() * ((v.max(1e-3).log10() - f64::from(y0)) / f64::from(y1 - y0)) as f32
+    };
+    for k in x0..=x1 {
+        for sub in 1..10 {
+            if k == x1 && sub > 1 {
+                break;
+            }
+            let x = x_of(10f64.powi(k) * f64::from(sub));
+            let c = if sub == 1 { 200 } else { 235 };
+            painter.line_segment(
+                [Pos2::new(x, plot.min.y), Pos2::new(x, plot.max.y)],
+                Stroke::new(1.0, Color32::from_gray(c)),
+            );
+        }
+        painter.text(
+            Pos2::new(x_of(10f64.powi(k)), plot.max.y + 6.0),
+            Align2::CENTER_TOP,
+            format!("{}", 10f64.powi(k)),
+            font.clone(),
+            text,
+        );
+    }
+    for k in y0..=y1 {
+        for sub in 1..10 {
+            if k == y1 && sub > 1 {
+                break;
+            }
+            let y = y_of(10f64.powi(k) * f64::from(sub));
+            let c = if sub == 1 { 200 } else { 235 };
+            painter.line_segment(
+                [Pos2::new(plot.min.x, y), Pos2::new(plot.max.x, y)],
+                Stroke::new(1.0, Color32::from_gray(c)),
+            );
+        }
+        painter.text(
+            Pos2::new(plot.min.x - 8.0, y_of(10f64.powi(k))),
+            Align2::RIGHT_CENTER,
+            format!("{}", 10f64.powi(k)),
+            font.clone(),
+            text,
+        );
+    }
+    let y = y_of(0.25);
+    painter.line_segment(
+        [Pos2::new(plot.min.x, y), Pos2::new(plot.max.x, y)],
+        Stroke::new(1.0, Color32::from_gray(120)),
+    );
+    painter.text(
+        Pos2::new(plot.min.x + 6.0, y - 2.0),
+        Align2::LEFT_BOTTOM,
+        "0.25°",
+        font.clone(),
+        Color32::from_gray(90),
+    );
+    painter.rect_stroke(plot, 0.0, Stroke::new(1.5, text), egui::StrokeKind::Middle);
+    painter.text(
+        Pos2::new(plot.center().x, full.max.y - 22.0),
+        Align2::CENTER_CENTER,
+        "baseline length (m)",
+        FontId::new(16.0, FontFamily::Proportional),
+        text,
+    );
+    painter.text(
+        Pos2::new(full.min.x + 8.0, plot.min.y - 18.0),
+        Align2::LEFT_CENTER,
+        "1σ (°)",
+        FontId::new(16.0, FontFamily::Proportional),
+        text,
+    );
+    let colors = [
+        Color32::from_rgb(31, 119, 180),
+        Color32::from_rgb(44, 160, 44),
+        Color32::from_rgb(214, 39, 40),
+    ];
+    let names = ["yaw", "pitch", "roll"];
+    let clip = painter.with_clip_rect(plot);
+    for axis in 0..3 {
+        for (alg, dashed) in [(0usize, false), (1, true)] {
+            let pts: Vec<Pos2> = rows
+                .iter()
+                .map(|r| {
+                    let s = if alg == 0 { r.known_deg } else { r.unknown_deg };
+                    Pos2::new(x_of(r.length_m), y_of(s[axis]))
+                })
+                .collect();
+            let stroke = Stroke::new(2.0, colors[axis]);
+            if dashed {
+                clip.extend(Shape::dashed_line(&pts, stroke, 8.0, 5.0));
+            } else {
+                clip.add(Shape::line(pts.clone(), stroke));
+            }
+            for p in pts {
+                clip.circle_filled(p, 3.0, colors[axis]);
+            }
+        }
+        painter.text(
+            Pos2::new(plot.max.x - 12.0, plot.min.y + 12.0 + 20.0 * axis as f32),
+            Align2::RIGHT_TOP,
+            format!("{}: solid known line bias, dashed unknown", names[axis]),
+            font.clone(),
+            colors[axis],
+        );
+    }
+}

@@ -1,0 +1,256 @@
+//! The carrier-phase attitude solver on simulated epochs: integer ambiguity resolution,
+//! planted wrong fixes, and the solution's error against its own covariance.
+
+// Tests may unwrap: a panic is a failed test with its reason.
+#![allow(clippy::unwrap_used)]
+
+use glass_ahrs::fusion::Euler;
+use glass_ahrs::gnss::constellation::{Constellation, Observer};
+use glass_ahrs::gnss::solve::{self, Invalid, LineBias};
+use glass_ahrs::gnss::{Array, Sight};
+use glass_ahrs::sim::rng::Rng;
+use nalgebra::UnitQuaternion;
+
+const SIGMA_M: f64 = 0.005;
+const BIAS_M: [f64; 2] = [0.031, -0.017];
+
+struct Epoch {
+    truth: UnitQuaternion<f64>,
+    sights: Vec<Sight>,
+    integers: Vec<[i64; 2]>,
+}
+
+/// Epochs at random times of a day and random attitudes (any heading, ±30° pitch, ±60°
+/// bank), with at least `min_sats` satellites above 10°.
+fn epochs(count: usize, min_sats: usize, seed: u64) -> Vec<Epoch> {
+    let sky = Constellation::walker_24_6_1();
+    let here = Observer::stanford();
+    let array = Array::paper();
+    let mut rng = Rng::new(seed);
+    let mut out = Vec::with_capacity(count);
+    while out.len() < count {
+        let t = rng.uniform() * 86_400.0;
+        let los = sky.visible(&here, t, 10f64.to_radians());
+        if los.len() < min_sats {
+            continue;
+        }
+        let truth = Euler::from_degrees(
+            rng.uniform() * 360.0,
+            (rng.uniform() - 0.5) * 60.0,
+            (rng.uniform() - 0.5) * 120.0,
+        )
+        .to_quaternion();
+        let ints: Vec<[i64; 2]> = los
+            .iter()
+            .map(|_| {
+                [
+                    (rng.uniform() * 100.0) as i64 - 50,
+                    (rng.uniform() * 100.0) as i64 - 50,
+                ]
+            })
+            .collect();
+        let mut k = 0;
+        let table = ints.clone();
+        let ids: Vec<u8> = los.iter().map(|(id, _)| *id).collect();
+        let sights = solve::phases(
+            &array,
+            &truth,
+            &los,
+            BIAS_M,
+            || rng.gaussian() * SIGMA_M,
+            |_, _| 0.0,
+            |id, i| {
+                let j = ids.iter().position(|x| *x == id).unwrap();
+                k += 1;
+                table[j][i]
+            },
+        );
+        out.push(Epoch {
+            truth,
+            sights,
+            integers: ints,
+        });
+    }
+    out
+}
+
+/// Every epoch on its own (no history): what a receiver does at switch-on or after losing
+/// lock. Measured: 99.4 % resolved, the rest flagged invalid (a runner-up that fits as
+/// well), never a wrong fix.
+#[test]
+fn single_epoch_resolution_never_reports_a_wrong_fix() {
+    let array = Array::paper();
+    let all = epochs(3000, 6, 1);
+    let (mut right, mut wrong, mut flagged) = (0, 0, 0);
+    for e in &all {
+        match solve::resolve(&array, &e.sights, BIAS_M, SIGMA_M) {
+            Ok(sol) if sol.integers == e.integers => right += 1,
+            Ok(_) => wrong += 1,
+            Err(_) => flagged += 1,
+        }
+    }
+    let rate = f64::from(right) / all.len() as f64;
+    eprintln!(
+        "single epoch: {right} of {} resolved, {flagged} flagged, {wrong} wrong",
+        all.len()
+    );
+    assert_eq!(wrong, 0, "{wrong} wrong fixes reported as valid");
+    assert!(
+        rate >= 0.99,
+        "resolved {right} of {} ({flagged} flagged invalid)",
+        all.len()
+    );
+}
+
+/// A two-hour flight of epochs at 2 Hz (satellites rising and setting, the attitude
+/// turning), integers carried from epoch to epoch: at least 99.9 % of the epochs with six
+/// or more satellites have the right integers, none a wrong one.
+#[test]
+fn tracked_ambiguities_are_right_on_at_least_999_of_1000_epochs() {
+    let sky = Constellation::walker_24_6_1();
+    let here = Observer::stanford();
+    let array = Array::paper();
+    let mut rng = Rng::new(11);
+    let mut tracker = solve::Tracker::new(array, BIAS_M, SIGMA_M);
+    // Each satellite keeps its integers while it is tracked.
+    let mut integers = std::collections::BTreeMap::<u8, [i64; 2]>::new();
+    let (mut right, mut wrong, mut total) = (0, 0, 0);
+    for k in 0..14_400 {
+        let t = 20_000.0 + f64::from(k) * 0.5;
+        let los = sky.visible(&here, t, 10f64.to_radians());
+        let truth = Euler::from_degrees(
+            (t * 0.5) % 360.0,
+            5.0 * (t * 0.01).sin(),
+            25.0 * (t * 0.013).sin(),
+        )
+        .to_quaternion();
+        let ids: Vec<u8> = los.iter().map(|(id, _)| *id).collect();
+        integers.retain(|id, _| ids.contains(id));
+        for id in &ids {
+            integers.entry(*id).or_insert_with(|| {
+                [
+                    (rng.uniform() * 100.0) as i64 - 50,
+                    (rng.uniform() * 100.0) as i64 - 50,
+                ]
+            });
+        }
+        let sights = solve::phases(
+            &array,
+            &truth,
+            &los,
+            BIAS_M,
+            || rng.gaussian() * SIGMA_M,
+            |_, _| 0.0,
+            |id, i| integers[&id][i],
+        );
+        let want: Vec<[i64; 2]> = ids.iter().map(|id| integers[id]).collect();
+        let got = tracker.epoch(&sights);
+        if los.len() < 6 {
+            continue;
+        }
+        total += 1;
+        match got {
+            Ok(sol) if sol.integers == want => right += 1,
+            Ok(_) => wrong += 1,
+            Err(_) => {}
+        }
+    }
+    eprintln!("tracked: {right} of {total} epochs right, {wrong} wrong");
+    assert_eq!(wrong, 0);
+    let rate = f64::from(right) / f64::from(total);
+    assert!(rate >= 0.999, "{right} of {total} epochs right");
+}
+
+#[test]
+fn every_planted_wrong_fix_is_caught() {
+    let array = Array::paper();
+    let mut rng = Rng::new(5);
+    let mut planted = 0;
+    for e in &epochs(400, 6, 2) {
+        // One satellite's integer off by one or two cycles on one baseline, or every
+        // integer of a baseline shifted (the same for all: what a wrong common fix looks
+        // like), then the least-squares solution and the integrity test.
+        let j = (rng.uniform() * e.sights.len() as f64) as usize;
+        let i = usize::from(rng.uniform() < 0.5);
+        let mut one = e.integers.clone();
+        one[j][i] += if rng.uniform() < 0.5 { 1 } else { -2 };
+        let mut all = e.integers.clone();
+        for n in &mut all {
+            n[i] += 1;
+        }
+        for ints in [one, all] {
+            planted += 1;
+            let sol = solve::solve_with_integers(
+                &array,
+                &e.sights,
+                &ints,
+                LineBias::Known(BIAS_M),
+                SIGMA_M,
+                &e.truth,
+            )
+            .unwrap();
+            assert!(
+                matches!(solve::check(sol), Err(Invalid::Residuals { .. })),
+                "planted fix {ints:?} passed"
+            );
+        }
+    }
+    assert_eq!(planted, 800);
+}
+
+#[test]
+fn the_solution_error_matches_its_own_covariance() {
+    let array = Array::paper();
+    let (mut nees, mut inside, mut n) = (0.0, [0usize; 3], 0usize);
+    for e in &epochs(2000, 6, 3) {
+        let Ok(sol) = solve::solve_with_integers(
+            &array,
+            &e.sights,
+            &e.integers,
+            LineBias::Known(BIAS_M),
+            SIGMA_M,
+            &e.truth,
+        ) else {
+            continue;
+        };
+        // Body-frame error and its normalised size (3 degrees of freedom).
+        let err = (sol.attitude.inverse() * e.truth).scaled_axis();
+        nees += (err.transpose() * sol.cov_body.try_inverse().unwrap() * err)[(0, 0)];
+        let sd = [0, 1, 2].map(|k| sol.cov_body[(k, k)].sqrt());
+        for k in 0..3 {
+            inside[k] += usize::from(err[k].abs() <= sd[k]);
+        }
+        n += 1;
+    }
+    let mean = nees / n as f64;
+    assert!((2.8..3.2).contains(&mean), "mean NEES {mean} (3 expected)");
+    for (k, count) in inside.iter().enumerate() {
+        let f = *count as f64 / n as f64;
+        assert!((0.65..0.72).contains(&f), "axis {k}: {f} inside 1σ");
+    }
+}
+
+/// The paper's Fig. 5 study: the known-line-bias algorithm is far better in pitch and roll,
+/// nearly the same in yaw (the biggest difference is in pitch and roll), and both scale as
+/// 1/length.
+#[test]
+fn the_accuracy_study_shows_what_a_known_line_bias_buys() {
+    use glass_ahrs::gnss::study::{length_for, study};
+    let rows = study(SIGMA_M, 10.0);
+    for r in &rows {
+        assert!(r.unknown_deg[0] < 1.15 * r.known_deg[0], "{r:?}");
+        for k in 1..3 {
+            assert!(r.unknown_deg[k] > 3.0 * r.known_deg[k], "{r:?}");
+        }
+    }
+    let (a, b) = (rows[0], rows[rows.len() - 1]);
+    let scale = b.length_m / a.length_m;
+    assert!((a.known_deg[1] / b.known_deg[1] - scale).abs() < 1e-6 * scale);
+    // For 0.25° in pitch and roll, the unknown-bias algorithm needs 3.2 times the
+    // separation here — the paper reports more than four (docs/gnss.md).
+    let [known, unknown] = length_for(&rows, 0.25);
+    assert!(
+        (0.6..0.8).contains(&known) && unknown / known > 3.0,
+        "{known} {unknown}"
+    );
+}
