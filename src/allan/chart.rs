@@ -5,6 +5,7 @@
 use super::{Fit, Point, model_adev};
 use crate::render::offscreen::encode_png;
 use crate::ui::headless::Headless;
+use crate::ui::plot::LogAxes;
 use egui::{Align2, Color32, FontFamily, FontId, Pos2, Rect, Shape, Stroke, Vec2};
 
 /// One curve of the chart.
@@ -22,19 +23,6 @@ const COLORS: [Color32; 3] = [
     Color32::from_rgb(44, 160, 44),
     Color32::from_rgb(214, 39, 40),
 ];
-
-fn decade_label(k: i32) -> String {
-    if (-4..=4).contains(&k) {
-        let v = 10f64.powi(k);
-        if k < 0 {
-            format!("{v:.*}", k.unsigned_abs() as usize)
-        } else {
-            format!("{v:.0}")
-        }
-    } else {
-        format!("1e{k}")
-    }
-}
 
 /// Draws the chart into `ui`'s whole rectangle.
 #[allow(clippy::too_many_lines, reason = "one drawing, read top to bottom")]
@@ -73,59 +61,14 @@ pub fn chart_ui(ui: &egui::Ui, title: &str, unit: &str, curves: &[Curve<'_>]) {
         y0.log10().floor() as i32,
         y1.log10().ceil().max(y0.log10().floor() + 1.0) as i32,
     );
-    let x_of = |tau: f64| {
-        let f = (tau.log10() - f64::from(dx0)) / f64::from(dx1 - dx0);
-        plot.min.x + plot.width() * f as f32
+    let axes = LogAxes {
+        plot,
+        x: (dx0, dx1),
+        y: (dy0, dy1),
     };
-    let y_of = |v: f64| {
-        let f = (v.log10() - f64::from(dy0)) / f64::from(dy1 - dy0);
-        plot.max.y - plot.height() * f as f32
-    };
+    let (x_of, y_of) = (|v| axes.x_of(v), |v| axes.y_of(v));
     let small = FontId::new(14.0, FontFamily::Proportional);
-    // Grid: decades and their 2…9 subdivisions.
-    for k in dx0..=dx1 {
-        for sub in 1..10 {
-            let tau = 10f64.powi(k) * f64::from(sub);
-            if k == dx1 && sub > 1 {
-                break;
-            }
-            let x = x_of(tau);
-            let (w, c) = if sub == 1 { (1.0, 200) } else { (1.0, 235) };
-            painter.line_segment(
-                [Pos2::new(x, plot.min.y), Pos2::new(x, plot.max.y)],
-                Stroke::new(w, Color32::from_gray(c)),
-            );
-        }
-        painter.text(
-            Pos2::new(x_of(10f64.powi(k)), plot.max.y + 6.0),
-            Align2::CENTER_TOP,
-            decade_label(k),
-            small.clone(),
-            text,
-        );
-    }
-    for k in dy0..=dy1 {
-        for sub in 1..10 {
-            let v = 10f64.powi(k) * f64::from(sub);
-            if k == dy1 && sub > 1 {
-                break;
-            }
-            let y = y_of(v);
-            let c = if sub == 1 { 200 } else { 235 };
-            painter.line_segment(
-                [Pos2::new(plot.min.x, y), Pos2::new(plot.max.x, y)],
-                Stroke::new(1.0, Color32::from_gray(c)),
-            );
-        }
-        painter.text(
-            Pos2::new(plot.min.x - 8.0, y_of(10f64.powi(k))),
-            Align2::RIGHT_CENTER,
-            decade_label(k),
-            small.clone(),
-            text,
-        );
-    }
-    painter.rect_stroke(plot, 0.0, Stroke::new(1.5, text), egui::StrokeKind::Middle);
+    axes.draw(painter, &small, text);
     painter.text(
         Pos2::new(plot.center().x, full.max.y - 22.0),
         Align2::CENTER_CENTER,

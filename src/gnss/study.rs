@@ -110,54 +110,13 @@ pub fn chart_ui(ui: &egui::Ui, rows: &[Row]) {
         FontId::new(19.0, FontFamily::Proportional),
         text,
     );
-    let (x0, x1, y0, y1) = (-1i32, 1i32, -3i32, 1i32);
-    let x_of = |l: f64| {
-        plot.min.x + plot.width() * ((l.log10() - f64::from(x0)) / f64::from(x1 - x0)) as f32
+    let axes = crate::ui::plot::LogAxes {
+        plot,
+        x: (-1, 1),
+        y: (-3, 1),
     };
-    let y_of = |v: f64| {
-        plot.max.y
-            - plot.height() * ((v.max(1e-3).log10() - f64::from(y0)) / f64::from(y1 - y0)) as f32
-    };
-    for k in x0..=x1 {
-        for sub in 1..10 {
-            if k == x1 && sub > 1 {
-                break;
-            }
-            let x = x_of(10f64.powi(k) * f64::from(sub));
-            let c = if sub == 1 { 200 } else { 235 };
-            painter.line_segment(
-                [Pos2::new(x, plot.min.y), Pos2::new(x, plot.max.y)],
-                Stroke::new(1.0, Color32::from_gray(c)),
-            );
-        }
-        painter.text(
-            Pos2::new(x_of(10f64.powi(k)), plot.max.y + 6.0),
-            Align2::CENTER_TOP,
-            format!("{}", 10f64.powi(k)),
-            font.clone(),
-            text,
-        );
-    }
-    for k in y0..=y1 {
-        for sub in 1..10 {
-            if k == y1 && sub > 1 {
-                break;
-            }
-            let y = y_of(10f64.powi(k) * f64::from(sub));
-            let c = if sub == 1 { 200 } else { 235 };
-            painter.line_segment(
-                [Pos2::new(plot.min.x, y), Pos2::new(plot.max.x, y)],
-                Stroke::new(1.0, Color32::from_gray(c)),
-            );
-        }
-        painter.text(
-            Pos2::new(plot.min.x - 8.0, y_of(10f64.powi(k))),
-            Align2::RIGHT_CENTER,
-            format!("{}", 10f64.powi(k)),
-            font.clone(),
-            text,
-        );
-    }
+    let (x_of, y_of) = (|v| axes.x_of(v), |v: f64| axes.y_of(v.max(1e-3)));
+    axes.draw(painter, &font, text);
     let y = y_of(0.25);
     painter.line_segment(
         [Pos2::new(plot.min.x, y), Pos2::new(plot.max.x, y)],

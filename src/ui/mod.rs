@@ -7,6 +7,7 @@
 pub mod app;
 pub mod headless;
 pub mod live;
+pub mod plot;
 
 use crate::fusion::{Estimate, Mode};
 use crate::render::{self, Frame, Pipelines};
