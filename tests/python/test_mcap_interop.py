@@ -108,7 +108,9 @@ def test_a_recording_from_the_official_writer_is_read_and_fused_by_ours(tmp_path
                             ("/truth/attitude", "Truth")]:
             sid = w.register_schema(f"glass_ahrs.{name}", "jsonschema", (schemas / f"{name}.json").read_bytes())
             ids[topic] = w.register_channel(topic, "json", sid)
-        for k in range(1, 20 * 300 + 1):  # 5 minutes at 20 Hz
+        # 10 minutes at 20 Hz: with the default (tuned) gains the filter aligns after about
+        # 110 s, leaving well over 2000 aided samples at the 10 Hz truth.
+        for k in range(1, 20 * 600 + 1):
             t = k * 50_000_000
             yaw = (350.0 + yaw_rate_dps * k / 20) % 360.0
             w.add_message(ids["/imu/gyro"], t, json.dumps(
@@ -130,7 +132,7 @@ def test_a_recording_from_the_official_writer_is_read_and_fused_by_ours(tmp_path
     assert max(report["aided"]["max_deg"].values()) < 0.05
     assert report["bias_convergence_s"] is not None
     counts, _ = read_all(out)
-    assert counts["/ahrs/attitude"] == 6000
+    assert counts["/ahrs/attitude"] == 12000
 
 
 def test_a_live_recording_from_serial_ports_passes_the_official_reader(tmp_path):
