@@ -256,3 +256,66 @@ fn a_heading_cannot_align_the_filter_and_bad_ones_are_refused() {
         Err(Rejection::Unsupported)
     );
 }
+
+/// A receiver that reports its own 1σ, twice the design's (and is that noisy): the filter
+/// must still align (convergence is judged against the steady state for the fixes' own
+/// noise), and its 1σ must stay honest.
+#[test]
+fn fixes_noisier_than_the_design_still_align_and_stay_honest() {
+    let opts = SimOptions::new(Scenario::Flight, 6);
+    let mut f = Ahrs::new(Config::default()).unwrap();
+    let design = f.config().noise.gps_sigma_rad;
+    let sigma = design.map(|s| 2.0 * s);
+    let mut rng = glass_ahrs::sim::rng::Rng::new(77);
+    let mut truth = Euler::from_degrees(0.0, 0.0, 0.0);
+    let (mut aided_at, mut inside, mut n) = (None, [0usize; 3], 0usize);
+    Simulator::new(opts).unwrap().run(|t, ev| {
+        let secs = t as f64 * 1e-9;
+        match ev {
+            SimEvent::Gyro(rate) => f.propagate(t, &rate),
+            SimEvent::Gps(g) => {
+                // Extra noise so the total is the reported 2σ: √(4 − 1) times the design's.
+                let extra = design.map(|s| 3f64.sqrt() * s * rng.gaussian());
+                let a = g.attitude;
+                let noisy = Euler {
+                    yaw_rad: a.yaw_rad + extra[0],
+                    pitch_rad: a.pitch_rad + extra[1],
+                    roll_rad: a.roll_rad + extra[2],
+                };
+                let _ = f.correct(
+                    t,
+                    &GpsAttitude {
+                        attitude: noisy,
+                        valid: g.valid,
+                        sigma_rad: Some(sigma),
+                    },
+                );
+            }
+            SimEvent::Truth { attitude, .. } => {
+                truth = attitude;
+                let e = f.estimate();
+                if e.mode == Mode::Aided && aided_at.is_none() {
+                    aided_at = Some(secs);
+                }
+                if secs > 400.0 {
+                    let err = [
+                        wrap_pi(e.attitude.yaw_rad - truth.yaw_rad),
+                        e.attitude.pitch_rad - truth.pitch_rad,
+                        wrap_pi(e.attitude.roll_rad - truth.roll_rad),
+                    ];
+                    for (k, c) in inside.iter_mut().enumerate() {
+                        *c += usize::from(err[k].abs() <= e.sigma_rad[k]);
+                    }
+                    n += 1;
+                }
+            }
+            SimEvent::Accel(_) => {}
+        }
+    });
+    let at = aided_at.expect("the filter never left aligning");
+    assert!(at < 300.0, "aided only at {at} s");
+    for (k, c) in inside.iter().enumerate() {
+        let frac = *c as f64 / n as f64;
+        assert!((0.55..0.85).contains(&frac), "axis {k}: {frac} inside 1σ");
+    }
+}

@@ -330,6 +330,9 @@ pub struct Ahrs {
     /// Innovation of the last gated-out fix, to tell a persistent offset from random jumps.
     last_rejected_innovation: Option<Vector3<f64>>,
     converged: bool,
+    /// The steady-state posterior for fixes whose reported 1σ is not the design's, with
+    /// that 1σ: what convergence is judged against for them.
+    fix_steady: Option<([f64; 3], Matrix6<f64>)>,
     failed: bool,
     next_sigma_check_ns: u64,
     /// [`Config::aiding_timeout_secs`] in ns, for the per-sample check.
@@ -437,6 +440,7 @@ impl Ahrs {
             consecutive_rejections: 0,
             last_rejected_innovation: None,
             converged: false,
+            fix_steady: None,
             failed: false,
             next_sigma_check_ns: 0,
             aiding_timeout_ns: (cfg.aiding_timeout_secs.max(0.0) * 1e9) as u64,
@@ -587,10 +591,23 @@ impl Ahrs {
         self.cov.p = (post + post.transpose()) * 0.5;
         self.cov.t_ns = t_ns;
         self.cov.q_at_t = self.quaternion();
-        if self.near_steady_state() {
+        // Converged once the covariance is near the steady state of the fixes' own noise:
+        // the designed one, or — a receiver reporting a 1σ of its own that differs from the
+        // design — the one designed for that 1σ (else such fixes would never let the filter
+        // leave `aligning`). Only the designed steady state switches to the constant gain.
+        let design_fix = fix
+            .sigma_rad
+            .is_none_or(|_| (r_euler - design_r).norm() <= 0.1 * design_r.norm());
+        if design_fix {
+            if self.near_steady_state(&self.steady.posterior) {
+                self.converged = true;
+                self.cov.steady = true;
+                self.cov.p = self.steady.posterior;
+            }
+        } else if let Some(target) = fix.sigma_rad.and_then(|s| self.steady_posterior_for(s))
+            && self.near_steady_state(&target)
+        {
             self.converged = true;
-            self.cov.steady = true;
-            self.cov.p = self.steady.posterior;
         }
         self.aided_ns = [Some(t_ns); 3];
         self.counters.gps_accepted += 1;
@@ -1024,10 +1041,26 @@ impl Ahrs {
         }
     }
 
-    fn near_steady_state(&self) -> bool {
+    fn near_steady_state(&self, posterior: &Matrix6<f64>) -> bool {
         let f2 = self.cfg.converged_factor * self.cfg.converged_factor;
-        (3..6).all(|i| self.cov.p[(i, i)] <= f2 * self.steady.posterior[(i, i)])
-            && (0..3).all(|i| self.cov.p[(i, i)] <= f2 * self.steady.posterior[(i, i)])
+        (0..6).all(|i| self.cov.p[(i, i)] <= f2 * posterior[(i, i)])
+    }
+
+    /// The steady-state posterior for fixes of 1σ `sigma` (`[yaw, pitch, roll]`, rad),
+    /// designed once and kept while the fixes' 1σ stays within 10 % of it.
+    fn steady_posterior_for(&mut self, sigma: [f64; 3]) -> Option<Matrix6<f64>> {
+        if let Some((s, p)) = &self.fix_steady
+            && s.iter().zip(&sigma).all(|(a, b)| (a - b).abs() <= 0.1 * a)
+        {
+            return Some(*p);
+        }
+        let noise = NoiseModel {
+            gps_sigma_rad: sigma,
+            ..self.cfg.noise
+        };
+        let posterior = gain::design(&noise, self.frame).ok()?.posterior;
+        self.fix_steady = Some((sigma, posterior));
+        Some(posterior)
     }
 
     /// Attitude-error rate map at the current attitude.
