@@ -587,21 +587,10 @@ pub fn filter_config(args: &FilterArgs, recorded_profile: Option<GyroProfile>) -
     cfg
 }
 
-/// The `/ahrs/attitude` body for an estimate.
+/// The `/ahrs/attitude` body for an estimate (see [`AttitudeMsg::from_estimate`]).
 #[must_use]
 pub fn attitude_message(est: &fusion::Estimate) -> AttitudeMsg {
-    let d = est.attitude.to_degrees_normalized();
-    AttitudeMsg {
-        // 1e-5° and 1e-7 °/s: far below the filter's own 1σ.
-        yaw_deg: round_dp(d[0], 5) % 360.0,
-        pitch_deg: round_dp(d[1], 5),
-        roll_deg: round_dp(d[2], 5),
-        bias_p_dps: round_dp(est.bias_rad_per_sec[0].to_degrees(), 7),
-        bias_q_dps: round_dp(est.bias_rad_per_sec[1].to_degrees(), 7),
-        bias_r_dps: round_dp(est.bias_rad_per_sec[2].to_degrees(), 7),
-        mode: est.mode,
-        sigma_deg: est.sigma_rad.map(|s| round_dp(s.to_degrees(), 5)),
-    }
+    AttitudeMsg::from_estimate(est)
 }
 
 /// Counts of what a pass over a recording did, for the closing summary line.

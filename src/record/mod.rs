@@ -214,6 +214,23 @@ pub struct AttitudeMsg {
 }
 
 impl AttitudeMsg {
+    /// The body for a filter estimate, rounded to 1e-5° and 1e-7 °/s: far below the
+    /// filter's own 1σ.
+    #[must_use]
+    pub fn from_estimate(est: &crate::fusion::Estimate) -> Self {
+        let d = est.attitude.to_degrees_normalized();
+        Self {
+            yaw_deg: round_dp(d[0], 5) % 360.0,
+            pitch_deg: round_dp(d[1], 5),
+            roll_deg: round_dp(d[2], 5),
+            bias_p_dps: round_dp(est.bias_rad_per_sec[0].to_degrees(), 7),
+            bias_q_dps: round_dp(est.bias_rad_per_sec[1].to_degrees(), 7),
+            bias_r_dps: round_dp(est.bias_rad_per_sec[2].to_degrees(), 7),
+            mode: est.mode,
+            sigma_deg: est.sigma_rad.map(|s| round_dp(s.to_degrees(), 5)),
+        }
+    }
+
     /// JSON body, numbers in fixed point (angles to 1e-5°, biases to 1e-7 °/s: what
     /// `fuse` rounds them to anyway). Written by hand: one is made per gyro sample.
     #[must_use]

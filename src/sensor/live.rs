@@ -14,7 +14,9 @@ use super::decode::{DecodeError, Reading, decode};
 use super::framing::{FrameCounters, Framer};
 use super::mount::Aircraft;
 use crate::fusion::{Ahrs, BaselineFix, Config, Counters, Estimate, Euler, GpsAttitude, wrap_pi};
-use crate::record::{GpsAttitudeMsg, GpsBaselineMsg, GyroMsg, Message, RecordError, Writer};
+use crate::record::{
+    AttitudeMsg, GpsAttitudeMsg, GpsBaselineMsg, GyroMsg, Message, RecordError, Writer,
+};
 use nalgebra::Vector3;
 use std::collections::BTreeSet;
 
@@ -634,7 +636,7 @@ impl Session {
                     r_dps: d.z,
                 }),
             )?;
-            w.write(t, &Message::Attitude(crate::cli::attitude_message(&est)))?;
+            w.write(t, &Message::Attitude(AttitudeMsg::from_estimate(&est)))?;
         }
         Ok(())
     }
