@@ -133,8 +133,8 @@ fn drive(
 ) -> Result<()> {
     let mut last_byte = ports.clock.now_ns();
     let mut next_flush = last_byte + 1_000_000_000;
+    let mut next_publish = 0;
     loop {
-        let now = ports.clock.now_ns();
         match ports.rx.recv_timeout(Duration::from_millis(50)) {
             Ok(PortEvent::Bytes {
                 source,
@@ -152,21 +152,24 @@ fn drive(
                 host_ns,
                 reason,
             }) => {
-                eprintln!(
-                    "port {}: {reason}",
-                    session.snapshot(0).sources[source].port
-                );
+                eprintln!("port {}: {reason}", session.port(source));
                 session.on_lost(source, host_ns, &reason)?;
             }
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => break,
         }
+        let now = ports.clock.now_ns();
         if now >= next_flush {
             session.flush()?;
             next_flush = now + 1_000_000_000;
         }
-        if let Some(s) = shared {
+        // For the window: at most every 10 ms (above any display's refresh), not once per
+        // gyro sample.
+        if let Some(s) = shared
+            && now >= next_publish
+        {
             *s.lock().unwrap_or_else(PoisonError::into_inner) = session.snapshot(now);
+            next_publish = now + 10_000_000;
         }
         if stop.load(Ordering::Relaxed) {
             break;

@@ -784,6 +784,12 @@ impl Session {
         }
     }
 
+    /// The path of source `source`.
+    #[must_use]
+    pub fn port(&self, source: usize) -> &str {
+        &self.sources[source].status.port
+    }
+
     /// What the display shows at `now_ns`.
     #[must_use]
     pub fn snapshot(&self, now_ns: u64) -> LiveSnapshot {
