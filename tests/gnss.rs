@@ -254,3 +254,125 @@ fn the_accuracy_study_shows_what_a_known_line_bias_buys() {
         "{known} {unknown}"
     );
 }
+
+/// A line bias that has drifted from its calibration: the known-bias solution is biased
+/// and over-confident; with the calibration as a prior of the drift's size the error is
+/// inside the stated covariance again, and smaller than the unknown-bias solution's.
+#[test]
+fn a_drifting_line_bias_enters_the_covariance_through_its_prior() {
+    let array = Array::paper();
+    let drift_sigma = 0.0015;
+    let white = 0.002;
+    let mut rng = Rng::new(21);
+    let (mut nees_known, mut nees_prior, mut n) = (0.0, 0.0, 0usize);
+    let (mut se_prior, mut se_unknown) = (0.0, 0.0);
+    for e in &epochs(1500, 6, 4) {
+        // Re-noise the epoch at 2 mm with a drifted bias.
+        let drift = [rng.gaussian() * drift_sigma, rng.gaussian() * drift_sigma];
+        let sights: Vec<Sight> = e
+            .sights
+            .iter()
+            .enumerate()
+            .map(|(j, s)| {
+                let mut s = *s;
+                for (i, p) in s.phase_cycles.iter_mut().enumerate() {
+                    let b = e.truth * array.baselines[i];
+                    let m = s.los.dot(&b) + BIAS_M[i] + drift[i] + white * rng.gaussian();
+                    *p = m / glass_ahrs::gnss::L1_WAVELENGTH_M + e.integers[j][i] as f64;
+                }
+                s
+            })
+            .collect();
+        let solve = |bias| {
+            solve::solve_with_integers(&array, &sights, &e.integers, bias, white, &e.truth).unwrap()
+        };
+        let known = solve(LineBias::Known(BIAS_M));
+        let prior = solve(LineBias::Prior {
+            mean: BIAS_M,
+            sigma_m: drift_sigma,
+        });
+        let unknown = solve(LineBias::Unknown);
+        let nees = |sol: &solve::Solution| {
+            let err = (sol.attitude.inverse() * e.truth).scaled_axis();
+            (err.transpose() * sol.cov_body.try_inverse().unwrap() * err)[(0, 0)]
+        };
+        nees_known += nees(&known);
+        nees_prior += nees(&prior);
+        se_prior += (prior.attitude.inverse() * e.truth)
+            .scaled_axis()
+            .norm_squared();
+        se_unknown += (unknown.attitude.inverse() * e.truth)
+            .scaled_axis()
+            .norm_squared();
+        assert!(prior.line_bias_m.is_some() && prior.dof == 2 * sights.len() - 3);
+        n += 1;
+    }
+    let (known, prior) = (nees_known / n as f64, nees_prior / n as f64);
+    assert!(known > 5.0, "known-bias NEES {known}");
+    assert!((2.7..3.3).contains(&prior), "prior NEES {prior}");
+    assert!(se_prior < 0.6 * se_unknown, "{se_prior} vs {se_unknown}");
+}
+
+/// A phase map fitted to static data of a known pattern follows it between the satellite
+/// tracks: the calibration code against the simulator's pattern directly.
+#[test]
+fn the_fitted_phase_map_follows_the_true_pattern() {
+    use glass_ahrs::gnss::calibrate::{CalibrateOptions, StaticSession, calibrate};
+    use glass_ahrs::sim::phase::{Installation, PhaseBudget};
+    let inst = Installation::new(3, PhaseBudget::paper());
+    let sky = Constellation::walker_24_6_1();
+    let here = Observer::stanford();
+    let array = Array::paper();
+    let mut rng = Rng::new(8);
+    let mut sessions = Vec::new();
+    for (k, heading) in [0.0, 120.0, 240.0].into_iter().enumerate() {
+        let att = Euler::from_degrees(heading, 0.0, 0.0).to_quaternion();
+        let mut epochs = Vec::new();
+        let mut ints = std::collections::BTreeMap::<(u8, usize), i64>::new();
+        for j in 0..43_200 {
+            let t = 86_400.0 * k as f64 + f64::from(j) * 2.0;
+            let los = sky.visible(&here, t, 10f64.to_radians());
+            for (id, _) in &los {
+                for i in 0..2 {
+                    ints.entry((*id, i))
+                        .or_insert_with(|| (rng.uniform() * 20.0) as i64);
+                }
+            }
+            let mut noise = Rng::new(1000 + j as u64 + 100_000 * k as u64);
+            let sights = solve::phases(
+                &array,
+                &att,
+                &los,
+                inst.line_bias_m(t),
+                || noise.gaussian() * 0.002,
+                |i, body| inst.pattern_m(i, body),
+                |id, i| ints[&(id, i)],
+            );
+            epochs.push((t, att, sights));
+        }
+        sessions.push(StaticSession { epochs });
+    }
+    let cal = calibrate(&array, &sessions, &CalibrateOptions::default()).unwrap();
+    // Where the satellites go (elevation 15–80° on a fourth heading), the map's error
+    // against the truth is a fraction of the pattern.
+    let (mut err, mut size, mut n) = (0.0, 0.0, 0);
+    let mut probe = Rng::new(4);
+    for _ in 0..20_000 {
+        let az = probe.uniform() * std::f64::consts::TAU;
+        let el = (15.0 + 65.0 * probe.uniform()).to_radians();
+        let body = nalgebra::Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), -el.sin());
+        for i in 0..2 {
+            let truth = inst.pattern_m(i, &body);
+            err += (cal.map.eval_m(i, &body) - truth).powi(2);
+            size += truth * truth;
+            n += 1;
+        }
+    }
+    let (err, size) = ((err / f64::from(n)).sqrt(), (size / f64::from(n)).sqrt());
+    eprintln!(
+        "map error {:.2} mm rms against a {:.2} mm pattern",
+        err * 1e3,
+        size * 1e3
+    );
+    assert!(err < 0.5 * size, "map error {err} against a {size} pattern");
+}

@@ -1,9 +1,15 @@
 //! `glass-ahrs gnss …`: the carrier-phase attitude tools.
 
-use crate::gnss::study;
-use anyhow::{Context, Result};
+use crate::fusion::Euler;
+use crate::fusion::attitude::wrap_pi;
+use crate::gnss::calibrate::{self, CalibrateOptions, Calibration, StaticSession};
+use crate::gnss::pipeline::{self, SolveOptions};
+use crate::gnss::{Array, Sight, study};
+use crate::record::{GpsAttitudeMsg, Message, Reader, Topic, Writer, round_dp};
+use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
-use std::path::PathBuf;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
 /// `gnss` arguments.
 #[derive(Debug, Args)]
@@ -19,6 +25,79 @@ pub enum GnssCommand {
     /// Pitch, roll and yaw 1σ against baseline length for the known- and unknown-line-bias
     /// algorithms (the paper's Fig. 5): a table, `--json`, and a chart.
     Dop(DopArgs),
+    /// Attitude from a recording's `/gnss/phase`: integers, the known- (or unknown-)
+    /// line-bias solution with its 1σ, written as `/gps/attitude` (replacing any there) with
+    /// every other message copied; with `/truth/attitude`, its error against the truth.
+    Solve(SolveArgs),
+    /// A phase map per baseline and the line bias from static recordings at known platform
+    /// orientations (`/truth/attitude`, or `FILE@yaw,pitch,roll`), written as a calibration
+    /// file for `gnss solve --calibration`; the phase error after each step (Fig. 10).
+    Calibrate(CalibrateArgs),
+}
+
+/// `gnss solve` arguments.
+#[derive(Debug, Args)]
+pub struct SolveArgs {
+    /// Recording with `/gnss/phase`.
+    pub input: PathBuf,
+    /// Output recording.
+    #[arg(short = 'o', long = "output")]
+    pub output: Option<PathBuf>,
+    /// Calibration file (`gnss calibrate`): constant line bias, phase map and phase 1σ.
+    #[arg(long, value_name = "FILE.json")]
+    pub calibration: Option<PathBuf>,
+    /// Use the calibration's line bias but not its phase map.
+    #[arg(long)]
+    pub no_map: bool,
+    /// Solve the line bias at every epoch (separate clocks) instead of using the known one.
+    #[arg(long)]
+    pub unknown_bias: bool,
+    /// Follow the line-bias drift: average the per-epoch biases over a centred window of
+    /// this many hours (a second pass; needs the whole recording).
+    #[arg(long, value_name = "HOURS")]
+    pub track_line_bias: Option<f64>,
+    /// Known line bias per baseline when there is no calibration, mm.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_negative_numbers = true,
+        value_name = "MM,MM"
+    )]
+    pub line_bias_mm: Option<Vec<f64>>,
+    /// Phase error 1σ, mm (default: the calibration's for the steps applied, else 5).
+    #[arg(long)]
+    pub phase_sigma_mm: Option<f64>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `gnss calibrate` arguments.
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// Static recordings with `/gnss/phase`, at three or more platform orientations, each
+    /// `FILE.mcap` (the attitude from its `/truth/attitude`) or `FILE.mcap@YAW,PITCH,ROLL`
+    /// (the surveyed attitude, degrees).
+    #[arg(required = true)]
+    pub inputs: Vec<String>,
+    /// The calibration file to write.
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// Held-out static recordings to check the calibration on (same forms as the inputs).
+    #[arg(long)]
+    pub check: Vec<String>,
+    /// Map grid spacing, degrees.
+    #[arg(long, default_value_t = 2.0)]
+    pub step_deg: f64,
+    /// Line-bias averaging window, hours.
+    #[arg(long, default_value_t = 4.0)]
+    pub window_hours: f64,
+    /// Map smoothness weight (each grid edge as this many samples of zero gradient).
+    #[arg(long, default_value_t = 2.0)]
+    pub smoothing: f64,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `gnss dop` arguments.
@@ -45,7 +124,398 @@ pub struct DopArgs {
 pub fn gnss(a: &GnssArgs) -> Result<()> {
     match &a.command {
         GnssCommand::Dop(d) => dop(d),
+        GnssCommand::Solve(s) => solve(s),
+        GnssCommand::Calibrate(c) => calibrate(c),
     }
+}
+
+/// What a recording holds for the carrier-phase tools.
+struct PhaseRecording {
+    /// `(time s, array, sights)` per `/gnss/phase` epoch.
+    epochs: Vec<(f64, Array, Vec<Sight>)>,
+    /// `/truth/attitude`, `(time ns, attitude)`.
+    truth: Vec<(u64, Euler)>,
+}
+
+fn read_phases(path: &Path) -> Result<PhaseRecording> {
+    let mut reader = Reader::open(path)?;
+    let mut out = PhaseRecording {
+        epochs: Vec::new(),
+        truth: Vec::new(),
+    };
+    let mut bad = 0usize;
+    while let Some(item) = reader.next() {
+        for w in reader.take_warnings() {
+            eprintln!("warning: {w}");
+        }
+        let rec = item?;
+        let t = rec.log_time_ns();
+        match rec.decode() {
+            Ok(Some(Message::GnssPhase(m))) => out.epochs.push((
+                t as f64 * 1e-9,
+                Array::from_record(&m.baselines_m),
+                m.satellites.iter().map(Sight::from_record).collect(),
+            )),
+            Ok(Some(Message::Truth(m))) => out
+                .truth
+                .push((t, Euler::from_degrees(m.yaw_deg, m.pitch_deg, m.roll_deg))),
+            Ok(_) => {}
+            Err(reason) => {
+                if bad == 0 {
+                    eprintln!(
+                        "warning: {}: {} message at log_time {t} ns skipped: {reason}",
+                        path.display(),
+                        rec.topic_name()
+                    );
+                }
+                bad += 1;
+            }
+        }
+    }
+    for w in reader.take_warnings() {
+        eprintln!("warning: {w}");
+    }
+    if bad > 1 {
+        eprintln!("warning: {}: {bad} messages skipped in all", path.display());
+    }
+    if out.epochs.is_empty() {
+        bail!(
+            "{}: no /gnss/phase messages (record one with `sim --gps carrier-phase`, or convert a receiver log: docs/gnss.md)",
+            path.display()
+        );
+    }
+    Ok(out)
+}
+
+/// The truth nearest `t_ns`, within 60 ms.
+fn truth_at(truth: &[(u64, Euler)], t_ns: u64) -> Option<Euler> {
+    let k = truth.partition_point(|(t, _)| *t < t_ns);
+    [k.checked_sub(1), Some(k)]
+        .into_iter()
+        .flatten()
+        .filter_map(|i| truth.get(i))
+        .min_by_key(|(t, _)| t.abs_diff(t_ns))
+        .filter(|(t, _)| t.abs_diff(t_ns) <= 60_000_000)
+        .map(|(_, e)| *e)
+}
+
+/// How the solutions of a recording compare with its truth.
+#[derive(Debug, Default, serde::Serialize)]
+pub struct SolveSummary {
+    /// `/gnss/phase` epochs.
+    pub epochs: usize,
+    /// Epochs solved (valid).
+    pub valid: usize,
+    /// Epochs flagged invalid.
+    pub invalid: usize,
+    /// The phase 1σ assumed, mm.
+    pub phase_sigma_mm: f64,
+    /// Valid epochs with a truth.
+    pub compared: usize,
+    /// RMS error `[yaw, pitch, roll]`, °.
+    pub rms_deg: Option<[f64; 3]>,
+    /// RMS of the solver's own 1σ, °.
+    pub sigma_rms_deg: Option<[f64; 3]>,
+    /// Fraction of epochs with the truth inside the solver's 1σ, per axis.
+    pub inside_1sigma: Option<[f64; 3]>,
+    /// Mean normalised squared error (3 for an honest covariance).
+    pub mean_nees: Option<f64>,
+}
+
+fn solve(a: &SolveArgs) -> Result<()> {
+    let rec = read_phases(&a.input)?;
+    let calibration = match &a.calibration {
+        Some(p) => Some(Calibration::load(p).map_err(|e| anyhow::anyhow!(e))?),
+        None => None,
+    };
+    if let Some(c) = &calibration
+        && let Some((_, array, _)) = rec.epochs.iter().find(|(_, arr, _)| !c.fits(arr))
+    {
+        bail!(
+            "{}: made for baselines {:?} m, but {} has {:?}",
+            a.calibration
+                .as_ref()
+                .map_or(String::new(), |p| p.display().to_string()),
+            c.baselines_m,
+            a.input.display(),
+            array.baselines.map(|b| [b.x, b.y, b.z])
+        );
+    }
+    if let Some(s) = a.phase_sigma_mm
+        && !(s.is_finite() && s > 0.0)
+    {
+        bail!("--phase-sigma-mm must be positive");
+    }
+    if let Some(h) = a.track_line_bias
+        && !(h.is_finite() && h > 0.0)
+    {
+        bail!("--track-line-bias must be a positive number of hours");
+    }
+    let line_bias_m = match (&a.line_bias_mm, &calibration) {
+        (Some(v), None) if v.len() == 2 && v.iter().all(|x| x.is_finite()) => {
+            [v[0] * 1e-3, v[1] * 1e-3]
+        }
+        (Some(v), None) => bail!(
+            "--line-bias-mm takes two numbers, one per baseline (A,B), not {}",
+            v.len()
+        ),
+        (Some(_), Some(_)) => bail!("give --calibration or --line-bias-mm, not both"),
+        (None, _) => [0.0; 2],
+    };
+    if calibration.is_none() && a.line_bias_mm.is_none() {
+        bail!(
+            "the integer search needs the line bias of each baseline: give --calibration FILE.json (gnss calibrate) or --line-bias-mm A,B"
+        );
+    }
+    let opts = SolveOptions {
+        unknown_bias: a.unknown_bias,
+        use_map: !a.no_map,
+        calibration,
+        line_bias_m,
+        track_hours: a.track_line_bias,
+        sigma_m: a.phase_sigma_mm.map(|s| s * 1e-3),
+    };
+    let results = pipeline::solve_all(&rec.epochs, &opts);
+    let (summary, messages) = summarize(&rec, &results, opts.sigma_m());
+    if let Some(out) = &a.output {
+        write_solved(&a.input, out, &messages)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print_summary(&summary);
+    }
+    Ok(())
+}
+
+fn print_summary(summary: &SolveSummary) {
+    println!(
+        "{} epochs: {} solved, {} flagged invalid; phase 1σ {:.2} mm",
+        summary.epochs, summary.valid, summary.invalid, summary.phase_sigma_mm
+    );
+    if let (Some([r0, r1, r2]), Some([s0, s1, s2]), Some([i0, i1, i2]), Some(nees)) = (
+        summary.rms_deg,
+        summary.sigma_rms_deg,
+        summary.inside_1sigma,
+        summary.mean_nees,
+    ) {
+        println!(
+            "against the truth ({} epochs), yaw / pitch / roll: rms {r0:.3} / {r1:.3} / {r2:.3}°, stated 1σ {s0:.3} / {s1:.3} / {s2:.3}°, inside 1σ {:.0} / {:.0} / {:.0} %, mean NEES {nees:.2} (3 expected)",
+            summary.compared,
+            i0 * 100.0,
+            i1 * 100.0,
+            i2 * 100.0
+        );
+    }
+}
+
+/// The `/gps/attitude` bodies of the solutions and how they compare with the truth.
+fn summarize(
+    rec: &PhaseRecording,
+    results: &[pipeline::EpochResult],
+    sigma_m: f64,
+) -> (SolveSummary, BTreeMap<u64, GpsAttitudeMsg>) {
+    let mut summary = SolveSummary {
+        epochs: results.len(),
+        phase_sigma_mm: sigma_m * 1e3,
+        ..SolveSummary::default()
+    };
+    let (mut se, mut ss, mut inside, mut nees) = ([0.0; 3], [0.0; 3], [0usize; 3], 0.0);
+    let mut messages: BTreeMap<u64, GpsAttitudeMsg> = BTreeMap::new();
+    for ((t, _, _), r) in rec.epochs.iter().zip(results) {
+        let t_ns = (t * 1e9).round() as u64;
+        let msg = if let Ok(sol) = r {
+            {
+                summary.valid += 1;
+                let e = sol.euler();
+                let sigma = sol.sigma_euler();
+                if let Some(truth) = truth_at(&rec.truth, t_ns) {
+                    summary.compared += 1;
+                    let err = [
+                        wrap_pi(e.yaw_rad - truth.yaw_rad),
+                        e.pitch_rad - truth.pitch_rad,
+                        wrap_pi(e.roll_rad - truth.roll_rad),
+                    ];
+                    for i in 0..3 {
+                        se[i] += err[i] * err[i];
+                        ss[i] += sigma[i] * sigma[i];
+                        inside[i] += usize::from(err[i].abs() <= sigma[i]);
+                    }
+                    let d = (truth.to_quaternion().inverse() * sol.attitude).scaled_axis();
+                    if let Some(inv) = sol.cov_body.try_inverse() {
+                        nees += (d.transpose() * inv * d)[(0, 0)];
+                    }
+                }
+                let d = e.to_degrees_normalized();
+                GpsAttitudeMsg {
+                    yaw_deg: round_dp(d[0], 4),
+                    pitch_deg: round_dp(d[1], 4),
+                    roll_deg: round_dp(d[2], 4),
+                    valid: true,
+                    sigma_deg: Some(sigma.map(|s| round_dp(s.to_degrees(), 4).max(1e-4))),
+                }
+            }
+        } else {
+            summary.invalid += 1;
+            GpsAttitudeMsg {
+                yaw_deg: 0.0,
+                pitch_deg: 0.0,
+                roll_deg: 0.0,
+                valid: false,
+                sigma_deg: None,
+            }
+        };
+        messages.insert(t_ns, msg);
+    }
+    if summary.compared > 0 {
+        let n = summary.compared as f64;
+        summary.rms_deg = Some(se.map(|v| (v / n).sqrt().to_degrees()));
+        summary.sigma_rms_deg = Some(ss.map(|v| (v / n).sqrt().to_degrees()));
+        summary.inside_1sigma = Some(inside.map(|v| v as f64 / n));
+        summary.mean_nees = Some(nees / n);
+    }
+    (summary, messages)
+}
+
+/// Copies `input` to `output` with its `/gps/attitude` replaced by `solved` (keyed by time).
+fn write_solved(input: &Path, output: &Path, solved: &BTreeMap<u64, GpsAttitudeMsg>) -> Result<()> {
+    if input == output {
+        bail!(
+            "{}: gnss solve cannot write over its own input",
+            output.display()
+        );
+    }
+    let mut reader = Reader::open(input)?;
+    let mut w = Writer::create(output, &BTreeMap::new())?;
+    let mut pending = solved.iter().peekable();
+    while let Some(item) = reader.next() {
+        reader.take_warnings();
+        let rec = item?;
+        if rec.topic_name() == Topic::GpsAttitude.name() {
+            continue;
+        }
+        w.copy(&rec.raw)?;
+        if rec.topic_name() == Topic::GnssPhase.name() {
+            // Its solution right after it, at the same time.
+            while let Some((t, m)) = pending.next_if(|(t, _)| **t <= rec.log_time_ns()) {
+                w.write(*t, &Message::GpsAttitude(*m))?;
+            }
+        }
+    }
+    for (t, m) in pending {
+        w.write(*t, &Message::GpsAttitude(*m))?;
+    }
+    w.finish()?;
+    Ok(())
+}
+
+/// A static session from `FILE` or `FILE@YAW,PITCH,ROLL`.
+fn read_session(spec: &str) -> Result<StaticSession> {
+    let (file, attitude) = match spec.rsplit_once('@') {
+        Some((f, a)) => {
+            let v: Vec<f64> = a
+                .split(',')
+                .map(str::parse)
+                .collect::<Result<_, _>>()
+                .map_err(|_| anyhow::anyhow!("{spec}: after @ give YAW,PITCH,ROLL in degrees"))?;
+            if v.len() != 3 || !v.iter().all(|x| x.is_finite()) {
+                bail!("{spec}: after @ give YAW,PITCH,ROLL in degrees");
+            }
+            (f, Some(Euler::from_degrees(v[0], v[1], v[2])))
+        }
+        None => (spec, None),
+    };
+    let rec = read_phases(Path::new(file))?;
+    if attitude.is_none() && rec.truth.is_empty() {
+        bail!(
+            "{file}: no /truth/attitude; give the platform's surveyed attitude as {file}@YAW,PITCH,ROLL"
+        );
+    }
+    let mut epochs = Vec::with_capacity(rec.epochs.len());
+    for (t, _, sights) in rec.epochs {
+        let att = match attitude {
+            Some(a) => a,
+            None => match truth_at(&rec.truth, (t * 1e9).round() as u64) {
+                Some(a) => a,
+                None => continue,
+            },
+        };
+        epochs.push((t, att.to_quaternion(), sights));
+    }
+    Ok(StaticSession { epochs })
+}
+
+fn calibrate(a: &CalibrateArgs) -> Result<()> {
+    if !(a.step_deg.is_finite() && a.step_deg >= 0.25 && a.step_deg <= 10.0) {
+        bail!("--step-deg must be between 0.25 and 10 degrees");
+    }
+    if !(a.window_hours.is_finite() && a.window_hours > 0.0) {
+        bail!("--window-hours must be positive");
+    }
+    if !(a.smoothing.is_finite() && a.smoothing > 0.0) {
+        bail!("--smoothing must be positive");
+    }
+    if a.inputs.len() < 3 {
+        eprintln!(
+            "warning: {} platform orientation(s): three or more are needed to cover azimuth and elevation (the paper's Fig. 8)",
+            a.inputs.len()
+        );
+    }
+    let mut sessions = Vec::new();
+    let mut array = None;
+    for spec in &a.inputs {
+        let file = spec.rsplit_once('@').map_or(spec.as_str(), |(f, _)| f);
+        let rec_array = read_phases(Path::new(file))?.epochs[0].1;
+        if array.is_some_and(|x| x != rec_array) {
+            bail!("{spec}: a different antenna array from the other recordings");
+        }
+        array = Some(rec_array);
+        sessions.push(read_session(spec)?);
+    }
+    let array = array.context("no inputs")?;
+    let opts = CalibrateOptions {
+        step_deg: a.step_deg,
+        window_hours: a.window_hours,
+        smoothing: a.smoothing,
+    };
+    let cal = calibrate::calibrate(&array, &sessions, &opts).map_err(|e| anyhow::anyhow!(e))?;
+    let mut checks = Vec::new();
+    for spec in &a.check {
+        checks.push(read_session(spec)?);
+    }
+    let held_out = (!checks.is_empty()).then(|| calibrate::check(&array, &cal, &checks));
+    cal.save(&a.output).map_err(|e| anyhow::anyhow!(e))?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "fit": cal.report,
+                "cross_validated": cal.cross_validated,
+                "held_out": held_out,
+                "line_bias_mm": cal.line_bias_m.map(|x| x * 1e3),
+            }))?
+        );
+    } else {
+        println!(
+            "line bias {:.2} / {:.2} mm; phase error rms, mm: raw / map removed / line bias removed",
+            cal.line_bias_m[0] * 1e3,
+            cal.line_bias_m[1] * 1e3
+        );
+        let row = |name: &str, r: &calibrate::PhaseErrorReport| {
+            println!(
+                "{name:<11} {:>9} single differences: {:.2} / {:.2} / {:.2}",
+                r.samples, r.raw_mm, r.map_mm, r.line_bias_mm
+            );
+        };
+        row("fit", &cal.report);
+        if let Some(c) = &cal.cross_validated {
+            row("leave-1-out", c);
+        }
+        if let Some(h) = &held_out {
+            row("held out", h);
+        }
+    }
+    Ok(())
 }
 
 fn dop(a: &DopArgs) -> Result<()> {

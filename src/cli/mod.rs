@@ -12,7 +12,9 @@ use crate::eval::{self, FusedSample, TruthSample};
 use crate::fusion::{self, Ahrs, Config};
 use crate::record::{self, AttitudeMsg, Message, Reader, Topic, Writer, WriterOptions, round_dp};
 use crate::replay;
-use crate::sim::{GpsModel, GyroProfile, Scenario, SimEvent, SimOptions, Simulator};
+use crate::sim::{
+    CarrierPhaseModel, GpsModel, GyroProfile, Scenario, SimEvent, SimOptions, Simulator,
+};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use std::collections::BTreeMap;
@@ -156,6 +158,30 @@ pub struct SimArgs {
     /// Correlation time of that error, s.
     #[arg(long, default_value_t = 60.0)]
     pub gps_correlated_tau: f64,
+    /// Where `/gps/attitude` comes from: the truth plus the `--gps-*` noise, or simulated
+    /// carrier phases (`/gnss/phase`, with the phase pattern and line-bias drift of
+    /// `--installation`) through the integer search and the known-line-bias solver.
+    #[arg(long, value_enum, default_value = "noise")]
+    pub gps: GpsSource,
+    /// Seed of the antenna installation (phase pattern, line bias): recordings with the same
+    /// installation share them, so one calibrates the others.
+    #[arg(long, default_value_t = 1)]
+    pub installation: u64,
+    /// GPS time at the start of the run, s (where the satellites are).
+    #[arg(long, default_value_t = 30_000.0)]
+    pub gnss_time: f64,
+    /// Initial heading, degrees (default: the scenario's; a `static` bench faces east).
+    #[arg(long)]
+    pub heading_deg: Option<f64>,
+}
+
+/// Where a simulated GPS attitude comes from (`sim --gps`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum GpsSource {
+    /// The true attitude plus white (and optionally correlated) noise.
+    Noise,
+    /// The carrier-phase chain: phases, integers, attitude and its covariance.
+    CarrierPhase,
 }
 
 /// Filter choices shared by `fuse` and `replay`; `Default` is the product's filter with the
@@ -486,10 +512,16 @@ fn sim(a: &SimArgs) -> Result<()> {
             wrong_fix_probability: a.gps_wrong_fix,
             correlated_sigma_deg: a.gps_correlated_deg,
             correlated_tau_secs: a.gps_correlated_tau,
+            carrier_phase: (a.gps == GpsSource::CarrierPhase).then(|| CarrierPhaseModel {
+                installation: a.installation,
+                start_secs: a.gnss_time,
+                ..CarrierPhaseModel::default()
+            }),
             ..GpsModel::default()
         },
         duration_secs: a.duration,
         accel: !a.no_accel,
+        heading_deg: a.heading_deg,
         ..SimOptions::new(a.scenario, a.seed)
     };
     write_simulation(&opts, &a.output)
@@ -513,6 +545,9 @@ pub fn write_simulation_with(opts: &SimOptions, path: &Path, options: WriterOpti
     meta.insert("gyro_profile".to_string(), opts.gyro.name().to_string());
     meta.insert("scenario".to_string(), opts.scenario.name().to_string());
     meta.insert("seed".to_string(), opts.seed.to_string());
+    if let Some(c) = opts.gps.carrier_phase {
+        meta.insert("installation".to_string(), c.installation.to_string());
+    }
     let mut w = Writer::create_with(path, &meta, options)?;
     let mut result = Ok(());
     sim.run(|t_ns, ev| {
@@ -531,13 +566,23 @@ pub fn write_simulation_with(opts: &SimOptions, path: &Path, options: WriterOpti
                 z_mps2: round_dp(f.z, 3),
             }),
             SimEvent::Gps(e) => {
+                if let Some(p) = &e.phases {
+                    let phase = Message::GnssPhase(record::GnssPhaseMsg {
+                        baselines_m: p.baselines_m.map(Into::into),
+                        satellites: p.sights.iter().map(crate::gnss::Sight::to_record).collect(),
+                    });
+                    result = w.write(t_ns, &phase);
+                    if result.is_err() {
+                        return;
+                    }
+                }
                 let d = e.attitude.to_degrees_normalized();
                 Message::GpsAttitude(record::GpsAttitudeMsg {
                     yaw_deg: round_dp(d[0], 3),
                     pitch_deg: round_dp(d[1], 3),
                     roll_deg: round_dp(d[2], 3),
                     valid: e.valid,
-                    sigma_deg: None,
+                    sigma_deg: e.sigma_rad.map(|s| s.map(|x| round_dp(x.to_degrees(), 4))),
                 })
             }
             SimEvent::Truth {

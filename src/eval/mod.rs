@@ -425,7 +425,7 @@ pub fn fuse_simulation(opts: &SimOptions, cfg: Config) -> Result<FusedRun, Strin
                 &GpsAttitude {
                     attitude: epoch.attitude,
                     valid: epoch.valid,
-                    sigma_rad: None,
+                    sigma_rad: epoch.sigma_rad,
                 },
             );
         }

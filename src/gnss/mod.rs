@@ -8,7 +8,9 @@
 //! difference, in metres, `e · (R b) + β` where `R` is `nav_from_body` and `β` the line bias
 //! of that antenna pair; in cycles, that over λ plus an integer.
 
+pub mod calibrate;
 pub mod constellation;
+pub mod pipeline;
 pub mod solve;
 
 use nalgebra::Vector3;
@@ -34,7 +36,44 @@ pub struct Array {
     pub baselines: [Vector3<f64>; 2],
 }
 
+impl Sight {
+    /// A satellite of a `/gnss/phase` message.
+    #[must_use]
+    pub fn from_record(s: &crate::record::SatellitePhase) -> Self {
+        let (sa, ca) = s.azimuth_deg.to_radians().sin_cos();
+        let (se, ce) = s.elevation_deg.to_radians().sin_cos();
+        Self {
+            id: s.id,
+            los: Vector3::new(ce * ca, ce * sa, -se),
+            phase_cycles: s.phase_cycles,
+        }
+    }
+
+    /// The satellite as a `/gnss/phase` entry: angles to 1e-6° (0.01 µm of a 0.5 m
+    /// baseline), phases to 1e-5 cycle (2 µm).
+    #[must_use]
+    pub fn to_record(&self) -> crate::record::SatellitePhase {
+        use crate::record::round_dp;
+        let az = self.los.y.atan2(self.los.x).to_degrees().rem_euclid(360.0);
+        let el = (-self.los.z).clamp(-1.0, 1.0).asin().to_degrees();
+        crate::record::SatellitePhase {
+            id: self.id,
+            azimuth_deg: round_dp(az, 6) % 360.0,
+            elevation_deg: round_dp(el, 6),
+            phase_cycles: self.phase_cycles.map(|p| round_dp(p, 5)),
+        }
+    }
+}
+
 impl Array {
+    /// The array of a `/gnss/phase` message.
+    #[must_use]
+    pub fn from_record(baselines_m: &[[f64; 3]; 2]) -> Self {
+        Self {
+            baselines: baselines_m.map(Vector3::from),
+        }
+    }
+
     /// The paper's array, read as two perpendicular baselines from the master antenna:
     /// 0.50 m fore–aft and 0.36 m across (an isosceles-triangle layout of 36 and 50 cm legs).
     #[must_use]

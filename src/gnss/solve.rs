@@ -14,6 +14,15 @@ pub enum LineBias {
     Known([f64; 2]),
     /// Separate clocks: solved for at every epoch.
     Unknown,
+    /// Common clock with a calibrated bias that drifts: solved for with the calibration as
+    /// a prior, `mean` m with 1σ `sigma_m` m. Its drift enters the covariance instead of
+    /// biasing the attitude unseen.
+    Prior {
+        /// Calibrated bias per baseline, m.
+        mean: [f64; 2],
+        /// 1σ of its drift, m.
+        sigma_m: f64,
+    },
 }
 
 /// An attitude solution of one epoch.
@@ -111,12 +120,17 @@ pub fn solve_with_integers(
     start: &UnitQuaternion<f64>,
 ) -> Result<Solution, Invalid> {
     let n = sights.len();
-    let unknowns = if matches!(bias, LineBias::Unknown) {
-        5
-    } else {
+    let unknowns = if matches!(bias, LineBias::Known(_)) {
         3
+    } else {
+        5
     };
-    if 2 * n < unknowns + 1 || n < 3 {
+    // A prior adds one pseudo-measurement per bias.
+    let (prior, prior_rows) = match bias {
+        LineBias::Prior { mean, sigma_m: s } if s > 0.0 && s.is_finite() => (Some((mean, s)), 2),
+        _ => (None, 0),
+    };
+    if 2 * n + prior_rows < unknowns + 1 || n < 3 {
         return Err(Invalid::TooFewSatellites(
             n,
             if unknowns == 5 { 4 } else { 3 },
@@ -125,14 +139,22 @@ pub fn solve_with_integers(
     let lambda = L1_WAVELENGTH_M;
     let mut q = *start;
     let mut betas = match bias {
-        LineBias::Known(b) => b,
+        LineBias::Known(b) | LineBias::Prior { mean: b, .. } => b,
         LineBias::Unknown => [0.0; 2],
     };
     let mut jtj = DMatrix::<f64>::zeros(unknowns, unknowns);
     for _ in 0..6 {
         let r = q.to_rotation_matrix();
-        let mut jac = DMatrix::<f64>::zeros(2 * n, unknowns);
-        let mut res = DVector::<f64>::zeros(2 * n);
+        let mut jac = DMatrix::<f64>::zeros(2 * n + prior_rows, unknowns);
+        let mut res = DVector::<f64>::zeros(2 * n + prior_rows);
+        if let Some((mean, s)) = prior {
+            // In units of the phase σ, like the other rows.
+            let w = sigma_m / s;
+            for i in 0..2 {
+                jac[(2 * n + i, 3 + i)] = w;
+                res[2 * n + i] = w * (mean[i] - betas[i]);
+            }
+        }
         for (j, s) in sights.iter().enumerate() {
             for i in 0..2 {
                 let b = array.baselines[i];
@@ -166,17 +188,21 @@ pub fn solve_with_integers(
     }
     // The residual of the final state.
     let r = q.to_rotation_matrix();
-    let chi2 = sights
-        .iter()
-        .enumerate()
-        .flat_map(|(j, s)| {
-            (0..2).map(move |i| {
-                let measured = lambda * (s.phase_cycles[i] - integers[j][i] as f64);
-                let predicted = s.los.dot(&(r * array.baselines[i])) + betas[i];
-                ((measured - predicted) / sigma_m).powi(2)
+    let prior_chi2 = prior.map_or(0.0, |(mean, s)| {
+        (0..2).map(|i| ((betas[i] - mean[i]) / s).powi(2)).sum()
+    });
+    let chi2 = prior_chi2
+        + sights
+            .iter()
+            .enumerate()
+            .flat_map(|(j, s)| {
+                (0..2).map(move |i| {
+                    let measured = lambda * (s.phase_cycles[i] - integers[j][i] as f64);
+                    let predicted = s.los.dot(&(r * array.baselines[i])) + betas[i];
+                    ((measured - predicted) / sigma_m).powi(2)
+                })
             })
-        })
-        .sum::<f64>();
+            .sum::<f64>();
     let inv = jtj.try_inverse().ok_or(Invalid::TooFewSatellites(n, 3))?;
     let mut cov = Matrix3::zeros();
     for a in 0..3 {
@@ -188,9 +214,9 @@ pub fn solve_with_integers(
         attitude: q,
         cov_body: cov,
         integers: integers.to_vec(),
-        line_bias_m: matches!(bias, LineBias::Unknown).then_some(betas),
+        line_bias_m: (!matches!(bias, LineBias::Known(_))).then_some(betas),
         chi2,
-        dof: 2 * n - unknowns,
+        dof: 2 * n + prior_rows - unknowns,
     })
 }
 
@@ -485,8 +511,9 @@ pub fn check(sol: Solution) -> Result<Solution, Invalid> {
 }
 
 /// Single differences of `sights` (lines of sight only) for an array at `attitude`, with
-/// integers, line biases, white noise `sigma_m` and an extra error per satellite and
-/// baseline (`extra_m`, e.g. the antenna phase pattern), cycles.
+/// integers, line biases, white noise (`noise_m`) and an extra error per baseline and
+/// satellite (`extra_m`, given the baseline's index and the line of sight in body axes: the
+/// antenna phase pattern), cycles.
 #[must_use]
 pub fn phases(
     array: &Array,
@@ -501,9 +528,10 @@ pub fn phases(
     los.iter()
         .map(|(id, e)| {
             let mut phase = [0.0; 2];
+            let body = r.transpose() * e;
             for (i, p) in phase.iter_mut().enumerate() {
                 let b = r * array.baselines[i];
-                let metres = e.dot(&b) + line_bias_m[i] + noise_m() + extra_m(i, e);
+                let metres = e.dot(&b) + line_bias_m[i] + noise_m() + extra_m(i, &body);
                 *p = metres / L1_WAVELENGTH_M + integer(*id, i) as f64;
             }
             Sight {

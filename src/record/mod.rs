@@ -75,17 +75,20 @@ pub enum Topic {
     Truth,
     /// `/gps/baseline`: a partial GPS attitude (extension, docs/recordings.md).
     GpsBaseline,
+    /// `/gnss/phase`: raw single-difference carrier phases (extension, docs/gnss.md).
+    GnssPhase,
 }
 
 impl Topic {
     /// Every topic, in a fixed order.
-    pub const ALL: [Topic; 6] = [
+    pub const ALL: [Topic; 7] = [
         Topic::Gyro,
         Topic::Accel,
         Topic::GpsAttitude,
         Topic::Attitude,
         Topic::Truth,
         Topic::GpsBaseline,
+        Topic::GnssPhase,
     ];
 
     /// MCAP topic name.
@@ -98,6 +101,7 @@ impl Topic {
             Topic::Attitude => "/ahrs/attitude",
             Topic::Truth => "/truth/attitude",
             Topic::GpsBaseline => "/gps/baseline",
+            Topic::GnssPhase => "/gnss/phase",
         }
     }
 
@@ -111,6 +115,7 @@ impl Topic {
             Topic::Attitude => "glass_ahrs.Attitude",
             Topic::Truth => "glass_ahrs.Truth",
             Topic::GpsBaseline => "glass_ahrs.GpsBaseline",
+            Topic::GnssPhase => "glass_ahrs.GnssPhase",
         }
     }
 
@@ -124,6 +129,7 @@ impl Topic {
             Topic::Attitude => include_str!("schemas/Attitude.json"),
             Topic::Truth => include_str!("schemas/Truth.json"),
             Topic::GpsBaseline => include_str!("schemas/GpsBaseline.json"),
+            Topic::GnssPhase => include_str!("schemas/GnssPhase.json"),
         }
     }
 
@@ -190,6 +196,33 @@ pub struct GpsBaselineMsg {
     pub body: [f64; 3],
     /// Source validity flag.
     pub valid: bool,
+}
+
+/// Most satellites one `/gnss/phase` message may hold.
+pub const MAX_PHASE_SATELLITES: usize = 64;
+
+/// `/gnss/phase` body: one epoch of single-difference carrier phases from a common-clock
+/// multi-antenna receiver.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GnssPhaseMsg {
+    /// The two baselines from the master antenna, body axes (x forward, y right, z down), m.
+    pub baselines_m: [[f64; 3]; 2],
+    /// The satellites tracked on every antenna.
+    pub satellites: Vec<SatellitePhase>,
+}
+
+/// One satellite of a `/gnss/phase` message.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SatellitePhase {
+    /// PRN.
+    pub id: u8,
+    /// Azimuth from true north, clockwise, °.
+    pub azimuth_deg: f64,
+    /// Elevation above the local horizontal, °.
+    pub elevation_deg: f64,
+    /// Single difference (antenna minus master) per baseline, L1 cycles, with an arbitrary
+    /// integer per satellite pass.
+    pub phase_cycles: [f64; 2],
 }
 
 /// `/ahrs/attitude` body.
@@ -317,7 +350,7 @@ pub struct TruthMsg {
 }
 
 /// One decoded message of a known topic.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Message {
     /// `/imu/gyro`
     Gyro(GyroMsg),
@@ -331,6 +364,8 @@ pub enum Message {
     Truth(TruthMsg),
     /// `/gps/baseline`
     GpsBaseline(GpsBaselineMsg),
+    /// `/gnss/phase`
+    GnssPhase(GnssPhaseMsg),
 }
 
 impl Message {
@@ -344,6 +379,7 @@ impl Message {
             Message::Attitude(_) => Topic::Attitude,
             Message::Truth(_) => Topic::Truth,
             Message::GpsBaseline(_) => Topic::GpsBaseline,
+            Message::GnssPhase(_) => Topic::GnssPhase,
         }
     }
 
@@ -359,6 +395,7 @@ impl Message {
             Message::Attitude(m) => Ok(m.to_json()),
             Message::Truth(m) => serde_json::to_vec(m),
             Message::GpsBaseline(m) => serde_json::to_vec(m),
+            Message::GnssPhase(m) => serde_json::to_vec(m),
         }
     }
 
@@ -377,6 +414,7 @@ impl Message {
             Topic::Attitude => Message::Attitude(parse(data)?),
             Topic::Truth => Message::Truth(parse(data)?),
             Topic::GpsBaseline => Message::GpsBaseline(parse(data)?),
+            Topic::GnssPhase => Message::GnssPhase(parse(data)?),
         };
         msg.check()?;
         Ok(msg)
@@ -436,6 +474,7 @@ impl Message {
                 }
                 Ok(())
             }
+            Message::GnssPhase(m) => check_phase(m),
             Message::GpsBaseline(m) => {
                 finite("heading_deg", m.heading_deg)?;
                 for v in [m.elevation_deg, m.length_m].into_iter().flatten() {
@@ -465,6 +504,46 @@ impl Message {
             }
         }
     }
+}
+
+/// The ranges of a `/gnss/phase` body.
+fn check_phase(m: &GnssPhaseMsg) -> Result<(), String> {
+    let finite = |name: &str, v: f64| {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(format!("`{name}` is not a finite number"))
+        }
+    };
+    for v in m.baselines_m.iter().flatten() {
+        finite("baselines_m", *v)?;
+    }
+    if m.baselines_m.iter().any(|b| b.iter().all(|x| *x == 0.0)) {
+        return Err("`baselines_m` holds a zero-length baseline".to_string());
+    }
+    if m.satellites.len() > MAX_PHASE_SATELLITES {
+        return Err(format!(
+            "{} satellites; at most {MAX_PHASE_SATELLITES} are read",
+            m.satellites.len()
+        ));
+    }
+    for (k, sat) in m.satellites.iter().enumerate() {
+        finite("azimuth_deg", sat.azimuth_deg)?;
+        finite("elevation_deg", sat.elevation_deg)?;
+        for v in sat.phase_cycles {
+            finite("phase_cycles", v)?;
+        }
+        if !(-90.0..=90.0).contains(&sat.elevation_deg) {
+            return Err(format!(
+                "satellite {}: `elevation_deg` {} is outside [-90, 90]",
+                sat.id, sat.elevation_deg
+            ));
+        }
+        if m.satellites[..k].iter().any(|o| o.id == sat.id) {
+            return Err(format!("satellite {} is listed twice", sat.id));
+        }
+    }
+    Ok(())
 }
 
 /// An error reading or writing a recording, naming the file.
@@ -519,6 +598,43 @@ mod tests {
         let o = &v["pose"]["orientation"];
         let f = |k: &str| o[k].as_f64().unwrap();
         UnitQuaternion::from_quaternion(Quaternion::new(f("w"), f("x"), f("y"), f("z")))
+    }
+
+    #[test]
+    fn phase_messages_round_trip_and_bad_ones_are_named() {
+        let good = br#"{"baselines_m":[[0.5,0,0],[0,0.36,0]],"satellites":[{"id":3,"azimuth_deg":45.5,"elevation_deg":30.25,"phase_cycles":[1.25,-3.5]}]}"#;
+        let Message::GnssPhase(m) = Message::decode(Topic::GnssPhase, good).unwrap() else {
+            panic!("not a phase message");
+        };
+        assert!(
+            m.satellites[0].phase_cycles.map(f64::to_bits) == [1.25f64, -3.5].map(f64::to_bits)
+        );
+        let again = Message::GnssPhase(m.clone()).to_json().unwrap();
+        assert_eq!(
+            Message::decode(Topic::GnssPhase, &again).unwrap(),
+            Message::GnssPhase(m)
+        );
+        let sat = |id: u8, el: f64| {
+            format!(r#"{{"id":{id},"azimuth_deg":10,"elevation_deg":{el},"phase_cycles":[0,0]}}"#)
+        };
+        let msg = |sats: &[String], b2: &str| {
+            format!(
+                r#"{{"baselines_m":[[0.5,0,0],{b2}],"satellites":[{}]}}"#,
+                sats.join(",")
+            )
+        };
+        for (text, says) in [
+            (msg(&[sat(1, 95.0)], "[0,0.36,0]"), "outside [-90, 90]"),
+            (
+                msg(&[sat(1, 20.0), sat(1, 30.0)], "[0,0.36,0]"),
+                "listed twice",
+            ),
+            (msg(&[sat(1, 20.0)], "[0,0,0]"), "zero-length"),
+            (msg(&[sat(1, 20.0)], "[0,0.36]"), "expected"),
+        ] {
+            let err = Message::decode(Topic::GnssPhase, text.as_bytes()).unwrap_err();
+            assert!(err.contains(says), "{text}: {err}");
+        }
     }
 
     #[test]

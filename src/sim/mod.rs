@@ -4,11 +4,12 @@
 //! epochs and the truth. Deterministic for a seed. See [`trajectory::Scenario`] for the
 //! flights and [`sensors`] for the error models.
 
+pub mod phase;
 pub mod rng;
 pub mod sensors;
 pub mod trajectory;
 
-pub use sensors::{GpsEpoch, GpsModel, GyroProfile};
+pub use sensors::{CarrierPhaseModel, GpsEpoch, GpsModel, GyroProfile, PhaseEpoch};
 pub use trajectory::Scenario;
 
 use crate::fusion::attitude::Euler;
@@ -35,6 +36,8 @@ pub struct SimOptions {
     pub duration_secs: Option<f64>,
     /// Also simulate the accelerometer (`/imu/accel`).
     pub accel: bool,
+    /// Initial heading, degrees; `None`: the scenario's own (a `static` bench faces east).
+    pub heading_deg: Option<f64>,
 }
 
 impl SimOptions {
@@ -50,12 +53,13 @@ impl SimOptions {
             gps: GpsModel::default(),
             duration_secs: None,
             accel: true,
+            heading_deg: None,
         }
     }
 }
 
 /// What the simulated sensors and the truth say at one instant.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum SimEvent {
     /// Gyro sample: mean body rate `[p, q, r]` over the preceding interval, rad/s.
     Gyro(Vector3<f64>),
@@ -124,6 +128,11 @@ impl Simulator {
                 });
             }
         }
+        if opts.heading_deg.is_some_and(|h| !h.is_finite()) {
+            return Err(SimError::Duration(
+                "the initial heading must be a finite number of degrees".to_string(),
+            ));
+        }
         opts.scenario
             .segments(opts.duration_secs)
             .map_err(SimError::Duration)?;
@@ -151,7 +160,8 @@ impl Simulator {
         let mut root = Rng::new(o.seed);
         let mut pilot = trajectory::Pilot::new(
             self.segments(),
-            o.scenario.initial_heading_deg(),
+            o.heading_deg
+                .unwrap_or_else(|| o.scenario.initial_heading_deg()),
             o.scenario.turbulence_dps(),
             root.fork(1),
         );
@@ -203,7 +213,7 @@ impl Simulator {
                 );
             }
             if k % gps_every == 0 {
-                let epoch = gps.epoch(&truth, 1.0 / o.gps.rate_hz);
+                let epoch = gps.epoch(t_secs, &truth, 1.0 / o.gps.rate_hz);
                 let in_outage = outage.is_some_and(|(a, b)| t_secs >= a && t_secs < b);
                 if let (Some(epoch), false) = (epoch, in_outage) {
                     emit(t_ns, SimEvent::Gps(epoch));

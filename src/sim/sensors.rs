@@ -2,10 +2,15 @@
 //!
 //! The numbers behind each profile, and why, are in `docs/fusion.md` ("Sensor models").
 
+use super::phase::{Installation, PhaseBudget};
 use super::rng::Rng;
 use crate::fusion::NoiseModel;
 use crate::fusion::attitude::Euler;
+use crate::gnss::constellation::{Constellation, Observer};
+use crate::gnss::solve::{LineBias, Solution, Tracker, check, phases, solve_with_integers};
+use crate::gnss::{Array, Sight};
 use nalgebra::Vector3;
+use std::collections::BTreeMap;
 
 /// Gyro error profiles of the paper's section II.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -167,6 +172,36 @@ pub struct GpsModel {
     /// Probability that an epoch carries an undetected wrong integer fix: a 5–10° error on
     /// one axis, flagged valid.
     pub wrong_fix_probability: f64,
+    /// `Some`: the attitude comes from simulated carrier phases through the solver
+    /// (`sim --gps carrier-phase`) instead of from the truth plus the noise above (which is
+    /// then unused, as are the wrong-fix and invalid probabilities).
+    pub carrier_phase: Option<CarrierPhaseModel>,
+}
+
+/// The carrier-phase receiver: the paper's array, a Walker constellation seen from
+/// Stanford, and one installation's phase errors ([`super::phase`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CarrierPhaseModel {
+    /// Seed of the installation (phase pattern and line-bias cycle); the same for every
+    /// recording of one antenna array.
+    pub installation: u64,
+    /// Error sizes.
+    pub budget: PhaseBudget,
+    /// GPS time at the start of the run, s (where the satellites are).
+    pub start_secs: f64,
+    /// Elevation mask, degrees.
+    pub mask_deg: f64,
+}
+
+impl Default for CarrierPhaseModel {
+    fn default() -> Self {
+        Self {
+            installation: 1,
+            budget: PhaseBudget::paper(),
+            start_secs: 30_000.0,
+            mask_deg: 10.0,
+        }
+    }
 }
 
 impl Default for GpsModel {
@@ -179,17 +214,129 @@ impl Default for GpsModel {
             dropout_probability: 0.0,
             invalid_probability: 0.0,
             wrong_fix_probability: 0.0,
+            carrier_phase: None,
         }
     }
 }
 
 /// One GPS attitude epoch as the receiver reports it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct GpsEpoch {
     /// Reported attitude (normalised).
     pub attitude: Euler,
     /// Receiver's validity flag.
     pub valid: bool,
+    /// The receiver's own 1σ `[yaw, pitch, roll]`, rad (the carrier-phase solver's
+    /// covariance); `None`: the receiver states none.
+    pub sigma_rad: Option<[f64; 3]>,
+    /// The raw phases behind the attitude (carrier-phase model only).
+    pub phases: Option<PhaseEpoch>,
+}
+
+/// The single differences of one epoch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhaseEpoch {
+    /// The baselines, body axes, m.
+    pub baselines_m: [Vector3<f64>; 2],
+    /// The satellites.
+    pub sights: Vec<Sight>,
+}
+
+/// The carrier-phase receiver's state.
+#[derive(Clone, Debug)]
+struct CarrierPhase {
+    model: CarrierPhaseModel,
+    installation: Installation,
+    constellation: Constellation,
+    observer: Observer,
+    array: Array,
+    tracker: Tracker,
+    integers: BTreeMap<(u8, usize), i64>,
+}
+
+impl CarrierPhase {
+    fn new(model: CarrierPhaseModel) -> Self {
+        let installation = Installation::new(model.installation, model.budget);
+        let array = Array::paper();
+        // The receiver knows the constant line bias (a common clock, calibrated) and the
+        // size of its daily cycle, but not the phase pattern: the integers are searched for
+        // with all the error together.
+        let tracker = Tracker::new(
+            array,
+            installation.constant_line_bias_m(),
+            model.budget.total_rms_m(),
+        );
+        Self {
+            model,
+            installation,
+            constellation: Constellation::walker_24_6_1(),
+            observer: Observer::stanford(),
+            array,
+            tracker,
+            integers: BTreeMap::new(),
+        }
+    }
+
+    fn epoch(
+        &mut self,
+        t_secs: f64,
+        truth: &Euler,
+        rng: &mut Rng,
+    ) -> (PhaseEpoch, Option<Solution>) {
+        let t = self.model.start_secs + t_secs;
+        let los = self
+            .constellation
+            .visible(&self.observer, t, self.model.mask_deg.to_radians());
+        let q = truth.to_quaternion();
+        let inst = &self.installation;
+        let white = self.model.budget.white_m;
+        let bias = inst.line_bias_m(t);
+        for (id, _) in &los {
+            for i in 0..2 {
+                self.integers
+                    .entry((*id, i))
+                    .or_insert_with(|| (rng.uniform() * 40.0) as i64 - 20);
+            }
+        }
+        let integers = &self.integers;
+        let sights = phases(
+            &self.array,
+            &q,
+            &los,
+            bias,
+            || white * rng.gaussian(),
+            |i, body| inst.pattern_m(i, body),
+            |id, i| integers.get(&(id, i)).copied().unwrap_or(0),
+        );
+        // A satellite that set loses its integers (a new pass is a new lock).
+        self.integers
+            .retain(|(id, _), _| los.iter().any(|(s, _)| s == id));
+        // The attitude with the drift as the line bias's own uncertainty, the pattern as
+        // noise (what `gnss solve` does with a calibration that has no map).
+        let b = self.model.budget;
+        let sol = self.tracker.epoch(&sights).ok().and_then(|fix| {
+            let prior = LineBias::Prior {
+                mean: self.installation.constant_line_bias_m(),
+                sigma_m: f64::midpoint(b.daily_m.powi(2), b.half_day_m.powi(2)).sqrt(),
+            };
+            let sigma = (b.white_m.powi(2) + b.pattern_rms_m.powi(2)).sqrt();
+            let sol = solve_with_integers(
+                &self.array,
+                &sights,
+                &fix.integers,
+                prior,
+                sigma,
+                &fix.attitude,
+            )
+            .ok()?;
+            check(sol).ok()
+        });
+        let out = PhaseEpoch {
+            baselines_m: self.array.baselines,
+            sights,
+        };
+        (out, sol)
+    }
 }
 
 /// A simulated GPS attitude receiver.
@@ -198,6 +345,7 @@ pub struct Gps {
     model: GpsModel,
     correlated_deg: [f64; 3],
     rng: Rng,
+    carrier: Option<Box<CarrierPhase>>,
 }
 
 impl Gps {
@@ -208,6 +356,7 @@ impl Gps {
             model,
             correlated_deg: [0.0; 3],
             rng,
+            carrier: model.carrier_phase.map(|m| Box::new(CarrierPhase::new(m))),
         }
     }
 
@@ -217,10 +366,31 @@ impl Gps {
         &self.model
     }
 
-    /// The epoch for true attitude `truth`, `dt_secs` after the previous epoch; `None` for a
-    /// dropout.
-    pub fn epoch(&mut self, truth: &Euler, dt_secs: f64) -> Option<GpsEpoch> {
+    /// The epoch at `t_secs` into the run for true attitude `truth`, `dt_secs` after the
+    /// previous epoch; `None` for a dropout.
+    pub fn epoch(&mut self, t_secs: f64, truth: &Euler, dt_secs: f64) -> Option<GpsEpoch> {
         let m = self.model;
+        if let Some(carrier) = &mut self.carrier {
+            let drop = self.rng.uniform() < m.dropout_probability;
+            let (phases, sol) = carrier.epoch(t_secs, truth, &mut self.rng);
+            if drop {
+                return None;
+            }
+            return Some(match sol {
+                Some(sol) => GpsEpoch {
+                    attitude: sol.euler().normalized(),
+                    valid: true,
+                    sigma_rad: Some(sol.sigma_euler()),
+                    phases: Some(phases),
+                },
+                None => GpsEpoch {
+                    attitude: Euler::from_degrees(0.0, 0.0, 0.0),
+                    valid: false,
+                    sigma_rad: None,
+                    phases: Some(phases),
+                },
+            });
+        }
         if m.correlated_sigma_deg > 0.0 {
             let a = (-dt_secs / m.correlated_tau_secs).exp();
             let drive = m.correlated_sigma_deg * (1.0 - a * a).sqrt();
@@ -264,6 +434,8 @@ impl Gps {
         Some(GpsEpoch {
             attitude: attitude.normalized(),
             valid: !invalid,
+            sigma_rad: None,
+            phases: None,
         })
     }
 }

@@ -169,3 +169,65 @@ def test_a_live_recording_from_serial_ports_passes_the_official_reader(tmp_path)
             raw += base64.b64decode(json.loads(message.data)["data_base64"])
     sent = (tmp_path / "sent-0.bin").read_bytes() + (tmp_path / "sent-1.bin").read_bytes()
     assert raw == sent
+
+
+def test_carrier_phase_recordings_pass_the_official_reader(tmp_path):
+    raw, solved = tmp_path / "cp.mcap", tmp_path / "cp-solved.mcap"
+    run("sim", "--scenario", "taxi", "--gps", "carrier-phase", "-o", raw)
+    counts, _ = read_all(raw)
+    assert counts["/gnss/phase"] == counts["/gps/attitude"] > 400
+    # A wrong line bias (0 here) makes epochs invalid; the output must still hold every
+    # message, valid against its schema.
+    run("gnss", "solve", raw, "--line-bias-mm=0,0", "-o", solved)
+    after, _ = read_all(solved)
+    assert after == counts
+
+
+def test_phases_from_the_official_writer_are_solved_by_ours(tmp_path):
+    """A receiver log converted to /gnss/phase by another program (here the official
+    writer and this file's own geometry) is solved by `gnss solve`."""
+    path = tmp_path / "receiver.mcap"
+    schema = (ROOT / "src" / "record" / "schemas" / "GnssPhase.json").read_bytes()
+    lam = 0.190293672798365
+    baselines = [[0.5, 0.0, 0.0], [0.0, 0.36, 0.0]]
+    bias = [0.012, -0.034]
+    heading = math.radians(30.0)
+    sats = [(1, 10.0, 60.0), (4, 80.0, 35.0), (7, 150.0, 20.0), (9, 200.0, 45.0),
+            (12, 260.0, 25.0), (15, 320.0, 70.0), (18, 40.0, 15.0)]
+    ints = {sid: (3 * sid - 20, 17 - 2 * sid) for sid, _, _ in sats}
+    with open(path, "wb") as f:
+        w = Writer(f, compression=CompressionType.ZSTD)
+        w.start(profile="", library="python mcap")
+        sid = w.register_schema("glass_ahrs.GnssPhase", "jsonschema", schema)
+        ch = w.register_channel("/gnss/phase", "json", sid)
+        for k in range(200):
+            t = k * 500_000_000
+            out = []
+            for prn, az, el in sats:
+                az = math.radians(az + 0.002 * k)
+                el = math.radians(el)
+                e = (math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), -math.sin(el))
+                phases = []
+                for i, b in enumerate(baselines):
+                    # Level, heading 30°: nav = Rz(heading) b.
+                    n = (math.cos(heading) * b[0] - math.sin(heading) * b[1],
+                         math.sin(heading) * b[0] + math.cos(heading) * b[1], 0.0)
+                    m = sum(a * c for a, c in zip(e, n)) + bias[i]
+                    phases.append(m / lam + ints[prn][i] + 0.0005 * math.sin(k + prn + i))
+                out.append({"id": prn, "azimuth_deg": math.degrees(az) % 360.0,
+                            "elevation_deg": math.degrees(el), "phase_cycles": phases})
+            body = {"baselines_m": baselines, "satellites": out}
+            w.add_message(ch, log_time=t, publish_time=t, data=json.dumps(body).encode())
+        w.finish()
+    solved = tmp_path / "receiver-solved.mcap"
+    out = run("gnss", "solve", path, "--line-bias-mm=12,-34", "--json", "-o", solved)
+    summary = json.loads(out.stdout)
+    assert summary["epochs"] == summary["valid"] == 200
+    with open(solved, "rb") as f:
+        fixes = [json.loads(m.data) for _, c, m in make_reader(f, validate_crcs=True).iter_messages()
+                 if c.topic == "/gps/attitude"]
+    assert len(fixes) == 200
+    for fix in fixes:
+        assert fix["valid"]
+        assert abs(fix["yaw_deg"] - 30.0) < 0.1 and abs(fix["pitch_deg"]) < 0.1 and abs(fix["roll_deg"]) < 0.1
+        assert all(s > 0 for s in fix["sigma_deg"])

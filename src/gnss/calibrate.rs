@@ -1,0 +1,694 @@
+//! Calibration of a carrier-phase installation (the paper's Figs. 6–10): the antenna phase
+//! map of each baseline over azimuth and elevation in body axes, and the line bias with its
+//! slow drift, from static recordings at known platform orientations.
+//!
+//! Steps: the integers of each satellite pass from the known attitude (a static platform:
+//! the residual phase after the geometry is the line bias plus the pattern plus noise, all
+//! far under half a cycle); then, alternately, the line bias of each epoch (the mean over the
+//! satellites less the map, averaged over a centred window of hours, as the paper averages
+//! over 4 h) and the map (a regularised least-squares fit on an azimuth/elevation grid, so
+//! that the gaps between satellite tracks are bridged smoothly).
+
+use super::{Array, L1_WAVELENGTH_M, Sight};
+use nalgebra::{UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// File format tag of a calibration.
+pub const FORMAT: &str = "glass-ahrs gnss calibration 1";
+
+/// An azimuth/elevation phase map per baseline, body axes: bilinear between grid nodes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhaseMap {
+    /// Grid spacing in azimuth and elevation, degrees.
+    pub step_deg: f64,
+    /// Nodes in azimuth (0° … 360° − step).
+    pub n_az: usize,
+    /// Nodes in elevation (0° … 90°).
+    pub n_el: usize,
+    /// The map of each baseline, mm, row-major by elevation (`el * n_az + az`).
+    pub values_mm: [Vec<f64>; 2],
+}
+
+impl PhaseMap {
+    fn zero(step_deg: f64) -> Self {
+        let n_az = (360.0 / step_deg).round() as usize;
+        let n_el = (90.0 / step_deg).round() as usize + 1;
+        Self {
+            step_deg,
+            n_az,
+            n_el,
+            values_mm: [vec![0.0; n_az * n_el], vec![0.0; n_az * n_el]],
+        }
+    }
+
+    fn check(&self) -> Result<(), String> {
+        let ok_step = self.step_deg.is_finite() && self.step_deg > 0.0;
+        if !ok_step
+            || self.n_az != (360.0 / self.step_deg).round() as usize
+            || self.n_el != (90.0 / self.step_deg).round() as usize + 1
+        {
+            return Err(format!(
+                "the map grid ({} × {} nodes, step {}°) does not cover the sky",
+                self.n_az, self.n_el, self.step_deg
+            ));
+        }
+        for v in &self.values_mm {
+            if v.len() != self.n_az * self.n_el || !v.iter().all(|x| x.is_finite()) {
+                return Err(format!(
+                    "the map must hold {} finite values per baseline",
+                    self.n_az * self.n_el
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The four nodes and weights of the line of sight `los_body` (unit, body axes); below
+    /// the body horizontal the lowest row is used.
+    fn weights(&self, los_body: &Vector3<f64>) -> [(usize, f64); 4] {
+        let az = los_body.y.atan2(los_body.x).to_degrees().rem_euclid(360.0) / self.step_deg;
+        let el = ((-los_body.z).clamp(-1.0, 1.0).asin().to_degrees() / self.step_deg)
+            .clamp(0.0, (self.n_el - 1) as f64);
+        let i0 = (az.floor() as usize) % self.n_az;
+        let i1 = (i0 + 1) % self.n_az;
+        let fa = az - az.floor();
+        let j0 = (el.floor() as usize).min(self.n_el - 2);
+        let fe = el - j0 as f64;
+        let n = |i: usize, j: usize| j * self.n_az + i;
+        [
+            (n(i0, j0), (1.0 - fa) * (1.0 - fe)),
+            (n(i1, j0), fa * (1.0 - fe)),
+            (n(i0, j0 + 1), (1.0 - fa) * fe),
+            (n(i1, j0 + 1), fa * fe),
+        ]
+    }
+
+    /// The map of `baseline` along `los_body`, m.
+    #[must_use]
+    pub fn eval_m(&self, baseline: usize, los_body: &Vector3<f64>) -> f64 {
+        self.weights(los_body)
+            .iter()
+            .map(|(k, w)| w * self.values_mm[baseline][*k])
+            .sum::<f64>()
+            * 1e-3
+    }
+}
+
+/// RMS phase error after each calibration step, mm (the paper's Fig. 10).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhaseErrorReport {
+    /// Single differences used.
+    pub samples: usize,
+    /// Less the constant line bias only.
+    pub raw_mm: f64,
+    /// Less the phase map too.
+    pub map_mm: f64,
+    /// Less the line bias averaged over the window (its drift) too.
+    pub line_bias_mm: f64,
+}
+
+/// A calibration file: everything a solver needs beyond the phases.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// [`FORMAT`].
+    pub format: String,
+    /// The baselines it was made for, body axes, m.
+    pub baselines_m: [[f64; 3]; 2],
+    /// Constant line bias per baseline (modulo a cycle), m.
+    pub line_bias_m: [f64; 2],
+    /// Window of the line-bias average, hours.
+    pub window_hours: f64,
+    /// Phase error 1σ without the map (the constant line bias only), m.
+    pub sigma_raw_m: f64,
+    /// Phase error 1σ after the map, m: what a solver applying the map assumes.
+    pub sigma_map_m: f64,
+    /// Phase error 1σ after the map and the line-bias drift, m.
+    pub sigma_tracked_m: f64,
+    /// 1σ of the line bias's drift about its constant, m: √(map² − tracked²).
+    pub line_bias_sigma_m: f64,
+    /// The fit's own residuals.
+    pub report: PhaseErrorReport,
+    /// Each session's residuals under a calibration made without it (none with one
+    /// session); the 1σ above are the larger of these and the fit's.
+    pub cross_validated: Option<PhaseErrorReport>,
+    /// The map.
+    pub map: PhaseMap,
+}
+
+impl Calibration {
+    /// Reads a calibration file.
+    ///
+    /// # Errors
+    /// A sentence naming the file and what is wrong with it.
+    pub fn load(path: &std::path::Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        let cal: Self = serde_json::from_str(&text)
+            .map_err(|e| format!("{}: not a calibration file: {e}", path.display()))?;
+        if cal.format != FORMAT {
+            return Err(format!(
+                "{}: format {:?}, expected {FORMAT:?}",
+                path.display(),
+                cal.format
+            ));
+        }
+        let finite = cal
+            .baselines_m
+            .iter()
+            .flatten()
+            .chain(&cal.line_bias_m)
+            .chain(&[
+                cal.sigma_raw_m,
+                cal.sigma_map_m,
+                cal.sigma_tracked_m,
+                cal.line_bias_sigma_m,
+            ])
+            .all(|x| x.is_finite());
+        if !finite
+            || cal.sigma_map_m <= 0.0
+            || cal.sigma_raw_m <= 0.0
+            || cal.sigma_tracked_m <= 0.0
+            || cal.line_bias_sigma_m < 0.0
+        {
+            return Err(format!(
+                "{}: baselines, line biases and sigmas must be finite, sigmas positive",
+                path.display()
+            ));
+        }
+        cal.map
+            .check()
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(cal)
+    }
+
+    /// Writes it as JSON.
+    ///
+    /// # Errors
+    /// An I/O failure, named.
+    pub fn save(&self, path: &std::path::Path) -> Result<(), String> {
+        let text = serde_json::to_string(self).map_err(|e| e.to_string())?;
+        std::fs::write(path, text + "\n")
+            .map_err(|e| format!("{}: cannot write: {e}", path.display()))
+    }
+
+    /// Whether it was made for `array` (to a millimetre).
+    #[must_use]
+    pub fn fits(&self, array: &Array) -> bool {
+        (0..2).all(|i| (Vector3::from(self.baselines_m[i]) - array.baselines[i]).norm() < 1e-3)
+    }
+
+    /// `sights` less the map, for an array at `attitude`.
+    #[must_use]
+    pub fn correct(&self, attitude: &UnitQuaternion<f64>, sights: &[Sight]) -> Vec<Sight> {
+        sights
+            .iter()
+            .map(|s| {
+                let body = attitude.inverse() * s.los;
+                let mut out = *s;
+                for i in 0..2 {
+                    out.phase_cycles[i] -= self.map.eval_m(i, &body) / L1_WAVELENGTH_M;
+                }
+                out
+            })
+            .collect()
+    }
+}
+
+/// One static recording: its epochs with the platform's known attitude.
+#[derive(Clone, Debug)]
+pub struct StaticSession {
+    /// `(time s, nav_from_body of the platform (surveyed), sights)` per epoch, in time order.
+    pub epochs: Vec<(f64, UnitQuaternion<f64>, Vec<Sight>)>,
+}
+
+/// One single difference after the geometry and its integer.
+#[derive(Clone, Copy, Debug)]
+struct Sample {
+    session: usize,
+    epoch: usize,
+    body: Vector3<f64>,
+    /// Residual per baseline, m: line bias + pattern + noise.
+    d: [f64; 2],
+}
+
+/// Options of [`calibrate`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CalibrateOptions {
+    /// Grid spacing, degrees.
+    pub step_deg: f64,
+    /// Line-bias averaging window, hours.
+    pub window_hours: f64,
+    /// Smoothness weight: each grid edge counts as this many samples of a zero gradient.
+    pub smoothing: f64,
+}
+
+impl Default for CalibrateOptions {
+    fn default() -> Self {
+        Self {
+            step_deg: 2.0,
+            window_hours: 4.0,
+            smoothing: 2.0,
+        }
+    }
+}
+
+/// Why a calibration cannot be made.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum CalibrateError {
+    /// Too little data.
+    #[error("{0}")]
+    TooLittle(String),
+    /// Sessions of different arrays.
+    #[error("the recordings are of different antenna arrays")]
+    MixedArrays,
+}
+
+/// The residual single differences of `session`: integers per satellite pass from the
+/// known attitude, the line bias's whole cycles kept continuous within the session.
+fn samples(array: &Array, index: usize, session: &StaticSession, out: &mut Vec<Sample>) {
+    let mut ints: BTreeMap<u8, [i64; 2]> = BTreeMap::new();
+    let mut offset: Option<[f64; 2]> = None;
+    for (e, (_, attitude, sights)) in session.epochs.iter().enumerate() {
+        let rot = attitude.to_rotation_matrix();
+        let nav_b = array.baselines.map(|b| rot * b);
+        // Residual phase in cycles, with its integer still in.
+        let resid: Vec<[f64; 2]> = sights
+            .iter()
+            .map(|s| [0, 1].map(|i| s.phase_cycles[i] - s.los.dot(&nav_b[i]) / L1_WAVELENGTH_M))
+            .collect();
+        if resid.is_empty() {
+            continue;
+        }
+        // The line bias (cycles) the tracked satellites give; at the start, the circular
+        // mean of the fractions.
+        let c = offset.unwrap_or_else(|| {
+            [0, 1].map(|i| {
+                let (s, c) = resid.iter().fold((0.0, 0.0), |(s, c), r| {
+                    let a = std::f64::consts::TAU * r[i];
+                    (s + a.sin(), c + a.cos())
+                });
+                s.atan2(c) / std::f64::consts::TAU
+            })
+        });
+        let mut sum = [0.0; 2];
+        for (s, r) in sights.iter().zip(&resid) {
+            let n = *ints
+                .entry(s.id)
+                .or_insert_with(|| [0, 1].map(|i| (r[i] - c[i]).round() as i64));
+            let d = [0, 1].map(|i| (r[i] - n[i] as f64) * L1_WAVELENGTH_M);
+            sum[0] += d[0] / L1_WAVELENGTH_M;
+            sum[1] += d[1] / L1_WAVELENGTH_M;
+            out.push(Sample {
+                session: index,
+                epoch: e,
+                body: rot.transpose() * s.los,
+                d,
+            });
+        }
+        offset = Some(sum.map(|x| x / sights.len() as f64));
+        ints.retain(|id, _| sights.iter().any(|s| s.id == *id));
+    }
+}
+
+/// The centred moving average over `window_secs` of `(t, value)` points in time order.
+fn centred_mean(points: &[(f64, [f64; 2])], window_secs: f64) -> Vec<[f64; 2]> {
+    let mut prefix = vec![[0.0; 2]; points.len() + 1];
+    for (k, (_, v)) in points.iter().enumerate() {
+        prefix[k + 1] = [prefix[k][0] + v[0], prefix[k][1] + v[1]];
+    }
+    let (mut lo, mut hi) = (0, 0);
+    points
+        .iter()
+        .map(|(t, _)| {
+            while points[lo].0 < t - window_secs / 2.0 {
+                lo += 1;
+            }
+            while hi < points.len() && points[hi].0 <= t + window_secs / 2.0 {
+                hi += 1;
+            }
+            let n = (hi - lo) as f64;
+            [0, 1].map(|i| (prefix[hi][i] - prefix[lo][i]) / n)
+        })
+        .collect()
+}
+
+/// Fits a map to `(body, value)` points by regularised least squares: bilinear data terms
+/// plus `smoothing` × the squared differences of neighbouring nodes (azimuth differences
+/// scaled to arc length), solved by conjugate gradients.
+fn fit_map(map: &mut PhaseMap, baseline: usize, points: &[(Vector3<f64>, f64)], smoothing: f64) {
+    let (n_az, n_el) = (map.n_az, map.n_el);
+    let nodes = n_az * n_el;
+    // The normal matrix as a 9-point stencil per node: offset (di, dj) ∈ {−1, 0, 1}².
+    let mut a = vec![[0.0f64; 9]; nodes];
+    let mut rhs = vec![0.0; nodes];
+    let slot = |from: usize, to: usize| -> usize {
+        let (fi, fj) = (from % n_az, from / n_az);
+        let (ti, tj) = (to % n_az, to / n_az);
+        // Offsets stored as 0, 1, 2 for −1, 0, +1.
+        let di = if ti == fi {
+            1
+        } else if ti == (fi + 1) % n_az {
+            2
+        } else {
+            0
+        };
+        let dj = tj + 1 - fj;
+        dj * 3 + di
+    };
+    for (body, v) in points {
+        let w = map.weights(body);
+        for (k, wk) in &w {
+            rhs[*k] += wk * v * 1e3;
+            for (l, wl) in &w {
+                a[*k][slot(*k, *l)] += wk * wl;
+            }
+        }
+    }
+    let mut edge = |p: usize, q: usize, w: f64| {
+        a[p][4] += w;
+        a[q][4] += w;
+        a[p][slot(p, q)] -= w;
+        a[q][slot(q, p)] -= w;
+    };
+    for j in 0..n_el {
+        let el = (j as f64 * map.step_deg).to_radians();
+        let c = el.cos().max(0.05);
+        for i in 0..n_az {
+            let p = j * n_az + i;
+            edge(p, j * n_az + (i + 1) % n_az, smoothing / (c * c));
+            if j + 1 < n_el {
+                edge(p, (j + 1) * n_az + i, smoothing);
+            }
+        }
+    }
+    // A tiny ridge keeps the system definite where no data and no edge reach.
+    for row in &mut a {
+        row[4] += 1e-9;
+    }
+    let apply = |x: &[f64], y: &mut [f64]| {
+        for (p, row) in a.iter().enumerate() {
+            let (i, j) = (p % n_az, p / n_az);
+            let mut s = 0.0;
+            for (k, coef) in row.iter().enumerate() {
+                if *coef == 0.0 {
+                    continue;
+                }
+                let (dj, di) = (k / 3, k % 3);
+                if j + dj < 1 || j + dj > n_el {
+                    continue;
+                }
+                let jj = j + dj - 1;
+                let ii = (i + n_az + di - 1) % n_az;
+                s += coef * x[jj * n_az + ii];
+            }
+            y[p] = s;
+        }
+    };
+    // Jacobi-preconditioned conjugate gradients.
+    let diag: Vec<f64> = a.iter().map(|r| r[4]).collect();
+    let mut x = vec![0.0; nodes];
+    let mut r = rhs.clone();
+    let mut z: Vec<f64> = r.iter().zip(&diag).map(|(r, d)| r / d).collect();
+    let mut p = z.clone();
+    let mut ap = vec![0.0; nodes];
+    let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+    let norm0 = rhs.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-30);
+    for _ in 0..5000 {
+        apply(&p, &mut ap);
+        let pap: f64 = p.iter().zip(&ap).map(|(a, b)| a * b).sum();
+        if pap <= 0.0 {
+            break;
+        }
+        let alpha = rz / pap;
+        for k in 0..nodes {
+            x[k] += alpha * p[k];
+            r[k] -= alpha * ap[k];
+        }
+        if r.iter().map(|v| v * v).sum::<f64>().sqrt() < 1e-10 * norm0 {
+            break;
+        }
+        for k in 0..nodes {
+            z[k] = r[k] / diag[k];
+        }
+        let rz_new: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+        let beta = rz_new / rz;
+        rz = rz_new;
+        for k in 0..nodes {
+            p[k] = z[k] + beta * p[k];
+        }
+    }
+    map.values_mm[baseline] = x;
+}
+
+/// Per-epoch line bias of `samples` less `map`: `(time, mean residual)` per session.
+fn epoch_bias(
+    sessions: &[StaticSession],
+    samples: &[Sample],
+    map: &PhaseMap,
+) -> Vec<Vec<(f64, [f64; 2])>> {
+    let mut sums: Vec<BTreeMap<usize, ([f64; 2], usize)>> = vec![BTreeMap::new(); sessions.len()];
+    for s in samples {
+        let e = sums[s.session].entry(s.epoch).or_insert(([0.0; 2], 0));
+        for i in 0..2 {
+            e.0[i] += s.d[i] - map.eval_m(i, &s.body);
+        }
+        e.1 += 1;
+    }
+    sums.iter()
+        .enumerate()
+        .map(|(k, m)| {
+            m.iter()
+                .map(|(e, (sum, n))| (sessions[k].epochs[*e].0, sum.map(|x| x / *n as f64)))
+                .collect()
+        })
+        .collect()
+}
+
+/// Smoothed line bias per sample.
+fn smoothed_bias(
+    sessions: &[StaticSession],
+    samples: &[Sample],
+    map: &PhaseMap,
+    window_secs: f64,
+) -> Vec<[f64; 2]> {
+    let per_epoch = epoch_bias(sessions, samples, map);
+    let smooth: Vec<BTreeMap<usize, [f64; 2]>> = per_epoch
+        .iter()
+        .enumerate()
+        .map(|(k, pts)| {
+            let means = centred_mean(pts, window_secs);
+            // Epoch indices in the same order as the points.
+            let mut epochs: Vec<usize> = samples
+                .iter()
+                .filter(|s| s.session == k)
+                .map(|s| s.epoch)
+                .collect();
+            epochs.dedup();
+            epochs.into_iter().zip(means).collect()
+        })
+        .collect();
+    samples
+        .iter()
+        .map(|s| smooth[s.session][&s.epoch])
+        .collect()
+}
+
+fn rms(values: impl Iterator<Item = f64>) -> (f64, usize) {
+    let (ss, n) = values.fold((0.0, 0usize), |(ss, n), v| (ss + v * v, n + 1));
+    ((ss / n.max(1) as f64).sqrt(), n)
+}
+
+/// The phase error left after each step, for `map` and constant line bias `line_bias_m`
+/// (the drift's average is taken from the data themselves).
+fn report(
+    sessions: &[StaticSession],
+    samples: &[Sample],
+    map: &PhaseMap,
+    line_bias_m: [f64; 2],
+    window_secs: f64,
+) -> PhaseErrorReport {
+    let smooth = smoothed_bias(sessions, samples, map, window_secs);
+    let wrap = |x: f64| x - (x / L1_WAVELENGTH_M).round() * L1_WAVELENGTH_M;
+    let each = |f: &dyn Fn(&Sample, usize, usize) -> f64| {
+        rms(samples
+            .iter()
+            .enumerate()
+            .flat_map(|(k, s)| (0..2).map(move |i| (k, s, i)))
+            .map(|(k, s, i)| f(s, i, k)))
+    };
+    let (raw, n) = each(&|s, i, _| wrap(s.d[i] - line_bias_m[i]));
+    let (after_map, _) = each(&|s, i, _| wrap(s.d[i] - line_bias_m[i] - map.eval_m(i, &s.body)));
+    let (after_bias, _) = each(&|s, i, k| s.d[i] - smooth[k][i] - map.eval_m(i, &s.body));
+    PhaseErrorReport {
+        samples: n,
+        raw_mm: raw * 1e3,
+        map_mm: after_map * 1e3,
+        line_bias_mm: after_bias * 1e3,
+    }
+}
+
+/// Brings every session's whole cycles of line bias to those of the first.
+fn align_sessions(samples: &mut [Sample], sessions: usize) {
+    let mut mean = vec![[0.0; 2]; sessions];
+    let mut count = vec![0usize; sessions];
+    for s in samples.iter() {
+        mean[s.session][0] += s.d[0];
+        mean[s.session][1] += s.d[1];
+        count[s.session] += 1;
+    }
+    let shift: Vec<[f64; 2]> = (0..sessions)
+        .map(|k| {
+            [0, 1].map(|i| {
+                let m = mean[k][i] / count[k].max(1) as f64;
+                let m0 = mean[0][i] / count[0].max(1) as f64;
+                ((m - m0) / L1_WAVELENGTH_M).round() * L1_WAVELENGTH_M
+            })
+        })
+        .collect();
+    for s in samples {
+        for (d, sh) in s.d.iter_mut().zip(&shift[s.session]) {
+            *d -= sh;
+        }
+    }
+}
+
+/// The map and constant line bias that fit `samples`.
+fn fit(
+    sessions: &[StaticSession],
+    samples: &[Sample],
+    opts: &CalibrateOptions,
+) -> (PhaseMap, [f64; 2]) {
+    let window = opts.window_hours * 3600.0;
+    let mut map = PhaseMap::zero(opts.step_deg);
+    for _ in 0..4 {
+        let smooth = smoothed_bias(sessions, samples, &map, window);
+        for i in 0..2 {
+            let pts: Vec<(Vector3<f64>, f64)> = samples
+                .iter()
+                .zip(&smooth)
+                .map(|(s, b)| (s.body, s.d[i] - b[i]))
+                .collect();
+            fit_map(&mut map, i, &pts, opts.smoothing);
+            // The map's mean over the data is a line bias, not a pattern.
+            let mean = pts.iter().map(|(b, _)| map.eval_m(i, b)).sum::<f64>() / pts.len() as f64;
+            for v in &mut map.values_mm[i] {
+                *v -= mean * 1e3;
+            }
+        }
+    }
+    let mut sum = [0.0; 2];
+    for s in samples {
+        for (i, acc) in sum.iter_mut().enumerate() {
+            *acc += s.d[i] - map.eval_m(i, &s.body);
+        }
+    }
+    let line_bias_m = sum.map(|x| {
+        let m = x / samples.len() as f64;
+        m - (m / L1_WAVELENGTH_M).round() * L1_WAVELENGTH_M
+    });
+    for v in map.values_mm.iter_mut().flatten() {
+        *v = (*v * 100.0).round() / 100.0;
+    }
+    (map, line_bias_m)
+}
+
+/// Makes a calibration of `array` from static `sessions`. Its 1σ are cross-validated: each
+/// session in turn is left out of the fit and checked against it, so they hold for
+/// orientations the calibration has not seen (the fit's own residuals are smaller).
+///
+/// # Errors
+/// [`CalibrateError`] when there is too little data for a map.
+pub fn calibrate(
+    array: &Array,
+    sessions: &[StaticSession],
+    opts: &CalibrateOptions,
+) -> Result<Calibration, CalibrateError> {
+    let mut all = Vec::new();
+    for (k, s) in sessions.iter().enumerate() {
+        samples(array, k, s, &mut all);
+    }
+    if all.len() < 1000 {
+        return Err(CalibrateError::TooLittle(format!(
+            "{} single differences; a map needs hours of static data (thousands)",
+            all.len()
+        )));
+    }
+    align_sessions(&mut all, sessions.len());
+    let window = opts.window_hours * 3600.0;
+    let (map, line_bias_m) = fit(sessions, &all, opts);
+    let rep = report(sessions, &all, &map, line_bias_m, window);
+    // Leave one session out at a time.
+    let mut cv = [0.0; 3];
+    let mut cv_n = 0usize;
+    if sessions.len() >= 2 {
+        for k in 0..sessions.len() {
+            let (out, kept): (Vec<Sample>, Vec<Sample>) = all.iter().partition(|s| s.session == k);
+            if out.is_empty() || kept.len() < 1000 {
+                continue;
+            }
+            let (m, b) = fit(sessions, &kept, opts);
+            let r = report(sessions, &out, &m, b, window);
+            let n = r.samples as f64;
+            cv[0] += r.raw_mm.powi(2) * n;
+            cv[1] += r.map_mm.powi(2) * n;
+            cv[2] += r.line_bias_mm.powi(2) * n;
+            cv_n += r.samples;
+        }
+    }
+    let cross = (cv_n > 0).then(|| PhaseErrorReport {
+        samples: cv_n,
+        raw_mm: (cv[0] / cv_n as f64).sqrt(),
+        map_mm: (cv[1] / cv_n as f64).sqrt(),
+        line_bias_mm: (cv[2] / cv_n as f64).sqrt(),
+    });
+    let sig = cross.unwrap_or(rep);
+    let sigma_map = sig.map_mm.max(rep.map_mm);
+    let sigma_tracked = sig.line_bias_mm.max(rep.line_bias_mm);
+    Ok(Calibration {
+        format: FORMAT.to_string(),
+        baselines_m: array.baselines.map(Into::into),
+        line_bias_m,
+        window_hours: opts.window_hours,
+        sigma_raw_m: sig.raw_mm.max(rep.raw_mm) * 1e-3,
+        sigma_map_m: sigma_map * 1e-3,
+        sigma_tracked_m: sigma_tracked * 1e-3,
+        line_bias_sigma_m: (sigma_map.powi(2) - sigma_tracked.powi(2)).max(0.0).sqrt() * 1e-3,
+        report: rep,
+        cross_validated: cross,
+        map,
+    })
+}
+
+/// The phase error of other static `sessions` under `cal` (held-out data: Fig. 10).
+#[must_use]
+pub fn check(array: &Array, cal: &Calibration, sessions: &[StaticSession]) -> PhaseErrorReport {
+    let mut all = Vec::new();
+    for (k, s) in sessions.iter().enumerate() {
+        samples(array, k, s, &mut all);
+    }
+    // The whole cycles of each session's bias are arbitrary: bring them to the calibration's.
+    for k in 0..sessions.len() {
+        for i in 0..2 {
+            let (sum, n) = all
+                .iter()
+                .filter(|s| s.session == k)
+                .fold((0.0, 0usize), |(a, n), s| (a + s.d[i], n + 1));
+            if n == 0 {
+                continue;
+            }
+            let m = sum / n as f64 - cal.line_bias_m[i];
+            let shift = (m / L1_WAVELENGTH_M).round() * L1_WAVELENGTH_M;
+            for s in all.iter_mut().filter(|s| s.session == k) {
+                s.d[i] -= shift;
+            }
+        }
+    }
+    report(
+        sessions,
+        &all,
+        &cal.map,
+        cal.line_bias_m,
+        cal.window_hours * 3600.0,
+    )
+}
