@@ -65,6 +65,7 @@ fn main() {
                     attitude: Euler::from_degrees((k as f64) * 0.143, 0.0, 0.0),
                     valid: true,
                     sigma_rad: None,
+                    slow_sigma_rad: None,
                 },
             );
         }

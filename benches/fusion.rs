@@ -33,6 +33,7 @@ fn events(scenario: Scenario, seed: u64) -> Vec<Ev> {
                     attitude: g.attitude,
                     valid: g.valid,
                     sigma_rad: None,
+                    slow_sigma_rad: None,
                 },
             )),
             _ => {}

@@ -376,3 +376,23 @@ fn the_fitted_phase_map_follows_the_true_pattern() {
     );
     assert!(err < 0.5 * size, "map error {err} against a {size} pattern");
 }
+
+/// The simulated receiver's fixes (uncalibrated pattern, drifting line bias) through the
+/// filter: their errors change slowly, so averaging them does not remove them; each fix
+/// says how much of its 1σ is such (`slow_sigma_rad`) and the filter's own 1σ stays
+/// honest. (Without that part it held the truth 14–22 % of the time: docs/gnss.md.)
+#[test]
+fn the_filter_stays_honest_on_uncalibrated_carrier_phase_fixes() {
+    use glass_ahrs::eval::fuse_simulation;
+    use glass_ahrs::fusion::Config;
+    use glass_ahrs::sim::{CarrierPhaseModel, Scenario, SimOptions};
+    let mut opts = SimOptions::new(Scenario::Flight, 1);
+    opts.gps.carrier_phase = Some(CarrierPhaseModel::default());
+    let rep = fuse_simulation(&opts, Config::default()).unwrap().report();
+    let w = rep.within_1sigma;
+    for f in [w.yaw, w.pitch, w.roll] {
+        assert!((0.5..0.85).contains(&f), "{w:?}");
+    }
+    // The chain itself: aided errors of the uncalibrated installation (docs/gnss.md).
+    assert!(rep.aided.rms_deg.max() < 0.6, "{:?}", rep.aided.rms_deg);
+}

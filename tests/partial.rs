@@ -91,6 +91,7 @@ fn fly(full_until: f64, mut partial: impl FnMut(&Euler, f64) -> BaselineFix) -> 
                             attitude: g.attitude,
                             valid: g.valid,
                             sigma_rad: None,
+                            slow_sigma_rad: None,
                         },
                     );
                 } else if secs <= until
@@ -225,6 +226,7 @@ fn a_heading_cannot_align_the_filter_and_bad_ones_are_refused() {
             attitude: Euler::from_degrees(10.0, 2.0, -3.0),
             valid: true,
             sigma_rad: None,
+            slow_sigma_rad: None,
         },
     )
     .unwrap();
@@ -288,6 +290,7 @@ fn fixes_noisier_than_the_design_still_align_and_stay_honest() {
                         attitude: noisy,
                         valid: g.valid,
                         sigma_rad: Some(sigma),
+                        slow_sigma_rad: None,
                     },
                 );
             }

@@ -131,6 +131,7 @@ fn write_recording(log: &[Sample], path: &Path) {
                     roll_deg: round_dp(e[2], 3),
                     valid: true,
                     sigma_deg: None,
+                    slow_sigma_deg: None,
                 }),
             )
             .unwrap();

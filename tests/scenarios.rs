@@ -24,6 +24,7 @@ fn fix(e: Euler) -> GpsAttitude {
         attitude: e,
         valid: true,
         sigma_rad: None,
+        slow_sigma_rad: None,
     }
 }
 
@@ -161,6 +162,7 @@ fn drive(
                     attitude: e.attitude,
                     valid: e.valid,
                     sigma_rad: None,
+                    slow_sigma_rad: None,
                 },
             );
             let res = f.correct(t, &g);

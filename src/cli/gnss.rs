@@ -276,7 +276,7 @@ fn solve(a: &SolveArgs) -> Result<()> {
         sigma_m: a.phase_sigma_mm.map(|s| s * 1e-3),
     };
     let results = pipeline::solve_all(&rec.epochs, &opts);
-    let (summary, messages) = summarize(&rec, &results, opts.sigma_m());
+    let (summary, messages) = summarize(&rec, &results, opts.sigma_m(), opts.white_m());
     if let Some(out) = &a.output {
         write_solved(&a.input, out, &messages)?;
     }
@@ -314,6 +314,7 @@ fn summarize(
     rec: &PhaseRecording,
     results: &[pipeline::EpochResult],
     sigma_m: f64,
+    white_m: Option<f64>,
 ) -> (SolveSummary, BTreeMap<u64, GpsAttitudeMsg>) {
     let mut summary = SolveSummary {
         epochs: results.len(),
@@ -353,6 +354,8 @@ fn summarize(
                     roll_deg: round_dp(d[2], 4),
                     valid: true,
                     sigma_deg: Some(sigma.map(|s| round_dp(s.to_degrees(), 4).max(1e-4))),
+                    slow_sigma_deg: white_m
+                        .map(|w| sol.slow_sigma_euler(w).map(|s| round_dp(s.to_degrees(), 4))),
                 }
             }
         } else {
@@ -363,6 +366,7 @@ fn summarize(
                 roll_deg: 0.0,
                 valid: false,
                 sigma_deg: None,
+                slow_sigma_deg: None,
             }
         };
         messages.insert(t_ns, msg);

@@ -583,6 +583,9 @@ pub fn write_simulation_with(opts: &SimOptions, path: &Path, options: WriterOpti
                     roll_deg: round_dp(d[2], 3),
                     valid: e.valid,
                     sigma_deg: e.sigma_rad.map(|s| s.map(|x| round_dp(x.to_degrees(), 4))),
+                    slow_sigma_deg: e
+                        .slow_sigma_rad
+                        .map(|s| s.map(|x| round_dp(x.to_degrees(), 4))),
                 })
             }
             SimEvent::Truth {

@@ -426,6 +426,7 @@ pub fn fuse_simulation(opts: &SimOptions, cfg: Config) -> Result<FusedRun, Strin
                     attitude: epoch.attitude,
                     valid: epoch.valid,
                     sigma_rad: epoch.sigma_rad,
+                    slow_sigma_rad: epoch.slow_sigma_rad,
                 },
             );
         }

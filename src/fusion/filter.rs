@@ -143,6 +143,10 @@ pub struct GpsAttitude {
     pub valid: bool,
     /// 1σ `[yaw, pitch, roll]`, rad, when the receiver gives it; else the noise model's.
     pub sigma_rad: Option<[f64; 3]>,
+    /// The part of that 1σ that consecutive fixes share (a slowly changing error such as an
+    /// uncalibrated antenna pattern or line bias), rad: averaging fixes does not remove it,
+    /// so the estimate's reported 1σ includes it. `None`: the fixes' errors are independent.
+    pub slow_sigma_rad: Option<[f64; 3]>,
 }
 
 /// A GPS measurement of part of the attitude: the direction of one antenna baseline (a
@@ -333,6 +337,9 @@ pub struct Ahrs {
     /// The steady-state posterior for fixes whose reported 1σ is not the design's, with
     /// that 1σ: what convergence is judged against for them.
     fix_steady: Option<([f64; 3], Matrix6<f64>)>,
+    /// Variance of the last accepted full fix's slow error per Euler axis, rad²: it passes
+    /// through the filter unaveraged and is added to the reported 1σ.
+    slow_var: [f64; 3],
     failed: bool,
     next_sigma_check_ns: u64,
     /// [`Config::aiding_timeout_secs`] in ns, for the per-sample check.
@@ -441,6 +448,7 @@ impl Ahrs {
             last_rejected_innovation: None,
             converged: false,
             fix_steady: None,
+            slow_var: [0.0; 3],
             failed: false,
             next_sigma_check_ns: 0,
             aiding_timeout_ns: (cfg.aiding_timeout_secs.max(0.0) * 1e9) as u64,
@@ -530,7 +538,10 @@ impl Ahrs {
     pub fn correct(&mut self, t_ns: u64, fix: &GpsAttitude) -> Result<Correction, Rejection> {
         let sigma_ok = fix
             .sigma_rad
-            .is_none_or(|s| s.iter().all(|x| x.is_finite() && *x > 0.0));
+            .is_none_or(|s| s.iter().all(|x| x.is_finite() && *x > 0.0))
+            && fix
+                .slow_sigma_rad
+                .is_none_or(|s| s.iter().all(|x| x.is_finite() && *x >= 0.0));
         self.admit(t_ns, fix.valid, fix.attitude.is_finite() && sigma_ok)?;
         let design_r = self.cfg.noise.gps_covariance_euler();
         let r_euler = match fix.sigma_rad {
@@ -538,6 +549,7 @@ impl Ahrs {
             None => design_r,
         };
         if !self.initialized || self.failed {
+            self.slow_var = fix.slow_sigma_rad.map_or([0.0; 3], |s| s.map(|x| x * x));
             return Ok(self.reset_to(t_ns, fix, &r_euler));
         }
         let r = self.measurement_covariance(&r_euler);
@@ -572,6 +584,7 @@ impl Ahrs {
             self.cov.t_ns = t_ns;
             self.cov.q_at_t = self.quaternion();
             self.aided_ns = [Some(t_ns); 3];
+            self.slow_var = fix.slow_sigma_rad.map_or([0.0; 3], |s| s.map(|x| x * x));
             self.counters.gps_accepted += 1;
             return Ok(Correction::Constant { nis });
         }
@@ -610,6 +623,7 @@ impl Ahrs {
             self.converged = true;
         }
         self.aided_ns = [Some(t_ns); 3];
+        self.slow_var = fix.slow_sigma_rad.map_or([0.0; 3], |s| s.map(|x| x * x));
         self.counters.gps_accepted += 1;
         Ok(correction)
     }
@@ -797,7 +811,8 @@ impl Ahrs {
         let attitude = self.euler();
         let mode = self.mode();
         let sigma_rad = if self.initialized {
-            self.sigma_euler(&attitude)
+            let s = self.sigma_euler(&attitude);
+            [0, 1, 2].map(|i| (s[i] * s[i] + self.slow_var[i]).sqrt())
         } else {
             [PI, FRAC_PI_2, PI]
         };

@@ -127,6 +127,10 @@ pub struct Calibration {
     pub sigma_tracked_m: f64,
     /// 1σ of the line bias's drift about its constant, m: √(map² − tracked²).
     pub line_bias_sigma_m: f64,
+    /// 1σ of the white part of the phase error, m, from the differences between
+    /// consecutive epochs of one satellite (the pattern and the drift cancel there): what
+    /// averaging fixes over time removes; the rest is common to consecutive fixes.
+    pub sigma_white_m: f64,
     /// The fit's own residuals.
     pub report: PhaseErrorReport,
     /// Each session's residuals under a calibration made without it (none with one
@@ -163,6 +167,7 @@ impl Calibration {
                 cal.sigma_map_m,
                 cal.sigma_tracked_m,
                 cal.line_bias_sigma_m,
+                cal.sigma_white_m,
             ])
             .all(|x| x.is_finite());
         if !finite
@@ -170,6 +175,7 @@ impl Calibration {
             || cal.sigma_raw_m <= 0.0
             || cal.sigma_tracked_m <= 0.0
             || cal.line_bias_sigma_m < 0.0
+            || cal.sigma_white_m < 0.0
         {
             return Err(format!(
                 "{}: baselines, line biases and sigmas must be finite, sigmas positive",
@@ -227,6 +233,7 @@ pub struct StaticSession {
 struct Sample {
     session: usize,
     epoch: usize,
+    id: u8,
     body: Vector3<f64>,
     /// Residual per baseline, m: line bias + pattern + noise.
     d: [f64; 2],
@@ -302,6 +309,7 @@ fn samples(array: &Array, index: usize, session: &StaticSession, out: &mut Vec<S
             out.push(Sample {
                 session: index,
                 epoch: e,
+                id: s.id,
                 body: rot.transpose() * s.los,
                 d,
             });
@@ -494,6 +502,23 @@ fn smoothed_bias(
         .collect()
 }
 
+/// The white noise 1σ from consecutive epochs of each satellite, m.
+fn white_sigma(samples: &[Sample]) -> f64 {
+    let mut last: BTreeMap<(usize, u8), (usize, [f64; 2])> = BTreeMap::new();
+    let (mut ss, mut n) = (0.0, 0usize);
+    for s in samples {
+        if let Some((e, d)) = last.insert((s.session, s.id), (s.epoch, s.d))
+            && e + 1 == s.epoch
+        {
+            for (now, before) in s.d.iter().zip(&d) {
+                ss += (now - before).powi(2);
+                n += 1;
+            }
+        }
+    }
+    (ss / (2.0 * n.max(1) as f64)).sqrt()
+}
+
 fn rms(values: impl Iterator<Item = f64>) -> (f64, usize) {
     let (ss, n) = values.fold((0.0, 0usize), |(ss, n), v| (ss + v * v, n + 1));
     ((ss / n.max(1) as f64).sqrt(), n)
@@ -654,6 +679,7 @@ pub fn calibrate(
         sigma_map_m: sigma_map * 1e-3,
         sigma_tracked_m: sigma_tracked * 1e-3,
         line_bias_sigma_m: (sigma_map.powi(2) - sigma_tracked.powi(2)).max(0.0).sqrt() * 1e-3,
+        sigma_white_m: white_sigma(&all).min(sigma_tracked * 1e-3),
         report: rep,
         cross_validated: cross,
         map,

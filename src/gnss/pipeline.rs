@@ -54,6 +54,14 @@ impl SolveOptions {
         }
     }
 
+    /// The white part of the phase error, m (the rest of a solution's covariance is common
+    /// to consecutive epochs); `None` without a calibration, which alone measures it.
+    #[must_use]
+    pub fn white_m(&self) -> Option<f64> {
+        let c = self.calibration.as_ref()?;
+        Some(c.sigma_white_m.min(self.sigma_m()))
+    }
+
     fn line_bias(&self) -> [f64; 2] {
         self.calibration
             .as_ref()

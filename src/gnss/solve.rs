@@ -32,6 +32,10 @@ pub struct Solution {
     pub attitude: UnitQuaternion<f64>,
     /// Covariance of the small body-frame attitude error, rad².
     pub cov_body: Matrix3<f64>,
+    /// The part of `cov_body` per unit of phase variance (m²) that the phases' own noise
+    /// contributes (the rest is the line-bias prior's): `σ_w² ×` this is what white phase
+    /// noise of 1σ `σ_w` gives.
+    pub cov_per_phase_var: Matrix3<f64>,
     /// Integers per satellite and baseline (in the order of the sights).
     pub integers: Vec<[i64; 2]>,
     /// Line biases solved for (unknown-bias algorithm), m.
@@ -52,9 +56,20 @@ impl Solution {
     /// 1σ `[yaw, pitch, roll]`, rad.
     #[must_use]
     pub fn sigma_euler(&self) -> [f64; 3] {
+        self.euler_sigma_of(&self.cov_body)
+    }
+
+    /// The part of the 1σ that is not white phase noise of 1σ `white_m` (the antenna
+    /// pattern, the line bias's drift: errors that consecutive epochs share), rad.
+    #[must_use]
+    pub fn slow_sigma_euler(&self, white_m: f64) -> [f64; 3] {
+        self.euler_sigma_of(&(self.cov_body - self.cov_per_phase_var * white_m * white_m))
+    }
+
+    fn euler_sigma_of(&self, cov: &Matrix3<f64>) -> [f64; 3] {
         let e = self.euler();
         let m = euler_rate_matrix(e.pitch_rad, e.roll_rad);
-        let c = m * self.cov_body * m.transpose();
+        let c = m * cov * m.transpose();
         [c[(0, 0)], c[(1, 1)], c[(2, 2)]].map(|v| v.max(0.0).sqrt())
     }
 }
@@ -203,21 +218,37 @@ pub fn solve_with_integers(
                 })
             })
             .sum::<f64>();
-    let inv = jtj.try_inverse().ok_or(Invalid::TooFewSatellites(n, 3))?;
-    let mut cov = Matrix3::zeros();
-    for a in 0..3 {
-        for b in 0..3 {
-            cov[(a, b)] = inv[(a, b)] * sigma_m * sigma_m;
-        }
-    }
+    let (cov, cov_per_phase_var) = covariances(jtj, prior.map(|(_, s)| sigma_m / s), sigma_m)
+        .ok_or(Invalid::TooFewSatellites(n, 3))?;
     Ok(Solution {
         attitude: q,
         cov_body: cov,
+        cov_per_phase_var,
         integers: integers.to_vec(),
         line_bias_m: (!matches!(bias, LineBias::Known(_))).then_some(betas),
         chi2,
         dof: 2 * n + prior_rows - unknowns,
     })
+}
+
+/// The attitude block of the covariance `σ² (JᵀJ)⁻¹`, and of the phase rows' own part per
+/// unit phase variance, `(JᵀJ)⁻¹ J_φᵀJ_φ (JᵀJ)⁻¹` (`J_φ`: the phase rows; the prior rows have
+/// weight `prior_weight` on the biases).
+fn covariances(
+    jtj: DMatrix<f64>,
+    prior_weight: Option<f64>,
+    sigma_m: f64,
+) -> Option<(Matrix3<f64>, Matrix3<f64>)> {
+    let mut phase_only = jtj.clone();
+    if let Some(w) = prior_weight {
+        for i in 0..2 {
+            phase_only[(3 + i, 3 + i)] -= w * w;
+        }
+    }
+    let inv = jtj.try_inverse()?;
+    let per_var = &inv * phase_only * &inv;
+    let cov = Matrix3::from_fn(|a, b| inv[(a, b)] * sigma_m * sigma_m);
+    Some((cov, Matrix3::from_fn(|a, b| per_var[(a, b)])))
 }
 
 /// Attitude from one baseline vector pair by Wahba's problem (SVD).

@@ -176,6 +176,10 @@ pub struct GpsAttitudeMsg {
     /// Optional 1σ `[yaw, pitch, roll]`, °.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma_deg: Option<[f64; 3]>,
+    /// Optional part of `sigma_deg` that consecutive fixes share (slowly changing error),
+    /// `[yaw, pitch, roll]`, ° (extension, docs/recordings.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slow_sigma_deg: Option<[f64; 3]>,
 }
 
 /// `/gps/baseline` body: one antenna baseline's direction, or its heading alone.
@@ -449,7 +453,12 @@ impl Message {
                     Some(s) if !s.iter().all(|x| x.is_finite() && *x > 0.0) => {
                         Err("`sigma_deg` must hold three positive numbers".to_string())
                     }
-                    _ => Ok(()),
+                    _ => match m.slow_sigma_deg {
+                        Some(s) if !s.iter().all(|x| x.is_finite() && *x >= 0.0) => {
+                            Err("`slow_sigma_deg` must hold three non-negative numbers".to_string())
+                        }
+                        _ => Ok(()),
+                    },
                 }
             }
             Message::Attitude(m) => {

@@ -51,6 +51,7 @@ pub fn gps_fix(m: &GpsAttitudeMsg) -> GpsAttitude {
         attitude: Euler::from_degrees(m.yaw_deg, m.pitch_deg, m.roll_deg),
         valid: m.valid,
         sigma_rad: m.sigma_deg.map(|s| s.map(f64::to_radians)),
+        slow_sigma_rad: m.slow_sigma_deg.map(|s| s.map(f64::to_radians)),
     }
 }
 

@@ -686,6 +686,7 @@ impl Session {
                 attitude: body,
                 valid,
                 sigma_rad,
+                slow_sigma_rad: None,
             },
         );
         if valid {
@@ -706,6 +707,7 @@ impl Session {
                     roll_deg: d[2],
                     valid,
                     sigma_deg: sigma_rad.map(|s| s.map(f64::to_degrees)),
+                    slow_sigma_deg: None,
                 }),
             )?;
         }

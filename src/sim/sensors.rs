@@ -229,6 +229,9 @@ pub struct GpsEpoch {
     /// The receiver's own 1σ `[yaw, pitch, roll]`, rad (the carrier-phase solver's
     /// covariance); `None`: the receiver states none.
     pub sigma_rad: Option<[f64; 3]>,
+    /// The part of `sigma_rad` that consecutive epochs share (see
+    /// [`crate::fusion::GpsAttitude::slow_sigma_rad`]), rad.
+    pub slow_sigma_rad: Option<[f64; 3]>,
     /// The raw phases behind the attitude (carrier-phase model only).
     pub phases: Option<PhaseEpoch>,
 }
@@ -381,12 +384,16 @@ impl Gps {
                     attitude: sol.euler().normalized(),
                     valid: true,
                     sigma_rad: Some(sol.sigma_euler()),
+                    // The pattern and the drift change slowly: all but the white noise's
+                    // share of the covariance is common to consecutive epochs.
+                    slow_sigma_rad: Some(sol.slow_sigma_euler(carrier.model.budget.white_m)),
                     phases: Some(phases),
                 },
                 None => GpsEpoch {
                     attitude: Euler::from_degrees(0.0, 0.0, 0.0),
                     valid: false,
                     sigma_rad: None,
+                    slow_sigma_rad: None,
                     phases: Some(phases),
                 },
             });
@@ -435,6 +442,7 @@ impl Gps {
             attitude: attitude.normalized(),
             valid: !invalid,
             sigma_rad: None,
+            slow_sigma_rad: None,
             phases: None,
         })
     }
