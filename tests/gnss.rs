@@ -253,6 +253,10 @@ fn the_accuracy_study_shows_what_a_known_line_bias_buys() {
         (0.6..0.8).contains(&known) && unknown / known > 3.0,
         "{known} {unknown}"
     );
+    // Geometry by geometry the factor of four is passed in the worst tenth of the day.
+    let spread = glass_ahrs::gnss::study::ratio_spread(10.0);
+    assert!(spread.geometries > 1000, "{spread:?}");
+    assert!(spread.median < 4.0 && spread.p90 > 4.0, "{spread:?}");
 }
 
 /// A line bias that has drifted from its calibration: the known-bias solution is biased

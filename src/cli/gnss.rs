@@ -537,6 +537,7 @@ fn dop(a: &DopArgs) -> Result<()> {
         );
     }
     let [known, unknown] = study::length_for(&rows, 0.25);
+    let spread = study::ratio_spread(a.mask_deg);
     if a.json {
         println!(
             "{}",
@@ -547,6 +548,7 @@ fn dop(a: &DopArgs) -> Result<()> {
                 "rows": rows,
                 "length_for_0_25_deg_pitch_roll_m": { "known": known, "unknown": unknown },
                 "ratio": unknown / known,
+                "ratio_over_geometries": spread,
             }))?
         );
     } else {
@@ -570,6 +572,10 @@ fn dop(a: &DopArgs) -> Result<()> {
         println!(
             "for 0.25° in pitch and roll: {known:.2} m with a known line bias, {unknown:.2} m without ({:.1}×)",
             unknown / known
+        );
+        println!(
+            "geometry by geometry ({} minutes of the day): unknown-bias / known-bias separation median {:.2}×, worst 10 % above {:.2}×, worst {:.2}×",
+            spread.geometries, spread.median, spread.p90, spread.max
         );
     }
     if let Some(path) = &a.chart {

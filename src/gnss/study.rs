@@ -73,6 +73,65 @@ pub fn study(sigma_m: f64, mask_deg: f64) -> Vec<Row> {
     rows
 }
 
+/// How the unknown-bias algorithm's pitch/roll 1σ (the worse of the two) compares with the
+/// known-bias one's, geometry by geometry: the ratio is also the ratio of the baseline
+/// lengths they need for one accuracy (both 1σ scale as 1/L and with the noise).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct RatioSpread {
+    /// Geometries (every minute of a day with six satellites above the mask).
+    pub geometries: usize,
+    /// Median ratio.
+    pub median: f64,
+    /// The ratio the worst 10 % of geometries exceed.
+    pub p90: f64,
+    /// The worst geometry's.
+    pub max: f64,
+}
+
+/// [`RatioSpread`] over a day at `mask_deg`, the six highest satellites, the array level.
+#[must_use]
+pub fn ratio_spread(mask_deg: f64) -> RatioSpread {
+    let sky = Constellation::walker_24_6_1();
+    let here = Observer::stanford();
+    let level = Euler::from_degrees(0.0, 0.0, 0.0).to_quaternion();
+    let array = Array::square(1.0);
+    let mut ratios = Vec::new();
+    for k in 0..1440 {
+        let mut los = sky.visible(&here, f64::from(k) * 60.0, mask_deg.to_radians());
+        if los.len() < 6 {
+            continue;
+        }
+        los.sort_by(|a, b| a.1.z.total_cmp(&b.1.z));
+        los.truncate(6);
+        let sights = solve::phases(&array, &level, &los, [0.0; 2], || 0.0, |_, _| 0.0, |_, _| 0);
+        let ints = vec![[0, 0]; sights.len()];
+        let tilt = |bias| {
+            solve_with_integers(&array, &sights, &ints, bias, 0.005, &level)
+                .ok()
+                .map(|s| {
+                    let e = s.sigma_euler();
+                    e[1].max(e[2])
+                })
+        };
+        if let (Some(k), Some(u)) = (tilt(LineBias::Known([0.0; 2])), tilt(LineBias::Unknown)) {
+            ratios.push(u / k);
+        }
+    }
+    ratios.sort_by(f64::total_cmp);
+    let q = |p: f64| {
+        ratios
+            .get(((ratios.len().max(1) - 1) as f64 * p).round() as usize)
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
+    RatioSpread {
+        geometries: ratios.len(),
+        median: q(0.5),
+        p90: q(0.9),
+        max: q(1.0),
+    }
+}
+
 /// The baseline length each algorithm needs for `target_deg` in pitch and roll (the worse
 /// of the two), by the 1/L law between the study's lengths.
 #[must_use]
