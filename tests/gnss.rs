@@ -400,3 +400,63 @@ fn the_filter_stays_honest_on_uncalibrated_carrier_phase_fixes() {
     // The chain itself: aided errors of the uncalibrated installation (docs/gnss.md).
     assert!(rep.aided.rms_deg.max() < 0.6, "{:?}", rep.aided.rms_deg);
 }
+
+/// The same tracking with the installation's whole error — 2 mm white noise, the antenna
+/// pattern and the line bias's drift (4.7 mm in all, docs/gnss.md) — on a turning
+/// platform for 11 hours at 0.5 Hz: the integers are right on ≥ 99.9 % of the epochs,
+/// never wrong; the rest are flagged.
+#[test]
+fn tracked_ambiguities_survive_the_antenna_pattern_and_line_bias_drift() {
+    use glass_ahrs::sim::phase::{Installation, PhaseBudget};
+    let inst = Installation::new(1, PhaseBudget::paper());
+    let sky = Constellation::walker_24_6_1();
+    let here = Observer::stanford();
+    let array = Array::paper();
+    let mut rng = Rng::new(3);
+    let mut noise = Rng::new(77);
+    let mut ints = std::collections::BTreeMap::<(u8, usize), i64>::new();
+    let sigma = PhaseBudget::paper().total_rms_m();
+    let mut tracker = solve::Tracker::new(array, inst.constant_line_bias_m(), sigma);
+    let (mut right, mut wrong, mut flagged) = (0, 0, 0);
+    for j in 0..20_000 {
+        let t = 30_000.0 + f64::from(j) * 2.0;
+        let truth = Euler::from_degrees(
+            (t * 0.3) % 360.0,
+            3.0 * (t * 0.01).sin(),
+            20.0 * (t * 0.013).sin(),
+        )
+        .to_quaternion();
+        let los = sky.visible(&here, t, 10f64.to_radians());
+        ints.retain(|(id, _), _| los.iter().any(|(s, _)| s == id));
+        for (id, _) in &los {
+            for i in 0..2 {
+                ints.entry((*id, i))
+                    .or_insert_with(|| (rng.uniform() * 20.0) as i64);
+            }
+        }
+        let sights = solve::phases(
+            &array,
+            &truth,
+            &los,
+            inst.line_bias_m(t),
+            || noise.gaussian() * 0.002,
+            |i, body| inst.pattern_m(i, body),
+            |id, i| ints[&(id, i)],
+        );
+        let want: Vec<[i64; 2]> = los
+            .iter()
+            .map(|(id, _)| [ints[&(*id, 0)], ints[&(*id, 1)]])
+            .collect();
+        match tracker.epoch(&sights) {
+            Ok(sol) if sol.integers == want => right += 1,
+            Ok(_) => wrong += 1,
+            Err(_) => flagged += 1,
+        }
+    }
+    eprintln!("whole error budget: {right} right, {flagged} flagged, {wrong} wrong");
+    assert_eq!(wrong, 0);
+    assert!(
+        f64::from(right) >= 0.999 * 20_000.0,
+        "{right} right, {flagged} flagged"
+    );
+}
