@@ -277,4 +277,46 @@ fn gnss_solve_names_what_it_lacks() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("no /gnss/phase"));
+    // A bad line bias or calibration file is named.
+    let out = bin()
+        .args(["gnss", "solve"])
+        .arg(&raw)
+        .args(["--line-bias-mm", "1,2,3"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("two numbers"));
+    let junk = tmp("junk.json");
+    std::fs::write(&junk, "{\"format\": 1}").unwrap();
+    let out = bin()
+        .args(["gnss", "solve"])
+        .arg(&raw)
+        .arg("--calibration")
+        .arg(&junk)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("not a calibration file"), "{err}");
+    // `gnss calibrate` on what cannot calibrate.
+    let calibrate = |args: &[&str]| {
+        let out = bin()
+            .args(["gnss", "calibrate"])
+            .args(args)
+            .arg("-o")
+            .arg(tmp("never.json"))
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?}");
+        assert!(!tmp("never.json").exists());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let file = raw.to_str().unwrap();
+    let err = calibrate(&[&format!("{file}@10,20")]);
+    assert!(err.contains("YAW,PITCH,ROLL"), "{err}");
+    let err = calibrate(&[file, "--step-deg", "0"]);
+    assert!(err.contains("--step-deg"), "{err}");
+    // 20 s of one orientation: too little for a map, and said so.
+    let err = calibrate(&[file]);
+    assert!(err.contains("three or more"), "{err}");
+    assert!(err.contains("hours of static data"), "{err}");
 }
