@@ -1,0 +1,142 @@
+//! `cargo bench --bench gnss`: the carrier-phase solver's cost per epoch (tracked, and
+//! resolved from scratch as at switch-on), and `gnss calibrate` / `gnss solve` on day-long
+//! static recordings. Prints Markdown for docs/gnss.md.
+
+// Bench code may unwrap: a panic is a broken bench set-up.
+#![allow(clippy::unwrap_used)]
+
+use glass_ahrs::fusion::Euler;
+use glass_ahrs::gnss::constellation::{Constellation, Observer};
+use glass_ahrs::gnss::solve::{self, Tracker};
+use glass_ahrs::gnss::{Array, Sight};
+use glass_ahrs::sim::phase::{Installation, PhaseBudget};
+use glass_ahrs::sim::rng::Rng;
+use std::process::Command;
+use std::time::Instant;
+
+/// Epochs of a turning platform over 11 hours at 0.5 Hz, the installation's whole error.
+fn epochs(n: u32) -> Vec<Vec<Sight>> {
+    let inst = Installation::new(1, PhaseBudget::paper());
+    let sky = Constellation::walker_24_6_1();
+    let here = Observer::stanford();
+    let array = Array::paper();
+    let mut rng = Rng::new(3);
+    let mut ints = std::collections::BTreeMap::<(u8, usize), i64>::new();
+    (0..n)
+        .map(|j| {
+            let t = 30_000.0 + f64::from(j) * 2.0;
+            let truth = Euler::from_degrees((t * 0.3) % 360.0, 0.0, 20.0 * (t * 0.013).sin())
+                .to_quaternion();
+            let los = sky.visible(&here, t, 10f64.to_radians());
+            ints.retain(|(id, _), _| los.iter().any(|(s, _)| s == id));
+            for (id, _) in &los {
+                for i in 0..2 {
+                    ints.entry((*id, i))
+                        .or_insert_with(|| (rng.uniform() * 20.0) as i64);
+                }
+            }
+            let mut noise = Rng::new(u64::from(j));
+            solve::phases(
+                &array,
+                &truth,
+                &los,
+                inst.line_bias_m(t),
+                || noise.gaussian() * 0.002,
+                |i, body| inst.pattern_m(i, body),
+                |id, i| ints[&(id, i)],
+            )
+        })
+        .collect()
+}
+
+fn main() {
+    let inst = Installation::new(1, PhaseBudget::paper());
+    let sigma = PhaseBudget::paper().total_rms_m();
+    let all = epochs(20_000);
+    println!("| step | per epoch |");
+    println!("|---|---|");
+    for run in 0..3 {
+        let mut tracker = Tracker::new(Array::paper(), inst.constant_line_bias_m(), sigma);
+        let t = Instant::now();
+        let mut ok = 0;
+        for e in &all {
+            ok += usize::from(tracker.epoch(e).is_ok());
+        }
+        let us = t.elapsed().as_secs_f64() * 1e6 / all.len() as f64;
+        println!(
+            "| tracked epoch (run {run}, {ok} of {} fixed) | {us:.1} µs |",
+            all.len()
+        );
+    }
+    let t = Instant::now();
+    let mut ok = 0;
+    for e in all.iter().take(2000) {
+        ok += usize::from(
+            solve::resolve(&Array::paper(), e, inst.constant_line_bias_m(), sigma).is_ok(),
+        );
+    }
+    let us = t.elapsed().as_secs_f64() * 1e6 / 2000.0;
+    println!("| resolved from scratch (switch-on; {ok} of 2000 fixed) | {us:.0} µs |");
+
+    // The commands on day-long static recordings at 0.5 Hz.
+    let dir = std::env::temp_dir().join(format!("glass-ahrs-bench-gnss-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bin = env!("CARGO_BIN_EXE_glass-ahrs");
+    let days: Vec<_> = [0, 120, 240, 60]
+        .iter()
+        .enumerate()
+        .map(|(k, heading)| {
+            let path = dir.join(format!("day{k}.mcap"));
+            let status = Command::new(bin)
+                .args(["sim", "--scenario", "static", "--gps", "carrier-phase"])
+                .args(["--duration", "86400", "--gps-hz", "0.5", "--gyro-hz", "10"])
+                .args(["--no-accel", "--heading-deg", &heading.to_string()])
+                .args(["--seed", &(k + 1).to_string()])
+                .args(["--gnss-time", &(30_000 + 86_400 * k).to_string(), "-o"])
+                .arg(&path)
+                .status()
+                .unwrap();
+            assert!(status.success());
+            path
+        })
+        .collect();
+    let cal = dir.join("cal.json");
+    let t = Instant::now();
+    let out = Command::new(bin)
+        .args(["gnss", "calibrate"])
+        .args(&days[..3])
+        .arg("-o")
+        .arg(&cal)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    println!(
+        "| `gnss calibrate`, 3 days (3 × 43 200 epochs, with leave-one-out) | {:.1} s in all |",
+        t.elapsed().as_secs_f64()
+    );
+    for (name, extra) in [
+        ("`gnss solve --calibration`", vec![]),
+        (
+            "`gnss solve --calibration --track-line-bias 4`",
+            vec!["--track-line-bias", "4"],
+        ),
+    ] {
+        let t = Instant::now();
+        let out = Command::new(bin)
+            .args(["gnss", "solve"])
+            .arg(&days[3])
+            .arg("--calibration")
+            .arg(&cal)
+            .args(&extra)
+            .arg("-o")
+            .arg(dir.join("solved.mcap"))
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        println!(
+            "| {name}, 1 day (43 200 epochs, reading and writing included) | {:.1} s in all |",
+            t.elapsed().as_secs_f64()
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
