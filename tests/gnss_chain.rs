@@ -96,6 +96,11 @@ fn calibration_halves_the_phase_error_and_each_step_improves_the_attitude() {
         .output()
         .unwrap();
     let report: Value = serde_json::from_str(&ok(&out)).unwrap();
+    // Fig. 8: the tracks of three orientations; the paper's are ≤ 4° apart. The
+    // simulated 24-satellite sky leaves wider holes near the horizon (docs/gnss.md).
+    let cov = &report["coverage"];
+    assert!(cov["median_gap_deg"].as_f64().unwrap() < 4.0, "{cov}");
+    assert!(cov["min_elevation_deg"].as_f64().unwrap() < 11.0, "{cov}");
     let held = &report["held_out"];
     let (raw, map, bias) = (
         held["raw_mm"].as_f64().unwrap(),

@@ -494,6 +494,7 @@ fn calibrate(a: &CalibrateArgs) -> Result<()> {
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
                 "fit": cal.report,
+                "coverage": cal.coverage,
                 "cross_validated": cal.cross_validated,
                 "held_out": held_out,
                 "line_bias_mm": cal.line_bias_m.map(|x| x * 1e3),
@@ -511,6 +512,16 @@ fn calibrate(a: &CalibrateArgs) -> Result<()> {
                 r.samples, r.raw_mm, r.map_mm, r.line_bias_mm
             );
         };
+        let c = cal.coverage;
+        println!(
+            "satellite tracks from {:.1}° to {:.1}° of elevation (body axes); spacing between tracks: median {:.1}°, 95 % of the sky within {:.1}°, widest {:.1}° (map grid {}°)",
+            c.min_elevation_deg,
+            c.max_elevation_deg,
+            c.median_gap_deg,
+            c.gap_95_deg,
+            c.widest_gap_deg,
+            cal.map.step_deg
+        );
         row("fit", &cal.report);
         if let Some(c) = &cal.cross_validated {
             row("leave-1-out", c);

@@ -133,6 +133,8 @@ pub struct Calibration {
     pub sigma_white_m: f64,
     /// The fit's own residuals.
     pub report: PhaseErrorReport,
+    /// Coverage of the sky by the satellite tracks (the paper's Fig. 8).
+    pub coverage: Coverage,
     /// Each session's residuals under a calibration made without it (none with one
     /// session); the 1σ above are the larger of these and the fit's.
     pub cross_validated: Option<PhaseErrorReport>,
@@ -502,6 +504,90 @@ fn smoothed_bias(
         .collect()
 }
 
+/// How well the satellite tracks of the calibration data cover the sky of body directions:
+/// the spacing between tracks, as twice the distance from a direction to the nearest track,
+/// over the directions between the lowest and highest elevations reached (weighted by
+/// solid angle).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Coverage {
+    /// Lowest elevation (body axes) any track reaches, degrees.
+    pub min_elevation_deg: f64,
+    /// Highest, degrees.
+    pub max_elevation_deg: f64,
+    /// Median spacing between tracks, degrees (the paper's are ≤ 4° apart).
+    pub median_gap_deg: f64,
+    /// The spacing 95 % of the sky is within, degrees.
+    pub gap_95_deg: f64,
+    /// The widest gap, degrees.
+    pub widest_gap_deg: f64,
+}
+
+/// [`Coverage`] of `samples`, tracks on a 1° grid, probed every 2°.
+fn coverage(samples: &[Sample]) -> Coverage {
+    const N_AZ: usize = 360;
+    const N_EL: usize = 91;
+    let mut hit = vec![false; N_AZ * N_EL];
+    let (mut lo, mut hi) = (90.0f64, -90.0f64);
+    for s in samples {
+        let az = s.body.y.atan2(s.body.x).to_degrees().rem_euclid(360.0);
+        let el = (-s.body.z).clamp(-1.0, 1.0).asin().to_degrees();
+        lo = lo.min(el);
+        hi = hi.max(el);
+        if el >= 0.0 {
+            let (i, j) = (
+                (az.round() as usize) % N_AZ,
+                (el.round() as usize).min(N_EL - 1),
+            );
+            hit[j * N_AZ + i] = true;
+        }
+    }
+    let unit = |az: f64, el: f64| {
+        let (a, e) = (az.to_radians(), el.to_radians());
+        Vector3::new(e.cos() * a.cos(), e.cos() * a.sin(), -e.sin())
+    };
+    let tracks: Vec<Vector3<f64>> = (0..N_AZ * N_EL)
+        .filter(|k| hit[*k])
+        .map(|k| unit((k % N_AZ) as f64, (k / N_AZ) as f64))
+        .collect();
+    // (distance to the nearest track, solid-angle weight) of each probe direction.
+    let mut probes: Vec<(f64, f64)> = Vec::new();
+    if !tracks.is_empty() {
+        let (from, to) = (lo.max(0.0).ceil() as usize + 2, hi.floor() as usize);
+        for j in (from..to.saturating_sub(1)).step_by(2) {
+            for i in (0..N_AZ).step_by(2) {
+                let u = unit(i as f64, j as f64);
+                let nearest = tracks
+                    .iter()
+                    .map(|t| t.dot(&u))
+                    .fold(-1.0f64, f64::max)
+                    .clamp(-1.0, 1.0)
+                    .acos()
+                    .to_degrees();
+                probes.push((nearest, (j as f64).to_radians().cos()));
+            }
+        }
+    }
+    probes.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let total: f64 = probes.iter().map(|p| p.1).sum();
+    let quantile = |q: f64| {
+        let mut acc = 0.0;
+        for (d, w) in &probes {
+            acc += w;
+            if acc >= q * total {
+                return 2.0 * d;
+            }
+        }
+        probes.last().map_or(f64::NAN, |p| 2.0 * p.0)
+    };
+    Coverage {
+        min_elevation_deg: lo,
+        max_elevation_deg: hi,
+        median_gap_deg: quantile(0.5),
+        gap_95_deg: quantile(0.95),
+        widest_gap_deg: quantile(1.0),
+    }
+}
+
 /// The white noise 1σ from consecutive epochs of each satellite, m.
 fn white_sigma(samples: &[Sample]) -> f64 {
     let mut last: BTreeMap<(usize, u8), (usize, [f64; 2])> = BTreeMap::new();
@@ -682,6 +768,7 @@ pub fn calibrate(
         sigma_white_m: white_sigma(&all).min(sigma_tracked * 1e-3),
         report: rep,
         cross_validated: cross,
+        coverage: coverage(&all),
         map,
     })
 }
