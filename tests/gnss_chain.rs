@@ -302,6 +302,15 @@ fn gnss_solve_names_what_it_lacks() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("not a calibration file"), "{err}");
+    // The noise-model options do not apply to the carrier-phase receiver: refused.
+    let out = bin()
+        .args(["sim", "--scenario", "static", "--gps", "carrier-phase"])
+        .args(["--gps-wrong-fix", "0.1", "-o"])
+        .arg(tmp("never.mcap"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--gps noise only"));
     // `gnss calibrate` on what cannot calibrate.
     let calibrate = |args: &[&str]| {
         let out = bin()

@@ -178,6 +178,9 @@ fn read_phases(path: &Path) -> Result<PhaseRecording> {
     if bad > 1 {
         eprintln!("warning: {}: {bad} messages skipped in all", path.display());
     }
+    // In time order, whatever the file's (a stable sort keeps equal times as written).
+    out.epochs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out.truth.sort_by_key(|(t, _)| *t);
     if out.epochs.is_empty() {
         bail!(
             "{}: no /gnss/phase messages (record one with `sim --gps carrier-phase`, or convert a receiver log: docs/gnss.md)",

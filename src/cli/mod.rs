@@ -502,6 +502,13 @@ fn sim(a: &SimArgs) -> Result<()> {
             bail!("{name} must be a probability between 0 and 1, not {p}");
         }
     }
+    if a.gps == GpsSource::CarrierPhase
+        && (a.gps_invalid > 0.0 || a.gps_wrong_fix > 0.0 || a.gps_correlated_deg > 0.0)
+    {
+        bail!(
+            "--gps-invalid, --gps-wrong-fix and --gps-correlated-deg shape --gps noise only; the carrier-phase solver makes its own errors and flags"
+        );
+    }
     let opts = SimOptions {
         gyro: a.gyro,
         gyro_hz: a.gyro_hz,
