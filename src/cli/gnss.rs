@@ -416,8 +416,8 @@ fn write_solved(input: &Path, output: &Path, solved: &BTreeMap<u64, GpsAttitudeM
     Ok(())
 }
 
-/// A static session from `FILE` or `FILE@YAW,PITCH,ROLL`.
-fn read_session(spec: &str) -> Result<StaticSession> {
+/// A static session from `FILE` or `FILE@YAW,PITCH,ROLL`, and its antenna array.
+fn read_session(spec: &str) -> Result<(Array, StaticSession)> {
     let (file, attitude) = match spec.rsplit_once('@') {
         Some((f, a)) => {
             let v: Vec<f64> = a
@@ -438,6 +438,12 @@ fn read_session(spec: &str) -> Result<StaticSession> {
             "{file}: no /truth/attitude; give the platform's surveyed attitude as {file}@YAW,PITCH,ROLL"
         );
     }
+    let array = rec.epochs[0].1;
+    if rec.epochs.iter().any(|(_, a, _)| *a != array) {
+        bail!(
+            "{file}: the antenna array changes within the recording; calibrate each part on its own"
+        );
+    }
     let mut epochs = Vec::with_capacity(rec.epochs.len());
     for (t, _, sights) in rec.epochs {
         let att = match attitude {
@@ -449,7 +455,7 @@ fn read_session(spec: &str) -> Result<StaticSession> {
         };
         epochs.push((t, att.to_quaternion(), sights));
     }
-    Ok(StaticSession { epochs })
+    Ok((array, StaticSession { epochs }))
 }
 
 fn calibrate(a: &CalibrateArgs) -> Result<()> {
@@ -471,13 +477,12 @@ fn calibrate(a: &CalibrateArgs) -> Result<()> {
     let mut sessions = Vec::new();
     let mut array = None;
     for spec in &a.inputs {
-        let file = spec.rsplit_once('@').map_or(spec.as_str(), |(f, _)| f);
-        let rec_array = read_phases(Path::new(file))?.epochs[0].1;
+        let (rec_array, session) = read_session(spec)?;
         if array.is_some_and(|x| x != rec_array) {
             bail!("{spec}: a different antenna array from the other recordings");
         }
         array = Some(rec_array);
-        sessions.push(read_session(spec)?);
+        sessions.push(session);
     }
     let array = array.context("no inputs")?;
     let opts = CalibrateOptions {
@@ -488,7 +493,11 @@ fn calibrate(a: &CalibrateArgs) -> Result<()> {
     let cal = calibrate::calibrate(&array, &sessions, &opts).map_err(|e| anyhow::anyhow!(e))?;
     let mut checks = Vec::new();
     for spec in &a.check {
-        checks.push(read_session(spec)?);
+        let (rec_array, session) = read_session(spec)?;
+        if rec_array != array {
+            bail!("{spec}: a different antenna array from the calibration's");
+        }
+        checks.push(session);
     }
     let held_out = (!checks.is_empty()).then(|| calibrate::check(&array, &cal, &checks));
     cal.save(&a.output).map_err(|e| anyhow::anyhow!(e))?;
