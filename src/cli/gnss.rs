@@ -217,6 +217,8 @@ pub struct SolveSummary {
     pub compared: usize,
     /// RMS error `[yaw, pitch, roll]`, °.
     pub rms_deg: Option<[f64; 3]>,
+    /// Largest error `[yaw, pitch, roll]`, ° (a wrong integer fix would be degrees).
+    pub max_deg: Option<[f64; 3]>,
     /// RMS of the solver's own 1σ, °.
     pub sigma_rms_deg: Option<[f64; 3]>,
     /// Fraction of epochs with the truth inside the solver's 1σ, per axis.
@@ -296,15 +298,25 @@ fn print_summary(summary: &SolveSummary) {
         "{} epochs: {} solved, {} flagged invalid; phase 1σ {:.2} mm",
         summary.epochs, summary.valid, summary.invalid, summary.phase_sigma_mm
     );
-    if let (Some([r0, r1, r2]), Some([s0, s1, s2]), Some([i0, i1, i2]), Some(nees)) = (
+    if let (
+        Some([r0, r1, r2]),
+        Some([s0, s1, s2]),
+        Some([i0, i1, i2]),
+        Some(nees),
+        Some([m0, m1, m2]),
+    ) = (
         summary.rms_deg,
         summary.sigma_rms_deg,
         summary.inside_1sigma,
         summary.mean_nees,
+        summary.max_deg,
     ) {
         println!(
-            "against the truth ({} epochs), yaw / pitch / roll: rms {r0:.3} / {r1:.3} / {r2:.3}°, stated 1σ {s0:.3} / {s1:.3} / {s2:.3}°, inside 1σ {:.0} / {:.0} / {:.0} %, mean NEES {nees:.2} (3 expected)",
+            "against the truth ({} epochs), yaw / pitch / roll: rms {r0:.3} / {r1:.3} / {r2:.3}° (largest {:.2} / {:.2} / {:.2}°), stated 1σ {s0:.3} / {s1:.3} / {s2:.3}°, inside 1σ {:.0} / {:.0} / {:.0} %, mean NEES {nees:.2} (3 expected)",
             summary.compared,
+            m0,
+            m1,
+            m2,
             i0 * 100.0,
             i1 * 100.0,
             i2 * 100.0
@@ -325,6 +337,7 @@ fn summarize(
         ..SolveSummary::default()
     };
     let (mut se, mut ss, mut inside, mut nees) = ([0.0; 3], [0.0; 3], [0usize; 3], 0.0);
+    let mut max = [0.0f64; 3];
     let mut messages: BTreeMap<u64, GpsAttitudeMsg> = BTreeMap::new();
     for ((t, _, _), r) in rec.epochs.iter().zip(results) {
         let t_ns = (t * 1e9).round() as u64;
@@ -342,6 +355,7 @@ fn summarize(
                     ];
                     for i in 0..3 {
                         se[i] += err[i] * err[i];
+                        max[i] = max[i].max(err[i].abs());
                         ss[i] += sigma[i] * sigma[i];
                         inside[i] += usize::from(err[i].abs() <= sigma[i]);
                     }
@@ -377,6 +391,7 @@ fn summarize(
     if summary.compared > 0 {
         let n = summary.compared as f64;
         summary.rms_deg = Some(se.map(|v| (v / n).sqrt().to_degrees()));
+        summary.max_deg = Some(max.map(f64::to_degrees));
         summary.sigma_rms_deg = Some(ss.map(|v| (v / n).sqrt().to_degrees()));
         summary.inside_1sigma = Some(inside.map(|v| v as f64 / n));
         summary.mean_nees = Some(nees / n);
