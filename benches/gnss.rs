@@ -6,45 +6,26 @@
 #![allow(clippy::unwrap_used)]
 
 use glass_ahrs::fusion::Euler;
-use glass_ahrs::gnss::constellation::{Constellation, Observer};
 use glass_ahrs::gnss::solve::{self, Tracker};
 use glass_ahrs::gnss::{Array, Sight};
-use glass_ahrs::sim::phase::{Installation, PhaseBudget};
+use glass_ahrs::sim::phase::{Installation, PhaseBudget, PhaseSky};
 use glass_ahrs::sim::rng::Rng;
 use std::process::Command;
 use std::time::Instant;
 
 /// Epochs of a turning platform over 11 hours at 0.5 Hz, the installation's whole error.
 fn epochs(n: u32) -> Vec<Vec<Sight>> {
-    let inst = Installation::new(1, PhaseBudget::paper());
-    let sky = Constellation::walker_24_6_1();
-    let here = Observer::stanford();
-    let array = Array::paper();
-    let mut rng = Rng::new(3);
-    let mut ints = std::collections::BTreeMap::<(u8, usize), i64>::new();
+    let mut sky = PhaseSky::new(
+        Installation::new(1, PhaseBudget::paper()),
+        10.0,
+        Rng::new(3),
+    );
     (0..n)
         .map(|j| {
             let t = 30_000.0 + f64::from(j) * 2.0;
             let truth = Euler::from_degrees((t * 0.3) % 360.0, 0.0, 20.0 * (t * 0.013).sin())
                 .to_quaternion();
-            let los = sky.visible(&here, t, 10f64.to_radians());
-            ints.retain(|(id, _), _| los.iter().any(|(s, _)| s == id));
-            for (id, _) in &los {
-                for i in 0..2 {
-                    ints.entry((*id, i))
-                        .or_insert_with(|| (rng.uniform() * 20.0) as i64);
-                }
-            }
-            let mut noise = Rng::new(u64::from(j));
-            solve::phases(
-                &array,
-                &truth,
-                &los,
-                inst.line_bias_m(t),
-                || noise.gaussian() * 0.002,
-                |i, body| inst.pattern_m(i, body),
-                |id, i| ints[&(id, i)],
-            )
+            sky.epoch(t, &truth).0
         })
         .collect()
 }

@@ -322,38 +322,19 @@ fn a_drifting_line_bias_enters_the_covariance_through_its_prior() {
 #[test]
 fn the_fitted_phase_map_follows_the_true_pattern() {
     use glass_ahrs::gnss::calibrate::{CalibrateOptions, StaticSession, calibrate};
-    use glass_ahrs::sim::phase::{Installation, PhaseBudget};
+    use glass_ahrs::sim::phase::{Installation, PhaseBudget, PhaseSky};
     let inst = Installation::new(3, PhaseBudget::paper());
-    let sky = Constellation::walker_24_6_1();
-    let here = Observer::stanford();
     let array = Array::paper();
-    let mut rng = Rng::new(8);
     let mut sessions = Vec::new();
     for (k, heading) in [0.0, 120.0, 240.0].into_iter().enumerate() {
         let att = Euler::from_degrees(heading, 0.0, 0.0).to_quaternion();
-        let mut epochs = Vec::new();
-        let mut ints = std::collections::BTreeMap::<(u8, usize), i64>::new();
-        for j in 0..43_200 {
-            let t = 86_400.0 * k as f64 + f64::from(j) * 2.0;
-            let los = sky.visible(&here, t, 10f64.to_radians());
-            for (id, _) in &los {
-                for i in 0..2 {
-                    ints.entry((*id, i))
-                        .or_insert_with(|| (rng.uniform() * 20.0) as i64);
-                }
-            }
-            let mut noise = Rng::new(1000 + j as u64 + 100_000 * k as u64);
-            let sights = solve::phases(
-                &array,
-                &att,
-                &los,
-                inst.line_bias_m(t),
-                || noise.gaussian() * 0.002,
-                |i, body| inst.pattern_m(i, body),
-                |id, i| ints[&(id, i)],
-            );
-            epochs.push((t, att, sights));
-        }
+        let mut sky = PhaseSky::new(inst.clone(), 10.0, Rng::new(8 + k as u64));
+        let epochs = (0..43_200)
+            .map(|j| {
+                let t = 86_400.0 * k as f64 + f64::from(j) * 2.0;
+                (t, att, sky.epoch(t, &att).0)
+            })
+            .collect();
         sessions.push(StaticSession { epochs });
     }
     let cal = calibrate(&array, &sessions, &CalibrateOptions::default()).unwrap();
@@ -407,16 +388,15 @@ fn the_filter_stays_honest_on_uncalibrated_carrier_phase_fixes() {
 /// never wrong; the rest are flagged.
 #[test]
 fn tracked_ambiguities_survive_the_antenna_pattern_and_line_bias_drift() {
-    use glass_ahrs::sim::phase::{Installation, PhaseBudget};
-    let inst = Installation::new(1, PhaseBudget::paper());
-    let sky = Constellation::walker_24_6_1();
-    let here = Observer::stanford();
-    let array = Array::paper();
-    let mut rng = Rng::new(3);
-    let mut noise = Rng::new(77);
-    let mut ints = std::collections::BTreeMap::<(u8, usize), i64>::new();
+    use glass_ahrs::sim::phase::{Installation, PhaseBudget, PhaseSky};
+    let mut sky = PhaseSky::new(
+        Installation::new(1, PhaseBudget::paper()),
+        10.0,
+        Rng::new(3),
+    );
     let sigma = PhaseBudget::paper().total_rms_m();
-    let mut tracker = solve::Tracker::new(array, inst.constant_line_bias_m(), sigma);
+    let bias = sky.installation().constant_line_bias_m();
+    let mut tracker = solve::Tracker::new(sky.array(), bias, sigma);
     let (mut right, mut wrong, mut flagged) = (0, 0, 0);
     for j in 0..20_000 {
         let t = 30_000.0 + f64::from(j) * 2.0;
@@ -426,27 +406,7 @@ fn tracked_ambiguities_survive_the_antenna_pattern_and_line_bias_drift() {
             20.0 * (t * 0.013).sin(),
         )
         .to_quaternion();
-        let los = sky.visible(&here, t, 10f64.to_radians());
-        ints.retain(|(id, _), _| los.iter().any(|(s, _)| s == id));
-        for (id, _) in &los {
-            for i in 0..2 {
-                ints.entry((*id, i))
-                    .or_insert_with(|| (rng.uniform() * 20.0) as i64);
-            }
-        }
-        let sights = solve::phases(
-            &array,
-            &truth,
-            &los,
-            inst.line_bias_m(t),
-            || noise.gaussian() * 0.002,
-            |i, body| inst.pattern_m(i, body),
-            |id, i| ints[&(id, i)],
-        );
-        let want: Vec<[i64; 2]> = los
-            .iter()
-            .map(|(id, _)| [ints[&(*id, 0)], ints[&(*id, 1)]])
-            .collect();
+        let (sights, want) = sky.epoch(t, &truth);
         match tracker.epoch(&sights) {
             Ok(sol) if sol.integers == want => right += 1,
             Ok(_) => wrong += 1,

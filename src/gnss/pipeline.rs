@@ -98,6 +98,29 @@ fn with_map(
     Ok(sol)
 }
 
+/// The epoch solved again with the integers of `sol` and line bias `bias`: less the map
+/// when there is a calibration's, else as it comes.
+fn refine(
+    array: &Array,
+    cal: Option<&Calibration>,
+    sights: &[Sight],
+    sol: &Solution,
+    bias: LineBias,
+    sigma_m: f64,
+) -> EpochResult {
+    match cal {
+        Some(c) => with_map(array, c, sights, sol, bias, sigma_m),
+        None => solve::check(solve::solve_with_integers(
+            array,
+            sights,
+            &sol.integers,
+            bias,
+            sigma_m,
+            &sol.attitude,
+        )?),
+    }
+}
+
 /// Solves every epoch `(time s, array, sights)` of a recording.
 #[must_use]
 pub fn solve_all(epochs: &[(f64, Array, Vec<Sight>)], opts: &SolveOptions) -> Vec<EpochResult> {
@@ -123,19 +146,13 @@ pub fn solve_all(epochs: &[(f64, Array, Vec<Sight>)], opts: &SolveOptions) -> Ve
         };
         let fixed = t.epoch(sights);
         let bias = opts.bias();
-        let out = fixed.and_then(|sol| match cal {
-            Some(c) => with_map(array, c, sights, &sol, bias, sigma),
-            None if !matches!(bias, LineBias::Known(_)) => {
-                solve::check(solve::solve_with_integers(
-                    array,
-                    sights,
-                    &sol.integers,
-                    bias,
-                    sigma,
-                    &sol.attitude,
-                )?)
+        // The tracker's own fix is already the known-bias solution without a map.
+        let out = fixed.and_then(|sol| {
+            if cal.is_none() && matches!(bias, LineBias::Known(_)) {
+                Ok(sol)
+            } else {
+                refine(array, cal, sights, &sol, bias, sigma)
             }
-            None => Ok(sol),
         });
         first.push(out);
     }
@@ -181,18 +198,7 @@ pub fn solve_all(epochs: &[(f64, Array, Vec<Sight>)], opts: &SolveOptions) -> Ve
             } else {
                 [0, 1].map(|i| (prefix[hi][i] - prefix[lo][i]) / n as f64)
             };
-            let bias = LineBias::Known(bias);
-            match cal {
-                Some(c) => with_map(array, c, sights, &sol, bias, sigma),
-                None => solve::check(solve::solve_with_integers(
-                    array,
-                    sights,
-                    &sol.integers,
-                    bias,
-                    sigma,
-                    &sol.attitude,
-                )?),
-            }
+            refine(array, cal, sights, &sol, LineBias::Known(bias), sigma)
         })
         .collect()
 }

@@ -8,8 +8,10 @@
 //! the others. The split of the paper's ~5 mm phase error into its parts is in docs/gnss.md.
 
 use super::rng::Rng;
-use crate::gnss::L1_WAVELENGTH_M;
-use nalgebra::Vector3;
+use crate::gnss::constellation::{Constellation, Observer};
+use crate::gnss::{Array, L1_WAVELENGTH_M, Sight, solve};
+use nalgebra::{UnitQuaternion, Vector3};
+use std::collections::BTreeMap;
 use std::f64::consts::TAU;
 
 /// Plane waves per baseline pattern.
@@ -155,6 +157,88 @@ impl Installation {
                 + self.budget.daily_m * (day + self.daily_phase[i]).sin()
                 + self.budget.half_day_m * (2.0 * day + self.half_day_phase[i]).sin()
         })
+    }
+}
+
+/// The single differences an installation's array sees: the Walker sky over Stanford
+/// above an elevation mask, the installation's pattern, line bias and white noise, and an
+/// arbitrary integer per satellite pass (drawn when the satellite rises).
+#[derive(Clone, Debug)]
+pub struct PhaseSky {
+    installation: Installation,
+    array: Array,
+    constellation: Constellation,
+    observer: Observer,
+    mask_rad: f64,
+    integers: BTreeMap<(u8, usize), i64>,
+    rng: Rng,
+}
+
+impl PhaseSky {
+    /// The paper's array with `installation`, satellites above `mask_deg`; `rng` draws the
+    /// integers and the noise.
+    #[must_use]
+    pub fn new(installation: Installation, mask_deg: f64, rng: Rng) -> Self {
+        Self {
+            installation,
+            array: Array::paper(),
+            constellation: Constellation::walker_24_6_1(),
+            observer: Observer::stanford(),
+            mask_rad: mask_deg.to_radians(),
+            integers: BTreeMap::new(),
+            rng,
+        }
+    }
+
+    /// The installation.
+    #[must_use]
+    pub fn installation(&self) -> &Installation {
+        &self.installation
+    }
+
+    /// The array.
+    #[must_use]
+    pub fn array(&self) -> Array {
+        self.array
+    }
+
+    /// The epoch at GPS time `t_secs` for the array at `attitude` (`nav_from_body`): the
+    /// sights and their true integers.
+    pub fn epoch(
+        &mut self,
+        t_secs: f64,
+        attitude: &UnitQuaternion<f64>,
+    ) -> (Vec<Sight>, Vec<[i64; 2]>) {
+        let los = self
+            .constellation
+            .visible(&self.observer, t_secs, self.mask_rad);
+        // A satellite that set loses its integers (a new pass is a new lock).
+        self.integers
+            .retain(|(id, _), _| los.iter().any(|(s, _)| s == id));
+        for (id, _) in &los {
+            for i in 0..2 {
+                let rng = &mut self.rng;
+                self.integers
+                    .entry((*id, i))
+                    .or_insert_with(|| (rng.uniform() * 40.0) as i64 - 20);
+            }
+        }
+        let (inst, ints, rng) = (&self.installation, &self.integers, &mut self.rng);
+        let white = inst.budget.white_m;
+        let sights = solve::phases(
+            &self.array,
+            attitude,
+            &los,
+            inst.line_bias_m(t_secs),
+            || white * rng.gaussian(),
+            |i, body| inst.pattern_m(i, body),
+            |id, i| ints.get(&(id, i)).copied().unwrap_or(0),
+        );
+        let truth = los
+            .iter()
+            .map(|(id, _)| [0, 1].map(|i| ints.get(&(*id, i)).copied().unwrap_or(0)))
+            .collect();
+        (sights, truth)
     }
 }
 

@@ -2,15 +2,13 @@
 //!
 //! The numbers behind each profile, and why, are in `docs/fusion.md` ("Sensor models").
 
-use super::phase::{Installation, PhaseBudget};
+use super::phase::{Installation, PhaseBudget, PhaseSky};
 use super::rng::Rng;
 use crate::fusion::NoiseModel;
 use crate::fusion::attitude::Euler;
-use crate::gnss::constellation::{Constellation, Observer};
-use crate::gnss::solve::{LineBias, Solution, Tracker, check, phases, solve_with_integers};
+use crate::gnss::solve::{LineBias, Solution, Tracker, check, solve_with_integers};
 use crate::gnss::{Array, Sight};
 use nalgebra::Vector3;
-use std::collections::BTreeMap;
 
 /// Gyro error profiles of the paper's section II.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -249,93 +247,49 @@ pub struct PhaseEpoch {
 #[derive(Clone, Debug)]
 struct CarrierPhase {
     model: CarrierPhaseModel,
-    installation: Installation,
-    constellation: Constellation,
-    observer: Observer,
-    array: Array,
+    sky: PhaseSky,
     tracker: Tracker,
-    integers: BTreeMap<(u8, usize), i64>,
 }
 
 impl CarrierPhase {
-    fn new(model: CarrierPhaseModel) -> Self {
+    fn new(model: CarrierPhaseModel, rng: Rng) -> Self {
         let installation = Installation::new(model.installation, model.budget);
-        let array = Array::paper();
         // The receiver knows the constant line bias (a common clock, calibrated) and the
         // size of its daily cycle, but not the phase pattern: the integers are searched for
         // with all the error together.
         let tracker = Tracker::new(
-            array,
+            Array::paper(),
             installation.constant_line_bias_m(),
             model.budget.total_rms_m(),
         );
         Self {
             model,
-            installation,
-            constellation: Constellation::walker_24_6_1(),
-            observer: Observer::stanford(),
-            array,
+            sky: PhaseSky::new(installation, model.mask_deg, rng),
             tracker,
-            integers: BTreeMap::new(),
         }
     }
 
-    fn epoch(
-        &mut self,
-        t_secs: f64,
-        truth: &Euler,
-        rng: &mut Rng,
-    ) -> (PhaseEpoch, Option<Solution>) {
-        let t = self.model.start_secs + t_secs;
-        let los = self
-            .constellation
-            .visible(&self.observer, t, self.model.mask_deg.to_radians());
-        let q = truth.to_quaternion();
-        let inst = &self.installation;
-        let white = self.model.budget.white_m;
-        let bias = inst.line_bias_m(t);
-        for (id, _) in &los {
-            for i in 0..2 {
-                self.integers
-                    .entry((*id, i))
-                    .or_insert_with(|| (rng.uniform() * 40.0) as i64 - 20);
-            }
-        }
-        let integers = &self.integers;
-        let sights = phases(
-            &self.array,
-            &q,
-            &los,
-            bias,
-            || white * rng.gaussian(),
-            |i, body| inst.pattern_m(i, body),
-            |id, i| integers.get(&(id, i)).copied().unwrap_or(0),
-        );
-        // A satellite that set loses its integers (a new pass is a new lock).
-        self.integers
-            .retain(|(id, _), _| los.iter().any(|(s, _)| s == id));
+    fn epoch(&mut self, t_secs: f64, truth: &Euler) -> (PhaseEpoch, Option<Solution>) {
+        let (sights, _) = self
+            .sky
+            .epoch(self.model.start_secs + t_secs, &truth.to_quaternion());
+        let array = self.sky.array();
         // The attitude with the drift as the line bias's own uncertainty, the pattern as
         // noise (what `gnss solve` does with a calibration that has no map).
         let b = self.model.budget;
         let sol = self.tracker.epoch(&sights).ok().and_then(|fix| {
             let prior = LineBias::Prior {
-                mean: self.installation.constant_line_bias_m(),
+                mean: self.sky.installation().constant_line_bias_m(),
                 sigma_m: f64::midpoint(b.daily_m.powi(2), b.half_day_m.powi(2)).sqrt(),
             };
             let sigma = (b.white_m.powi(2) + b.pattern_rms_m.powi(2)).sqrt();
-            let sol = solve_with_integers(
-                &self.array,
-                &sights,
-                &fix.integers,
-                prior,
-                sigma,
-                &fix.attitude,
-            )
-            .ok()?;
+            let sol =
+                solve_with_integers(&array, &sights, &fix.integers, prior, sigma, &fix.attitude)
+                    .ok()?;
             check(sol).ok()
         });
         let out = PhaseEpoch {
-            baselines_m: self.array.baselines,
+            baselines_m: array.baselines,
             sights,
         };
         (out, sol)
@@ -354,12 +308,16 @@ pub struct Gps {
 impl Gps {
     /// A receiver following `model`.
     #[must_use]
-    pub fn new(model: GpsModel, rng: Rng) -> Self {
+    pub fn new(model: GpsModel, mut rng: Rng) -> Self {
+        // Only the carrier-phase receiver forks a stream: the noise model's draws stay.
+        let carrier = model
+            .carrier_phase
+            .map(|m| Box::new(CarrierPhase::new(m, rng.fork(1))));
         Self {
             model,
             correlated_deg: [0.0; 3],
             rng,
-            carrier: model.carrier_phase.map(|m| Box::new(CarrierPhase::new(m))),
+            carrier,
         }
     }
 
@@ -375,7 +333,7 @@ impl Gps {
         let m = self.model;
         if let Some(carrier) = &mut self.carrier {
             let drop = self.rng.uniform() < m.dropout_probability;
-            let (phases, sol) = carrier.epoch(t_secs, truth, &mut self.rng);
+            let (phases, sol) = carrier.epoch(t_secs, truth);
             if drop {
                 return None;
             }
