@@ -427,13 +427,6 @@ impl Message {
     /// The ranges the schemas state, and finiteness (JSON has no NaN, but `1e999` parses
     /// as infinity in some writers).
     fn check(&self) -> Result<(), String> {
-        let finite = |name: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(format!("`{name}` is not a finite number"))
-            }
-        };
         match self {
             Message::Gyro(m) => {
                 finite("p_dps", m.p_dps)?;
@@ -515,15 +508,18 @@ impl Message {
     }
 }
 
+/// `v` must be a finite number (JSON has no NaN, but `1e999` parses as infinity in some
+/// writers).
+fn finite(name: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(format!("`{name}` is not a finite number"))
+    }
+}
+
 /// The ranges of a `/gnss/phase` body.
 fn check_phase(m: &GnssPhaseMsg) -> Result<(), String> {
-    let finite = |name: &str, v: f64| {
-        if v.is_finite() {
-            Ok(())
-        } else {
-            Err(format!("`{name}` is not a finite number"))
-        }
-    };
     for v in m.baselines_m.iter().flatten() {
         finite("baselines_m", *v)?;
     }
