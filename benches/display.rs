@@ -6,9 +6,9 @@
 // Bench code may unwrap: a panic is a broken bench set-up.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::fusion::{Ahrs, Config, Euler, GpsAttitude};
-use glass_ahrs::ui::Display;
-use glass_ahrs::ui::headless::Headless;
+use glass_core::{Ahrs, Config, Euler, GpsAttitude};
+use glass_display::ui::Display;
+use glass_display::ui::headless::Headless;
 use nalgebra::Vector3;
 use std::time::Instant;
 
@@ -39,7 +39,7 @@ fn main() {
                     (f * 0.21).sin() * 60.0,
                 );
                 if i % 50 == 0 {
-                    d.mode = glass_ahrs::fusion::Mode::Coasting;
+                    d.mode = glass_core::Mode::Coasting;
                     d.aided = [false; 3];
                     d.coast_secs = f64::from(i);
                 }

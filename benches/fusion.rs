@@ -5,13 +5,14 @@
 // Bench code may unwrap: a panic is a broken bench set-up.
 #![allow(clippy::unwrap_used)]
 
-#[path = "../tests/peers_common.rs"]
-mod peers_common;
+#[path = "../tests/common/peers.rs"]
+mod peers;
 
 use ahrs::{Ahrs as _, Madgwick, Mahony};
 use glass_ahrs::eval::{FusedRun, Report, fuse_simulation, rotation_error_deg};
-use glass_ahrs::fusion::{Ahrs, Config, GpsAttitude};
-use glass_ahrs::sim::{GyroProfile, Scenario, SimEvent, SimOptions, Simulator};
+use glass_core::GyroProfile;
+use glass_core::{Ahrs, Config, GpsAttitude};
+use glass_sim::{Scenario, SimEvent, SimOptions, Simulator};
 use nalgebra::Vector3;
 use std::hint::black_box;
 use std::time::Instant;
@@ -301,7 +302,7 @@ fn peers_table() {
     println!("\n## Coordinated turns: roll / pitch rms °, flight seed 1\n");
     println!("| estimator | roll rms ° | pitch rms ° | samples |");
     println!("|---|---|---|---|");
-    for r in peers_common::compare(Scenario::Flight, 1) {
+    for r in peers::compare(Scenario::Flight, 1) {
         println!(
             "| {} | {:.3} | {:.3} | {} |",
             r.name, r.roll_rms_deg, r.pitch_rms_deg, r.samples

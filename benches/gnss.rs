@@ -5,11 +5,11 @@
 // Bench code may unwrap: a panic is a broken bench set-up.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::fusion::Euler;
-use glass_ahrs::gnss::solve::{self, Tracker};
-use glass_ahrs::gnss::{Array, Sight};
-use glass_ahrs::sim::phase::{Installation, PhaseBudget, PhaseSky};
-use glass_ahrs::sim::rng::Rng;
+use glass_core::Euler;
+use glass_gnss::solve::{self, Tracker};
+use glass_gnss::{Array, Sight};
+use glass_sim::phase::{Installation, PhaseBudget, PhaseSky};
+use glass_sim::rng::Rng;
 use std::process::Command;
 use std::time::Instant;
 

@@ -4,11 +4,13 @@
 // Bench code may unwrap: a panic is a broken bench set-up.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::cli::{FilterArgs, write_simulation};
-use glass_ahrs::fusion::Config;
+use glass_ahrs::pass::fuse;
 use glass_ahrs::replay::Replay;
-use glass_ahrs::sim::rng::Rng;
-use glass_ahrs::sim::{Scenario, SimOptions};
+use glass_ahrs::simulate::write_simulation;
+use glass_core::Config;
+use glass_core::FilterOptions;
+use glass_sim::rng::Rng;
+use glass_sim::{Scenario, SimOptions};
 use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
@@ -68,11 +70,18 @@ fn fuse_table(dir: &Path) -> std::path::PathBuf {
     let runs: Vec<(f64, Option<f64>)> = (0..5).map(|_| run_fuse(&raw, &fused)).collect();
     let wall: Vec<f64> = runs.iter().map(|r| r.0).collect();
     let rss = runs.iter().filter_map(|r| r.1).fold(0.0, f64::max);
-    let args = FilterArgs::default();
+    let options = FilterOptions::default();
     let inproc: Vec<f64> = (0..5)
         .map(|_| {
             let t = Instant::now();
-            glass_ahrs::cli::fuse(&raw, &fused, &args).unwrap();
+            fuse(
+                &raw,
+                &fused,
+                &options,
+                |w| eprintln!("warning: {w}"),
+                |_| {},
+            )
+            .unwrap();
             t.elapsed().as_secs_f64()
         })
         .collect();
@@ -95,7 +104,7 @@ fn fuse_table(dir: &Path) -> std::path::PathBuf {
         worst(&wall)
     );
     println!(
-        "| `cli::fuse` in-process, median of 5 | {:.3} s |",
+        "| `pass::fuse` in-process, median of 5 | {:.3} s |",
         median(inproc)
     );
     if rss > 0.0 {

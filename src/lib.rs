@@ -1,20 +1,20 @@
-//! glass-ahrs: a GPS/inertial attitude and heading reference system after Gebre-Egziabher,
-//! Hayward and Powell (Stanford), with a glass-cockpit attitude display.
+//! glass-ahrs, the native application: a GPS/inertial attitude and heading reference
+//! system after Gebre-Egziabher, Hayward and Powell (Stanford), with a glass-cockpit
+//! attitude display.
 //!
-//! The flow a gyro sample takes (see ARCHITECTURE.md): [`sim`] or a recording ([`record`])
-//! feeds [`fusion`], whose estimate is written back to recordings, judged by [`eval`], and
-//! shown by [`ui`] through the wgpu pipelines of [`render`]. [`replay`] gives random access
-//! to a recording's fused state. [`cli`] holds the commands.
+//! The layers below it are crates of their own (see ARCHITECTURE.md): the estimation core
+//! [`glass_core`], the recording format [`glass_format`], the display [`glass_display`],
+//! the carrier-phase solver [`glass_gnss`] and the simulator [`glass_sim`]. This crate joins
+//! them: [`pass`] and [`replay`] feed recordings to the filter, [`carrier`] to the
+//! carrier-phase solver, [`eval`] judges the result, [`sensor`]
+//! reads serial ports, [`window`] is the desktop window, and [`cli`] holds the commands.
 
-pub mod allan;
+pub mod carrier;
 pub mod cli;
+pub mod convert;
 pub mod eval;
-pub mod fusion;
-pub mod gains;
-pub mod gnss;
-pub mod record;
-pub mod render;
+pub mod pass;
 pub mod replay;
 pub mod sensor;
-pub mod sim;
-pub mod ui;
+pub mod simulate;
+pub mod window;

@@ -4,8 +4,10 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::allan::{analyse, octave_grid};
-use glass_ahrs::sim::rng::Rng;
+mod common;
+
+use glass_core::allan::{analyse, octave_grid};
+use glass_sim::rng::Rng;
 
 /// Rates (°/s) every `tau0` of a gyro with white rate noise `n` (°/√s) and a bias random
 /// walk driven by `k` (°/s/√s).
@@ -41,7 +43,7 @@ fn known_white_noise_and_rate_random_walk_come_back_within_their_stated_uncertai
         assert!(f.arw.pm95 < 0.01 * n && f.rrw.pm95 < 0.5 * k, "{f:?}");
         assert_eq!(f.bias_model, "random walk", "seed {seed}");
         // The fitted curve passes through N at τ = 1 s, as read off the paper's Fig. 1.
-        let at1 = glass_ahrs::allan::model_adev(&f, 1.0);
+        let at1 = glass_core::allan::model_adev(&f, 1.0);
         assert!((at1 - n).abs() < 0.01 * n, "{at1} vs {n}");
     }
     // The intervals are 95 %: over 8 runs the truth is inside at least 6 times (a false
@@ -75,18 +77,14 @@ fn run_ok(cmd: &mut std::process::Command) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("glass-ahrs-allan-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
 /// `sim --scenario static` with each profile, analysed by `allan --json`: the profile's own
 /// parameters come back within the stated 95 % intervals, with the bias model the paper
 /// found (random walk for the Horizon, random constant for the fiber-optic gyro), and the
 /// chart is written.
 #[test]
 fn allan_returns_the_simulated_profiles() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     for (profile, n, k, model) in [
         ("horizon", 0.05, 3f64.sqrt() * 0.05 / 300.0, "random walk"),
         ("fog", 0.002, 0.0, "random constant"),
@@ -145,6 +143,8 @@ fn allan_returns_the_simulated_profiles() {
 
 #[test]
 fn allan_evaluates_exactly_the_tau_given_and_refuses_others() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let rec = tmp("short.mcap");
     run_ok(
         bin()
@@ -192,6 +192,8 @@ fn allan_evaluates_exactly_the_tau_given_and_refuses_others() {
 /// a 10-hour `sim --scenario static` recording, `allan --json`, `tune`.
 #[test]
 fn the_bundled_gains_are_what_tune_makes() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     for (profile, bias) in [("horizon", "0.041667"), ("fog", "0.008333")] {
         let rec = tmp(&format!("static-{profile}.mcap"));
@@ -224,6 +226,8 @@ fn the_bundled_gains_are_what_tune_makes() {
 
 #[test]
 fn fuse_with_the_bundled_gains_is_the_default_and_bad_gains_are_refused() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let rec = tmp("taxi.mcap");
     run_ok(

@@ -7,8 +7,9 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::cli::{FilterArgs, fuse};
-use glass_ahrs::record::{Message, Reader};
+use glass_ahrs::pass::fuse;
+use glass_core::FilterOptions;
+use glass_format::{Message, Reader};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -21,9 +22,17 @@ fn fnv1a(hash: u64, bytes: &[u8]) -> u64 {
 
 fn current() -> String {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let out = std::env::temp_dir().join(format!("glass-ahrs-ci-{}.mcap", std::process::id()));
-    let args = FilterArgs::default();
-    fuse(&root.join("recordings/demo.mcap"), &out, &args).unwrap();
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("demo-fused.mcap");
+    let options = FilterOptions::default();
+    fuse(
+        &root.join("recordings/demo.mcap"),
+        &out,
+        &options,
+        |w| panic!("{w}"),
+        |_| {},
+    )
+    .unwrap();
     let mut rows = String::new();
     let mut digest = 0xcbf2_9ce4_8422_2325u64;
     let mut n = 0usize;

@@ -4,17 +4,13 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::record::{Message, Reader, Topic};
+use glass_format::{Message, Reader, Topic};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 mod common;
 use common::{bin, ok};
-
-fn tmp(name: &str) -> PathBuf {
-    common::tmp_in("cli", name)
-}
 
 fn topic_counts(path: &Path) -> BTreeMap<String, usize> {
     let mut counts = BTreeMap::new();
@@ -27,6 +23,8 @@ fn topic_counts(path: &Path) -> BTreeMap<String, usize> {
 
 #[test]
 fn sim_fuse_eval_round_trip() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let raw = tmp("taxi.mcap");
     let fused = tmp("taxi-fused.mcap");
     ok(&bin()
@@ -94,6 +92,8 @@ fn sim_fuse_eval_round_trip() {
 
 #[test]
 fn a_seed_makes_the_same_recording_byte_for_byte() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let a = tmp("seed-a.mcap");
     let b = tmp("seed-b.mcap");
     let c = tmp("seed-c.mcap");
@@ -111,6 +111,8 @@ fn a_seed_makes_the_same_recording_byte_for_byte() {
 
 #[test]
 fn the_paper_filter_is_selectable() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let raw = tmp("flight-paper.mcap");
     let fused = tmp("flight-paper-fused.mcap");
     ok(&bin()
@@ -140,6 +142,8 @@ fn the_paper_filter_is_selectable() {
 
 #[test]
 fn bad_input_gets_one_clear_sentence() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let missing = tmp("does-not-exist.mcap");
     let out = bin()
         .arg("fuse")
@@ -206,6 +210,8 @@ fn png_size(path: &Path) -> (u32, u32) {
 
 #[test]
 fn render_writes_frames_of_an_attitude_and_of_a_recording() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let out = tmp("frame.png");
     ok(&bin()
         .args([
@@ -277,6 +283,8 @@ fn png_pixels(path: &Path) -> (u32, u32, Vec<u8>) {
 /// of a replay, here coasting through the demo's GPS outage.
 #[test]
 fn the_window_shows_exactly_the_headless_frame() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/demo.mcap");
     let shot = tmp("window.png");
     let run = Command::new("xvfb-run")

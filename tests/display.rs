@@ -11,10 +11,10 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::fusion::Mode;
-use glass_ahrs::render::offscreen::encode_png;
-use glass_ahrs::ui::Display;
-use glass_ahrs::ui::headless::Headless;
+use glass_core::Mode;
+use glass_display::render::offscreen::encode_png;
+use glass_display::ui::Display;
+use glass_display::ui::headless::Headless;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -155,11 +155,17 @@ fn check_snapshot(name: &str, img: &[u8], w: u32, h: u32) -> Result<(), String> 
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots");
     let reference: PathBuf = dir.join(format!("{name}.png"));
     let png = encode_png(w, h, img).unwrap();
-    if std::env::var_os("UPDATE_SNAPSHOTS").is_some()
-        || !reference.exists() && std::env::var_os("CI").is_none()
-    {
+    if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
         std::fs::write(&reference, &png).unwrap();
         return Ok(());
+    }
+    if !reference.exists() {
+        // A missing reference is a failure: a snapshot that writes its own reference
+        // checks nothing. The frame is left beside it for a person to look at.
+        std::fs::write(dir.join(format!("{name}.new.png")), &png).unwrap();
+        return Err(format!(
+            "{name}: no reference tests/snapshots/{name}.png; look at {name}.new.png and run with UPDATE_SNAPSHOTS=1 to accept it"
+        ));
     }
     let decoder = png::Decoder::new(std::io::BufReader::new(
         std::fs::File::open(&reference).map_err(|e| format!("{name}: {e}"))?,
@@ -262,9 +268,9 @@ fn snapshots_of_what_the_pilot_sees() {
 
 #[test]
 fn snapshot_of_the_window_with_its_controls() {
-    use glass_ahrs::fusion::{Counters, Estimate, Euler};
     use glass_ahrs::replay::player::Snapshot;
-    use glass_ahrs::ui::app::{Controls, app_ui, apply_style};
+    use glass_ahrs::window::app::{Controls, app_ui, apply_style};
+    use glass_core::{Counters, Estimate, Euler};
     // Its own GPU: the window's style must not leak into the other snapshots.
     let mut gpu = Headless::new().unwrap();
     apply_style(gpu.context());
@@ -358,10 +364,10 @@ fn overlay_quads_leave_every_pixel_as_the_whole_director_would() {
 /// lost source's flag, the panel each source's state and counters and the latest warning.
 #[test]
 fn snapshot_of_the_live_window_with_a_lost_source() {
-    use glass_ahrs::fusion::{Counters, Estimate, Euler};
     use glass_ahrs::sensor::live::{Link, LiveSnapshot, SourceCounters, SourceStatus};
-    use glass_ahrs::ui::app::apply_style;
-    use glass_ahrs::ui::live::live_ui;
+    use glass_ahrs::window::app::apply_style;
+    use glass_ahrs::window::live::live_ui;
+    use glass_core::{Counters, Estimate, Euler};
     let mut gpu = Headless::new().unwrap();
     apply_style(gpu.context());
     let now = 600_000_000_000;

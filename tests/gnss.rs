@@ -4,11 +4,11 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::fusion::Euler;
-use glass_ahrs::gnss::constellation::{Constellation, Observer};
-use glass_ahrs::gnss::solve::{self, Invalid, LineBias};
-use glass_ahrs::gnss::{Array, Sight};
-use glass_ahrs::sim::rng::Rng;
+use glass_core::Euler;
+use glass_gnss::constellation::{Constellation, Observer};
+use glass_gnss::solve::{self, Invalid, LineBias};
+use glass_gnss::{Array, Sight};
+use glass_sim::rng::Rng;
 use nalgebra::UnitQuaternion;
 
 const SIGMA_M: f64 = 0.005;
@@ -235,7 +235,7 @@ fn the_solution_error_matches_its_own_covariance() {
 /// 1/length.
 #[test]
 fn the_accuracy_study_shows_what_a_known_line_bias_buys() {
-    use glass_ahrs::gnss::study::{length_for, study};
+    use glass_gnss::study::{length_for, study};
     let rows = study(SIGMA_M, 10.0);
     for r in &rows {
         assert!(r.unknown_deg[0] < 1.15 * r.known_deg[0], "{r:?}");
@@ -254,7 +254,7 @@ fn the_accuracy_study_shows_what_a_known_line_bias_buys() {
         "{known} {unknown}"
     );
     // Geometry by geometry the factor of four is passed in the worst tenth of the day.
-    let spread = glass_ahrs::gnss::study::ratio_spread(10.0);
+    let spread = glass_gnss::study::ratio_spread(10.0);
     assert!(spread.geometries > 1000, "{spread:?}");
     assert!(spread.median < 4.0 && spread.p90 > 4.0, "{spread:?}");
 }
@@ -282,7 +282,7 @@ fn a_drifting_line_bias_enters_the_covariance_through_its_prior() {
                 for (i, p) in s.phase_cycles.iter_mut().enumerate() {
                     let b = e.truth * array.baselines[i];
                     let m = s.los.dot(&b) + BIAS_M[i] + drift[i] + white * rng.gaussian();
-                    *p = m / glass_ahrs::gnss::L1_WAVELENGTH_M + e.integers[j][i] as f64;
+                    *p = m / glass_gnss::L1_WAVELENGTH_M + e.integers[j][i] as f64;
                 }
                 s
             })
@@ -321,8 +321,8 @@ fn a_drifting_line_bias_enters_the_covariance_through_its_prior() {
 /// tracks: the calibration code against the simulator's pattern directly.
 #[test]
 fn the_fitted_phase_map_follows_the_true_pattern() {
-    use glass_ahrs::gnss::calibrate::{CalibrateOptions, StaticSession, calibrate};
-    use glass_ahrs::sim::phase::{Installation, PhaseBudget, PhaseSky};
+    use glass_gnss::calibrate::{CalibrateOptions, StaticSession, calibrate};
+    use glass_sim::phase::{Installation, PhaseBudget, PhaseSky};
     let inst = Installation::new(3, PhaseBudget::paper());
     let array = Array::paper();
     let mut sessions = Vec::new();
@@ -369,8 +369,8 @@ fn the_fitted_phase_map_follows_the_true_pattern() {
 #[test]
 fn the_filter_stays_honest_on_uncalibrated_carrier_phase_fixes() {
     use glass_ahrs::eval::fuse_simulation;
-    use glass_ahrs::fusion::Config;
-    use glass_ahrs::sim::{CarrierPhaseModel, Scenario, SimOptions};
+    use glass_core::Config;
+    use glass_sim::{CarrierPhaseModel, Scenario, SimOptions};
     let mut opts = SimOptions::new(Scenario::Flight, 1);
     opts.gps.carrier_phase = Some(CarrierPhaseModel::default());
     let rep = fuse_simulation(&opts, Config::default()).unwrap().report();
@@ -388,7 +388,7 @@ fn the_filter_stays_honest_on_uncalibrated_carrier_phase_fixes() {
 /// never wrong; the rest are flagged.
 #[test]
 fn tracked_ambiguities_survive_the_antenna_pattern_and_line_bias_drift() {
-    use glass_ahrs::sim::phase::{Installation, PhaseBudget, PhaseSky};
+    use glass_sim::phase::{Installation, PhaseBudget, PhaseSky};
     let mut sky = PhaseSky::new(
         Installation::new(1, PhaseBudget::paper()),
         10.0,

@@ -6,20 +6,16 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::record::{Message, Reader, Topic};
+use glass_format::{Message, Reader, Topic};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 mod common;
 use common::{bin, ok};
 
-fn tmp(name: &str) -> PathBuf {
-    common::tmp_in("gnss", name)
-}
-
 /// A day on a static bench at `heading` degrees, 0.5 Hz phases (what a calibration
 /// needs; the paper averages over 100 s).
-fn static_day(name: &str, heading: u32, day: u32) -> std::process::Child {
+fn static_day(path: &Path, heading: u32, day: u32) -> std::process::Child {
     bin()
         .args(["sim", "--scenario", "static", "--gps", "carrier-phase"])
         .args([
@@ -35,7 +31,7 @@ fn static_day(name: &str, heading: u32, day: u32) -> std::process::Child {
         .args(["--seed", &(day + 1).to_string()])
         .args(["--gnss-time", &(30_000 + 86_400 * day).to_string()])
         .arg("-o")
-        .arg(tmp(name))
+        .arg(path)
         .stdout(std::process::Stdio::null())
         .spawn()
         .unwrap()
@@ -60,11 +56,13 @@ fn triple(v: &Value) -> [f64; 3] {
 
 #[test]
 fn calibration_halves_the_phase_error_and_each_step_improves_the_attitude() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     // Three orientations 120° apart (the paper's minimum), and a fourth between them held
     // out for the checks.
     let mut children = Vec::new();
     for (k, heading) in [0, 120, 240, 60].into_iter().enumerate() {
-        children.push(static_day(&format!("day{k}.mcap"), heading, k as u32));
+        children.push(static_day(&tmp(&format!("day{k}.mcap")), heading, k as u32));
     }
     for mut c in children {
         assert!(c.wait().unwrap().success());
@@ -98,12 +96,11 @@ fn calibration_halves_the_phase_error_and_each_step_improves_the_attitude() {
     assert!(map < 3.0 && map < 0.62 * raw, "{report}");
     assert!(bias < 2.5 && bias < map, "{report}");
     // The constant line bias it found is the installation's (whole cycles aside).
-    let truth =
-        glass_ahrs::sim::phase::Installation::new(1, glass_ahrs::sim::phase::PhaseBudget::paper())
-            .constant_line_bias_m();
+    let truth = glass_sim::phase::Installation::new(1, glass_sim::phase::PhaseBudget::paper())
+        .constant_line_bias_m();
     for (i, t) in truth.iter().enumerate() {
         let got = report["line_bias_mm"][i].as_f64().unwrap() * 1e-3;
-        let lambda = glass_ahrs::gnss::L1_WAVELENGTH_M;
+        let lambda = glass_gnss::L1_WAVELENGTH_M;
         let d = got - t;
         let d = d - (d / lambda).round() * lambda;
         assert!(d.abs() < 0.001, "baseline {i}: {got} against {t}");
@@ -146,6 +143,8 @@ fn calibration_halves_the_phase_error_and_each_step_improves_the_attitude() {
 
 #[test]
 fn the_simulated_chain_gives_fixes_with_honest_sigma_and_solve_rewrites_them() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let raw = tmp("flight.mcap");
     ok(&bin()
         .args([
@@ -207,9 +206,8 @@ fn the_simulated_chain_gives_fixes_with_honest_sigma_and_solve_rewrites_them() {
 
     // `gnss solve` replaces the attitude and keeps everything else.
     let solved = tmp("flight-solved.mcap");
-    let bias =
-        glass_ahrs::sim::phase::Installation::new(1, glass_ahrs::sim::phase::PhaseBudget::paper())
-            .constant_line_bias_m();
+    let bias = glass_sim::phase::Installation::new(1, glass_sim::phase::PhaseBudget::paper())
+        .constant_line_bias_m();
     let out = ok(&bin()
         .args(["gnss", "solve"])
         .arg(&raw)
@@ -241,6 +239,8 @@ fn the_simulated_chain_gives_fixes_with_honest_sigma_and_solve_rewrites_them() {
 
 #[test]
 fn gnss_solve_names_what_it_lacks() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let raw = tmp("short-cp.mcap");
     ok(&bin()
         .args(["sim", "--scenario", "static", "--duration", "20"])

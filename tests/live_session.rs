@@ -6,11 +6,11 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::fusion::{Config, Euler, Mode};
 use glass_ahrs::sensor::framing::nmea_line;
 use glass_ahrs::sensor::live::Session;
 use glass_ahrs::sensor::mount::Aircraft;
-use glass_ahrs::sim::{Scenario, SimEvent, SimOptions, Simulator};
+use glass_core::{Config, Euler, Mode};
+use glass_sim::{Scenario, SimEvent, SimOptions, Simulator};
 
 /// How the unit and array really sit (what the bytes are made with).
 const REAL: &str = "[gyro]\nx_axis = \"right\"\ny_axis = \"aft\"\ntrim_deg = [0.0, 1.5, -2.0]\n\

@@ -4,10 +4,10 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::fusion::{
+use glass_core::{
     Ahrs, BaselineFix, Config, Correction, Euler, GpsAttitude, Mode, Rejection, wrap_pi,
 };
-use glass_ahrs::sim::{Scenario, SimEvent, SimOptions, Simulator};
+use glass_sim::{Scenario, SimEvent, SimOptions, Simulator};
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// The true direction (heading, elevation) of a body baseline at attitude `e`.
@@ -251,7 +251,7 @@ fn a_heading_cannot_align_the_filter_and_bad_ones_are_refused() {
     bad.body = [0.0, 0.0, 1.0];
     assert_eq!(f.correct_baseline(t, &bad), Err(Rejection::Geometry));
     // The paper's filter takes full attitudes only.
-    let mut paper = Ahrs::new(Config::paper(glass_ahrs::fusion::NoiseModel::horizon())).unwrap();
+    let mut paper = Ahrs::new(Config::paper(glass_core::NoiseModel::horizon())).unwrap();
     paper.propagate(t, &Vector3::zeros());
     assert_eq!(
         paper.correct_baseline(t, &heading(10.0)),
@@ -268,7 +268,7 @@ fn fixes_noisier_than_the_design_still_align_and_stay_honest() {
     let mut f = Ahrs::new(Config::default()).unwrap();
     let design = f.config().noise.gps_sigma_rad;
     let sigma = design.map(|s| 2.0 * s);
-    let mut rng = glass_ahrs::sim::rng::Rng::new(77);
+    let mut rng = glass_sim::rng::Rng::new(77);
     let mut truth = Euler::from_degrees(0.0, 0.0, 0.0);
     let (mut aided_at, mut inside, mut n) = (None, [0usize; 3], 0usize);
     Simulator::new(opts).unwrap().run(|t, ev| {

@@ -4,13 +4,14 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
-mod peers_common;
+#[path = "common/peers.rs"]
+mod peers;
 
-use glass_ahrs::sim::Scenario;
+use glass_sim::Scenario;
 
 #[test]
 fn ten_times_better_roll_and_pitch_in_coordinated_turns() {
-    let rows = peers_common::compare(Scenario::Flight, 1);
+    let rows = peers::compare(Scenario::Flight, 1);
     for r in &rows {
         println!(
             "{:<34} roll rms {:>7.3}°  pitch rms {:>7.3}°  ({} samples)",

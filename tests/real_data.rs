@@ -5,12 +5,14 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::cli::{FilterArgs, eval_file, fuse};
+use glass_ahrs::eval;
 use glass_ahrs::eval::Report;
-use glass_ahrs::fusion::{Euler, NoiseModel};
-use glass_ahrs::record::{GpsAttitudeMsg, GyroMsg, Message, TruthMsg, Writer, round_dp};
-use glass_ahrs::sim::GyroProfile;
-use glass_ahrs::sim::rng::Rng;
+use glass_ahrs::pass::fuse;
+use glass_core::FilterOptions;
+use glass_core::GyroProfile;
+use glass_core::{Euler, NoiseModel};
+use glass_format::{GpsAttitudeMsg, GyroMsg, Message, TruthMsg, Writer, round_dp};
+use glass_sim::rng::Rng;
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -142,12 +144,12 @@ fn write_recording(log: &[Sample], path: &Path) {
 
 fn fuse_and_eval(raw: &Path, name: &str, noise: NoiseModel) -> Report {
     let fused = raw.with_file_name(format!("xsens-fused-{name}.mcap"));
-    let args = FilterArgs {
+    let options = FilterOptions {
         noise: Some(noise),
-        ..FilterArgs::default()
+        ..FilterOptions::default()
     };
-    let summary = fuse(raw, &fused, &args).unwrap();
-    let r = eval_file(&fused, 0.01).unwrap();
+    let summary = fuse(raw, &fused, &options, |w| eprintln!("warning: {w}"), |_| {}).unwrap();
+    let r = eval::load(&fused, 0.01, |w| eprintln!("warning: {w}")).unwrap();
     println!(
         "{name}: {summary}\n  from the first fix: rms {:.3} / {:.3} / {:.3}°, max rotation {:.2}°; inside 1σ {:.0} / {:.0} / {:.0} %, 2σ {:.0} / {:.0} / {:.0} %",
         r.after_first_fix.rms_deg.yaw,
@@ -167,9 +169,8 @@ fn fuse_and_eval(raw: &Path, name: &str, noise: NoiseModel) -> Report {
 #[test]
 fn the_real_gyro_log_fuses_against_its_reference() {
     let log = load();
-    let dir = std::env::temp_dir().join(format!("glass-ahrs-real-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let raw = dir.join("xsens.mcap");
+    let scratch = tempfile::tempdir().unwrap();
+    let raw = scratch.path().join("xsens.mcap");
     write_recording(&log, &raw);
 
     // The Horizon model believes in 0.05 °/√s: far less than this hand-waved MEMS gyro's

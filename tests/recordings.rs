@@ -4,23 +4,18 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::cli::write_simulation_with;
-use glass_ahrs::record::{GyroMsg, Message, Reader, RecordError, Topic, Writer, WriterOptions};
-use glass_ahrs::sim::rng::Rng;
-use glass_ahrs::sim::{Scenario, SimOptions};
+mod common;
+
+use glass_ahrs::simulate::write_simulation_with;
+use glass_format::{GyroMsg, Message, Reader, RecordError, Topic, Writer, WriterOptions};
+use glass_sim::rng::Rng;
+use glass_sim::{Scenario, SimOptions};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("glass-ahrs-rec-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
 /// A taxi run in 32 KiB chunks (dozens of them).
-fn chunked(name: &str) -> PathBuf {
-    let path = tmp(name);
+fn chunked(path: PathBuf) -> PathBuf {
     let options = WriterOptions {
         chunk_bytes: 32 * 1024,
         live_chunk_ns: None,
@@ -61,7 +56,9 @@ fn read_all(path: &Path) -> Result<Read, RecordError> {
 
 #[test]
 fn a_clean_recording_reads_whole_and_quietly() {
-    let path = chunked("clean.mcap");
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
+    let path = chunked(tmp("clean.mcap"));
     let r = read_all(&path).unwrap();
     assert!(r.warnings.is_empty(), "{:?}", r.warnings);
     assert!(r.per_chunk.len() > 20, "{} chunks", r.per_chunk.len());
@@ -71,7 +68,9 @@ fn a_clean_recording_reads_whole_and_quietly() {
 
 #[test]
 fn a_corrupted_chunk_is_skipped_and_named() {
-    let path = chunked("crc.mcap");
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
+    let path = chunked(tmp("crc.mcap"));
     let clean = read_all(&path).unwrap();
     let (&victim, &lost) = clean.per_chunk.iter().nth(5).unwrap();
     let mut bytes = std::fs::read(&path).unwrap();
@@ -92,7 +91,9 @@ fn a_corrupted_chunk_is_skipped_and_named() {
 
 #[test]
 fn a_truncated_recording_reads_up_to_its_last_complete_chunk() {
-    let path = chunked("cut.mcap");
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
+    let path = chunked(tmp("cut.mcap"));
     let clean = read_all(&path).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     let cut = bytes.len() * 6 / 10;
@@ -114,6 +115,8 @@ fn a_truncated_recording_reads_up_to_its_last_complete_chunk() {
 
 #[test]
 fn a_live_recording_killed_mid_write_loses_at_most_a_second() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let path = tmp("live.mcap");
     let mut w = Writer::create_with(&path, &BTreeMap::new(), WriterOptions::live()).unwrap();
     let period_ns = 50_000_000u64;
@@ -144,6 +147,8 @@ fn a_live_recording_killed_mid_write_loses_at_most_a_second() {
 
 #[test]
 fn not_an_mcap_file_is_one_clear_error() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let path = tmp("text.mcap");
     std::fs::write(&path, b"hello, I am not a recording").unwrap();
     let err = read_all(&path).err().unwrap();
@@ -212,6 +217,8 @@ fn attitude_count(path: &Path) -> usize {
 
 #[test]
 fn bad_messages_are_named_and_the_rest_is_used() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let good = r#"{"p_dps":0.1,"q_dps":0.2,"r_dps":0.3}"#;
     let mut gyro: Vec<(u64, &str)> = (1..=100).map(|k| (k * 50_000_000, good)).collect();
     gyro.push((5_050_000_000, r#"{"p_dps":"fast","q_dps":0.2,"r_dps":0.3}"#));
@@ -244,6 +251,8 @@ fn bad_messages_are_named_and_the_rest_is_used() {
 
 #[test]
 fn time_going_backwards_is_reported_and_not_fused() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     let good = r#"{"p_dps":0.1,"q_dps":0.2,"r_dps":0.3}"#;
     let mut gyro: Vec<(u64, &str)> = (1..=100).map(|k| (k * 50_000_000, good)).collect();
     gyro.push((2_000_000_000, good)); // back to 2 s after 5 s
@@ -265,7 +274,9 @@ fn time_going_backwards_is_reported_and_not_fused() {
 
 #[test]
 fn no_damage_makes_the_reader_panic() {
-    let path = chunked("fuzz.mcap");
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
+    let path = chunked(tmp("fuzz.mcap"));
     let original = std::fs::read(&path).unwrap();
     let mut rng = Rng::new(5);
     let bad = tmp("fuzz-bad.mcap");
@@ -299,9 +310,11 @@ fn no_damage_makes_the_reader_panic() {
 
 #[test]
 fn the_mcap_crates_own_reader_agrees_with_our_writer() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
     // An independent reader of our files: the mcap crate's, over the whole file and its
     // summary (chunk indexes, statistics), with CRCs checked.
-    let path = chunked("crate-reader.mcap");
+    let path = chunked(tmp("crate-reader.mcap"));
     let bytes = std::fs::read(&path).unwrap();
     let ours = read_all(&path).unwrap();
     let mut n = 0;

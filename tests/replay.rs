@@ -5,17 +5,19 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::cli::write_simulation;
-use glass_ahrs::fusion::{Ahrs, Config, Estimate};
-use glass_ahrs::record::Reader;
-use glass_ahrs::replay::{Replay, feed};
-use glass_ahrs::sim::rng::Rng;
-use glass_ahrs::sim::{Scenario, SimOptions};
+use glass_ahrs::replay::Replay;
+use glass_ahrs::simulate::write_simulation;
+use glass_core::{Ahrs, Config, Estimate};
+use glass_format::Reader;
+use glass_format::convert::feed;
+use glass_sim::rng::Rng;
+use glass_sim::{Scenario, SimOptions};
 use std::time::Instant;
 
 #[test]
 fn a_seek_anywhere_in_a_long_flight_gives_the_straight_pass_state() {
-    let path = std::env::temp_dir().join(format!("glass-ahrs-replay-{}.mcap", std::process::id()));
+    let scratch = tempfile::tempdir().unwrap();
+    let path = scratch.path().join("outage-2h30.mcap");
     let mut opts = SimOptions::new(Scenario::Outage, 3);
     opts.duration_secs = Some(9000.0); // 2.5 hours
     opts.accel = false;
@@ -42,7 +44,7 @@ fn a_seek_anywhere_in_a_long_flight_gives_the_straight_pass_state() {
         let Ok(Some(msg)) = rec.decode() else {
             continue;
         };
-        if filter.is_none() && matches!(msg, glass_ahrs::record::Message::Gyro(_)) {
+        if filter.is_none() && matches!(msg, glass_format::Message::Gyro(_)) {
             filter = Some(Ahrs::new(Config::default()).unwrap());
         }
         if let Some(f) = &mut filter {

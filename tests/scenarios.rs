@@ -5,10 +5,11 @@
 #![allow(clippy::unwrap_used)]
 
 use glass_ahrs::eval::{FusedRun, fuse_simulation, rotation_error_deg};
-use glass_ahrs::fusion::{
+use glass_core::GyroProfile;
+use glass_core::{
     Ahrs, Config, Euler, Formulation, GpsAttitude, Mode, Rejection, wrap_deg, wrap_pi,
 };
-use glass_ahrs::sim::{GpsModel, GyroProfile, Scenario, SimEvent, SimOptions, Simulator};
+use glass_sim::{GpsModel, Scenario, SimEvent, SimOptions, Simulator};
 use nalgebra::{Matrix3, Vector3, Vector6};
 
 fn run(scenario: Scenario, seed: u64, cfg: Config) -> FusedRun {
@@ -150,7 +151,7 @@ fn drive(
     opts: &SimOptions,
     cfg: Config,
     mut fix_hook: impl FnMut(f64, GpsAttitude) -> GpsAttitude,
-    mut on_result: impl FnMut(f64, Result<glass_ahrs::fusion::Correction, Rejection>, &Ahrs),
+    mut on_result: impl FnMut(f64, Result<glass_core::Correction, Rejection>, &Ahrs),
 ) -> Ahrs {
     let mut f = Ahrs::new(cfg).unwrap();
     Simulator::new(*opts).unwrap().run(|t, ev| match ev {
@@ -403,7 +404,7 @@ fn bad_gyro_data_fails_loudly_and_recovers() {
 
 #[test]
 fn nothing_non_finite_comes_out_of_hostile_input() {
-    let mut rng = glass_ahrs::sim::rng::Rng::new(99);
+    let mut rng = glass_sim::rng::Rng::new(99);
     for formulation in [Formulation::Quaternion, Formulation::Paper] {
         let cfg = Config {
             formulation,

@@ -6,21 +6,17 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
-use glass_ahrs::record::{Message, Reader};
+mod common;
+
+use base64::Engine as _;
+use base64::engine::general_purpose::STANDARD as BASE64;
 use glass_ahrs::sensor::decode::decode;
 use glass_ahrs::sensor::framing::Framer;
-use glass_ahrs::sensor::live::unbase64;
+use glass_format::{Message, Reader};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("glass-ahrs-serial-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 fn peer(mode: &str, dir: &Path, extra: &[&str]) -> Child {
     Command::new("python3")
@@ -77,9 +73,9 @@ fn wrap(d: f64) -> f64 {
 
 /// What a live recording holds, by topic, in file order.
 struct Recorded {
-    gyro: Vec<glass_ahrs::record::GyroMsg>,
-    att: Vec<glass_ahrs::record::GpsAttitudeMsg>,
-    base: Vec<glass_ahrs::record::GpsBaselineMsg>,
+    gyro: Vec<glass_format::GyroMsg>,
+    att: Vec<glass_format::GpsAttitudeMsg>,
+    base: Vec<glass_format::GpsBaselineMsg>,
     raw: Vec<u8>,
     /// `(log time, event, log time of the latest raw bytes before it)`.
     events: Vec<(u64, String, u64)>,
@@ -102,7 +98,7 @@ fn read_recording(path: &Path) -> Recorded {
             Some(_) => {}
             None if rec.topic_name() == "/raw/gps" => {
                 let v: Value = serde_json::from_slice(&rec.raw.data).unwrap();
-                raw.extend(unbase64(v["data_base64"].as_str().unwrap()).unwrap());
+                raw.extend(BASE64.decode(v["data_base64"].as_str().unwrap()).unwrap());
                 last_raw_ns = t;
             }
             None if rec.topic_name() == "/sensor/event" => {
@@ -122,7 +118,7 @@ fn read_recording(path: &Path) -> Recorded {
     }
 }
 
-fn check_attitudes(att: &[glass_ahrs::record::GpsAttitudeMsg], want: &[Value]) {
+fn check_attitudes(att: &[glass_format::GpsAttitudeMsg], want: &[Value]) {
     // Full attitudes: PASHR (both layouts) and NAV-ATT, with validity and 1σ.
     assert_eq!(att.len(), want.len(), "attitudes");
     for (i, (a, w)) in att.iter().zip(want).enumerate() {
@@ -165,7 +161,7 @@ fn check_attitudes(att: &[glass_ahrs::record::GpsAttitudeMsg], want: &[Value]) {
     }
 }
 
-fn check_baselines(base: &[glass_ahrs::record::GpsBaselineMsg], want: &[Value]) {
+fn check_baselines(base: &[glass_format::GpsBaselineMsg], want: &[Value]) {
     // Baselines and headings: HDT and NAV-RELPOSNED, flags as ArduPilot reads them; the
     // carrSoln = 3 frame is refused, not decoded.
     assert_eq!(base.len(), want.len(), "baselines");
@@ -203,7 +199,8 @@ fn check_baselines(base: &[glass_ahrs::record::GpsBaselineMsg], want: &[Value]) 
 
 #[test]
 fn every_value_decoded_from_real_ptys_matches_the_generator() {
-    let dir = tmp("script");
+    let scratch = common::scratch();
+    let dir = scratch.path().to_path_buf();
     // The program starts first and waits for the port to appear.
     let program = live(&dir, "2.5");
     std::thread::sleep(Duration::from_millis(300));
@@ -272,7 +269,8 @@ fn every_value_decoded_from_real_ptys_matches_the_generator() {
 
 #[test]
 fn level_measures_the_antenna_offset_and_saves_it() {
-    let dir = tmp("level");
+    let scratch = common::scratch();
+    let dir = scratch.path().to_path_buf();
     let file = dir.join("plane.toml");
     std::fs::write(&file, "[gyro]\nx_axis = \"forward\"\ny_axis = \"right\"\n").unwrap();
     let program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
@@ -307,7 +305,8 @@ fn level_measures_the_antenna_offset_and_saves_it() {
 
 #[test]
 fn ctrl_c_ends_a_headless_session_with_the_recording_finished() {
-    let dir = tmp("sigint");
+    let scratch = common::scratch();
+    let dir = scratch.path().to_path_buf();
     let out = dir.join("live.mcap");
     let program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
         .arg("live")

@@ -1,10 +1,11 @@
 //! `glass-ahrs allan FILE.mcap`: the Allan deviation of a recording at rest, its fitted noise
 //! terms, a chart, a table and `--json`.
 
-use crate::allan::{self, Fit, Point, Term};
-use crate::record::{Message, Reader};
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Args;
+use glass_core::allan::{self, Fit, Point, Term};
+use glass_display::ui::allan_chart::{Curve, chart_png};
+use glass_format::{Decoded, Message, Messages};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 
@@ -46,42 +47,28 @@ fn read(path: &Path, accel: bool) -> Result<(Series, Option<Series>)> {
         times_ns: Vec::new(),
         axes: [Vec::new(), Vec::new(), Vec::new()],
     };
-    let mut reader = Reader::open(path)?;
     let mut progress = super::Progress::new(path);
-    let mut bad = 0u64;
-    for rec in &mut reader {
-        let rec = rec?;
-        let topic = rec.topic_name();
-        if topic != "/imu/gyro" && !(accel && topic == "/imu/accel") {
-            continue;
-        }
-        progress.update(rec.offset);
-        match rec.decode() {
-            Ok(Some(Message::Gyro(g))) => {
-                gyro.times_ns.push(rec.log_time_ns());
+    let mut messages = Messages::open(path, super::warn)?;
+    for item in &mut messages {
+        let Decoded { record, message } = item?;
+        progress.update(record.offset);
+        match message {
+            Some(Message::Gyro(g)) => {
+                gyro.times_ns.push(record.log_time_ns());
                 gyro.axes[0].push(g.p_dps);
                 gyro.axes[1].push(g.q_dps);
                 gyro.axes[2].push(g.r_dps);
             }
-            Ok(Some(Message::Accel(a))) => {
-                acc.times_ns.push(rec.log_time_ns());
+            Some(Message::Accel(a)) if accel => {
+                acc.times_ns.push(record.log_time_ns());
                 acc.axes[0].push(a.x_mps2);
                 acc.axes[1].push(a.y_mps2);
                 acc.axes[2].push(a.z_mps2);
             }
-            _ => bad += 1,
+            _ => {}
         }
     }
     progress.finish();
-    for w in reader.take_warnings() {
-        eprintln!("warning: {w}");
-    }
-    if bad > 0 {
-        eprintln!(
-            "warning: {}: {bad} IMU messages could not be decoded and were skipped",
-            path.display()
-        );
-    }
     Ok((gyro, accel.then_some(acc)))
 }
 
@@ -319,24 +306,24 @@ pub fn allan(a: &AllanArgs) -> Result<()> {
                 .map_or_else(|| "allan".into(), |s| s.to_string_lossy().into_owned());
             a.input.with_file_name(format!("{stem}-allan.png"))
         });
-        let curves: Vec<allan::chart::Curve<'_>> = g
+        let curves: Vec<Curve<'_>> = g
             .names
             .iter()
             .zip(&g.curves)
-            .map(|(name, (points, fit))| allan::chart::Curve { name, points, fit })
+            .map(|(name, (points, fit))| Curve { name, points, fit })
             .collect();
         let name = a
             .input
             .file_name()
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-        let png = allan::chart::chart_png(
+        let png = chart_png(
             &format!("Overlapping Allan deviation of the gyros — {name}"),
             "°/s",
             &curves,
             (1100, 720),
         )
         .map_err(|e| anyhow::anyhow!("allan: {e}; use --no-chart for the numbers alone"))?;
-        std::fs::write(&path, png).with_context(|| format!("{}: cannot write", path.display()))?;
+        super::save(&path, &png)?;
         eprintln!("chart: {}", path.display());
     }
     Ok(())

@@ -1,14 +1,14 @@
 //! `glass-ahrs gnss …`: the carrier-phase attitude tools.
 
-use crate::fusion::Euler;
-use crate::fusion::attitude::wrap_pi;
-use crate::gnss::calibrate::{self, CalibrateOptions, Calibration, StaticSession};
-use crate::gnss::pipeline::{self, SolveOptions};
-use crate::gnss::{Array, Sight, study};
-use crate::record::{GpsAttitudeMsg, Message, Reader, Topic, Writer, round_dp};
+use crate::carrier::{SolveSummary, read_phases, summarize, truth_at, write_solved};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
-use std::collections::BTreeMap;
+use glass_core::Euler;
+use glass_display::ui::dop_chart::{DopRow, chart_ui};
+use glass_display::ui::headless::Headless;
+use glass_gnss::calibrate::{self, CalibrateOptions, Calibration, StaticSession};
+use glass_gnss::pipeline::{self, SolveOptions};
+use glass_gnss::{Array, study};
 use std::path::{Path, PathBuf};
 
 /// `gnss` arguments.
@@ -129,108 +129,14 @@ pub fn gnss(a: &GnssArgs) -> Result<()> {
     }
 }
 
-/// What a recording holds for the carrier-phase tools.
-struct PhaseRecording {
-    /// `(time s, array, sights)` per `/gnss/phase` epoch.
-    epochs: Vec<(f64, Array, Vec<Sight>)>,
-    /// `/truth/attitude`, `(time ns, attitude)`.
-    truth: Vec<(u64, Euler)>,
-}
-
-fn read_phases(path: &Path) -> Result<PhaseRecording> {
-    let mut reader = Reader::open(path)?;
-    let mut out = PhaseRecording {
-        epochs: Vec::new(),
-        truth: Vec::new(),
-    };
-    let mut bad = 0usize;
-    while let Some(item) = reader.next() {
-        for w in reader.take_warnings() {
-            eprintln!("warning: {w}");
-        }
-        let rec = item?;
-        let t = rec.log_time_ns();
-        match rec.decode() {
-            Ok(Some(Message::GnssPhase(m))) => out.epochs.push((
-                t as f64 * 1e-9,
-                Array::from_record(&m.baselines_m),
-                m.satellites.iter().map(Sight::from_record).collect(),
-            )),
-            Ok(Some(Message::Truth(m))) => out
-                .truth
-                .push((t, Euler::from_degrees(m.yaw_deg, m.pitch_deg, m.roll_deg))),
-            Ok(_) => {}
-            Err(reason) => {
-                if bad == 0 {
-                    eprintln!(
-                        "warning: {}: {} message at log_time {t} ns skipped: {reason}",
-                        path.display(),
-                        rec.topic_name()
-                    );
-                }
-                bad += 1;
-            }
-        }
-    }
-    for w in reader.take_warnings() {
-        eprintln!("warning: {w}");
-    }
-    if bad > 1 {
-        eprintln!("warning: {}: {bad} messages skipped in all", path.display());
-    }
-    // In time order, whatever the file's (a stable sort keeps equal times as written).
-    out.epochs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    out.truth.sort_by_key(|(t, _)| *t);
-    if out.epochs.is_empty() {
-        bail!(
-            "{}: no /gnss/phase messages (record one with `sim --gps carrier-phase`, or convert a receiver log: docs/gnss.md)",
-            path.display()
-        );
-    }
-    Ok(out)
-}
-
-/// The truth nearest `t_ns`, within 60 ms.
-fn truth_at(truth: &[(u64, Euler)], t_ns: u64) -> Option<Euler> {
-    let k = truth.partition_point(|(t, _)| *t < t_ns);
-    [k.checked_sub(1), Some(k)]
-        .into_iter()
-        .flatten()
-        .filter_map(|i| truth.get(i))
-        .min_by_key(|(t, _)| t.abs_diff(t_ns))
-        .filter(|(t, _)| t.abs_diff(t_ns) <= 60_000_000)
-        .map(|(_, e)| *e)
-}
-
-/// How the solutions of a recording compare with its truth.
-#[derive(Debug, Default, serde::Serialize)]
-pub struct SolveSummary {
-    /// `/gnss/phase` epochs.
-    pub epochs: usize,
-    /// Epochs solved (valid).
-    pub valid: usize,
-    /// Epochs flagged invalid.
-    pub invalid: usize,
-    /// The phase 1σ assumed, mm.
-    pub phase_sigma_mm: f64,
-    /// Valid epochs with a truth.
-    pub compared: usize,
-    /// RMS error `[yaw, pitch, roll]`, °.
-    pub rms_deg: Option<[f64; 3]>,
-    /// Largest error `[yaw, pitch, roll]`, ° (a wrong integer fix would be degrees).
-    pub max_deg: Option<[f64; 3]>,
-    /// RMS of the solver's own 1σ, °.
-    pub sigma_rms_deg: Option<[f64; 3]>,
-    /// Fraction of epochs with the truth inside the solver's 1σ, per axis.
-    pub inside_1sigma: Option<[f64; 3]>,
-    /// Mean normalised squared error (3 for an honest covariance).
-    pub mean_nees: Option<f64>,
-}
-
 fn solve(a: &SolveArgs) -> Result<()> {
-    let rec = read_phases(&a.input)?;
+    let rec = read_phases(&a.input, super::warn)?;
     let calibration = match &a.calibration {
-        Some(p) => Some(Calibration::load(p).map_err(|e| anyhow::anyhow!(e))?),
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("{}: cannot read", p.display()))?;
+            Some(Calibration::parse(&text, &p.display().to_string())?)
+        }
         None => None,
     };
     if let Some(c) = &calibration
@@ -283,7 +189,7 @@ fn solve(a: &SolveArgs) -> Result<()> {
     let results = pipeline::solve_all(&rec.epochs, &opts);
     let (summary, messages) = summarize(&rec, &results, opts.sigma_m(), opts.white_m());
     if let Some(out) = &a.output {
-        write_solved(&a.input, out, &messages)?;
+        write_solved(&a.input, out, &messages, super::warn)?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -324,113 +230,6 @@ fn print_summary(summary: &SolveSummary) {
     }
 }
 
-/// The `/gps/attitude` bodies of the solutions and how they compare with the truth.
-fn summarize(
-    rec: &PhaseRecording,
-    results: &[pipeline::EpochResult],
-    sigma_m: f64,
-    white_m: Option<f64>,
-) -> (SolveSummary, BTreeMap<u64, GpsAttitudeMsg>) {
-    let mut summary = SolveSummary {
-        epochs: results.len(),
-        phase_sigma_mm: sigma_m * 1e3,
-        ..SolveSummary::default()
-    };
-    let (mut se, mut ss, mut inside, mut nees) = ([0.0; 3], [0.0; 3], [0usize; 3], 0.0);
-    let mut max = [0.0f64; 3];
-    let mut messages: BTreeMap<u64, GpsAttitudeMsg> = BTreeMap::new();
-    for ((t, _, _), r) in rec.epochs.iter().zip(results) {
-        let t_ns = (t * 1e9).round() as u64;
-        let msg = if let Ok(sol) = r {
-            {
-                summary.valid += 1;
-                let e = sol.euler();
-                let sigma = sol.sigma_euler();
-                if let Some(truth) = truth_at(&rec.truth, t_ns) {
-                    summary.compared += 1;
-                    let err = [
-                        wrap_pi(e.yaw_rad - truth.yaw_rad),
-                        e.pitch_rad - truth.pitch_rad,
-                        wrap_pi(e.roll_rad - truth.roll_rad),
-                    ];
-                    for i in 0..3 {
-                        se[i] += err[i] * err[i];
-                        max[i] = max[i].max(err[i].abs());
-                        ss[i] += sigma[i] * sigma[i];
-                        inside[i] += usize::from(err[i].abs() <= sigma[i]);
-                    }
-                    let d = (truth.to_quaternion().inverse() * sol.attitude).scaled_axis();
-                    if let Some(inv) = sol.cov_body.try_inverse() {
-                        nees += (d.transpose() * inv * d)[(0, 0)];
-                    }
-                }
-                let d = e.to_degrees_normalized();
-                GpsAttitudeMsg {
-                    yaw_deg: round_dp(d[0], 4),
-                    pitch_deg: round_dp(d[1], 4),
-                    roll_deg: round_dp(d[2], 4),
-                    valid: true,
-                    sigma_deg: Some(sigma.map(|s| round_dp(s.to_degrees(), 4).max(1e-4))),
-                    slow_sigma_deg: white_m
-                        .map(|w| sol.slow_sigma_euler(w).map(|s| round_dp(s.to_degrees(), 4))),
-                }
-            }
-        } else {
-            summary.invalid += 1;
-            GpsAttitudeMsg {
-                yaw_deg: 0.0,
-                pitch_deg: 0.0,
-                roll_deg: 0.0,
-                valid: false,
-                sigma_deg: None,
-                slow_sigma_deg: None,
-            }
-        };
-        messages.insert(t_ns, msg);
-    }
-    if summary.compared > 0 {
-        let n = summary.compared as f64;
-        summary.rms_deg = Some(se.map(|v| (v / n).sqrt().to_degrees()));
-        summary.max_deg = Some(max.map(f64::to_degrees));
-        summary.sigma_rms_deg = Some(ss.map(|v| (v / n).sqrt().to_degrees()));
-        summary.inside_1sigma = Some(inside.map(|v| v as f64 / n));
-        summary.mean_nees = Some(nees / n);
-    }
-    (summary, messages)
-}
-
-/// Copies `input` to `output` with its `/gps/attitude` replaced by `solved` (keyed by time).
-fn write_solved(input: &Path, output: &Path, solved: &BTreeMap<u64, GpsAttitudeMsg>) -> Result<()> {
-    if input == output {
-        bail!(
-            "{}: gnss solve cannot write over its own input",
-            output.display()
-        );
-    }
-    let mut reader = Reader::open(input)?;
-    let mut w = Writer::create(output, &BTreeMap::new())?;
-    let mut pending = solved.iter().peekable();
-    while let Some(item) = reader.next() {
-        reader.take_warnings();
-        let rec = item?;
-        if rec.topic_name() == Topic::GpsAttitude.name() {
-            continue;
-        }
-        w.copy(&rec.raw)?;
-        if rec.topic_name() == Topic::GnssPhase.name() {
-            // Its solution right after it, at the same time.
-            while let Some((t, m)) = pending.next_if(|(t, _)| **t <= rec.log_time_ns()) {
-                w.write(*t, &Message::GpsAttitude(*m))?;
-            }
-        }
-    }
-    for (t, m) in pending {
-        w.write(*t, &Message::GpsAttitude(*m))?;
-    }
-    w.finish()?;
-    Ok(())
-}
-
 /// A static session from `FILE` or `FILE@YAW,PITCH,ROLL`, and its antenna array.
 fn read_session(spec: &str) -> Result<(Array, StaticSession)> {
     let (file, attitude) = match spec.rsplit_once('@') {
@@ -447,7 +246,7 @@ fn read_session(spec: &str) -> Result<(Array, StaticSession)> {
         }
         None => (spec, None),
     };
-    let rec = read_phases(Path::new(file))?;
+    let rec = read_phases(Path::new(file), super::warn)?;
     if attitude.is_none() && rec.truth.is_empty() {
         bail!(
             "{file}: no /truth/attitude; give the platform's surveyed attitude as {file}@YAW,PITCH,ROLL"
@@ -515,7 +314,7 @@ fn calibrate(a: &CalibrateArgs) -> Result<()> {
         checks.push(session);
     }
     let held_out = (!checks.is_empty()).then(|| calibrate::check(&array, &cal, &checks));
-    cal.save(&a.output).map_err(|e| anyhow::anyhow!(e))?;
+    super::save(&a.output, cal.to_json()?.as_bytes())?;
     if a.json {
         println!(
             "{}",
@@ -617,12 +416,16 @@ fn dop(a: &DopArgs) -> Result<()> {
         );
     }
     if let Some(path) = &a.chart {
-        let mut gpu = crate::ui::headless::Headless::new()
-            .map_err(|e| anyhow::anyhow!("no GPU adapter for the chart ({e})"))?;
-        let (w, h) = (1000, 680);
-        let rgba = gpu.render_ui(w, h, |ui| study::chart_ui(ui, &rows))?;
-        let png = crate::render::offscreen::encode_png(w, h, rgba)?;
-        std::fs::write(path, png).with_context(|| format!("{}: cannot write", path.display()))?;
+        let rows: Vec<DopRow> = rows
+            .iter()
+            .map(|r| DopRow {
+                length_m: r.length_m,
+                known_deg: r.known_deg,
+                unknown_deg: r.unknown_deg,
+            })
+            .collect();
+        let png = Headless::new()?.render_png(1000, 680, |ui| chart_ui(ui, &rows))?;
+        super::save(path, &png)?;
     }
     Ok(())
 }

@@ -1,23 +1,23 @@
-//! The `glass-ahrs` command line: arguments and the `sim`, `fuse` and `eval` commands.
+//! The `glass-ahrs` command line: argument structs and thin commands over the library's
+//! passes ([`crate::pass`], [`crate::eval`], [`crate::simulate`], [`crate::replay`]).
 //!
-//! Each command is a plain function over paths so tests can call it; `main.rs` only parses
-//! and reports errors. See [`run`].
+//! `main.rs` only parses and reports errors. See [`run`].
 
 pub mod allan;
 pub mod gnss;
 pub mod live;
 pub mod tune;
 
-use crate::eval::{self, FusedSample, TruthSample};
-use crate::fusion::{self, Ahrs, Config};
-use crate::record::{self, AttitudeMsg, Message, Reader, Topic, Writer, WriterOptions, round_dp};
+use crate::eval;
+use crate::pass::{self, PassEvent};
 use crate::replay;
-use crate::sim::{
-    CarrierPhaseModel, GpsModel, GyroProfile, Scenario, SimEvent, SimOptions, Simulator,
-};
+use crate::simulate::write_simulation;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
-use std::collections::BTreeMap;
+use glass_core::gains::Gains;
+use glass_core::{FilterOptions, GyroProfile, Mode};
+use glass_format::Messages;
+use glass_sim::{CarrierPhaseModel, GpsModel, Scenario, SimOptions};
 use std::path::{Path, PathBuf};
 
 /// GPS/inertial attitude and heading reference system.
@@ -127,8 +127,8 @@ pub struct SimArgs {
     /// Output recording.
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
-    /// Gyro error profile.
-    #[arg(long, value_enum, default_value = "horizon")]
+    /// Gyro error profile (`horizon`, `fog`).
+    #[arg(long, value_parser = parse_profile, default_value = "horizon")]
     pub gyro: GyroProfile,
     /// Gyro and accelerometer rate, Hz.
     #[arg(long, default_value_t = 20.0)]
@@ -184,12 +184,13 @@ pub enum GpsSource {
     CarrierPhase,
 }
 
-/// Filter choices shared by `fuse` and `replay`; `Default` is the product's filter with the
-/// recording's own gyro profile.
+/// Filter choices shared by `fuse`, `replay` and `live`; `Default` is the product's
+/// filter with the recording's own gyro profile.
 #[derive(Debug, Args, Clone, Default)]
 pub struct FilterArgs {
-    /// Gyro error model; default: the one named in the recording, else `horizon`.
-    #[arg(long, value_enum)]
+    /// Gyro error model (`horizon`, `fog`); default: the one named in the recording, else
+    /// `horizon`.
+    #[arg(long, value_parser = parse_profile)]
     pub profile: Option<GyroProfile>,
     /// The paper's exact filter (Euler state, constant gain, no gating).
     #[arg(long)]
@@ -204,23 +205,47 @@ pub struct FilterArgs {
     /// instead of the profile's.
     #[arg(long, value_name = "FILE.toml")]
     pub gains: Option<PathBuf>,
-    /// A noise model given by a library caller (or loaded from `--gains`), overriding
-    /// `--profile`.
-    #[arg(skip)]
-    pub noise: Option<fusion::NoiseModel>,
 }
 
 impl FilterArgs {
-    /// Loads `--gains` into the noise model.
+    /// The filter options, with `--gains` loaded.
     ///
     /// # Errors
     /// The gains file's error, naming it.
-    pub fn load_gains(mut self) -> Result<Self> {
-        if let Some(path) = &self.gains {
-            self.noise = Some(crate::gains::Gains::load(path)?.noise.to_model());
-        }
-        Ok(self)
+    pub fn options(&self) -> Result<FilterOptions> {
+        let noise = match &self.gains {
+            Some(path) => Some(load_gains(path)?.noise.to_model()),
+            None => None,
+        };
+        Ok(FilterOptions {
+            profile: self.profile,
+            paper: self.paper,
+            no_gating: self.no_gating,
+            constant_gain: self.constant_gain,
+            noise,
+        })
     }
+}
+
+/// Reads a gains file.
+///
+/// # Errors
+/// A sentence naming the file.
+pub fn load_gains(path: &Path) -> Result<Gains> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    Ok(Gains::parse(&text, &path.display().to_string())?)
+}
+
+/// Parses a `--profile`/`--gyro` name.
+fn parse_profile(name: &str) -> Result<GyroProfile, String> {
+    GyroProfile::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = GyroProfile::ALL.iter().map(|p| p.name()).collect();
+        format!(
+            "unknown gyro profile `{name}`; the profiles are {}",
+            names.join(", ")
+        )
+    })
 }
 
 /// `fuse` arguments.
@@ -299,25 +324,20 @@ pub struct WindowArgs {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Sim(a)) => sim(&a),
-        Some(Command::Fuse(a)) => fuse(&a.input, &a.output, &a.filter.load_gains()?).map(|s| {
-            eprintln!("{s}");
-        }),
+        Some(Command::Fuse(a)) => fuse(&a),
         Some(Command::Eval(a)) => {
-            let report = eval_file(&a.input, a.bias_tolerance_dps)?;
+            let report = eval::load(&a.input, a.bias_tolerance_dps, warn)?;
             if a.json {
                 println!("{}", serde_json::to_string_pretty(&report)?);
             } else {
-                print!("{}", report_text(&report));
+                print!("{}", eval::report_text(&report));
             }
             Ok(())
         }
-        Some(Command::Replay(a)) if a.text => replay(&a.input, a.every, &a.filter.load_gains()?),
-        Some(Command::Replay(a)) => window(&a.input, &a.filter.load_gains()?, &a.window),
+        Some(Command::Replay(a)) if a.text => replay_text(&a.input, a.every, &a.filter.options()?),
+        Some(Command::Replay(a)) => window(&a.input, &a.filter.options()?, &a.window),
         Some(Command::Render(a)) => render(&a),
-        Some(Command::Live(mut a)) => {
-            a.filter = a.filter.load_gains()?;
-            live::live(&a)
-        }
+        Some(Command::Live(a)) => live::live(&a),
         Some(Command::Allan(a)) => allan::allan(&a),
         Some(Command::Tune(a)) => tune::tune(&a),
         Some(Command::Gnss(a)) => gnss::gnss(&a),
@@ -331,23 +351,23 @@ pub fn run(cli: Cli) -> Result<()> {
                     demo.display()
                 );
             }
-            window(&demo, &FilterArgs::default(), &cli.window)
+            window(&demo, &FilterOptions::default(), &cli.window)
         }
     }
 }
 
-fn window(input: &Path, args: &FilterArgs, w: &WindowArgs) -> Result<()> {
+fn window(input: &Path, options: &FilterOptions, w: &WindowArgs) -> Result<()> {
     use crate::replay::player::Player;
-    use crate::ui::app::{WindowOptions, run_window};
+    use crate::window::app::{WindowOptions, run_window};
     // The window asks for repaints itself at 20 Hz; the player needs no callback here.
-    let player = Player::start(input, |p| filter_config(args, p), || {})?;
+    let player = Player::start(input, |p| options.config(p), || {})?;
     for c in WindowOptions::initial_controls(w.paused, w.start, w.speed) {
         player.control(c);
     }
     if w.paused && w.screenshot.is_some() {
         // The screenshot shows the paused state, not whatever the first frame caught.
         let at = w.start.unwrap_or(0.0);
-        if crate::ui::app::settle(&player, at, std::time::Duration::from_secs(20)).is_none() {
+        if crate::window::app::settle(&player, at, std::time::Duration::from_secs(20)).is_none() {
             bail!("{}: could not hold the replay at {at} s", input.display());
         }
     }
@@ -383,7 +403,7 @@ pub fn parse_size(text: &str) -> Result<(u32, u32)> {
 }
 
 fn render(a: &RenderArgs) -> Result<()> {
-    use crate::ui::{Display, headless::Headless};
+    use glass_display::ui::{Display, cockpit_ui, headless::Headless};
     let (w, h) = parse_size(&a.size)?;
     if a.window {
         return render_window(a, w, h);
@@ -395,9 +415,9 @@ fn render(a: &RenderArgs) -> Result<()> {
                 input.display()
             );
         };
-        let replay = replay::Replay::open(input, |p| filter_config(&FilterArgs::default(), p))?;
+        let replay = replay::Replay::open(input, |p| FilterOptions::default().config(p))?;
         for w in replay.warnings() {
-            eprintln!("warning: {w}");
+            warn(w.clone());
         }
         let Some((start, end)) = replay.span_ns() else {
             bail!("{}: the recording holds no messages", input.display());
@@ -422,43 +442,39 @@ fn render(a: &RenderArgs) -> Result<()> {
         d.night = a.night;
         d.frame.brightness = if a.night { 0.45 } else { 1.0 };
         match a.flag {
-            Some(RenderFlag::Aligning) => d.mode = fusion::Mode::Aligning,
+            Some(RenderFlag::Aligning) => d.mode = Mode::Aligning,
             Some(RenderFlag::GpsLost) => {
-                d.mode = fusion::Mode::Coasting;
+                d.mode = Mode::Coasting;
                 d.coast_secs = a.coast;
                 d.sigma_deg = [a.sigma; 3];
                 d.aided = [false; 3];
             }
             Some(RenderFlag::GpsPartial) => {
-                d.mode = fusion::Mode::Coasting;
+                d.mode = Mode::Coasting;
                 d.coast_secs = a.coast;
                 d.sigma_deg = [0.1, a.sigma, a.sigma];
                 d.aided = [true, false, false];
             }
             Some(RenderFlag::Fail) => {
-                d.mode = fusion::Mode::Failed;
+                d.mode = Mode::Failed;
                 d.frame.failed = true;
             }
             None => {}
         }
         d
     };
-    let mut gpu = Headless::new()?;
-    let rgba = gpu.render(&display, w, h)?;
-    let png = crate::render::offscreen::encode_png(w, h, rgba)?;
-    std::fs::write(&a.output, png)
-        .with_context(|| format!("{}: cannot write", a.output.display()))?;
-    Ok(())
+    let png = Headless::new()?.render_png(w, h, |ui| cockpit_ui(ui, &display))?;
+    save(&a.output, &png)
 }
 
 /// `render FILE --at T --window`: the replay window, paused at `T`, headless.
 fn render_window(a: &RenderArgs, w: u32, h: u32) -> Result<()> {
     use crate::replay::player::Player;
-    use crate::ui::app::{Controls, app_ui, apply_style, settle};
+    use crate::window::app::{Controls, app_ui, apply_style, settle};
     let (Some(input), Some(at)) = (&a.input, a.at) else {
         bail!("render --window: give a recording and --at SECONDS");
     };
-    let player = Player::start(input, |p| filter_config(&FilterArgs::default(), p), || {})?;
+    let player = Player::start(input, |p| FilterOptions::default().config(p), || {})?;
     let Some(snap) = settle(&player, at, std::time::Duration::from_secs(20)) else {
         bail!("{}: could not hold the replay at {at} s", input.display());
     };
@@ -471,15 +487,12 @@ fn render_window(a: &RenderArgs, w: u32, h: u32) -> Result<()> {
             |n| n.to_string_lossy().into_owned(),
         ),
     };
-    let mut gpu = crate::ui::headless::Headless::new()?;
+    let mut gpu = glass_display::ui::headless::Headless::new()?;
     apply_style(gpu.context());
-    let rgba = gpu.render_ui(w, h, |ui| {
+    let png = gpu.render_png(w, h, |ui| {
         let _ = app_ui(ui, &controls);
     })?;
-    let png = crate::render::offscreen::encode_png(w, h, rgba)?;
-    std::fs::write(&a.output, png)
-        .with_context(|| format!("{}: cannot write", a.output.display()))?;
-    Ok(())
+    save(&a.output, &png)
 }
 
 /// Where the bundled demo flight lives.
@@ -531,171 +544,21 @@ fn sim(a: &SimArgs) -> Result<()> {
         heading_deg: a.heading_deg,
         ..SimOptions::new(a.scenario, a.seed)
     };
-    write_simulation(&opts, &a.output)
+    Ok(write_simulation(&opts, &a.output)?)
 }
 
-/// Simulates `opts` into a recording at `path`.
-///
-/// # Errors
-/// Bad options or an I/O failure.
-pub fn write_simulation(opts: &SimOptions, path: &Path) -> Result<()> {
-    write_simulation_with(opts, path, WriterOptions::default())
+/// Prints a warning about a file or a message: the one way every command reports them.
+#[allow(
+    clippy::needless_pass_by_value,
+    reason = "the shape of every reader's warning callback, `FnMut(String)`"
+)]
+pub(crate) fn warn(text: String) {
+    eprintln!("warning: {text}");
 }
 
-/// [`write_simulation`] with the writer's chunking options.
-///
-/// # Errors
-/// Bad options or an I/O failure.
-pub fn write_simulation_with(opts: &SimOptions, path: &Path, options: WriterOptions) -> Result<()> {
-    let sim = Simulator::new(*opts)?;
-    let mut meta = BTreeMap::new();
-    meta.insert("gyro_profile".to_string(), opts.gyro.name().to_string());
-    meta.insert("scenario".to_string(), opts.scenario.name().to_string());
-    meta.insert("seed".to_string(), opts.seed.to_string());
-    if let Some(c) = opts.gps.carrier_phase {
-        meta.insert("installation".to_string(), c.installation.to_string());
-    }
-    let mut w = Writer::create_with(path, &meta, options)?;
-    let mut result = Ok(());
-    sim.run(|t_ns, ev| {
-        if result.is_err() {
-            return;
-        }
-        let msg = match ev {
-            SimEvent::Gyro(r) => Message::Gyro(record::GyroMsg {
-                p_dps: round_dp(r.x.to_degrees(), 4),
-                q_dps: round_dp(r.y.to_degrees(), 4),
-                r_dps: round_dp(r.z.to_degrees(), 4),
-            }),
-            SimEvent::Accel(f) => Message::Accel(record::AccelMsg {
-                x_mps2: round_dp(f.x, 3),
-                y_mps2: round_dp(f.y, 3),
-                z_mps2: round_dp(f.z, 3),
-            }),
-            SimEvent::Gps(e) => {
-                if let Some(p) = &e.phases {
-                    let phase = Message::GnssPhase(record::GnssPhaseMsg {
-                        baselines_m: p.baselines_m.map(Into::into),
-                        satellites: p.sights.iter().map(crate::gnss::Sight::to_record).collect(),
-                    });
-                    result = w.write(t_ns, &phase);
-                    if result.is_err() {
-                        return;
-                    }
-                }
-                let d = e.attitude.to_degrees_normalized();
-                Message::GpsAttitude(record::GpsAttitudeMsg {
-                    yaw_deg: round_dp(d[0], 3),
-                    pitch_deg: round_dp(d[1], 3),
-                    roll_deg: round_dp(d[2], 3),
-                    valid: e.valid,
-                    sigma_deg: e.sigma_rad.map(|s| s.map(|x| round_dp(x.to_degrees(), 4))),
-                    slow_sigma_deg: e
-                        .slow_sigma_rad
-                        .map(|s| s.map(|x| round_dp(x.to_degrees(), 4))),
-                })
-            }
-            SimEvent::Truth {
-                attitude,
-                bias_rad_per_sec: b,
-            } => {
-                let d = attitude.to_degrees_normalized();
-                Message::Truth(record::TruthMsg {
-                    yaw_deg: round_dp(d[0], 5),
-                    pitch_deg: round_dp(d[1], 5),
-                    roll_deg: round_dp(d[2], 5),
-                    bias_p_dps: Some(round_dp(b.x.to_degrees(), 7)),
-                    bias_q_dps: Some(round_dp(b.y.to_degrees(), 7)),
-                    bias_r_dps: Some(round_dp(b.z.to_degrees(), 7)),
-                })
-            }
-        };
-        result = w.write(t_ns, &msg);
-    });
-    result?;
-    w.finish()?;
-    Ok(())
-}
-
-/// The filter configuration for `args`, with `recorded_profile` from the recording.
-#[must_use]
-pub fn filter_config(args: &FilterArgs, recorded_profile: Option<GyroProfile>) -> Config {
-    let profile = args
-        .profile
-        .or(recorded_profile)
-        .unwrap_or(GyroProfile::Horizon);
-    let noise = args.noise.unwrap_or_else(|| profile.noise_model());
-    let mut cfg = if args.paper {
-        Config::paper(noise)
-    } else {
-        Config {
-            noise,
-            ..Config::default()
-        }
-    };
-    if args.no_gating {
-        cfg.gating = false;
-    }
-    if args.constant_gain {
-        cfg.time_varying_gain = false;
-    }
-    cfg
-}
-
-/// The `/ahrs/attitude` body for an estimate (see [`AttitudeMsg::from_estimate`]).
-#[must_use]
-pub fn attitude_message(est: &fusion::Estimate) -> AttitudeMsg {
-    AttitudeMsg::from_estimate(est)
-}
-
-/// Counts of what a pass over a recording did, for the closing summary line.
-#[derive(Debug, Default)]
-pub struct PassSummary {
-    /// Messages read.
-    pub messages: u64,
-    /// Messages of known topics that could not be decoded, per topic.
-    pub undecodable: BTreeMap<String, u64>,
-    /// The filter's counters.
-    pub counters: fusion::Counters,
-    /// Previous `/ahrs/attitude` messages dropped (replaced by the new fusion).
-    pub replaced_attitude: u64,
-    /// Warnings the reader gave about the file (printed as they came).
-    pub warnings: u64,
-}
-
-impl std::fmt::Display for PassSummary {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let c = &self.counters;
-        write!(
-            f,
-            "{} messages; gyro: {} used, {} non-finite, {} out of order, {} gaps; GPS: {} fused, {} gated out, {} invalid, {} non-finite, {} stale; {} resets",
-            self.messages,
-            c.gyro_samples,
-            c.gyro_non_finite,
-            c.gyro_out_of_order,
-            c.gyro_gaps,
-            c.gps_accepted,
-            c.gps_gated,
-            c.gps_invalid,
-            c.gps_non_finite,
-            c.gps_stale,
-            c.resets
-        )?;
-        for (topic, n) in &self.undecodable {
-            write!(f, "; {n} undecodable {topic} messages skipped")?;
-        }
-        if self.warnings > 0 {
-            write!(f, "; {} warnings about the file (see above)", self.warnings)?;
-        }
-        if self.replaced_attitude > 0 {
-            write!(
-                f,
-                "; {} earlier /ahrs/attitude and /ahrs/pose messages replaced",
-                self.replaced_attitude
-            )?;
-        }
-        Ok(())
-    }
+/// Writes a command's output file (a PNG, a gains or calibration file).
+pub(crate) fn save(path: &Path, bytes: &[u8]) -> Result<()> {
+    std::fs::write(path, bytes).with_context(|| format!("{}: cannot write", path.display()))
 }
 
 /// A one-line progress bar on stderr for files of more than 5 MB, when stderr is a
@@ -741,225 +604,19 @@ impl Progress {
     }
 }
 
-/// Prints the reader's warnings to stderr; returns how many.
-fn print_warnings<R: std::io::Read>(reader: &mut Reader<R>) -> u64 {
-    let mut n = 0;
-    for w in reader.take_warnings() {
-        eprintln!("warning: {w}");
-        n += 1;
-    }
-    n
-}
-
-/// What a pass over a recording hands on, in order.
-pub enum PassEvent {
-    /// An input message (not an earlier `/ahrs/attitude` or `/ahrs/pose`), to keep.
-    Record(record::Record),
-    /// The estimate after the gyro sample at this time, ns.
-    Attitude(u64, fusion::Estimate),
-}
-
-/// Runs the filter over every message of `input`, giving `sink` every input record and,
-/// after each gyro sample, the estimate.
-fn pass(
-    input: &Path,
-    args: &FilterArgs,
-    mut sink: impl FnMut(PassEvent) -> Result<()>,
-) -> Result<PassSummary> {
-    let mut reader = Reader::open(input)?;
-    let mut filter: Option<Ahrs> = None;
-    let mut summary = PassSummary::default();
-    let mut progress = Progress::new(input);
-    while let Some(item) = reader.next() {
-        summary.warnings += print_warnings(&mut reader);
-        progress.update(reader.position());
-        let rec = item?;
-        summary.messages += 1;
-        let decoded = match rec.decode() {
-            Ok(m) => m,
-            Err(reason) => {
-                let n = summary
-                    .undecodable
-                    .entry(rec.topic_name().to_string())
-                    .or_insert(0);
-                if *n == 0 {
-                    eprintln!(
-                        "warning: {}: {} message at log_time {} ns (record at byte {}) is not valid: {reason}; such messages are kept in the output but not used",
-                        input.display(),
-                        rec.topic_name(),
-                        rec.log_time_ns(),
-                        rec.offset
-                    );
-                }
-                *n += 1;
-                None
-            }
-        };
-        if matches!(decoded, Some(Message::Attitude(_))) || rec.topic_name() == record::POSE_TOPIC {
-            summary.replaced_attitude += 1;
-            continue;
-        }
-        let t = rec.log_time_ns();
-        if filter.is_none() && matches!(decoded, Some(Message::Gyro(_))) {
-            let recorded = replay::recorded_profile(&rec);
-            filter = Some(Ahrs::new(filter_config(args, recorded)).with_context(|| {
-                format!("{}: the gyro error model admits no gain", input.display())
-            })?);
-        }
-        sink(PassEvent::Record(rec))?;
-        if let (Some(f), Some(msg)) = (filter.as_mut(), decoded.as_ref())
-            && replay::feed(f, t, msg)
-        {
-            sink(PassEvent::Attitude(t, f.estimate()))?;
-        }
-    }
+fn fuse(a: &FuseArgs) -> Result<()> {
+    let mut progress = Progress::new(&a.input);
+    let summary = pass::fuse(&a.input, &a.output, &a.filter.options()?, warn, |b| {
+        progress.update(b);
+    });
     progress.finish();
-    summary.warnings += print_warnings(&mut reader);
-    if let Some(f) = &filter {
-        summary.counters = *f.counters();
-    }
-    Ok(summary)
+    eprintln!("{}", summary?);
+    Ok(())
 }
 
-/// Interval between `/ahrs/pose` messages, ns (10 Hz: enough for a 3-D view).
-pub const POSE_INTERVAL_NS: u64 = 100_000_000;
-
-/// `fuse`: copies every message of `input` to `output` and adds `/ahrs/attitude` after each
-/// gyro sample, and `/ahrs/pose` for Foxglove at up to 10 Hz. An `/ahrs/attitude` or
-/// `/ahrs/pose` already in the input is replaced.
-///
-/// # Errors
-/// Unreadable input, unwritable output.
-pub fn fuse(input: &Path, output: &Path, args: &FilterArgs) -> Result<PassSummary> {
-    if input == output {
-        bail!("{}: fuse cannot write over its own input", output.display());
-    }
-    // Reading, decoding, fusing and laying out records here; the writer compresses and
-    // writes chunks on a thread of its own.
-    let mut w = Writer::create(output, &BTreeMap::new())?;
-    let mut next_pose_ns = 0u64;
-    let summary = pass(input, args, |event| {
-        match event {
-            PassEvent::Record(rec) => w.copy(&rec.raw)?,
-            PassEvent::Attitude(t, est) => {
-                w.write_encoded(t, Topic::Attitude, &attitude_message(&est).to_json())?;
-                // Foxglove's 3-D view at up to 10 Hz.
-                if t >= next_pose_ns {
-                    next_pose_ns = t + POSE_INTERVAL_NS;
-                    w.write_pose(t, &est.attitude.to_quaternion())?;
-                }
-            }
-        }
-        Ok(())
-    })?;
-    w.finish()?;
-    Ok(summary)
-}
-
-/// Reads a fused recording's attitude, truth and GPS into memory and evaluates it.
-///
-/// # Errors
-/// Unreadable file, or no `/ahrs/attitude` or `/truth/attitude` in it.
-pub fn eval_file(input: &Path, bias_tolerance_dps: f64) -> Result<eval::Report> {
-    let mut fused = Vec::new();
-    let mut truth = Vec::new();
-    let mut gps = Vec::new();
-    let mut reader = Reader::open(input)?;
-    while let Some(item) = reader.next() {
-        print_warnings(&mut reader);
-        let rec = item?;
-        let t_ns = rec.log_time_ns();
-        match rec.decode() {
-            Ok(Some(Message::Attitude(a))) => fused.push(FusedSample {
-                t_ns,
-                attitude_deg: [a.yaw_deg, a.pitch_deg, a.roll_deg],
-                bias_dps: [a.bias_p_dps, a.bias_q_dps, a.bias_r_dps],
-                mode: a.mode,
-                sigma_deg: a.sigma_deg,
-            }),
-            Ok(Some(Message::Truth(t))) => truth.push(TruthSample {
-                t_ns,
-                attitude_deg: [t.yaw_deg, t.pitch_deg, t.roll_deg],
-                bias_dps: match (t.bias_p_dps, t.bias_q_dps, t.bias_r_dps) {
-                    (Some(p), Some(q), Some(r)) => Some([p, q, r]),
-                    _ => None,
-                },
-            }),
-            Ok(Some(Message::GpsAttitude(g))) if g.valid => gps.push(t_ns),
-            Ok(_) => {}
-            Err(reason) => eprintln!(
-                "warning: {}: {} message at log_time {t_ns} ns skipped: {reason}",
-                input.display(),
-                rec.topic_name()
-            ),
-        }
-    }
-    print_warnings(&mut reader);
-    if fused.is_empty() {
-        bail!(
-            "{}: no /ahrs/attitude messages; run `glass-ahrs fuse` on it first",
-            input.display()
-        );
-    }
-    if truth.is_empty() {
-        bail!(
-            "{}: no /truth/attitude messages to compare with",
-            input.display()
-        );
-    }
-    fused.sort_by_key(|f| f.t_ns);
-    truth.sort_by_key(|t| t.t_ns);
-    Ok(eval::evaluate(&fused, &truth, &gps, bias_tolerance_dps))
-}
-
-/// A few lines a person reads.
-#[must_use]
-pub fn report_text(r: &eval::Report) -> String {
-    use std::fmt::Write as _;
-    let mut s = String::new();
-    let axes =
-        |a: &eval::Axes| format!("yaw {:.3}  pitch {:.3}  roll {:.3}", a.yaw, a.pitch, a.roll);
-    let _ = writeln!(
-        s,
-        "aligned at {}",
-        r.aligned_at_s
-            .map_or("never".to_string(), |t| format!("{t:.1} s"))
-    );
-    let _ = writeln!(s, "aided rms °:      {}", axes(&r.aided.rms_deg));
-    let _ = writeln!(s, "aided max °:      {}", axes(&r.aided.max_deg));
-    let _ = writeln!(
-        s,
-        "bias converged (±{} °/s): {}",
-        r.bias_tolerance_dps,
-        r.bias_convergence_s
-            .map_or("no".to_string(), |t| format!("at {t:.1} s"))
-    );
-    for o in &r.outages {
-        let _ = writeln!(
-            s,
-            "GPS outage at {:.0} s for {:.0} s: max error °: {}",
-            o.start_s,
-            o.duration_s,
-            axes(&o.max_error_deg)
-        );
-        for (k, e) in &o.error_deg_at {
-            let _ = writeln!(
-                s,
-                "  {k:>4} s in: error {}  (1σ {})",
-                axes(e),
-                axes(&o.sigma_deg_at[k])
-            );
-        }
-    }
-    let _ = writeln!(s, "inside 1σ:        {}", axes(&r.within_1sigma));
-    let _ = writeln!(s, "inside 2σ:        {}", axes(&r.within_2sigma));
-    s
-}
-
-/// `replay` (text readout until the display lands): fuses the recording and prints the
-/// attitude, mode and 1σ every `every_secs` of flight time, then the evaluation when the
-/// recording has truth.
-fn replay(input: &Path, every_secs: f64, args: &FilterArgs) -> Result<()> {
+/// `replay --text`: fuses the recording and prints the attitude, mode and 1σ every
+/// `every_secs` of flight time.
+fn replay_text(input: &Path, every_secs: f64, options: &FilterOptions) -> Result<()> {
     let mut next_ns = 0u64;
     let step_ns = (every_secs.max(0.05) * 1e9) as u64;
     let mut t0 = None;
@@ -967,7 +624,8 @@ fn replay(input: &Path, every_secs: f64, args: &FilterArgs) -> Result<()> {
     println!(
         "    time  mode       heading   pitch    roll   1σ yaw/pitch/roll °    bias p/q/r °/s"
     );
-    let summary = pass(input, args, |event| {
+    let mut messages = Messages::open(input, warn)?;
+    let summary = pass::pass(&mut messages, options, |event| {
         if let PassEvent::Attitude(t, est) = event {
             let start = *t0.get_or_insert(t);
             if t >= next_ns {

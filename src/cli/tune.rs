@@ -1,10 +1,10 @@
 //! `glass-ahrs tune`: from an `allan --json` result and the GPS attitude noise to a gains
 //! file.
 
-use crate::gains::{Gains, NoiseSection};
-use crate::record::{Message, Reader};
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use glass_core::gains::{Gains, NoiseSection};
+use glass_format::{Decoded, Message, Messages};
 use std::path::{Path, PathBuf};
 
 /// `tune` arguments.
@@ -40,13 +40,13 @@ pub struct TuneArgs {
 fn gps_noise(path: &Path) -> Result<([f64; 3], f64)> {
     let mut samples: Vec<[f64; 3]> = Vec::new();
     let mut times = Vec::new();
-    for rec in Reader::open(path)? {
-        let rec = rec?;
-        if let Ok(Some(Message::GpsAttitude(g))) = rec.decode()
+    for item in Messages::open(path, super::warn)? {
+        let Decoded { record, message } = item?;
+        if let Some(Message::GpsAttitude(g)) = message
             && g.valid
         {
             samples.push([g.yaw_deg, g.pitch_deg, g.roll_deg]);
-            times.push(rec.log_time_ns());
+            times.push(record.log_time_ns());
         }
     }
     if samples.len() < 20 {
@@ -62,7 +62,7 @@ fn gps_noise(path: &Path) -> Result<([f64; 3], f64)> {
         // Differences from the first epoch, wrapped: yaw and roll may sit near ±180°.
         let d: Vec<f64> = samples
             .iter()
-            .map(|x| crate::fusion::wrap_deg(x[i] - first[i]))
+            .map(|x| glass_core::wrap_deg(x[i] - first[i]))
             .collect();
         let mean = d.iter().sum::<f64>() / d.len() as f64;
         *s = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (d.len() - 1) as f64).sqrt();
@@ -164,7 +164,10 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
     );
     let gains = Gains::design(noise, made_by).context("the noise model admits no gain")?;
-    gains.save(&a.output)?;
+    super::save(
+        &a.output,
+        gains.to_text(&a.output.display().to_string())?.as_bytes(),
+    )?;
     if let Some(p) = &gains.predicted {
         eprintln!(
             "gains: {}; aided 1σ {:.3}/{:.3}/{:.3}°, after 5 min coasting {:.2}/{:.2}/{:.2}° (yaw/pitch/roll)",

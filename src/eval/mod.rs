@@ -1,13 +1,37 @@
 //! Accuracy of a fused attitude against the truth: the numbers `glass-ahrs eval` prints.
 //!
-//! Pure computation over time series; [`evaluate`] is the entry point and [`fuse_simulation`]
-//! runs a simulation through a filter in memory (tests, benchmarks, `eval` of a `sim` file).
+//! Computation over time series; [`evaluate`] is the entry point, [`load`] reads a fused
+//! recording for it, and [`fuse_simulation`] runs a simulation through a filter in memory
+//! (tests, benchmarks).
 
-use crate::fusion::attitude::{Euler, wrap_deg};
-use crate::fusion::{Ahrs, Config, GpsAttitude, Mode};
-use crate::sim::{SimEvent, SimOptions, Simulator};
+use crate::convert::sim_gps_fix;
+use glass_core::attitude::{Euler, wrap_deg};
+use glass_core::{Ahrs, Config, GainError, Mode};
+use glass_format::{Decoded, Message, Messages, RecordError};
+use glass_sim::{SimError, SimEvent, SimOptions, Simulator};
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Why a recording or a simulation could not be evaluated.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// The recording could not be read.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// It holds no fused attitude.
+    #[error("{0}: no /ahrs/attitude messages; run `glass-ahrs fuse` on it first")]
+    NoAttitude(PathBuf),
+    /// It holds no truth.
+    #[error("{0}: no /truth/attitude messages to compare with")]
+    NoTruth(PathBuf),
+    /// The simulation's options do not fit together.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The filter's noise model admits no gain.
+    #[error("the gyro error model admits no gain: {0}")]
+    Gain(#[from] GainError),
+}
 
 /// One fused output sample, degrees (as in `/ahrs/attitude`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -367,7 +391,7 @@ fn find_outages(
 
 /// A fused sample from a filter estimate.
 #[must_use]
-pub fn fused_sample(t_ns: u64, est: &crate::fusion::Estimate) -> FusedSample {
+pub fn fused_sample(t_ns: u64, est: &glass_core::Estimate) -> FusedSample {
     FusedSample {
         t_ns,
         attitude_deg: est.attitude.to_degrees_normalized(),
@@ -387,7 +411,7 @@ pub struct FusedRun {
     /// Times of valid GPS fixes.
     pub gps_valid_ns: Vec<u64>,
     /// The filter's counters at the end.
-    pub counters: crate::fusion::Counters,
+    pub counters: glass_core::Counters,
 }
 
 impl FusedRun {
@@ -406,10 +430,10 @@ impl FusedRun {
 /// Simulates `opts` and fuses it with a filter made from `cfg`, in memory.
 ///
 /// # Errors
-/// A sentence when the options or the filter's noise model are unusable.
-pub fn fuse_simulation(opts: &SimOptions, cfg: Config) -> Result<FusedRun, String> {
-    let sim = Simulator::new(*opts).map_err(|e| e.to_string())?;
-    let mut filter = Ahrs::new(cfg).map_err(|e| e.to_string())?;
+/// [`EvalError`] when the options or the filter's noise model are unusable.
+pub fn fuse_simulation(opts: &SimOptions, cfg: Config) -> Result<FusedRun, EvalError> {
+    let sim = Simulator::new(*opts)?;
+    let mut filter = Ahrs::new(cfg)?;
     let mut run = FusedRun::default();
     sim.run(|t_ns, ev| match ev {
         SimEvent::Gyro(rate) => {
@@ -420,15 +444,8 @@ pub fn fuse_simulation(opts: &SimOptions, cfg: Config) -> Result<FusedRun, Strin
             if epoch.valid {
                 run.gps_valid_ns.push(t_ns);
             }
-            let _ = filter.correct(
-                t_ns,
-                &GpsAttitude {
-                    attitude: epoch.attitude,
-                    valid: epoch.valid,
-                    sigma_rad: epoch.sigma_rad,
-                    slow_sigma_rad: epoch.slow_sigma_rad,
-                },
-            );
+            // A rejected fix is counted by the filter itself.
+            let _ = filter.correct(t_ns, &sim_gps_fix(&epoch));
         }
         SimEvent::Truth {
             attitude,
@@ -442,4 +459,94 @@ pub fn fuse_simulation(opts: &SimOptions, cfg: Config) -> Result<FusedRun, Strin
     });
     run.counters = *filter.counters();
     Ok(run)
+}
+
+/// Reads a fused recording's attitude, truth and GPS into memory and evaluates it; warnings
+/// about the file go to `warn`.
+///
+/// # Errors
+/// Unreadable file, or no `/ahrs/attitude` or `/truth/attitude` in it.
+pub fn load(
+    input: &Path,
+    bias_tolerance_dps: f64,
+    warn: impl FnMut(String),
+) -> Result<Report, EvalError> {
+    let mut fused = Vec::new();
+    let mut truth = Vec::new();
+    let mut gps = Vec::new();
+    for item in Messages::open(input, warn)? {
+        let Decoded { record, message } = item?;
+        let t_ns = record.log_time_ns();
+        match message {
+            Some(Message::Attitude(a)) => fused.push(FusedSample {
+                t_ns,
+                attitude_deg: [a.yaw_deg, a.pitch_deg, a.roll_deg],
+                bias_dps: [a.bias_p_dps, a.bias_q_dps, a.bias_r_dps],
+                mode: a.mode,
+                sigma_deg: a.sigma_deg,
+            }),
+            Some(Message::Truth(t)) => truth.push(TruthSample {
+                t_ns,
+                attitude_deg: [t.yaw_deg, t.pitch_deg, t.roll_deg],
+                bias_dps: match (t.bias_p_dps, t.bias_q_dps, t.bias_r_dps) {
+                    (Some(p), Some(q), Some(r)) => Some([p, q, r]),
+                    _ => None,
+                },
+            }),
+            Some(Message::GpsAttitude(g)) if g.valid => gps.push(t_ns),
+            _ => {}
+        }
+    }
+    if fused.is_empty() {
+        return Err(EvalError::NoAttitude(input.to_owned()));
+    }
+    if truth.is_empty() {
+        return Err(EvalError::NoTruth(input.to_owned()));
+    }
+    fused.sort_by_key(|f| f.t_ns);
+    truth.sort_by_key(|t| t.t_ns);
+    Ok(evaluate(&fused, &truth, &gps, bias_tolerance_dps))
+}
+
+/// A few lines a person reads.
+#[must_use]
+pub fn report_text(r: &Report) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let axes = |a: &Axes| format!("yaw {:.3}  pitch {:.3}  roll {:.3}", a.yaw, a.pitch, a.roll);
+    let _ = writeln!(
+        s,
+        "aligned at {}",
+        r.aligned_at_s
+            .map_or("never".to_string(), |t| format!("{t:.1} s"))
+    );
+    let _ = writeln!(s, "aided rms °:      {}", axes(&r.aided.rms_deg));
+    let _ = writeln!(s, "aided max °:      {}", axes(&r.aided.max_deg));
+    let _ = writeln!(
+        s,
+        "bias converged (±{} °/s): {}",
+        r.bias_tolerance_dps,
+        r.bias_convergence_s
+            .map_or("no".to_string(), |t| format!("at {t:.1} s"))
+    );
+    for o in &r.outages {
+        let _ = writeln!(
+            s,
+            "GPS outage at {:.0} s for {:.0} s: max error °: {}",
+            o.start_s,
+            o.duration_s,
+            axes(&o.max_error_deg)
+        );
+        for (k, e) in &o.error_deg_at {
+            let _ = writeln!(
+                s,
+                "  {k:>4} s in: error {}  (1σ {})",
+                axes(e),
+                axes(&o.sigma_deg_at[k])
+            );
+        }
+    }
+    let _ = writeln!(s, "inside 1σ:        {}", axes(&r.within_1sigma));
+    let _ = writeln!(s, "inside 2σ:        {}", axes(&r.within_2sigma));
+    s
 }

@@ -5,9 +5,9 @@
 //! the GPS off (its messages are dropped, so the filter coasts, as in a real outage).
 
 use super::{Replay, ReplayError};
-use crate::fusion::{Config, Counters, Estimate};
-use crate::record::{Message, Reader, Record};
-use crate::sim::GyroProfile;
+use glass_core::{Config, Counters, Estimate};
+use glass_format::{Message, Reader, Record};
+use glass_sim::GyroProfile;
 use std::fs::File;
 use std::io::BufReader;
 use std::path::Path;
@@ -94,7 +94,7 @@ struct Engine {
     replay: Replay,
     reader: Option<Reader<BufReader<File>>>,
     next: Option<Record>,
-    filter: Option<crate::fusion::Ahrs>,
+    filter: Option<glass_core::Ahrs>,
     snap: Snapshot,
 }
 
@@ -132,7 +132,7 @@ impl Engine {
     }
 
     fn publish(&mut self, shared: &Mutex<Snapshot>) {
-        self.snap.estimate = self.filter.as_ref().map(crate::fusion::Ahrs::estimate);
+        self.snap.estimate = self.filter.as_ref().map(glass_core::Ahrs::estimate);
         self.snap.counters = self
             .filter
             .as_ref()
@@ -186,7 +186,7 @@ impl Player {
             .name("glass-ahrs replay".to_owned())
             .spawn(move || run(engine, &rx, &shared2, &stop2, &on_update))
             .map_err(|source| {
-                ReplayError::Record(crate::record::RecordError::Io {
+                ReplayError::Record(glass_format::RecordError::Io {
                     path: path.to_owned(),
                     source,
                 })

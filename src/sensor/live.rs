@@ -11,25 +11,21 @@
 //! time is not fused (the filter's own check).
 
 use super::decode::{DecodeError, Reading, decode};
-use super::framing::{FrameCounters, Framer};
+use super::framing::Framer;
 use super::mount::Aircraft;
-use crate::fusion::{Ahrs, BaselineFix, Config, Counters, Estimate, Euler, GpsAttitude, wrap_pi};
-use crate::record::{
+use glass_core::{Ahrs, BaselineFix, Config, Euler, GpsAttitude};
+use glass_format::{
     AttitudeMsg, GpsAttitudeMsg, GpsBaselineMsg, GyroMsg, Message, RecordError, Writer,
 };
-use nalgebra::Vector3;
 use std::collections::BTreeSet;
 
-/// `/sensor/event`: a port connected, was lost, or a warning about the data.
-pub const EVENT_TOPIC: &str = "/sensor/event";
-const EVENT_SCHEMA: (&str, &str) = (
-    "glass_ahrs.SensorEvent",
-    include_str!("../record/schemas/SensorEvent.json"),
-);
-const RAW_SCHEMA: (&str, &str) = (
-    "glass_ahrs.RawSerial",
-    include_str!("../record/schemas/RawSerial.json"),
-);
+use super::clock::ClockMap;
+use super::mount_check::MountCheck;
+pub use super::status::{Link, LiveSnapshot, SourceCounters, SourceStatus};
+use base64::Engine as _;
+use base64::engine::general_purpose::STANDARD as BASE64;
+pub use glass_format::EVENT_TOPIC;
+use glass_format::{EVENT_SCHEMA, RAW_SCHEMA};
 
 /// The `/raw/<name>` topic of a port: the last part of its path, made safe.
 #[must_use]
@@ -46,226 +42,6 @@ pub fn raw_topic(port: &str) -> String {
         })
         .collect();
     format!("/raw/{safe}")
-}
-
-/// A source's link.
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
-pub enum Link {
-    /// Not opened yet.
-    Waiting,
-    /// Open, bytes may come.
-    Connected,
-    /// Gone (unplugged, failed to open): the reason; it is being retried.
-    Lost(String),
-}
-
-/// Per-source counters, shown in the overlay.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
-pub struct SourceCounters {
-    /// What the framer saw: good frames, bad checksums, junk bytes, resyncs.
-    pub frames: FrameCounters,
-    /// Good frames of messages not used here.
-    pub unknown: u64,
-    /// Good frames whose fields did not parse.
-    pub malformed: u64,
-    /// Measurements decoded.
-    pub readings: u64,
-    /// Times the port was lost.
-    pub lost: u64,
-}
-
-/// What one source looks like now.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct SourceStatus {
-    /// The port's path.
-    pub port: String,
-    /// Its link.
-    pub link: Link,
-    /// Its counters.
-    pub counters: SourceCounters,
-    /// Host time of its latest byte, ns.
-    pub last_byte_ns: Option<u64>,
-    /// What it has sent: `gyro`, `attitude`, `baseline`, `heading`.
-    pub sends: BTreeSet<&'static str>,
-}
-
-impl SourceStatus {
-    /// One line for the overlay: `PORT: gyro, attitude — 1234 good, 2 bad, 0 unknown, 1 resync`.
-    #[must_use]
-    pub fn line(&self, now_ns: u64) -> String {
-        let state = match &self.link {
-            Link::Waiting => "waiting".to_owned(),
-            Link::Lost(why) => format!("LOST ({why})"),
-            Link::Connected => match self.last_byte_ns {
-                Some(t) if now_ns.saturating_sub(t) > SILENT_NS => "SILENT".to_owned(),
-                None => "no data".to_owned(),
-                Some(_) => "ok".to_owned(),
-            },
-        };
-        let sends: Vec<&str> = self.sends.iter().copied().collect();
-        let c = &self.counters;
-        format!(
-            "{}: {state}{}{} — {} good, {} bad checksum, {} unknown, {} resyncs",
-            self.port,
-            if sends.is_empty() { "" } else { ", " },
-            sends.join("+"),
-            c.frames.frames,
-            c.frames.bad_checksum,
-            c.unknown + c.malformed,
-            c.frames.resyncs,
-        )
-    }
-
-    /// Whether the source is not delivering: lost, or connected but silent for a second.
-    #[must_use]
-    pub fn is_down(&self, now_ns: u64) -> bool {
-        match self.link {
-            Link::Lost(_) => true,
-            Link::Waiting => false,
-            Link::Connected => self
-                .last_byte_ns
-                .is_some_and(|t| now_ns.saturating_sub(t) > SILENT_NS),
-        }
-    }
-}
-
-/// A connected source with no byte for this long is shown silent.
-const SILENT_NS: u64 = 1_000_000_000;
-
-/// What the display and the status line read.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct LiveSnapshot {
-    /// The filter's estimate, after the first gyro sample.
-    pub estimate: Option<Estimate>,
-    /// Host time of the latest gyro sample, ns.
-    pub last_gyro_ns: Option<u64>,
-    /// Host time of this snapshot, ns.
-    pub now_ns: u64,
-    /// The filter's counters.
-    pub counters: Counters,
-    /// Every source.
-    pub sources: Vec<SourceStatus>,
-    /// Warnings so far (mounting, duplicate sources), newest last.
-    pub warnings: Vec<String>,
-}
-
-impl LiveSnapshot {
-    /// Seconds since the latest gyro sample (infinite before the first).
-    #[must_use]
-    pub fn gyro_age_secs(&self) -> f64 {
-        self.last_gyro_ns.map_or(f64::INFINITY, |t| {
-            self.now_ns.saturating_sub(t) as f64 * 1e-9
-        })
-    }
-}
-
-/// Maps a sensor's clock onto the host's by the smallest offset seen.
-#[derive(Clone, Copy, Debug, Default)]
-struct ClockMap {
-    offset_ns: Option<i128>,
-    last_device_ns: Option<i128>,
-}
-
-impl ClockMap {
-    fn map(&mut self, device_ns: i128, host_ns: u64) -> u64 {
-        let sample = i128::from(host_ns) - device_ns;
-        let offset = match (self.offset_ns, self.last_device_ns) {
-            (Some(o), Some(last)) if device_ns >= last && (sample - o).abs() <= 1_000_000_000 => {
-                // Let the offset creep up by 100 ppm of the elapsed time, so clock drift
-                // cannot leave it behind; an early arrival pulls it down at once.
-                (o + (device_ns - last) / 10_000).min(sample)
-            }
-            // First sample, the sensor's clock jumped (reset, week rollover) or drifted away.
-            _ => sample,
-        };
-        self.offset_ns = Some(offset);
-        self.last_device_ns = Some(device_ns);
-        let t = device_ns + offset;
-        u64::try_from(t.clamp(0, i128::from(host_ns))).unwrap_or(host_ns)
-    }
-}
-
-/// Compares what the gyros say the attitude did with what the GPS says, over 10 s windows,
-/// to catch a wrongly configured mounting (a yaw rate of the wrong sign in a turn).
-#[derive(Clone, Debug, Default)]
-struct MountCheck {
-    start_ns: Option<u64>,
-    /// Σ gyro-predicted change of yaw, pitch, roll, rad.
-    gyro: [f64; 3],
-    /// Σ GPS change, rad, and which axes the GPS gave.
-    gps: [f64; 3],
-    gps_axes: [bool; 3],
-    gps_steps: u32,
-    last_gps: Option<([f64; 3], [bool; 3])>,
-    last_gyro_ns: Option<u64>,
-    warned: BTreeSet<(usize, bool)>,
-}
-
-const AXES: [&str; 3] = ["yaw", "pitch", "roll"];
-
-impl MountCheck {
-    fn gyro(&mut self, t_ns: u64, rate: &Vector3<f64>, att: &Euler) {
-        let Some(prev) = self.last_gyro_ns.replace(t_ns) else {
-            return;
-        };
-        let dt = t_ns.saturating_sub(prev) as f64 * 1e-9;
-        let (sp, cp) = att.roll_rad.sin_cos();
-        let ct = att.pitch_rad.cos();
-        if dt > 0.3 || ct.abs() < 0.3 {
-            return;
-        }
-        let tt = att.pitch_rad.tan();
-        let (p, q, r) = (rate.x, rate.y, rate.z);
-        self.gyro[0] += (q * sp + r * cp) / ct * dt;
-        self.gyro[1] += (q * cp - r * sp) * dt;
-        self.gyro[2] += (p + (q * sp + r * cp) * tt) * dt;
-    }
-
-    /// A GPS epoch: the angles it gives (`given`), radians. Returns new warnings.
-    fn gps(&mut self, t_ns: u64, angles: [f64; 3], given: [bool; 3]) -> Vec<String> {
-        if let Some((prev, prev_given)) = self.last_gps {
-            for i in 0..3 {
-                if given[i] && prev_given[i] {
-                    self.gps[i] += wrap_pi(angles[i] - prev[i]);
-                    self.gps_axes[i] = true;
-                }
-            }
-            self.gps_steps += 1;
-        }
-        self.last_gps = Some((angles, given));
-        let start = *self.start_ns.get_or_insert(t_ns);
-        if t_ns.saturating_sub(start) < 10_000_000_000 {
-            return Vec::new();
-        }
-        let mut out = Vec::new();
-        if self.gps_steps >= 5 {
-            for (i, axis) in AXES.iter().enumerate() {
-                let (gps, gyro) = (self.gps[i].to_degrees(), self.gyro[i].to_degrees());
-                if !self.gps_axes[i] || gps.abs() < 10.0 {
-                    continue;
-                }
-                let ratio = gyro / gps;
-                let wrong_sign = ratio < -0.3;
-                if (wrong_sign || !(0.5..=2.0).contains(&ratio))
-                    && self.warned.insert((i, wrong_sign))
-                {
-                    out.push(format!(
-                        "the gyros' {} rate {} the GPS ({gyro:+.0}° against {gps:+.0}° in 10 s): check [gyro] x_axis and y_axis in the aircraft file",
-                        axis,
-                        if wrong_sign { "has the wrong sign against" } else { "disagrees with" },
-                    ));
-                }
-            }
-        }
-        *self = Self {
-            warned: std::mem::take(&mut self.warned),
-            last_gps: self.last_gps,
-            last_gyro_ns: self.last_gyro_ns,
-            start_ns: Some(t_ns),
-            ..Self::default()
-        };
-        out
-    }
 }
 
 struct Source {
@@ -297,58 +73,6 @@ pub struct Session {
 /// A `RELPOSNED` baseline this far from the configured length is not used (as in `ArduPilot`).
 const BASELINE_LENGTH_TOLERANCE: f64 = 0.2;
 
-fn base64(bytes: &[u8]) -> String {
-    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for c in bytes.chunks(3) {
-        let n = (u32::from(c[0]) << 16)
-            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
-            | u32::from(*c.get(2).unwrap_or(&0));
-        for (i, shift) in [18, 12, 6, 0].into_iter().enumerate() {
-            if i <= c.len() {
-                out.push(char::from(A[(n >> shift) as usize & 63]));
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
-}
-
-/// Decodes standard base64 (for re-decoding `/raw/*`); `None` if it is not base64.
-#[must_use]
-pub fn unbase64(text: &str) -> Option<Vec<u8>> {
-    let val = |c: u8| -> Option<u32> {
-        Some(u32::from(match c {
-            b'A'..=b'Z' => c - b'A',
-            b'a'..=b'z' => c - b'a' + 26,
-            b'0'..=b'9' => c - b'0' + 52,
-            b'+' => 62,
-            b'/' => 63,
-            _ => return None,
-        }))
-    };
-    let b = text.as_bytes();
-    if !b.len().is_multiple_of(4) {
-        return None;
-    }
-    let mut out = Vec::with_capacity(b.len() / 4 * 3);
-    for q in b.chunks(4) {
-        let pad = q.iter().rev().take_while(|c| **c == b'=').count();
-        if pad > 2 {
-            return None;
-        }
-        let mut n = 0u32;
-        for &c in &q[..4 - pad] {
-            n = (n << 6) | val(c)?;
-        }
-        n <<= 6 * pad as u32;
-        let bytes = [(n >> 16) as u8, (n >> 8) as u8, n as u8];
-        out.extend_from_slice(&bytes[..3 - pad]);
-    }
-    Some(out)
-}
-
 impl Session {
     /// A session over `ports` (their paths, in `--port` order), recording to `recorder`.
     ///
@@ -359,7 +83,7 @@ impl Session {
         config: Config,
         ports: &[String],
         recorder: Option<Writer>,
-    ) -> Result<Self, crate::fusion::GainError> {
+    ) -> Result<Self, glass_core::GainError> {
         let mut topics = BTreeSet::new();
         let sources = ports
             .iter()
@@ -470,7 +194,8 @@ impl Session {
     ) -> Result<(), RecordError> {
         if let Some(w) = &mut self.recorder {
             let s = &self.sources[source];
-            let body = serde_json::json!({ "port": s.status.port, "data_base64": base64(bytes) });
+            let body =
+                serde_json::json!({ "port": s.status.port, "data_base64": BASE64.encode(bytes) });
             w.write_extra(
                 host_ns,
                 &s.raw_topic,
@@ -831,42 +556,6 @@ impl Session {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn base64_round_trips() {
-        for n in 0..40u8 {
-            let data: Vec<u8> = (0..n).map(|i| i.wrapping_mul(37).wrapping_add(n)).collect();
-            assert_eq!(unbase64(&base64(&data)).unwrap(), data);
-        }
-        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
-        assert_eq!(base64(b"fo"), "Zm8=");
-        assert_eq!(unbase64("Zm9=v"), None);
-    }
-
-    #[test]
-    fn clock_map_takes_the_least_delayed_arrival() {
-        let mut c = ClockMap::default();
-        // A sample every 10 ms of the sensor's clock, arriving 1.001 s later on the host's
-        // clock plus 0–5 ms of jitter (none for the first): the mapped times are the
-        // sensor's, shifted by the least delay, without the jitter.
-        for k in 0..200u64 {
-            let device = k * 10_000_000;
-            let jitter = if k == 0 { 0 } else { (k * 7919) % 5_000_000 };
-            let host = device + 1_001_000_000 + jitter;
-            let t = c.map(i128::from(device), host);
-            // Within the 100 ppm creep allowance of the exact shift, and never ahead of the
-            // arrival.
-            let exact = device + 1_001_000_000;
-            assert!(
-                t >= exact && t - exact <= device / 10_000 + 1,
-                "{k}: {t} vs {exact}"
-            );
-            assert!(t <= host);
-        }
-        // The sensor restarts its clock: the map starts over rather than stamping the past.
-        let t = c.map(0, 5_000_000_000);
-        assert_eq!(t, 5_000_000_000);
-    }
 
     #[test]
     fn raw_topics_are_safe_names() {

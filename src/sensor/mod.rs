@@ -1,10 +1,16 @@
-//! Live sensors on serial ports: framing ([`framing`]), decoding ([`decode`]).
+//! Live sensors on serial ports: framing ([`framing`]), decoding ([`decode`]), the
+//! aircraft file ([`mount`]), the session ([`live`]), the port threads ([`port`]) and what
+//! drives the session from them ([`drive`]).
 //!
 //! Every port is decoded for every supported protocol: a u-blox receiver sends attitude
 //! (NAV-ATT, NAV-RELPOSNED) and ESF-RAW gyro samples on one port, next to NMEA lines.
 
+mod clock;
 pub mod decode;
+pub mod drive;
 pub mod framing;
 pub mod live;
 pub mod mount;
+mod mount_check;
 pub mod port;
+pub mod status;

@@ -13,7 +13,7 @@
 //! baseline_m = 1.20            # moving-base baseline length, checked against RELPOSNED
 //! ```
 
-use crate::fusion::Euler;
+use glass_core::Euler;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use std::path::Path;
 

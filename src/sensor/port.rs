@@ -19,6 +19,16 @@ pub struct PortSpec {
     pub baud: u32,
 }
 
+/// A `--port PATH[:BAUD]` that cannot be used.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+#[error("--port {spec}: {reason}")]
+pub struct PortSpecError {
+    /// What was given.
+    pub spec: String,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
 /// The baud rate when `--port` gives none.
 pub const DEFAULT_BAUD: u32 = 115_200;
 
@@ -26,24 +36,25 @@ impl PortSpec {
     /// Parses `PATH[:BAUD]`.
     ///
     /// # Errors
-    /// A sentence when the baud rate is not a whole number from 300 to 4 000 000.
-    pub fn parse(text: &str) -> Result<Self, String> {
+    /// [`PortSpecError`] when the baud rate is not a whole number from 300 to 4 000 000,
+    /// or there is no path.
+    pub fn parse(text: &str) -> Result<Self, PortSpecError> {
+        let bad = |reason: String| PortSpecError {
+            spec: text.to_owned(),
+            reason,
+        };
         if let Some((path, baud)) = text.rsplit_once(':')
             && !baud.is_empty()
             && baud.chars().all(|c| c.is_ascii_digit())
         {
             let b: u32 = baud
                 .parse()
-                .map_err(|_| format!("--port {text}: baud rate {baud} is too large"))?;
+                .map_err(|_| bad(format!("baud rate {baud} is too large")))?;
             if !(300..=4_000_000).contains(&b) {
-                return Err(format!(
-                    "--port {text}: baud rate {b} is outside 300 to 4000000"
-                ));
+                return Err(bad(format!("baud rate {b} is outside 300 to 4000000")));
             }
             if path.is_empty() {
-                return Err(format!(
-                    "--port {text}: no device path before the baud rate"
-                ));
+                return Err(bad("no device path before the baud rate".to_owned()));
             }
             return Ok(Self {
                 path: path.to_owned(),
@@ -51,7 +62,7 @@ impl PortSpec {
             });
         }
         if text.is_empty() {
-            return Err("--port needs a device path".to_owned());
+            return Err(bad("a device path is needed".to_owned()));
         }
         Ok(Self {
             path: text.to_owned(),
@@ -237,11 +248,13 @@ mod tests {
         assert!(
             PortSpec::parse("/dev/x:12")
                 .unwrap_err()
+                .to_string()
                 .contains("outside")
         );
         assert!(
             PortSpec::parse(":9600")
                 .unwrap_err()
+                .to_string()
                 .contains("no device path")
         );
     }

@@ -1,6 +1,7 @@
-//! Helpers of the tests that run the real binary.
+//! Helpers of the test suites: the real binary, its output, and temporary folders.
 
-use std::path::PathBuf;
+#![allow(dead_code, reason = "each suite uses a part of the helpers")]
+
 use std::process::{Command, Output};
 
 /// The `glass-ahrs` binary Cargo built for these tests.
@@ -8,14 +9,16 @@ pub fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
 }
 
-/// A path `name` in this test process's own temporary folder `glass-ahrs-<suite>-<pid>`.
+/// A temporary folder of one test's own, removed when it is dropped: tests that run in
+/// parallel never write the same file.
 ///
 /// # Panics
 /// If the folder cannot be made.
-pub fn tmp_in(suite: &str, name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("glass-ahrs-{suite}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+pub fn scratch() -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix("glass-ahrs-test-")
+        .tempdir()
+        .unwrap()
 }
 
 /// The command's stdout; a failed run fails the test with its status and both streams.

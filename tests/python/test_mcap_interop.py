@@ -98,7 +98,7 @@ def test_schemas_reject_what_they_should(fused):
 
 def test_a_recording_from_the_official_writer_is_read_and_fused_by_ours(tmp_path):
     path = tmp_path / "python-written.mcap"
-    schemas = ROOT / "src" / "record" / "schemas"
+    schemas = ROOT / "crates" / "format" / "src" / "schemas"
     yaw_rate_dps = 3.0  # a standard-rate turn, wings level
     with open(path, "wb") as f:
         w = Writer(f, compression=CompressionType.ZSTD)
@@ -187,7 +187,7 @@ def test_phases_from_the_official_writer_are_solved_by_ours(tmp_path):
     """A receiver log converted to /gnss/phase by another program (here the official
     writer and this file's own geometry) is solved by `gnss solve`."""
     path = tmp_path / "receiver.mcap"
-    schema = (ROOT / "src" / "record" / "schemas" / "GnssPhase.json").read_bytes()
+    schema = (ROOT / "crates" / "format" / "src" / "schemas" / "GnssPhase.json").read_bytes()
     lam = 0.190293672798365
     baselines = [[0.5, 0.0, 0.0], [0.0, 0.36, 0.0]]
     bias = [0.012, -0.034]

@@ -1,0 +1,118 @@
+//! Filter settings: [`Config`] (every tuning parameter, `Default` the product's filter) and
+//! [`FilterOptions`] (the choices a user makes on the command line or in the page).
+
+use crate::gain::NoiseModel;
+use crate::{Formulation, GyroProfile};
+
+/// Filter settings. `Default` is the product's filter; [`Config::paper`] the paper's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Config {
+    /// The estimator equations.
+    pub formulation: Formulation,
+    /// Error model the gain is designed from and the covariance is propagated with.
+    pub noise: NoiseModel,
+    /// Time-varying Kalman gain whenever the covariance is not the designed steady state (at
+    /// start-up, after an outage or a missed fix), handing over to the constant gain once it
+    /// has converged. Off: the constant gain always, as in the paper.
+    pub time_varying_gain: bool,
+    /// Reject a GPS attitude whose innovation's normalised squared size exceeds
+    /// [`Config::gate_chi2`].
+    pub gating: bool,
+    /// Chi-square bound (3 degrees of freedom) for gating; 16.27 is the 99.9 % point.
+    pub gate_chi2: f64,
+    /// After this many consecutive gated-out fixes that agree with each other the filter
+    /// believes the GPS and resets its attitude to it (the GPS, not the filter, was right);
+    /// while still aligning, after at most 3 (a wrong first fix must not lock the truth out).
+    /// 0: never.
+    pub reset_after_rejections: u32,
+    /// Without an accepted fix for longer than this, s, the mode is `coasting`.
+    pub aiding_timeout_secs: f64,
+    /// Coasting longer than this, s, makes the mode `failed`.
+    pub max_coast_secs: f64,
+    /// A predicted 1σ above this, rad, in any axis makes the mode `failed`.
+    pub max_sigma_rad: f64,
+    /// A gap between gyro samples longer than this, s, is stale data: `failed`.
+    pub max_gyro_gap_secs: f64,
+    /// A GPS fix more than this far from the gyro time, s, is not fused.
+    pub max_gps_age_secs: f64,
+    /// Converged (aligning → aided, Kalman → constant gain) when every bias 1σ is within
+    /// this factor of its steady-state value.
+    pub converged_factor: f64,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            formulation: Formulation::Quaternion,
+            noise: NoiseModel::horizon(),
+            time_varying_gain: true,
+            gating: true,
+            gate_chi2: 16.27,
+            reset_after_rejections: 10,
+            aiding_timeout_secs: 1.5,
+            max_coast_secs: 600.0,
+            max_sigma_rad: 15f64.to_radians(),
+            max_gyro_gap_secs: 0.3,
+            max_gps_age_secs: 0.4,
+            converged_factor: 1.5,
+        }
+    }
+}
+
+impl Config {
+    /// The paper's filter: Euler state, constant gain from the start, no gating, no resets.
+    #[must_use]
+    pub fn paper(noise: NoiseModel) -> Self {
+        Self {
+            formulation: Formulation::Paper,
+            noise,
+            time_varying_gain: false,
+            gating: false,
+            reset_after_rejections: 0,
+            ..Self::default()
+        }
+    }
+}
+
+/// The filter a user chose (`--profile`, `--paper`, `--no-gating`, `--constant-gain`,
+/// `--gains`). `Default` is the product's filter with the recording's own gyro profile.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FilterOptions {
+    /// Gyro profile; `None`: the one the recording names, else Horizon.
+    pub profile: Option<GyroProfile>,
+    /// The paper's exact filter (Euler state, constant gain, no gating).
+    pub paper: bool,
+    /// Switch the chi-square innovation gate off.
+    pub no_gating: bool,
+    /// Constant gain only (no time-varying start-up gain).
+    pub constant_gain: bool,
+    /// A noise model (from a gains file) overriding the profile's.
+    pub noise: Option<NoiseModel>,
+}
+
+impl FilterOptions {
+    /// The configuration, with `recorded_profile` the profile the recording names.
+    #[must_use]
+    pub fn config(&self, recorded_profile: Option<GyroProfile>) -> Config {
+        let profile = self
+            .profile
+            .or(recorded_profile)
+            .unwrap_or(GyroProfile::Horizon);
+        let noise = self.noise.unwrap_or_else(|| profile.noise_model());
+        let mut cfg = if self.paper {
+            Config::paper(noise)
+        } else {
+            Config {
+                noise,
+                ..Config::default()
+            }
+        };
+        if self.no_gating {
+            cfg.gating = false;
+        }
+        if self.constant_gain {
+            cfg.time_varying_gain = false;
+        }
+        cfg
+    }
+}

@@ -1,0 +1,727 @@
+//! The GPS/gyro attitude filter: gyro time update, GPS measurement update, modes.
+//!
+//! See [`Ahrs::propagate`] for the time update (one call per gyro sample, `dt` from the
+//! samples' timestamps), [`Ahrs::correct`] for the measurement update (one call per GPS
+//! attitude) and [`Ahrs::estimate`] for what the display and the recordings show.
+//!
+//! Two formulations share the mode logic and the covariance bookkeeping:
+//! - [`Formulation::Paper`]: the paper's equations 1–9 exactly: Euler-angle state propagated
+//!   with equation (5) (singular at ±90° pitch), constant gain `L`, no gating.
+//! - [`Formulation::Quaternion`]: the same estimator in a singularity-free form. The attitude
+//!   is a unit quaternion, the error a small body-frame rotation, the innovation the rotation
+//!   between the predicted and the GPS attitude (so yaw and roll wrap by construction and
+//!   ±90° pitch is harmless). Optional extras: a time-varying Kalman gain at start-up that
+//!   hands over to the paper's constant gain, chi-square innovation gating, and the GPS fix
+//!   compared with the attitude at its own timestamp.
+//!
+//! In both, the covariance is propagated in closed form between measurements (not per gyro
+//! sample), so the per-sample cost is one attitude step. Once the filter has converged and
+//! each GPS fix arrives on schedule, the covariance is the designed steady state and nothing
+//! but the constant-gain update runs (the paper's design).
+
+mod history;
+mod partial;
+
+use super::attitude::{
+    Euler, euler_rate_matrix, quat_exp, rotate_by, rotation_vector, wrap_pi, wrap_two_pi,
+};
+use super::gain::{
+    self, ErrorFrame, GainError, Matrix6x3, NoiseModel, SteadyState, discrete_model,
+};
+use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
+use std::f64::consts::{FRAC_PI_2, PI};
+
+use crate::config::Config;
+use crate::types::{
+    BaselineFix, Correction, Counters, Estimate, Formulation, GpsAttitude, Mode, Rejection,
+};
+use history::{History, secs_between};
+
+#[derive(Clone, Copy, Debug)]
+enum Attitude {
+    /// `[ψ, θ, φ]`, the paper's state.
+    Euler(Vector3<f64>),
+    /// `nav_from_body`.
+    Quat(UnitQuaternion<f64>),
+}
+
+/// Covariance of `[attitude error; bias error]` at `t_ns`, propagated lazily.
+#[derive(Clone, Copy, Debug)]
+struct Covariance {
+    p: Matrix6<f64>,
+    t_ns: u64,
+    /// Attitude at `t_ns`, for the body-frame transition over the interval.
+    q_at_t: UnitQuaternion<f64>,
+    /// `p` is the designed steady-state posterior and `t_ns` the last on-schedule fix.
+    steady: bool,
+}
+
+/// The attitude filter. Create with [`Ahrs::new`]; feed with [`Ahrs::propagate`] and
+/// [`Ahrs::correct`] in time order.
+#[derive(Clone, Debug)]
+pub struct Ahrs {
+    cfg: Config,
+    frame: ErrorFrame,
+    steady: SteadyState,
+    /// Attitude block of the steady-state prior covariance.
+    steady_prior_attitude: Matrix3<f64>,
+    /// Rate random walk used in the covariance (design floor applied).
+    rrw: Vector3<f64>,
+    att: Attitude,
+    bias: Vector3<f64>,
+    cov: Covariance,
+    initialized: bool,
+    /// Latest gyro time, ns.
+    t_ns: Option<u64>,
+    /// Latest bias-corrected body rate, rad/s, for extrapolation.
+    rate: Vector3<f64>,
+    /// Recent `(time, attitude)` of the quaternion filter for fixes that lag the gyro.
+    history: History,
+    /// Time each Euler axis `[yaw, pitch, roll]` was last observed by an accepted fix (all
+    /// three by a full attitude, some by a baseline or heading).
+    aided_ns: [Option<u64>; 3],
+    consecutive_rejections: u32,
+    /// Innovation of the last gated-out fix, to tell a persistent offset from random jumps.
+    last_rejected_innovation: Option<Vector3<f64>>,
+    converged: bool,
+    /// The steady-state posterior for fixes whose reported 1σ is not the design's, with
+    /// that 1σ: what convergence is judged against for them.
+    fix_steady: Option<([f64; 3], Matrix6<f64>)>,
+    /// Variance of the last accepted full fix's slow error per Euler axis, rad²: it passes
+    /// through the filter unaveraged and is added to the reported 1σ.
+    slow_var: [f64; 3],
+    failed: bool,
+    next_sigma_check_ns: u64,
+    /// [`Config::aiding_timeout_secs`] in ns, for the per-sample check.
+    aiding_timeout_ns: u64,
+    counters: Counters,
+}
+
+impl Ahrs {
+    /// A filter with the gain designed from `cfg.noise`.
+    ///
+    /// # Errors
+    /// [`GainError`] when the noise model admits no gain.
+    pub fn new(cfg: Config) -> Result<Self, GainError> {
+        let frame = match cfg.formulation {
+            Formulation::Paper => ErrorFrame::Euler,
+            Formulation::Quaternion => ErrorFrame::Body,
+        };
+        let steady = gain::design(&cfg.noise, frame)?;
+        let att = match cfg.formulation {
+            Formulation::Paper => Attitude::Euler(Vector3::zeros()),
+            Formulation::Quaternion => Attitude::Quat(UnitQuaternion::identity()),
+        };
+        Ok(Self {
+            cfg,
+            frame,
+            steady,
+            steady_prior_attitude: steady.prior.fixed_view::<3, 3>(0, 0).into_owned(),
+            rrw: cfg.noise.design_rrw(),
+            att,
+            bias: Vector3::zeros(),
+            cov: Covariance {
+                p: Matrix6::identity(),
+                t_ns: 0,
+                q_at_t: UnitQuaternion::identity(),
+                steady: false,
+            },
+            initialized: false,
+            t_ns: None,
+            rate: Vector3::zeros(),
+            history: History::new(),
+            aided_ns: [None; 3],
+            consecutive_rejections: 0,
+            last_rejected_innovation: None,
+            converged: false,
+            fix_steady: None,
+            slow_var: [0.0; 3],
+            failed: false,
+            next_sigma_check_ns: 0,
+            aiding_timeout_ns: (cfg.aiding_timeout_secs.max(0.0) * 1e9) as u64,
+            counters: Counters::default(),
+        })
+    }
+
+    /// The settings this filter runs with.
+    #[must_use]
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// The designed steady state (constant gain and its covariances).
+    #[must_use]
+    pub fn steady_state(&self) -> &SteadyState {
+        &self.steady
+    }
+
+    /// Event counters.
+    #[must_use]
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+
+    /// Time update from one gyro sample: body rates `[p, q, r]` in rad/s, taken as the mean
+    /// rate over the interval since the previous sample, stamped `t_ns`. Bad samples are
+    /// dropped and counted (non-finite, not after the previous one); a gap longer than
+    /// [`Config::max_gyro_gap_secs`] is not integrated across and sets `failed`.
+    pub fn propagate(&mut self, t_ns: u64, rate_rad_per_sec: &Vector3<f64>) {
+        if !rate_rad_per_sec.iter().all(|x| x.is_finite()) {
+            self.counters.gyro_non_finite += 1;
+            self.failed = true;
+            return;
+        }
+        let Some(prev_ns) = self.t_ns else {
+            self.t_ns = Some(t_ns);
+            self.rate = rate_rad_per_sec - self.bias;
+            self.cov.t_ns = t_ns;
+            return;
+        };
+        if t_ns <= prev_ns {
+            self.counters.gyro_out_of_order += 1;
+            return;
+        }
+        let dt_secs = (t_ns - prev_ns) as f64 * 1e-9;
+        self.t_ns = Some(t_ns);
+        self.counters.gyro_samples += 1;
+        let omega = rate_rad_per_sec - self.bias;
+        self.rate = omega;
+        if dt_secs > self.cfg.max_gyro_gap_secs {
+            self.counters.gyro_gaps += 1;
+            self.failed = true;
+            self.history.clear();
+            return;
+        }
+        match &mut self.att {
+            Attitude::Euler(e) => {
+                let f = euler_rate_matrix(e[1], e[2]);
+                let next = *e + f * omega * dt_secs;
+                if next.iter().all(|x| x.is_finite()) {
+                    *e = next;
+                } else {
+                    // Equation (5) divides by cos θ: at ±90° pitch the paper's form breaks.
+                    self.failed = true;
+                }
+            }
+            Attitude::Quat(q) => {
+                let next = rotate_by(q, &(omega * dt_secs));
+                *q = next;
+                self.history.push((t_ns, next));
+            }
+        }
+        if self.initialized {
+            // Keep the closed-form covariance step short while no fix folds it in.
+            if !self.cov.steady && secs_between(t_ns, self.cov.t_ns) >= 1.0 {
+                self.fold_covariance(t_ns);
+            }
+            self.update_coast_failure(t_ns);
+        }
+    }
+
+    /// Measurement update from one GPS attitude fix stamped `t_ns`.
+    ///
+    /// # Errors
+    /// A [`Rejection`] saying why the fix was not fused; it is also counted.
+    pub fn correct(&mut self, t_ns: u64, fix: &GpsAttitude) -> Result<Correction, Rejection> {
+        let sigma_ok = fix
+            .sigma_rad
+            .is_none_or(|s| s.iter().all(|x| x.is_finite() && *x > 0.0))
+            && fix
+                .slow_sigma_rad
+                .is_none_or(|s| s.iter().all(|x| x.is_finite() && *x >= 0.0));
+        self.admit(t_ns, fix.valid, fix.attitude.is_finite() && sigma_ok)?;
+        let design_r = self.cfg.noise.gps_covariance_euler();
+        let r_euler = match fix.sigma_rad {
+            Some(s) => Matrix3::from_diagonal(&Vector3::from(s).map(|x| x * x)),
+            None => design_r,
+        };
+        if !self.initialized || self.failed {
+            self.slow_var = fix.slow_sigma_rad.map_or([0.0; 3], |s| s.map(|x| x * x));
+            return Ok(self.reset_to(t_ns, fix, &r_euler));
+        }
+        let r = self.measurement_covariance(&r_euler);
+        let innovation = self.innovation(t_ns, &fix.attitude);
+
+        // Prior covariance at the fix: the steady state when on schedule, else propagated.
+        let on_schedule = self.cov.steady && {
+            let since = secs_between(t_ns, self.cov.t_ns);
+            let t = self.steady.interval_secs;
+            (since - t).abs() <= 0.25 * t
+                && (fix.sigma_rad.is_none() || (r_euler - design_r).norm() <= 0.1 * design_r.norm())
+        };
+        let s = if on_schedule {
+            self.steady_prior_attitude + r
+        } else {
+            self.fold_covariance(t_ns);
+            self.cov.p.fixed_view::<3, 3>(0, 0) + r
+        };
+        let s_inv = s.try_inverse().unwrap_or_else(Matrix3::zeros);
+        let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
+        // A NaN test ratio fails the gate too.
+        let passes = nis <= self.cfg.gate_chi2;
+        if self.cfg.gating && !passes {
+            return self.reject(t_ns, fix, &innovation, &r, &r_euler, nis);
+        }
+        self.consecutive_rejections = 0;
+        self.last_rejected_innovation = None;
+
+        if on_schedule {
+            // The paper's constant-gain update; the covariance stays the steady state.
+            self.apply(&(self.steady.gain * innovation));
+            self.cov.t_ns = t_ns;
+            self.cov.q_at_t = self.quaternion();
+            self.aided_ns = [Some(t_ns); 3];
+            self.slow_var = fix.slow_sigma_rad.map_or([0.0; 3], |s| s.map(|x| x * x));
+            self.counters.gps_accepted += 1;
+            return Ok(Correction::Constant { nis });
+        }
+        let prior = self.cov.p;
+        let (k, correction): (Matrix6x3, Correction) = if self.cfg.time_varying_gain {
+            (
+                prior.fixed_columns::<3>(0) * s_inv,
+                Correction::Kalman { nis },
+            )
+        } else {
+            (self.steady.gain, Correction::Constant { nis })
+        };
+        self.apply(&(k * innovation));
+        // Joseph form: valid for the constant gain as well as the Kalman gain.
+        let ikh = Matrix6::identity() - k * gain::measurement_matrix();
+        let post = ikh * prior * ikh.transpose() + k * r * k.transpose();
+        self.cov.p = (post + post.transpose()) * 0.5;
+        self.cov.t_ns = t_ns;
+        self.cov.q_at_t = self.quaternion();
+        // Converged once the covariance is near the steady state of the fixes' own noise:
+        // the designed one, or — a receiver reporting a 1σ of its own that differs from the
+        // design — the one designed for that 1σ (else such fixes would never let the filter
+        // leave `aligning`). Only the designed steady state switches to the constant gain.
+        let design_fix = fix
+            .sigma_rad
+            .is_none_or(|_| (r_euler - design_r).norm() <= 0.1 * design_r.norm());
+        if design_fix {
+            if self.near_steady_state(&self.steady.posterior) {
+                self.converged = true;
+                self.cov.steady = true;
+                self.cov.p = self.steady.posterior;
+            }
+        } else if let Some(target) = fix.sigma_rad.and_then(|s| self.steady_posterior_for(s))
+            && self.near_steady_state(&target)
+        {
+            self.converged = true;
+        }
+        self.aided_ns = [Some(t_ns); 3];
+        self.slow_var = fix.slow_sigma_rad.map_or([0.0; 3], |s| s.map(|x| x * x));
+        self.counters.gps_accepted += 1;
+        Ok(correction)
+    }
+
+    /// The checks every fix passes first: the receiver's flag, finite values, a gyro time
+    /// close enough to the fix's.
+    fn admit(&mut self, t_ns: u64, valid: bool, finite: bool) -> Result<(), Rejection> {
+        if !valid {
+            self.counters.gps_invalid += 1;
+            return Err(Rejection::Invalid);
+        }
+        if !finite {
+            self.counters.gps_non_finite += 1;
+            return Err(Rejection::NonFinite);
+        }
+        let Some(now_ns) = self.t_ns else {
+            return Err(Rejection::NoGyro);
+        };
+        let age_secs = secs_between(t_ns, now_ns);
+        if age_secs > self.cfg.max_gyro_gap_secs {
+            // Fixes keep coming but the gyro has gone quiet: stale gyro data.
+            self.failed = true;
+        }
+        if age_secs > self.cfg.max_gyro_gap_secs || age_secs.abs() > self.cfg.max_gps_age_secs {
+            self.counters.gps_stale += 1;
+            return Err(Rejection::Stale { age_secs });
+        }
+        Ok(())
+    }
+
+    /// A fix that failed the gate: counted, and a reset once enough agreeing ones came.
+    fn reject(
+        &mut self,
+        t_ns: u64,
+        fix: &GpsAttitude,
+        innovation: &Vector3<f64>,
+        r: &Matrix3<f64>,
+        r_euler: &Matrix3<f64>,
+        nis: f64,
+    ) -> Result<Correction, Rejection> {
+        self.counters.gps_gated += 1;
+        // Count only rejections that agree with the previous one: a persistent offset.
+        let agrees = self.last_rejected_innovation.is_some_and(|prev| {
+            let d = innovation - prev;
+            let two_r_inv = (r * 2.0).try_inverse().unwrap_or_else(Matrix3::zeros);
+            (d.transpose() * two_r_inv * d)[(0, 0)] <= self.cfg.gate_chi2
+        });
+        self.consecutive_rejections = if agrees {
+            self.consecutive_rejections + 1
+        } else {
+            1
+        };
+        self.last_rejected_innovation = Some(*innovation);
+        if self.cov.steady {
+            // The steady state assumed this fix: from now on propagate honestly.
+            self.fold_covariance(t_ns);
+        }
+        let limit = if self.converged {
+            self.cfg.reset_after_rejections
+        } else {
+            self.cfg.reset_after_rejections.min(3)
+        };
+        if limit > 0 && self.consecutive_rejections >= limit {
+            return Ok(self.reset_to(t_ns, fix, r_euler));
+        }
+        Err(Rejection::Gated { nis })
+    }
+
+    /// The current attitude, biases, mode and 1σ.
+    #[must_use]
+    pub fn estimate(&self) -> Estimate {
+        let attitude = self.euler();
+        let mode = self.mode();
+        let sigma_rad = if self.initialized {
+            let s = self.sigma_euler(&attitude);
+            [0, 1, 2].map(|i| (s[i] * s[i] + self.slow_var[i]).sqrt())
+        } else {
+            [PI, FRAC_PI_2, PI]
+        };
+        let coast_secs = match (self.t_ns, self.oldest_aiding_ns()) {
+            (Some(now), Some(last)) if self.coasting() => secs_between(now, last),
+            _ => 0.0,
+        };
+        let aided = match self.t_ns {
+            Some(now) if self.initialized && !self.failed => self
+                .aided_ns
+                .map(|t| t.is_some_and(|t| secs_between(now, t) <= self.cfg.aiding_timeout_secs)),
+            _ => [false; 3],
+        };
+        Estimate {
+            time_ns: self.t_ns,
+            attitude,
+            bias_rad_per_sec: self.bias.into(),
+            mode,
+            sigma_rad,
+            coast_secs,
+            aided,
+        }
+    }
+
+    /// The mode now (see [`Mode`]).
+    #[must_use]
+    pub fn mode(&self) -> Mode {
+        if !self.initialized {
+            return Mode::Aligning;
+        }
+        if self.failed {
+            return Mode::Failed;
+        }
+        if self.coasting() {
+            return Mode::Coasting;
+        }
+        if self.converged {
+            Mode::Aided
+        } else {
+            Mode::Aligning
+        }
+    }
+
+    /// The oldest of the axes' latest aiding times (`None` before the first fix).
+    fn oldest_aiding_ns(&self) -> Option<u64> {
+        let [a, b, c] = self.aided_ns;
+        Some(a?.min(b?).min(c?))
+    }
+
+    /// Coasting: some axis has had no aiding for longer than the timeout.
+    fn coasting(&self) -> bool {
+        match (self.t_ns, self.oldest_aiding_ns()) {
+            (Some(now), Some(last)) => secs_between(now, last) > self.cfg.aiding_timeout_secs,
+            _ => false,
+        }
+    }
+
+    fn update_coast_failure(&mut self, now_ns: u64) {
+        let Some(last) = self.oldest_aiding_ns() else {
+            return;
+        };
+        let coast_ns = now_ns.saturating_sub(last);
+        if coast_ns <= self.aiding_timeout_ns {
+            return;
+        }
+        let coast = coast_ns as f64 * 1e-9;
+        if coast > self.cfg.max_coast_secs {
+            self.failed = true;
+            return;
+        }
+        // The 1σ grows smoothly: look at it once a second of coasting.
+        if now_ns >= self.next_sigma_check_ns {
+            self.next_sigma_check_ns = now_ns + 1_000_000_000;
+            let sigma = self.sigma_euler(&self.euler());
+            if sigma.iter().any(|s| *s > self.cfg.max_sigma_rad) {
+                self.failed = true;
+            }
+        }
+    }
+
+    /// Attitude of the state, normalised.
+    fn euler(&self) -> Euler {
+        match &self.att {
+            Attitude::Euler(e) => Euler {
+                yaw_rad: e[0],
+                pitch_rad: e[1],
+                roll_rad: e[2],
+            }
+            .normalized(),
+            Attitude::Quat(q) => Euler::from_quaternion(q),
+        }
+    }
+
+    fn quaternion(&self) -> UnitQuaternion<f64> {
+        match &self.att {
+            Attitude::Euler(e) => Euler {
+                yaw_rad: e[0],
+                pitch_rad: e[1],
+                roll_rad: e[2],
+            }
+            .to_quaternion(),
+            Attitude::Quat(q) => *q,
+        }
+    }
+
+    /// GPS covariance in the error frame at the current attitude.
+    fn measurement_covariance(&self, r_euler: &Matrix3<f64>) -> Matrix3<f64> {
+        match self.frame {
+            ErrorFrame::Euler => *r_euler,
+            ErrorFrame::Body => {
+                // `body_from_euler_rates` read off the rotation matrix, without trigonometry:
+                // the ψ column is the nav down axis in body axes, the θ column (0, cφ, −sφ).
+                let rot = self.quaternion().to_rotation_matrix();
+                let m = rot.matrix();
+                let down = Vector3::new(m[(2, 0)], m[(2, 1)], m[(2, 2)]);
+                let cos_pitch = m[(2, 1)].hypot(m[(2, 2)]);
+                let (cos_roll, sin_roll) = if cos_pitch > 1e-9 {
+                    (m[(2, 2)] / cos_pitch, m[(2, 1)] / cos_pitch)
+                } else {
+                    (1.0, 0.0)
+                };
+                // W·diag(σ²)·Wᵀ as three rank-one terms: fixes give a 1σ per Euler axis, so
+                // their covariance is diagonal.
+                let pitch_col = Vector3::new(0.0, cos_roll, -sin_roll);
+                down * down.transpose() * r_euler[(0, 0)]
+                    + pitch_col * pitch_col.transpose() * r_euler[(1, 1)]
+                    + Vector3::x() * Vector3::x().transpose() * r_euler[(2, 2)]
+            }
+        }
+    }
+
+    /// Innovation in the error frame: fix minus prediction at the fix's time.
+    fn innovation(&self, t_ns: u64, fix: &Euler) -> Vector3<f64> {
+        match &self.att {
+            Attitude::Euler(e) => Vector3::new(
+                wrap_pi(fix.yaw_rad - e[0]),
+                fix.pitch_rad - e[1],
+                wrap_pi(fix.roll_rad - e[2]),
+            ),
+            Attitude::Quat(q) => {
+                let predicted = self.quaternion_at(t_ns, q);
+                rotation_vector(&(predicted.inverse() * fix.to_quaternion()))
+            }
+        }
+    }
+
+    /// Attitude at `t_ns`: extrapolated with the latest rate when the fix leads the gyro;
+    /// when it lags, the current attitude moved back by the motion the history recorded
+    /// between `t_ns` and now (so corrections since then are kept).
+    fn quaternion_at(&self, t_ns: u64, now: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+        let now_ns = self.t_ns.unwrap_or(t_ns);
+        if t_ns == now_ns {
+            return *now;
+        }
+        if t_ns > now_ns {
+            return now * quat_exp(&(self.rate * secs_between(t_ns, now_ns)));
+        }
+        let Some((last_t, last_q)) = self.history.back() else {
+            return now * quat_exp(&(-self.rate * secs_between(now_ns, t_ns)));
+        };
+        let then = self.recorded_attitude_at(t_ns);
+        let back_to_last = now * quat_exp(&(-self.rate * secs_between(now_ns, last_t)));
+        back_to_last * (last_q.inverse() * then)
+    }
+
+    /// The recorded (uncorrected) attitude at `t_ns`, interpolated between history entries.
+    fn recorded_attitude_at(&self, t_ns: u64) -> UnitQuaternion<f64> {
+        let idx = self.history.count_at_or_before(t_ns);
+        match (
+            idx.checked_sub(1).and_then(|i| self.history.get(i)),
+            self.history.get(idx),
+        ) {
+            (Some((t0, q0)), Some((t1, q1))) => {
+                let frac = secs_between(t_ns, t0) / secs_between(t1, t0).max(1e-9);
+                q0.slerp(&q1, frac.clamp(0.0, 1.0))
+            }
+            (Some((_, q0)), None) => q0,
+            (None, Some((t1, q1))) => q1 * quat_exp(&(-self.rate * secs_between(t1, t_ns))),
+            (None, None) => UnitQuaternion::identity(),
+        }
+    }
+
+    fn apply(&mut self, dx: &Vector6<f64>) {
+        let d_att = dx.fixed_rows::<3>(0).into_owned();
+        let d_bias = dx.fixed_rows::<3>(3).into_owned();
+        match &mut self.att {
+            Attitude::Euler(e) => {
+                *e += d_att;
+                e[0] = wrap_two_pi(e[0]);
+                e[2] = wrap_pi(e[2]);
+            }
+            Attitude::Quat(q) => *q = rotate_by(q, &d_att),
+        }
+        self.bias += d_bias;
+        self.rate -= d_bias;
+    }
+
+    /// Sets the attitude from a fix: first fix, recovery from failure, persistent rejection.
+    fn reset_to(&mut self, t_ns: u64, fix: &GpsAttitude, r_euler: &Matrix3<f64>) -> Correction {
+        let first = !self.initialized;
+        let e = fix.attitude;
+        self.att = match self.cfg.formulation {
+            Formulation::Paper => Attitude::Euler(Vector3::new(e.yaw_rad, e.pitch_rad, e.roll_rad)),
+            Formulation::Quaternion => Attitude::Quat(e.to_quaternion()),
+        };
+        self.history.clear();
+        let mut p = Matrix6::zeros();
+        p.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&self.measurement_covariance(r_euler));
+        let bias_var = if first || !self.converged {
+            Vector3::from(self.cfg.noise.gyro_bias_initial_rad_per_sec).map(|s| s * s)
+        } else {
+            // Keep what was learnt about the biases, but no longer claim steady state.
+            let old = if self.cov.steady {
+                self.steady.posterior
+            } else {
+                self.cov.p
+            };
+            Vector3::new(old[(3, 3)], old[(4, 4)], old[(5, 5)]) * 4.0
+        };
+        for i in 0..3 {
+            p[(3 + i, 3 + i)] = bias_var[i];
+        }
+        self.cov = Covariance {
+            p,
+            t_ns,
+            q_at_t: self.quaternion(),
+            steady: false,
+        };
+        self.initialized = true;
+        self.failed = false;
+        self.consecutive_rejections = 0;
+        self.last_rejected_innovation = None;
+        self.aided_ns = [Some(t_ns); 3];
+        self.counters.gps_accepted += 1;
+        if first {
+            Correction::Initialized
+        } else {
+            self.counters.resets += 1;
+            Correction::Reset
+        }
+    }
+
+    fn near_steady_state(&self, posterior: &Matrix6<f64>) -> bool {
+        let f2 = self.cfg.converged_factor * self.cfg.converged_factor;
+        (0..6).all(|i| self.cov.p[(i, i)] <= f2 * posterior[(i, i)])
+    }
+
+    /// The steady-state posterior for fixes of 1σ `sigma` (`[yaw, pitch, roll]`, rad),
+    /// designed once and kept while the fixes' 1σ stays within 10 % of it.
+    fn steady_posterior_for(&mut self, sigma: [f64; 3]) -> Option<Matrix6<f64>> {
+        if let Some((s, p)) = &self.fix_steady
+            && s.iter().zip(&sigma).all(|(a, b)| (a - b).abs() <= 0.1 * a)
+        {
+            return Some(*p);
+        }
+        let noise = NoiseModel {
+            gps_sigma_rad: sigma,
+            ..self.cfg.noise
+        };
+        let posterior = gain::design(&noise, self.frame).ok()?.posterior;
+        self.fix_steady = Some((sigma, posterior));
+        Some(posterior)
+    }
+
+    /// Attitude-error rate map at the current attitude.
+    fn rate_map(&self) -> Matrix3<f64> {
+        match &self.att {
+            Attitude::Euler(e) => euler_rate_matrix(e[1], e[2]),
+            Attitude::Quat(_) => Matrix3::identity(),
+        }
+    }
+
+    /// Propagates the covariance from its time to `t_ns` in closed form.
+    fn fold_covariance(&mut self, t_ns: u64) {
+        let dt = secs_between(t_ns, self.cov.t_ns);
+        if dt <= 0.0 {
+            self.cov.steady = false;
+            return;
+        }
+        let m = self.rate_map();
+        let (mut phi, q) = discrete_model(&self.cfg.noise, &self.rrw, &m, dt);
+        if self.frame == ErrorFrame::Body {
+            // Body-frame error rotates with the body: Φ_aa = Rᵀ over the interval; the bias
+            // column uses the mean of the start and end rotations.
+            let now = self.quaternion();
+            let rot_t = (self.cov.q_at_t.inverse() * now)
+                .to_rotation_matrix()
+                .matrix()
+                .transpose();
+            phi.fixed_view_mut::<3, 3>(0, 0).copy_from(&rot_t);
+            let mean = (Matrix3::identity() + rot_t) * (-0.5 * dt);
+            phi.fixed_view_mut::<3, 3>(0, 3).copy_from(&mean);
+            self.cov.q_at_t = now;
+        }
+        let p = phi * self.cov.p * phi.transpose() + q;
+        self.cov.p = (p + p.transpose()) * 0.5;
+        self.cov.t_ns = t_ns;
+        self.cov.steady = false;
+    }
+
+    /// 1σ `[yaw, pitch, roll]` at the latest gyro time, without touching the state.
+    fn sigma_euler(&self, e: &Euler) -> [f64; 3] {
+        let now_ns = self.t_ns.unwrap_or(self.cov.t_ns);
+        let tau = secs_between(now_ns, self.cov.t_ns).max(0.0);
+        let p = &self.cov.p;
+        let m = self.rate_map();
+        let p_aa = p.fixed_view::<3, 3>(0, 0);
+        let p_ab = p.fixed_view::<3, 3>(0, 3);
+        let p_bb = p.fixed_view::<3, 3>(3, 3);
+        let n2 = Matrix3::from_diagonal(
+            &Vector3::from(self.cfg.noise.gyro_arw_rad_per_sqrt_sec).map(|n| n * n),
+        );
+        let k2 = Matrix3::from_diagonal(&self.rrw.map(|k| k * k));
+        let mpab = p_ab * m.transpose();
+        let a = p_aa - (mpab + mpab.transpose()) * tau
+            + m * p_bb * m.transpose() * (tau * tau)
+            + m * (n2 * tau + k2 * (tau * tau * tau / 3.0)) * m.transpose();
+        let cov_euler = match self.frame {
+            ErrorFrame::Euler => a,
+            ErrorFrame::Body => {
+                let f = euler_rate_matrix(e.pitch_rad, e.roll_rad);
+                f * a * f.transpose()
+            }
+        };
+        let limit = [PI, FRAC_PI_2, PI];
+        let mut out = [0.0; 3];
+        for i in 0..3 {
+            let v = cov_euler[(i, i)];
+            out[i] = if v.is_finite() {
+                v.max(0.0).sqrt().min(limit[i])
+            } else {
+                limit[i]
+            };
+        }
+        out
+    }
+}

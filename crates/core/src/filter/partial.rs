@@ -1,0 +1,125 @@
+//! Partial GPS fixes: the direction of one antenna baseline, or a heading alone. They aid
+//! only the axes they observe; see [`Ahrs::correct_baseline`].
+
+use super::{
+    Ahrs, Attitude, BaselineFix, Correction, Matrix6, Rejection, Vector3, Vector6, wrap_pi,
+};
+
+/// 99.9 % points of the chi-square distribution with 1 and 2 degrees of freedom: the gates of
+/// heading-only and baseline fixes (the full fix's 3-dof point is [`Config::gate_chi2`]).
+const GATE_CHI2_PARTIAL: [f64; 2] = [10.83, 13.82];
+
+impl Ahrs {
+    /// Measurement update from a baseline's direction or heading alone, stamped `t_ns`: a
+    /// Kalman update of the observed directions only (1 or 2 rows), with the covariance
+    /// propagated to the fix. Yaw counts as aided by any such fix; pitch when it has an
+    /// elevation and the baseline points mostly fore–aft; roll when it has an elevation and
+    /// points mostly across. The other axes coast, their 1σ growing, and the mode says so.
+    ///
+    /// # Errors
+    /// A [`Rejection`] saying why the fix was not fused; it is also counted.
+    pub fn correct_baseline(
+        &mut self,
+        t_ns: u64,
+        fix: &BaselineFix,
+    ) -> Result<Correction, Rejection> {
+        let body = Vector3::from(fix.body);
+        let sigma_ok = fix
+            .sigma_rad
+            .is_none_or(|s| s.iter().all(|x| x.is_finite() && *x > 0.0));
+        let finite = fix.heading_rad.is_finite()
+            && fix.elevation_rad.is_none_or(f64::is_finite)
+            && body.iter().all(|x| x.is_finite())
+            && body.norm() > 1e-9
+            && sigma_ok;
+        self.admit(t_ns, fix.valid, finite)?;
+        let Attitude::Quat(q) = self.att else {
+            self.counters.gps_unusable += 1;
+            return Err(Rejection::Unsupported);
+        };
+        if !self.initialized || self.failed {
+            self.counters.gps_unusable += 1;
+            return Err(Rejection::NeedsFullAttitude);
+        }
+        let b = body.normalize();
+        let predicted = self.quaternion_at(t_ns, &q);
+        let rot = predicted.to_rotation_matrix();
+        let bn = rot * b;
+        let horizontal2 = bn.x * bn.x + bn.y * bn.y;
+        let measured_horizontal = fix.elevation_rad.is_none_or(|e| e.cos() > 0.087);
+        if horizontal2 < 0.087 * 0.087 || !measured_horizontal {
+            self.counters.gps_unusable += 1;
+            return Err(Rejection::Geometry);
+        }
+        // d(nav baseline)/d(body-frame error) = −R [b×].
+        let d_bn = -(rot.matrix() * b.cross_matrix());
+        let heading_row = (Vector3::new(-bn.y, bn.x, 0.0) / horizontal2).transpose() * d_bn;
+        let heading_innovation = wrap_pi(fix.heading_rad - bn.y.atan2(bn.x));
+        let default_sigma = [
+            self.cfg.noise.gps_sigma_rad[0],
+            self.cfg.noise.gps_sigma_rad[1],
+        ];
+        let sigma = fix.sigma_rad.unwrap_or(default_sigma);
+        let (h, z, r): (nalgebra::DMatrix<f64>, nalgebra::DVector<f64>, Vec<f64>) = match fix
+            .elevation_rad
+        {
+            None => (
+                nalgebra::DMatrix::from_row_slice(1, 3, heading_row.as_slice()),
+                nalgebra::DVector::from_vec(vec![heading_innovation]),
+                vec![sigma[0] * sigma[0]],
+            ),
+            Some(elevation) => {
+                // Elevation = asin(−down): d/d(down) = −1/cos(elevation).
+                let elev_pred = (-bn.z).clamp(-1.0, 1.0).asin();
+                let elev_row = (Vector3::new(0.0, 0.0, -1.0 / elev_pred.cos())).transpose() * d_bn;
+                let mut h = nalgebra::DMatrix::zeros(2, 3);
+                h.row_mut(0).copy_from_slice(heading_row.as_slice());
+                h.row_mut(1).copy_from_slice(elev_row.as_slice());
+                (
+                    h,
+                    nalgebra::DVector::from_vec(vec![heading_innovation, elevation - elev_pred]),
+                    vec![sigma[0] * sigma[0], sigma[1] * sigma[1]],
+                )
+            }
+        };
+        let m = z.len();
+        self.fold_covariance(t_ns);
+        let p = nalgebra::DMatrix::from_column_slice(6, 6, self.cov.p.as_slice());
+        let mut h6 = nalgebra::DMatrix::zeros(m, 6);
+        h6.view_mut((0, 0), (m, 3)).copy_from(&h);
+        let rm = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(r));
+        let s = &h6 * &p * h6.transpose() + &rm;
+        let Some(s_inv) = s.clone().try_inverse() else {
+            self.counters.gps_unusable += 1;
+            return Err(Rejection::Geometry);
+        };
+        let nis = (z.transpose() * &s_inv * &z)[(0, 0)];
+        let passes = nis <= GATE_CHI2_PARTIAL[m - 1];
+        if self.cfg.gating && !passes {
+            self.counters.gps_gated += 1;
+            return Err(Rejection::Gated { nis });
+        }
+        let k = &p * h6.transpose() * &s_inv;
+        let dx = &k * &z;
+        self.apply(&Vector6::from_iterator(dx.iter().copied()));
+        let ikh = nalgebra::DMatrix::<f64>::identity(6, 6) - &k * &h6;
+        let post = &ikh * &p * ikh.transpose() + &k * &rm * k.transpose();
+        let post = (&post + post.transpose()) * 0.5;
+        self.cov.p = Matrix6::from_iterator(post.iter().copied());
+        self.cov.t_ns = t_ns;
+        self.cov.q_at_t = self.quaternion();
+        self.cov.steady = false;
+        self.aided_ns[0] = Some(t_ns);
+        if fix.elevation_rad.is_some() {
+            if b.x.abs() >= 0.5 {
+                self.aided_ns[1] = Some(t_ns);
+            }
+            if b.y.abs() >= 0.5 {
+                self.aided_ns[2] = Some(t_ns);
+            }
+        }
+        self.counters.gps_accepted += 1;
+        self.counters.gps_partial += 1;
+        Ok(Correction::Partial { nis })
+    }
+}

@@ -1,0 +1,189 @@
+//! The filter's inputs and outputs: GPS fixes, what became of them, its counters, its
+//! estimate and its operating mode.
+
+use crate::attitude::Euler;
+
+/// Operating mode, as written to `/ahrs/attitude`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Started, biases not yet converged (or no GPS fix yet).
+    Aligning,
+    /// GPS attitude is being fused.
+    Aided,
+    /// No usable GPS attitude: propagating on gyros alone, 1σ growing.
+    Coasting,
+    /// Attitude not to be trusted: gyro data stale or non-finite, or coasted too long.
+    Failed,
+}
+
+impl Mode {
+    /// The name used in recordings.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Aligning => "aligning",
+            Mode::Aided => "aided",
+            Mode::Coasting => "coasting",
+            Mode::Failed => "failed",
+        }
+    }
+}
+
+/// Which estimator equations run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Formulation {
+    /// Equations 1–9 of the paper, Euler-angle state.
+    Paper,
+    /// Quaternion attitude, body-frame error state.
+    Quaternion,
+}
+
+/// A GPS attitude fix as the filter takes it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GpsAttitude {
+    /// Attitude from the antenna array.
+    pub attitude: Euler,
+    /// Receiver's own verdict; `false` epochs are never fused.
+    pub valid: bool,
+    /// 1σ `[yaw, pitch, roll]`, rad, when the receiver gives it; else the noise model's.
+    pub sigma_rad: Option<[f64; 3]>,
+    /// The part of that 1σ that consecutive fixes share (a slowly changing error such as an
+    /// uncalibrated antenna pattern or line bias), rad: averaging fixes does not remove it,
+    /// so the estimate's reported 1σ includes it. `None`: the fixes' errors are independent.
+    pub slow_sigma_rad: Option<[f64; 3]>,
+}
+
+/// A GPS measurement of part of the attitude: the direction of one antenna baseline (a
+/// moving-base pair's RELPOSNED), or its heading alone (`$GPHDT`). It aids only the axes it
+/// observes; see [`crate::Ahrs::correct_baseline`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BaselineFix {
+    /// The baseline's direction in body axes (any length): `[1, 0, 0]` for antennas along
+    /// the fuselage, `[0, 1, 0]` for wingtip to wingtip.
+    pub body: [f64; 3],
+    /// True heading of the baseline, rad.
+    pub heading_rad: f64,
+    /// Elevation of the baseline above the horizontal, rad (positive: its far end up);
+    /// `None` for a heading-only source.
+    pub elevation_rad: Option<f64>,
+    /// 1σ of heading and elevation, rad, when the receiver gives them; else the noise
+    /// model's yaw and pitch 1σ.
+    pub sigma_rad: Option<[f64; 2]>,
+    /// Receiver's verdict; `false` is never fused.
+    pub valid: bool,
+}
+
+/// How an accepted fix was used.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Correction {
+    /// First fix: the attitude was set from it.
+    Initialized,
+    /// Fused with the time-varying Kalman gain.
+    Kalman {
+        /// Normalised innovation squared (chi-square, 3 dof).
+        nis: f64,
+    },
+    /// Fused with the constant gain.
+    Constant {
+        /// Normalised innovation squared.
+        nis: f64,
+    },
+    /// A baseline or heading fused with the Kalman gain for the axes it observes.
+    Partial {
+        /// Normalised innovation squared (1 or 2 dof).
+        nis: f64,
+    },
+    /// The attitude was reset to the fix (after a failure or persistent rejection).
+    Reset,
+}
+
+/// Why a fix was not fused. Each is counted in [`Counters`].
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum Rejection {
+    /// The receiver flagged the epoch `valid: false`.
+    #[error("the receiver flagged this GPS attitude invalid")]
+    Invalid,
+    /// An angle or sigma was NaN or infinite.
+    #[error("the GPS attitude has a non-finite value")]
+    NonFinite,
+    /// The fix is too far from the latest gyro time.
+    #[error("the GPS attitude is {age_secs:.3} s away from the gyro time")]
+    Stale {
+        /// Fix time minus gyro time, s.
+        age_secs: f64,
+    },
+    /// No gyro sample yet: nothing to correct.
+    #[error("no gyro sample has arrived yet")]
+    NoGyro,
+    /// A baseline or heading alone cannot start (or restart after a failure) the filter: it
+    /// leaves pitch or roll unknown. A full attitude must come first.
+    #[error(
+        "a heading or baseline alone cannot align the filter; it needs a full GPS attitude first"
+    )]
+    NeedsFullAttitude,
+    /// The baseline points within 5° of the vertical: its heading means nothing.
+    #[error("the antenna baseline is near vertical; its heading is undefined")]
+    Geometry,
+    /// Partial fixes need the quaternion filter (`--paper` takes full attitudes only).
+    #[error("the paper's filter takes full GPS attitudes only")]
+    Unsupported,
+    /// The innovation failed the chi-square gate.
+    #[error("innovation rejected by the chi-square gate (NIS {nis:.1})")]
+    Gated {
+        /// Normalised innovation squared.
+        nis: f64,
+    },
+}
+
+/// Event counters; never reset while the filter lives.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Counters {
+    /// Gyro samples used.
+    pub gyro_samples: u64,
+    /// Gyro samples with a NaN or infinite rate (dropped).
+    pub gyro_non_finite: u64,
+    /// Gyro samples not after the previous one in time (dropped).
+    pub gyro_out_of_order: u64,
+    /// Gaps between gyro samples longer than the stale limit.
+    pub gyro_gaps: u64,
+    /// GPS fixes fused.
+    pub gps_accepted: u64,
+    /// GPS fixes rejected by the gate.
+    pub gps_gated: u64,
+    /// GPS fixes flagged invalid.
+    pub gps_invalid: u64,
+    /// GPS fixes with non-finite values.
+    pub gps_non_finite: u64,
+    /// GPS fixes too old or too new for the gyro time.
+    pub gps_stale: u64,
+    /// Attitude resets to GPS.
+    pub resets: u64,
+    /// Baseline or heading fixes fused (also counted in `gps_accepted`).
+    pub gps_partial: u64,
+    /// Baseline or heading fixes that could not be used: before a full attitude, near
+    /// vertical, or with the paper's filter.
+    pub gps_unusable: u64,
+}
+
+/// The filter's output at the latest gyro time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    /// Time of the latest gyro sample, ns (`None` before the first).
+    pub time_ns: Option<u64>,
+    /// Attitude, normalised (yaw [0, 2π), pitch [−π/2, π/2], roll (−π, π]).
+    pub attitude: Euler,
+    /// Estimated gyro biases `[p, q, r]` (measured minus true rate), rad/s.
+    pub bias_rad_per_sec: [f64; 3],
+    /// Mode.
+    pub mode: Mode,
+    /// The filter's own 1σ `[yaw, pitch, roll]`, rad, clamped to [0, π] (π/2 for pitch).
+    pub sigma_rad: [f64; 3],
+    /// Seconds since the axis aided longest ago was last aided by GPS (0 while every axis
+    /// is aided).
+    pub coast_secs: f64,
+    /// Which axes `[yaw, pitch, roll]` GPS aids now (an accepted fix observing the axis
+    /// within the aiding timeout): all three with a full attitude source, yaw alone with a
+    /// heading source. An axis not aided coasts on the gyros, its 1σ growing.
+    pub aided: [bool; 3],
+}

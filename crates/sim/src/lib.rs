@@ -1,0 +1,225 @@
+//! Simulated flights with truth: trajectories and sensor error models.
+//!
+//! [`Simulator::run`] emits, in time order, gyro and accelerometer samples, GPS attitude
+//! epochs and the truth. Deterministic for a seed. See [`trajectory::Scenario`] for the
+//! flights and [`sensors`] for the error models.
+
+pub mod phase;
+pub mod rng;
+pub mod sensors;
+pub mod trajectory;
+
+pub use glass_core::GyroProfile;
+pub use sensors::{CarrierPhaseModel, GpsEpoch, GpsModel, PhaseEpoch, gyro_params};
+pub use trajectory::Scenario;
+
+use glass_core::attitude::Euler;
+use nalgebra::Vector3;
+use rng::Rng;
+
+/// Everything that shapes one simulated run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimOptions {
+    /// The flight.
+    pub scenario: Scenario,
+    /// Seed of every random number in the run.
+    pub seed: u64,
+    /// Gyro error profile.
+    pub gyro: GyroProfile,
+    /// Gyro (and accelerometer) sample rate, Hz.
+    pub gyro_hz: f64,
+    /// Truth message rate, Hz.
+    pub truth_hz: f64,
+    /// GPS attitude receiver.
+    pub gps: GpsModel,
+    /// Length of the run, s: the bench time of `static` (default 1800 s), a longer
+    /// `flight` or `outage` (racetracks added); `None`: the scenario's own length.
+    pub duration_secs: Option<f64>,
+    /// Also simulate the accelerometer (`/imu/accel`).
+    pub accel: bool,
+    /// Initial heading, degrees; `None`: the scenario's own (a `static` bench faces east).
+    pub heading_deg: Option<f64>,
+}
+
+impl SimOptions {
+    /// Defaults for a scenario: Horizon gyro at 20 Hz, 2 Hz GPS, truth at 10 Hz.
+    #[must_use]
+    pub fn new(scenario: Scenario, seed: u64) -> Self {
+        Self {
+            scenario,
+            seed,
+            gyro: GyroProfile::Horizon,
+            gyro_hz: 20.0,
+            truth_hz: 10.0,
+            gps: GpsModel::default(),
+            duration_secs: None,
+            accel: true,
+            heading_deg: None,
+        }
+    }
+}
+
+/// What the simulated sensors and the truth say at one instant.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SimEvent {
+    /// Gyro sample: mean body rate `[p, q, r]` over the preceding interval, rad/s.
+    Gyro(Vector3<f64>),
+    /// Accelerometer specific force in body axes, m/s².
+    Accel(Vector3<f64>),
+    /// A GPS attitude epoch.
+    Gps(GpsEpoch),
+    /// True attitude and true gyro biases (rad/s).
+    Truth {
+        /// True attitude.
+        attitude: Euler,
+        /// True gyro bias `[p, q, r]`, rad/s.
+        bias_rad_per_sec: Vector3<f64>,
+    },
+}
+
+/// Runs one simulation.
+#[derive(Clone, Debug)]
+pub struct Simulator {
+    opts: SimOptions,
+}
+
+/// Why a simulation cannot run.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SimError {
+    /// The duration does not fit the scenario.
+    #[error("{0}")]
+    Duration(String),
+    /// A rate is not a positive finite number.
+    #[error("{0} must be a positive number of Hz")]
+    BadRate(&'static str),
+    /// The GPS rate does not divide the gyro rate.
+    #[error("the gyro rate ({gyro_hz} Hz) must be a whole multiple of the {what} rate ({hz} Hz)")]
+    NotMultiple {
+        /// Gyro rate.
+        gyro_hz: f64,
+        /// The other stream.
+        what: &'static str,
+        /// Its rate.
+        hz: f64,
+    },
+}
+
+impl Simulator {
+    /// Checks the options.
+    ///
+    /// # Errors
+    /// [`SimError`] for rates that do not fit together.
+    pub fn new(opts: SimOptions) -> Result<Self, SimError> {
+        for (hz, name) in [
+            (opts.gyro_hz, "the gyro rate"),
+            (opts.gps.rate_hz, "the GPS rate"),
+            (opts.truth_hz, "the truth rate"),
+        ] {
+            if !(hz.is_finite() && hz > 0.0) {
+                return Err(SimError::BadRate(name));
+            }
+        }
+        for (hz, what) in [(opts.gps.rate_hz, "GPS"), (opts.truth_hz, "truth")] {
+            let ratio = opts.gyro_hz / hz;
+            if (ratio - ratio.round()).abs() > 1e-9 || ratio < 1.0 {
+                return Err(SimError::NotMultiple {
+                    gyro_hz: opts.gyro_hz,
+                    what,
+                    hz,
+                });
+            }
+        }
+        if opts.heading_deg.is_some_and(|h| !h.is_finite()) {
+            return Err(SimError::Duration(
+                "the initial heading must be a finite number of degrees".to_string(),
+            ));
+        }
+        opts.scenario
+            .segments(opts.duration_secs)
+            .map_err(SimError::Duration)?;
+        Ok(Self { opts })
+    }
+
+    fn segments(&self) -> Vec<trajectory::Segment> {
+        // Checked in `new`.
+        self.opts
+            .scenario
+            .segments(self.opts.duration_secs)
+            .unwrap_or_default()
+    }
+
+    /// Total simulated time, s.
+    #[must_use]
+    pub fn duration_secs(&self) -> f64 {
+        self.segments().iter().map(|s| s.secs).sum()
+    }
+
+    /// Emits every event in time order, each with its time in ns. At one instant the gyro
+    /// sample comes first, so a filter has propagated to the fix's time when it arrives.
+    pub fn run(&self, mut emit: impl FnMut(u64, SimEvent)) {
+        let o = self.opts;
+        let mut root = Rng::new(o.seed);
+        let mut pilot = trajectory::Pilot::new(
+            self.segments(),
+            o.heading_deg
+                .unwrap_or_else(|| o.scenario.initial_heading_deg()),
+            o.scenario.turbulence_dps(),
+            root.fork(1),
+        );
+        let mut gyro = sensors::Gyro::new(o.gyro, root.fork(2));
+        let mut gps = sensors::Gps::new(o.gps, root.fork(3));
+        let mut accel_rng = root.fork(4);
+
+        let period_ns = (1e9 / o.gyro_hz).round() as u64;
+        let dt_secs = period_ns as f64 * 1e-9;
+        let substeps = (dt_secs / 0.005).ceil().max(1.0) as usize;
+        let h_secs = dt_secs / substeps as f64;
+        let gps_every = (o.gyro_hz / o.gps.rate_hz).round() as u64;
+        let truth_every = (o.gyro_hz / o.truth_hz).round() as u64;
+        let ticks = (pilot.duration_secs() / dt_secs).floor() as u64;
+        let outage = o.scenario.gps_outage_secs();
+
+        for k in 1..=ticks {
+            let before = pilot.state().attitude;
+            for _ in 0..substeps {
+                pilot.step(h_secs);
+            }
+            let state = *pilot.state();
+            let t_ns = k * period_ns;
+            let t_secs = t_ns as f64 * 1e-9;
+            let mean_rate = (before.inverse() * state.attitude).scaled_axis() / dt_secs;
+            emit(t_ns, SimEvent::Gyro(gyro.sample(&mean_rate, dt_secs)));
+            let truth = Euler::from_quaternion(&state.attitude);
+            let f = sensors::specific_force(
+                &truth,
+                &state.rate_rad_per_sec,
+                state.speed_mps,
+                state.accel_mps2,
+            );
+            let noise = Vector3::new(
+                accel_rng.gaussian(),
+                accel_rng.gaussian(),
+                accel_rng.gaussian(),
+            ) * sensors::ACCEL_NOISE_MPS2;
+            if o.accel {
+                emit(t_ns, SimEvent::Accel(f + noise));
+            }
+            if k % truth_every == 0 {
+                emit(
+                    t_ns,
+                    SimEvent::Truth {
+                        attitude: truth,
+                        bias_rad_per_sec: gyro.bias(),
+                    },
+                );
+            }
+            if k % gps_every == 0 {
+                let epoch = gps.epoch(t_secs, &truth, 1.0 / o.gps.rate_hz);
+                let in_outage = outage.is_some_and(|(a, b)| t_secs >= a && t_secs < b);
+                if let (Some(epoch), false) = (epoch, in_outage) {
+                    emit(t_ns, SimEvent::Gps(epoch));
+                }
+            }
+        }
+    }
+}

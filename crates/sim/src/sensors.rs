@@ -1,0 +1,396 @@
+//! Sensor error models: rate gyros (Horizon, fiber-optic), GPS attitude, accelerometers.
+//!
+//! The numbers behind each profile, and why, are in `docs/fusion.md` ("Sensor models").
+
+use super::phase::{Installation, PhaseBudget, PhaseSky};
+use super::rng::Rng;
+use glass_core::GyroProfile;
+use glass_core::attitude::Euler;
+use glass_gnss::solve::{LineBias, Solution, Tracker, check, solve_with_integers};
+use glass_gnss::{Array, Sight};
+use nalgebra::Vector3;
+
+/// Parameters of one gyro profile, degrees at this edge.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GyroParams {
+    /// Angle random walk, °/√s (white rate noise density, °/s/√Hz).
+    pub arw_deg_per_sqrt_sec: f64,
+    /// Rate random walk, °/s/√s (0: random-constant bias).
+    pub rrw_dps_per_sqrt_sec: f64,
+    /// 1σ of the turn-on bias, °/s.
+    pub bias_initial_dps: f64,
+}
+
+/// The simulated sensor's parameters for `profile`.
+#[must_use]
+pub fn gyro_params(profile: GyroProfile) -> GyroParams {
+    match profile {
+        GyroProfile::Horizon => {
+            let arw = 0.05;
+            GyroParams {
+                arw_deg_per_sqrt_sec: arw,
+                // Allan minimum of white + random walk is at τ = √3·N/K: 300 s.
+                rrw_dps_per_sqrt_sec: 3f64.sqrt() * arw / 300.0,
+                // 150 °/h: unaided, the 1σ grows 2.5 °/min.
+                bias_initial_dps: 2.5 / 60.0,
+            }
+        }
+        GyroProfile::Fog => GyroParams {
+            arw_deg_per_sqrt_sec: 0.002,
+            rrw_dps_per_sqrt_sec: 0.0,
+            // 30 °/h: unaided, the 1σ grows 0.5 °/min.
+            bias_initial_dps: 0.5 / 60.0,
+        },
+    }
+}
+
+/// A simulated three-axis gyro.
+#[derive(Clone, Debug)]
+pub struct Gyro {
+    params: GyroParams,
+    bias_rad_per_sec: Vector3<f64>,
+    rng: Rng,
+}
+
+impl Gyro {
+    /// A gyro with a turn-on bias drawn from the profile.
+    #[must_use]
+    pub fn new(profile: GyroProfile, mut rng: Rng) -> Self {
+        let params = gyro_params(profile);
+        let b0 = params.bias_initial_dps.to_radians();
+        let bias = Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()) * b0;
+        Self {
+            params,
+            bias_rad_per_sec: bias,
+            rng,
+        }
+    }
+
+    /// Current true bias `[p, q, r]`, rad/s.
+    #[must_use]
+    pub fn bias(&self) -> Vector3<f64> {
+        self.bias_rad_per_sec
+    }
+
+    /// One sample over an interval of `dt_secs` whose true mean rate was `rate`: the bias
+    /// walks, then white noise of the interval's bandwidth is added.
+    pub fn sample(&mut self, rate_rad_per_sec: &Vector3<f64>, dt_secs: f64) -> Vector3<f64> {
+        let k = self.params.rrw_dps_per_sqrt_sec.to_radians() * dt_secs.sqrt();
+        let n = self.params.arw_deg_per_sqrt_sec.to_radians() / dt_secs.sqrt();
+        let rng = &mut self.rng;
+        self.bias_rad_per_sec += Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()) * k;
+        let white = Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()) * n;
+        rate_rad_per_sec + self.bias_rad_per_sec + white
+    }
+}
+
+/// The GPS attitude receiver model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GpsModel {
+    /// Fix rate, Hz (the paper: 2 Hz).
+    pub rate_hz: f64,
+    /// White noise 1σ `[yaw, pitch, roll]`, degrees (ION GPS-97: 0.2, 0.1, 0.15).
+    pub sigma_deg: [f64; 3],
+    /// Time-correlated (first-order Gauss–Markov) error 1σ per axis, degrees; 0: none.
+    pub correlated_sigma_deg: f64,
+    /// Correlation time of that error, s.
+    pub correlated_tau_secs: f64,
+    /// Probability that an epoch is missing (dropout, no message).
+    pub dropout_probability: f64,
+    /// Probability that an epoch is flagged `valid: false` (its angles are then garbage).
+    pub invalid_probability: f64,
+    /// Probability that an epoch carries an undetected wrong integer fix: a 5–10° error on
+    /// one axis, flagged valid.
+    pub wrong_fix_probability: f64,
+    /// `Some`: the attitude comes from simulated carrier phases through the solver
+    /// (`sim --gps carrier-phase`) instead of from the truth plus the noise above (which is
+    /// then unused, as are the wrong-fix and invalid probabilities).
+    pub carrier_phase: Option<CarrierPhaseModel>,
+}
+
+/// The carrier-phase receiver: the paper's array, a Walker constellation seen from
+/// Stanford, and one installation's phase errors ([`super::phase`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CarrierPhaseModel {
+    /// Seed of the installation (phase pattern and line-bias cycle); the same for every
+    /// recording of one antenna array.
+    pub installation: u64,
+    /// Error sizes.
+    pub budget: PhaseBudget,
+    /// GPS time at the start of the run, s (where the satellites are).
+    pub start_secs: f64,
+    /// Elevation mask, degrees.
+    pub mask_deg: f64,
+}
+
+impl Default for CarrierPhaseModel {
+    fn default() -> Self {
+        Self {
+            installation: 1,
+            budget: PhaseBudget::paper(),
+            start_secs: 30_000.0,
+            mask_deg: 10.0,
+        }
+    }
+}
+
+impl Default for GpsModel {
+    fn default() -> Self {
+        Self {
+            rate_hz: 2.0,
+            sigma_deg: [0.2, 0.1, 0.15],
+            correlated_sigma_deg: 0.0,
+            correlated_tau_secs: 60.0,
+            dropout_probability: 0.0,
+            invalid_probability: 0.0,
+            wrong_fix_probability: 0.0,
+            carrier_phase: None,
+        }
+    }
+}
+
+/// One GPS attitude epoch as the receiver reports it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GpsEpoch {
+    /// Reported attitude (normalised).
+    pub attitude: Euler,
+    /// Receiver's validity flag.
+    pub valid: bool,
+    /// The receiver's own 1σ `[yaw, pitch, roll]`, rad (the carrier-phase solver's
+    /// covariance); `None`: the receiver states none.
+    pub sigma_rad: Option<[f64; 3]>,
+    /// The part of `sigma_rad` that consecutive epochs share (see
+    /// [`glass_core::GpsAttitude::slow_sigma_rad`]), rad.
+    pub slow_sigma_rad: Option<[f64; 3]>,
+    /// The raw phases behind the attitude (carrier-phase model only).
+    pub phases: Option<PhaseEpoch>,
+}
+
+/// The single differences of one epoch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhaseEpoch {
+    /// The baselines, body axes, m.
+    pub baselines_m: [Vector3<f64>; 2],
+    /// The satellites.
+    pub sights: Vec<Sight>,
+}
+
+/// The carrier-phase receiver's state.
+#[derive(Clone, Debug)]
+struct CarrierPhase {
+    model: CarrierPhaseModel,
+    sky: PhaseSky,
+    tracker: Tracker,
+}
+
+impl CarrierPhase {
+    fn new(model: CarrierPhaseModel, rng: Rng) -> Self {
+        let installation = Installation::new(model.installation, model.budget);
+        // The receiver knows the constant line bias (a common clock, calibrated) and the
+        // size of its daily cycle, but not the phase pattern: the integers are searched for
+        // with all the error together.
+        let tracker = Tracker::new(
+            Array::paper(),
+            installation.constant_line_bias_m(),
+            model.budget.total_rms_m(),
+        );
+        Self {
+            model,
+            sky: PhaseSky::new(installation, model.mask_deg, rng),
+            tracker,
+        }
+    }
+
+    fn epoch(&mut self, t_secs: f64, truth: &Euler) -> (PhaseEpoch, Option<Solution>) {
+        let (sights, _) = self
+            .sky
+            .epoch(self.model.start_secs + t_secs, &truth.to_quaternion());
+        let array = self.sky.array();
+        // The attitude with the drift as the line bias's own uncertainty, the pattern as
+        // noise (what `gnss solve` does with a calibration that has no map).
+        let b = self.model.budget;
+        let sol = self.tracker.epoch(&sights).ok().and_then(|fix| {
+            let prior = LineBias::Prior {
+                mean: self.sky.installation().constant_line_bias_m(),
+                sigma_m: f64::midpoint(b.daily_m.powi(2), b.half_day_m.powi(2)).sqrt(),
+            };
+            let sigma = (b.white_m.powi(2) + b.pattern_rms_m.powi(2)).sqrt();
+            let sol =
+                solve_with_integers(&array, &sights, &fix.integers, prior, sigma, &fix.attitude)
+                    .ok()?;
+            check(sol).ok()
+        });
+        let out = PhaseEpoch {
+            baselines_m: array.baselines,
+            sights,
+        };
+        (out, sol)
+    }
+}
+
+/// A simulated GPS attitude receiver.
+#[derive(Clone, Debug)]
+pub struct Gps {
+    model: GpsModel,
+    correlated_deg: [f64; 3],
+    rng: Rng,
+    carrier: Option<Box<CarrierPhase>>,
+}
+
+impl Gps {
+    /// A receiver following `model`.
+    #[must_use]
+    pub fn new(model: GpsModel, mut rng: Rng) -> Self {
+        // Only the carrier-phase receiver forks a stream: the noise model's draws stay.
+        let carrier = model
+            .carrier_phase
+            .map(|m| Box::new(CarrierPhase::new(m, rng.fork(1))));
+        Self {
+            model,
+            correlated_deg: [0.0; 3],
+            rng,
+            carrier,
+        }
+    }
+
+    /// The model.
+    #[must_use]
+    pub fn model(&self) -> &GpsModel {
+        &self.model
+    }
+
+    /// The epoch at `t_secs` into the run for true attitude `truth`, `dt_secs` after the
+    /// previous epoch; `None` for a dropout.
+    pub fn epoch(&mut self, t_secs: f64, truth: &Euler, dt_secs: f64) -> Option<GpsEpoch> {
+        let m = self.model;
+        if let Some(carrier) = &mut self.carrier {
+            let drop = self.rng.uniform() < m.dropout_probability;
+            let (phases, sol) = carrier.epoch(t_secs, truth);
+            if drop {
+                return None;
+            }
+            return Some(match sol {
+                Some(sol) => GpsEpoch {
+                    attitude: sol.euler().normalized(),
+                    valid: true,
+                    sigma_rad: Some(sol.sigma_euler()),
+                    // The pattern and the drift change slowly: all but the white noise's
+                    // share of the covariance is common to consecutive epochs.
+                    slow_sigma_rad: Some(sol.slow_sigma_euler(carrier.model.budget.white_m)),
+                    phases: Some(phases),
+                },
+                None => GpsEpoch {
+                    attitude: Euler::from_degrees(0.0, 0.0, 0.0),
+                    valid: false,
+                    sigma_rad: None,
+                    slow_sigma_rad: None,
+                    phases: Some(phases),
+                },
+            });
+        }
+        if m.correlated_sigma_deg > 0.0 {
+            let a = (-dt_secs / m.correlated_tau_secs).exp();
+            let drive = m.correlated_sigma_deg * (1.0 - a * a).sqrt();
+            for c in &mut self.correlated_deg {
+                *c = a * *c + drive * self.rng.gaussian();
+            }
+        }
+        // Draw every random number each epoch so that options do not shift the others.
+        let white = [
+            self.rng.gaussian(),
+            self.rng.gaussian(),
+            self.rng.gaussian(),
+        ];
+        let drop = self.rng.uniform() < m.dropout_probability;
+        let invalid = self.rng.uniform() < m.invalid_probability;
+        let wrong = self.rng.uniform() < m.wrong_fix_probability;
+        let wrong_axis = (self.rng.uniform() * 3.0) as usize % 3;
+        let wrong_deg =
+            (5.0 + 5.0 * self.rng.uniform()) * if self.rng.uniform() < 0.5 { -1.0 } else { 1.0 };
+        let garbage = [self.rng.uniform(), self.rng.uniform(), self.rng.uniform()];
+        if drop {
+            return None;
+        }
+        let mut err = [0.0; 3];
+        for i in 0..3 {
+            err[i] = white[i] * m.sigma_deg[i] + self.correlated_deg[i];
+        }
+        if wrong {
+            err[wrong_axis] += wrong_deg;
+        }
+        let t = truth.to_degrees_normalized();
+        let attitude = if invalid {
+            Euler::from_degrees(
+                garbage[0] * 360.0,
+                garbage[1] * 180.0 - 90.0,
+                garbage[2] * 360.0 - 180.0,
+            )
+        } else {
+            Euler::from_degrees(t[0] + err[0], t[1] + err[1], t[2] + err[2])
+        };
+        Some(GpsEpoch {
+            attitude: attitude.normalized(),
+            valid: !invalid,
+            sigma_rad: None,
+            slow_sigma_rad: None,
+            phases: None,
+        })
+    }
+}
+
+/// Accelerometer white noise 1σ per sample, m/s².
+pub const ACCEL_NOISE_MPS2: f64 = 0.02;
+
+/// Specific force in body axes for an aircraft flying along its body x axis at `speed_mps`
+/// (no angle of attack or sideslip), accelerating along x at `accel_mps2`, turning at body
+/// rate `rate_rad_per_sec`: `f = a − g` in body axes.
+#[must_use]
+pub fn specific_force(
+    attitude: &Euler,
+    rate_rad_per_sec: &Vector3<f64>,
+    speed_mps: f64,
+    accel_mps2: f64,
+) -> Vector3<f64> {
+    const G: f64 = 9.806_65;
+    let (st, ct) = attitude.pitch_rad.sin_cos();
+    let (sp, cp) = attitude.roll_rad.sin_cos();
+    // a_body = V̇·x + ω × (V·x) = (V̇, V·r, −V·q); gravity in body axes g·(−sθ, sφcθ, cφcθ).
+    Vector3::new(
+        accel_mps2 + G * st,
+        speed_mps * rate_rad_per_sec.z - G * sp * ct,
+        -speed_mps * rate_rad_per_sec.y - G * cp * ct,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coordinated_turn_has_no_side_force() {
+        let bank = 30f64.to_radians();
+        let v = 70.0;
+        let yaw_rate = 9.806_65 * bank.tan() / v;
+        let att = Euler {
+            yaw_rad: 0.0,
+            pitch_rad: 0.0,
+            roll_rad: bank,
+        };
+        let rate = Vector3::new(0.0, yaw_rate * bank.sin(), yaw_rate * bank.cos());
+        let f = specific_force(&att, &rate, v, 0.0);
+        assert!(f.y.abs() < 1e-9, "{f:?}");
+        assert!((f.z + 9.806_65 / bank.cos()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn profiles_give_the_paper_growth_rates() {
+        // Unaided, the angle error grows like the turn-on bias: 2.5 and 0.5 °/min.
+        let h = gyro_params(GyroProfile::Horizon);
+        assert!((h.bias_initial_dps * 60.0 - 2.5).abs() < 1e-12);
+        let f = gyro_params(GyroProfile::Fog);
+        assert!((f.bias_initial_dps * 60.0 - 0.5).abs() < 1e-12);
+        // Horizon's Allan minimum √3·N/K at 300 s.
+        let tau_min = 3f64.sqrt() * h.arw_deg_per_sqrt_sec / h.rrw_dps_per_sqrt_sec;
+        assert!((tau_min - 300.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,184 @@
+//! One pass of the filter over a recording, as fast as it reads: `fuse` (every input
+//! message plus `/ahrs/attitude` and `/ahrs/pose`) and `replay --text`.
+//!
+//! See [`pass`]; the recording is read by [`Messages`], so warnings about the file and
+//! undecodable messages are reported once, as by every other command.
+
+use glass_core::{Ahrs, Counters, Estimate, FilterOptions, GainError};
+use glass_format::convert::{feed, recorded_profile};
+use glass_format::{
+    AttitudeMsg, Decoded, Message, Messages, POSE_TOPIC, Record, RecordError, Topic, Writer,
+};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Why a pass stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum PassError {
+    /// Reading the input or writing the output failed.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// The noise model admits no gain.
+    #[error("{path}: the gyro error model admits no gain: {source}")]
+    Gain {
+        /// The recording.
+        path: PathBuf,
+        /// Why.
+        source: GainError,
+    },
+    /// `fuse` was asked to write over its own input.
+    #[error("{0}: fuse cannot write over its own input")]
+    SameFile(PathBuf),
+}
+
+/// Counts of what a pass over a recording did, for the closing summary line.
+#[derive(Debug, Default)]
+pub struct PassSummary {
+    /// Messages read.
+    pub messages: u64,
+    /// Messages of known topics that could not be decoded, per topic.
+    pub undecodable: BTreeMap<String, u64>,
+    /// The filter's counters.
+    pub counters: Counters,
+    /// Previous `/ahrs/attitude` messages dropped (replaced by the new fusion).
+    pub replaced_attitude: u64,
+    /// Warnings the reader gave about the file (reported as they came).
+    pub warnings: u64,
+}
+
+impl std::fmt::Display for PassSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let c = &self.counters;
+        write!(
+            f,
+            "{} messages; gyro: {} used, {} non-finite, {} out of order, {} gaps; GPS: {} fused, {} gated out, {} invalid, {} non-finite, {} stale; {} resets",
+            self.messages,
+            c.gyro_samples,
+            c.gyro_non_finite,
+            c.gyro_out_of_order,
+            c.gyro_gaps,
+            c.gps_accepted,
+            c.gps_gated,
+            c.gps_invalid,
+            c.gps_non_finite,
+            c.gps_stale,
+            c.resets
+        )?;
+        for (topic, n) in &self.undecodable {
+            write!(f, "; {n} undecodable {topic} messages skipped")?;
+        }
+        if self.warnings > 0 {
+            write!(f, "; {} warnings about the file (see above)", self.warnings)?;
+        }
+        if self.replaced_attitude > 0 {
+            write!(
+                f,
+                "; {} earlier /ahrs/attitude and /ahrs/pose messages replaced",
+                self.replaced_attitude
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// What a pass over a recording hands on, in order.
+pub enum PassEvent {
+    /// An input message (not an earlier `/ahrs/attitude` or `/ahrs/pose`), to keep.
+    Record(Record),
+    /// The estimate after the gyro sample at this time, ns.
+    Attitude(u64, Estimate),
+}
+
+/// Runs the filter over every message, giving `sink` every input record and, after each
+/// gyro sample, the estimate. The filter is made at the first gyro sample, with the
+/// profile its channel names.
+///
+/// # Errors
+/// Unreadable input, a noise model that admits no gain, or the sink's error.
+pub fn pass<W: FnMut(String)>(
+    messages: &mut Messages<W>,
+    options: &FilterOptions,
+    mut sink: impl FnMut(PassEvent) -> Result<(), RecordError>,
+) -> Result<PassSummary, PassError> {
+    let mut filter: Option<Ahrs> = None;
+    let mut summary = PassSummary::default();
+    let path = messages.path().to_owned();
+    for item in messages.by_ref() {
+        let Decoded { record, message } = item?;
+        summary.messages += 1;
+        if matches!(message, Some(Message::Attitude(_))) || record.topic_name() == POSE_TOPIC {
+            summary.replaced_attitude += 1;
+            continue;
+        }
+        let t = record.log_time_ns();
+        if filter.is_none() && matches!(message, Some(Message::Gyro(_))) {
+            let config = options.config(recorded_profile(&record));
+            filter = Some(Ahrs::new(config).map_err(|source| PassError::Gain {
+                path: path.clone(),
+                source,
+            })?);
+        }
+        sink(PassEvent::Record(record))?;
+        if let (Some(f), Some(msg)) = (filter.as_mut(), message.as_ref())
+            && feed(f, t, msg)
+        {
+            sink(PassEvent::Attitude(t, f.estimate()))?;
+        }
+    }
+    summary.warnings = messages.warnings();
+    summary.undecodable.clone_from(messages.undecodable());
+    if let Some(f) = &filter {
+        summary.counters = *f.counters();
+    }
+    Ok(summary)
+}
+
+/// Interval between `/ahrs/pose` messages, ns (10 Hz: enough for a 3-D view).
+pub const POSE_INTERVAL_NS: u64 = 100_000_000;
+
+/// `fuse`: copies every message of `input` to `output` and adds `/ahrs/attitude` after each
+/// gyro sample, and `/ahrs/pose` for Foxglove at up to 10 Hz. An `/ahrs/attitude` or
+/// `/ahrs/pose` already in the input is replaced. Warnings go to `warn`; `progress` is told
+/// the bytes read so far.
+///
+/// # Errors
+/// Unreadable input, unwritable output.
+pub fn fuse(
+    input: &Path,
+    output: &Path,
+    options: &FilterOptions,
+    warn: impl FnMut(String),
+    mut progress: impl FnMut(u64),
+) -> Result<PassSummary, PassError> {
+    if input == output {
+        return Err(PassError::SameFile(output.to_owned()));
+    }
+    let mut messages = Messages::open(input, warn)?;
+    // Reading, decoding, fusing and laying out records here; the writer compresses and
+    // writes chunks on a thread of its own.
+    let mut w = Writer::create(output, &BTreeMap::new())?;
+    let mut next_pose_ns = 0u64;
+    let summary = pass(&mut messages, options, |event| {
+        match event {
+            PassEvent::Record(rec) => {
+                progress(rec.offset);
+                w.copy(&rec.raw)?;
+            }
+            PassEvent::Attitude(t, est) => {
+                w.write_encoded(
+                    t,
+                    Topic::Attitude,
+                    &AttitudeMsg::from_estimate(&est).to_json(),
+                )?;
+                // Foxglove's 3-D view at up to 10 Hz.
+                if t >= next_pose_ns {
+                    next_pose_ns = t + POSE_INTERVAL_NS;
+                    w.write_pose(t, &est.attitude.to_quaternion())?;
+                }
+            }
+        }
+        Ok(())
+    })?;
+    w.finish()?;
+    Ok(summary)
+}
