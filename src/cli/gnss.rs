@@ -304,7 +304,7 @@ fn calibrate(a: &CalibrateArgs) -> Result<()> {
         window_hours: a.window_hours,
         smoothing: a.smoothing,
     };
-    let cal = calibrate::calibrate(&array, &sessions, &opts).map_err(|e| anyhow::anyhow!(e))?;
+    let cal = calibrate::calibrate(&array, &sessions, &opts)?;
     let mut checks = Vec::new();
     for spec in &a.check {
         let (rec_array, session) = read_session(spec)?;

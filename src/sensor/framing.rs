@@ -258,12 +258,6 @@ impl Framer {
         }
         None
     }
-
-    /// Bytes held that may still start a frame (at most one frame's worth).
-    #[must_use]
-    pub fn pending(&self) -> usize {
-        self.buf.len() - self.pos
-    }
 }
 
 /// Builds a UBX frame (sync, class, id, length, payload, checksum): for tests and tools.
