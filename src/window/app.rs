@@ -6,7 +6,8 @@
 //! [`crate::replay::player::Snapshot`] and draws, at the screen's refresh or 20 Hz at least.
 
 use crate::replay::player::{Control, Player, Snapshot};
-use glass_display::ui::{Display, cockpit_ui, install_fonts, mm_ss, register_pipelines};
+pub use glass_display::ui::apply_style;
+use glass_display::ui::{Display, cockpit_ui, mm_ss, register_pipelines};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
@@ -246,19 +247,6 @@ pub fn app_ui(ui: &mut egui::Ui, c: &Controls) -> Requests {
         .frame(egui::Frame::NONE)
         .show(ui, |ui| cockpit_ui(ui, &display));
     req
-}
-
-/// Touch-sized controls and B612 everywhere (window and snapshots alike).
-pub fn apply_style(ctx: &egui::Context) {
-    install_fonts(ctx);
-    ctx.set_visuals(egui::Visuals::dark());
-    let mut style = (*ctx.global_style()).clone();
-    style.spacing.interact_size = egui::vec2(56.0, 44.0);
-    style.spacing.button_padding = egui::vec2(14.0, 10.0);
-    for font in style.text_styles.values_mut() {
-        font.size = font.size.max(18.0);
-    }
-    ctx.set_global_style(style);
 }
 
 impl eframe::App for CockpitApp {

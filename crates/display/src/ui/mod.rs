@@ -183,6 +183,19 @@ pub fn register_pipelines(
         .insert(Pipelines::new(device, format));
 }
 
+/// Touch-sized controls and B612 everywhere (window, page and snapshots alike).
+pub fn apply_style(ctx: &egui::Context) {
+    install_fonts(ctx);
+    ctx.set_visuals(egui::Visuals::dark());
+    let mut style = (*ctx.global_style()).clone();
+    style.spacing.interact_size = egui::vec2(56.0, 44.0);
+    style.spacing.button_padding = egui::vec2(14.0, 10.0);
+    for font in style.text_styles.values_mut() {
+        font.size = font.size.max(18.0);
+    }
+    ctx.set_global_style(style);
+}
+
 const AMBER: Color32 = Color32::from_rgb(255, 176, 0);
 const RED: Color32 = Color32::from_rgb(235, 20, 20);
 

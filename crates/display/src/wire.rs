@@ -1,0 +1,185 @@
+//! The state the box streams to the cockpit page: one JSON text frame per state over the
+//! WebSocket `/state`, at the display rate (20 Hz by default). It carries what the box's own
+//! display shows ([`State::display`] gives back the same [`Display`], each angle to within
+//! one `f32` rounding of its conversion to degrees), and what the page says about the box.
+//!
+//! The page never trusts a state for long: with none for [`STALE_SECS`] it draws ATT FAIL,
+//! as the window does for stale gyro data.
+//!
+//! [`STALE_SECS`]: crate::ui::STALE_SECS
+
+use crate::render::Frame;
+use crate::ui::Display;
+use glass_core::Mode;
+use serde::{Deserialize, Serialize};
+
+/// One state, as the page receives it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    /// Counts the states the server has sent since it started.
+    pub seq: u64,
+    /// How old the estimate behind it (its newest gyro sample) was when the state was sent,
+    /// ms; `None` before the first sample.
+    pub estimate_age_ms: Option<f64>,
+    /// When the server sent it, same clock, ms.
+    pub sent_ms: f64,
+    /// Heading, pitch and roll, °.
+    pub yaw_deg: f32,
+    /// Pitch, °.
+    pub pitch_deg: f32,
+    /// Roll, ° (positive right wing down).
+    pub roll_deg: f32,
+    /// Slip/skid (lateral specific force over g), when there is an accelerometer.
+    pub slip: Option<f32>,
+    /// No trustworthy attitude at the box: ATT FAIL.
+    pub failed: bool,
+    /// Filter mode.
+    pub mode: Mode,
+    /// Seconds without GPS aiding.
+    pub coast_s: f64,
+    /// The filter's 1σ `[yaw, pitch, roll]`, °.
+    pub sigma_deg: [f32; 3],
+    /// Axes GPS aids now `[yaw, pitch, roll]`.
+    pub aided: [bool; 3],
+    /// Estimated gyro biases `[p, q, r]`, °/s.
+    pub bias_dps: [f64; 3],
+    /// The box's sources (live) or its recording (replay), one line each.
+    pub sources: Vec<Source>,
+    /// Replay position, when the box plays a recording.
+    pub replay: Option<Replay>,
+}
+
+/// One source of the box.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Source {
+    /// Port or file name.
+    pub name: String,
+    /// Lost or silent.
+    pub down: bool,
+    /// A line for a person.
+    pub line: String,
+}
+
+/// Where a replay stands.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Replay {
+    /// Seconds from the start.
+    pub position_s: f64,
+    /// Length of the recording, s.
+    pub length_s: f64,
+    /// Running (not paused).
+    pub playing: bool,
+    /// × real time.
+    pub speed: f64,
+    /// GPS switched off by the user.
+    pub gps_off: bool,
+}
+
+impl State {
+    /// The state of display `d`. Anything non-finite goes out as ATT FAIL with zero
+    /// angles: JSON has no NaN, and the page must not draw a number that is not one.
+    #[must_use]
+    pub fn of_display(d: &Display, bias_dps: [f64; 3]) -> Self {
+        let f = &d.frame;
+        let finite = [f.yaw_rad, f.pitch_rad, f.roll_rad]
+            .iter()
+            .chain(&d.sigma_deg)
+            .all(|x| x.is_finite())
+            && d.coast_secs.is_finite();
+        let failed = f.failed || !finite;
+        let deg = |r: f32| if finite { r.to_degrees() } else { 0.0 };
+        Self {
+            seq: 0,
+            estimate_age_ms: None,
+            sent_ms: 0.0,
+            yaw_deg: deg(f.yaw_rad),
+            pitch_deg: deg(f.pitch_rad),
+            roll_deg: deg(f.roll_rad),
+            slip: f.slip.filter(|s| s.is_finite()),
+            failed,
+            mode: if failed { Mode::Failed } else { d.mode },
+            coast_s: if finite { d.coast_secs } else { 0.0 },
+            sigma_deg: if finite { d.sigma_deg } else { [0.0; 3] },
+            aided: d.aided,
+            bias_dps: bias_dps.map(|b| if b.is_finite() { b } else { 0.0 }),
+            sources: Vec::new(),
+            replay: None,
+        }
+    }
+
+    /// What the page draws for this state, `age_secs` after it arrived: ATT FAIL when the
+    /// box said so or the state is older than [`crate::ui::STALE_SECS`].
+    #[must_use]
+    pub fn display(&self, age_secs: f64, night: bool) -> Display {
+        let fresh = age_secs <= crate::ui::STALE_SECS;
+        let failed = self.failed || !fresh;
+        Display {
+            frame: Frame {
+                yaw_rad: self.yaw_deg.to_radians(),
+                pitch_rad: self.pitch_deg.to_radians(),
+                roll_rad: self.roll_deg.to_radians(),
+                slip: self.slip,
+                failed,
+                brightness: if night { 0.45 } else { 1.0 },
+            },
+            mode: if failed { Mode::Failed } else { self.mode },
+            coast_secs: self.coast_s,
+            sigma_deg: self.sigma_deg,
+            aided: self.aided,
+            night,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_state_gives_back_the_display_it_was_made_of() {
+        let mut d = Display::at(359.9, -12.34, 61.7);
+        d.frame.slip = Some(0.123);
+        d.mode = Mode::Coasting;
+        d.coast_secs = 42.5;
+        d.sigma_deg = [0.5, 0.25, 0.125];
+        d.aided = [true, false, false];
+        let s = State::of_display(&d, [0.01, -0.02, 0.03]);
+        let text = serde_json::to_string(&s).unwrap();
+        let back: State = serde_json::from_str(&text).unwrap();
+        let page = back.display(0.0, false);
+        // The angles go through degrees: equal to within an f32 rounding of each.
+        for (a, b) in [
+            (page.frame.yaw_rad, d.frame.yaw_rad),
+            (page.frame.pitch_rad, d.frame.pitch_rad),
+            (page.frame.roll_rad, d.frame.roll_rad),
+        ] {
+            assert!(
+                (a - b).abs() <= 2.0 * f32::EPSILON * b.abs().max(1.0),
+                "{a} {b}"
+            );
+        }
+        assert_eq!(
+            (page.mode, page.coast_secs, page.aided),
+            (d.mode, d.coast_secs, d.aided)
+        );
+        assert_eq!(
+            (page.sigma_deg, page.frame.slip),
+            (d.sigma_deg, d.frame.slip)
+        );
+        assert!(!page.frame.failed);
+        // Old: ATT FAIL, whatever it says.
+        assert!(back.display(0.31, false).frame.failed);
+    }
+
+    #[test]
+    fn non_finite_values_go_out_as_att_fail() {
+        let mut d = Display::at(10.0, 0.0, 0.0);
+        d.frame.pitch_rad = f32::NAN;
+        let s = State::of_display(&d, [f64::INFINITY, 0.0, 0.0]);
+        assert!(s.failed && s.mode == Mode::Failed);
+        // JSON has no NaN: a non-finite angle would go out as null and not parse back.
+        let text = serde_json::to_string(&s).unwrap();
+        let back: State = serde_json::from_str(&text).unwrap();
+        assert!(back.display(0.0, false).frame.failed);
+    }
+}
