@@ -7,7 +7,8 @@
 //! the carrier-phase solver [`glass_gnss`] and the simulator [`glass_sim`]. This crate joins
 //! them: [`pass`] and [`replay`] feed recordings to the filter, [`carrier`] to the
 //! carrier-phase solver, [`eval`] judges the result, [`sensor`]
-//! reads serial ports, [`window`] is the desktop window, and [`cli`] holds the commands.
+//! reads serial ports, [`window`] is the desktop window, [`serve`] the tablet page and its
+//! state WebSocket, and [`cli`] holds the commands.
 
 pub mod carrier;
 pub mod cli;
@@ -16,5 +17,6 @@ pub mod eval;
 pub mod pass;
 pub mod replay;
 pub mod sensor;
+pub mod serve;
 pub mod simulate;
 pub mod window;

@@ -19,6 +19,7 @@ fn allowed_ours() -> BTreeMap<&'static str, &'static [&'static str]> {
         ("glass-display", &["glass-core"][..]),
         ("glass-gnss", &["glass-core"][..]),
         ("glass-sim", &["glass-core", "glass-gnss"][..]),
+        ("glass-web", &["glass-core", "glass-display"][..]),
         (
             "glass-ahrs",
             &[
@@ -120,7 +121,7 @@ fn crates_depend_only_on_the_layers_below() {
 const APP_LAYERS: [&[&str]; 4] = [
     &["convert", "pass", "replay", "sensor"],
     &["carrier", "eval", "simulate"],
-    &["window"],
+    &["window", "serve"],
     &["cli"],
 ];
 

@@ -341,3 +341,63 @@ fn ctrl_c_ends_a_headless_session_with_the_recording_finished() {
     assert!(gyro > 1000, "{gyro} gyro samples\n{stderr}");
     assert!(stderr.contains("gyro samples"), "{stderr}");
 }
+
+#[test]
+fn live_serves_the_cockpit_page_state_and_shows_att_fail_when_the_gyro_stops() {
+    use std::io::BufRead as _;
+    let scratch = common::scratch();
+    let dir = scratch.path().to_path_buf();
+    let mut program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
+        .arg("live")
+        .arg("--port")
+        .arg(format!("{}:921600", dir.join("gps").display()))
+        .args([
+            "--headless",
+            "--exit-when-idle",
+            "3",
+            "--serve",
+            "127.0.0.1:0",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut url = String::new();
+    std::io::BufReader::new(program.stdout.take().unwrap())
+        .read_line(&mut url)
+        .unwrap();
+    let addr = url
+        .trim()
+        .trim_start_matches("http://")
+        .trim_end_matches('/');
+    let generator = peer("rate", &dir, &["--secs", "4"]);
+    let (mut ws, _) = tungstenite::connect(format!("ws://{addr}/state")).unwrap();
+    let mut states: Vec<glass_display::wire::State> = Vec::new();
+    let until = Instant::now() + Duration::from_secs(12);
+    // Read through the stream and past its end, until the page would show ATT FAIL.
+    while Instant::now() < until {
+        let Ok(tungstenite::Message::Text(t)) = ws.read() else {
+            break;
+        };
+        states.push(serde_json::from_str(&t).unwrap());
+        let s = states.last().unwrap();
+        if states.iter().any(|s| !s.failed) && s.failed {
+            break;
+        }
+    }
+    wait(generator, 30, "the generator");
+    let _ = wait(program, 30, "glass-ahrs live");
+    let live = states.iter().filter(|s| !s.failed).count();
+    assert!(live >= 20, "{live} live states of {}", states.len());
+    let s = states.iter().find(|s| !s.failed).unwrap();
+    assert_eq!(s.sources.len(), 1);
+    assert!(
+        s.sources[0].name.ends_with("gps") && !s.sources[0].down,
+        "{:?}",
+        s.sources
+    );
+    assert!(s.estimate_age_ms.is_some_and(|a| a < 300.0), "{s:?}");
+    // The gyro stopped: ATT FAIL on the state stream, not the last good attitude.
+    let last = states.last().unwrap();
+    assert!(last.failed, "the stream never went to ATT FAIL: {last:?}");
+}

@@ -1,11 +1,12 @@
 //! `glass-ahrs live` and `glass-ahrs level`: serial sensors in, the display (or, headless,
 //! fusion and a recording) out.
 
-use super::{FilterArgs, warn};
+use super::{FilterArgs, ServeArgs, warn};
 use crate::sensor::drive::{Ports, drive, measure_level, process_cpu_secs};
 use crate::sensor::live::Session;
 use crate::sensor::mount::{Aircraft, LevelRecord};
 use crate::sensor::port::{self, PortSpec};
+use crate::serve::live_source;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use glass_format::{Writer, WriterOptions};
@@ -48,6 +49,8 @@ pub struct LiveArgs {
     pub quit_after: Option<f64>,
     #[command(flatten)]
     pub filter: FilterArgs,
+    #[command(flatten)]
+    pub serve: ServeArgs,
 }
 
 /// `level` arguments.
@@ -112,12 +115,16 @@ pub fn live(a: &LiveArgs) -> Result<()> {
     let ports = Ports::open(&specs)?;
     let stop = Arc::new(AtomicBool::new(false));
     let started = std::time::Instant::now();
-    if a.headless {
+    let shared = Arc::new(Mutex::new(session.snapshot(0)));
+    let server = super::start_server(&a.serve, live_source(Arc::clone(&shared), ports.clock))?;
+    if a.headless || (server.is_some() && !super::have_display()) {
         let s2 = Arc::clone(&stop);
         // Ctrl-C or SIGTERM: stop and finish the recording. A second handler cannot be set
         // in one process (tests call this twice): then only end of stream stops it.
         let _ = ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed));
-        let result = drive(&mut session, &ports, &stop, a.exit_when_idle, None, warn);
+        // The page reads the session's snapshots; without one nobody does.
+        let publish = server.is_some().then_some(&*shared);
+        let result = drive(&mut session, &ports, &stop, a.exit_when_idle, publish, warn);
         ports.close();
         let snap = session.snapshot(0);
         session.finish()?;
@@ -142,7 +149,6 @@ pub fn live(a: &LiveArgs) -> Result<()> {
         }
         return Ok(());
     }
-    let shared = Arc::new(Mutex::new(session.snapshot(0)));
     let clock = ports.clock;
     let (shared2, stop2, idle) = (Arc::clone(&shared), Arc::clone(&stop), a.exit_when_idle);
     let worker = std::thread::Builder::new()

@@ -11,6 +11,7 @@ pub mod tune;
 use crate::eval;
 use crate::pass::{self, PassEvent};
 use crate::replay;
+use crate::serve::{Server, StateSource, parse_addr, replay_source};
 use crate::simulate::write_simulation;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
@@ -18,6 +19,7 @@ use glass_core::gains::Gains;
 use glass_core::{FilterOptions, GyroProfile, Mode};
 use glass_format::Messages;
 use glass_sim::{CarrierPhaseModel, GpsModel, Scenario, SimOptions};
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 /// GPS/inertial attitude and heading reference system.
@@ -288,6 +290,23 @@ pub struct ReplayArgs {
     pub filter: FilterArgs,
     #[command(flatten)]
     pub window: WindowArgs,
+    #[command(flatten)]
+    pub serve: ServeArgs,
+    /// No window: play in real time until Ctrl-C or `--quit-after` (for `--serve`).
+    #[arg(long)]
+    pub headless: bool,
+}
+
+/// The tablet page (`--serve`), shared by `replay` and `live`.
+#[derive(Debug, Args, Clone, Default)]
+pub struct ServeArgs {
+    /// Serve the cockpit page and its state WebSocket at ADDR (default 0.0.0.0:8080;
+    /// 127.0.0.1:0 picks a free port). The URL is printed on stdout.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "0.0.0.0:8080")]
+    pub serve: Option<String>,
+    /// States per second on the WebSocket (1 to 60).
+    #[arg(long, default_value_t = 20.0, value_name = "HZ")]
+    pub serve_hz: f64,
 }
 
 /// Window options shared by `replay` and the default demo.
@@ -335,7 +354,13 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Replay(a)) if a.text => replay_text(&a.input, a.every, &a.filter.options()?),
-        Some(Command::Replay(a)) => window(&a.input, &a.filter.options()?, &a.window),
+        Some(Command::Replay(a)) => window(
+            &a.input,
+            &a.filter.options()?,
+            &a.window,
+            &a.serve,
+            a.headless,
+        ),
         Some(Command::Render(a)) => render(&a),
         Some(Command::Live(a)) => live::live(&a),
         Some(Command::Allan(a)) => allan::allan(&a),
@@ -351,18 +376,84 @@ pub fn run(cli: Cli) -> Result<()> {
                     demo.display()
                 );
             }
-            window(&demo, &FilterOptions::default(), &cli.window)
+            window(
+                &demo,
+                &FilterOptions::default(),
+                &cli.window,
+                &ServeArgs::default(),
+                false,
+            )
         }
     }
 }
 
-fn window(input: &Path, options: &FilterOptions, w: &WindowArgs) -> Result<()> {
+/// Whether a window can be opened here (a display server is named).
+pub(crate) fn have_display() -> bool {
+    ["DISPLAY", "WAYLAND_DISPLAY"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some_and(|x| !x.is_empty()))
+}
+
+/// Starts the page's server when `--serve` asks for it, printing its URL on stdout.
+pub(crate) fn start_server(serve: &ServeArgs, source: StateSource) -> Result<Option<Server>> {
+    let Some(addr) = &serve.serve else {
+        return Ok(None);
+    };
+    let server = Server::start(parse_addr(addr)?, serve.serve_hz, source)?;
+    println!("{}", server.url());
+    std::io::stdout().flush().context("stdout")?;
+    eprintln!(
+        "cockpit page: {} (state at {} Hz)",
+        server.url(),
+        serve.serve_hz
+    );
+    Ok(Some(server))
+}
+
+/// Waits for Ctrl-C (or SIGTERM) or `--quit-after`.
+fn run_headless(quit_after: Option<f64>) -> Result<()> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let s2 = std::sync::Arc::clone(&stop);
+    ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed)).context("cannot catch Ctrl-C")?;
+    let started = std::time::Instant::now();
+    while !stop.load(Ordering::Relaxed)
+        && quit_after.is_none_or(|q| started.elapsed().as_secs_f64() < q)
+    {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    Ok(())
+}
+
+fn window(
+    input: &Path,
+    options: &FilterOptions,
+    w: &WindowArgs,
+    serve: &ServeArgs,
+    headless: bool,
+) -> Result<()> {
     use crate::replay::player::Player;
     use crate::window::app::{WindowOptions, run_window};
+    if let Some(q) = w.quit_after
+        && !(q.is_finite() && q >= 0.0)
+    {
+        bail!("--quit-after must be a number of seconds, not {q}");
+    }
     // The window asks for repaints itself at 20 Hz; the player needs no callback here.
     let player = Player::start(input, |p| options.config(p), || {})?;
     for c in WindowOptions::initial_controls(w.paused, w.start, w.speed) {
         player.control(c);
+    }
+    let name = input.file_name().map_or_else(
+        || input.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let server = start_server(serve, replay_source(player.reader(), name.clone()))?;
+    if headless || (server.is_some() && !have_display()) {
+        if server.is_none() {
+            bail!("replay --headless plays for --serve (or --gdl90): give --serve ADDR");
+        }
+        return run_headless(w.quit_after);
     }
     if w.paused && w.screenshot.is_some() {
         // The screenshot shows the paused state, not whatever the first frame caught.
@@ -371,10 +462,6 @@ fn window(input: &Path, options: &FilterOptions, w: &WindowArgs) -> Result<()> {
             bail!("{}: could not hold the replay at {at} s", input.display());
         }
     }
-    let name = input.file_name().map_or_else(
-        || input.display().to_string(),
-        |n| n.to_string_lossy().into_owned(),
-    );
     run_window(
         player,
         name,

@@ -80,6 +80,21 @@ impl Snapshot {
     }
 }
 
+/// Reads a [`Player`]'s latest published state (see [`Player::reader`]).
+#[derive(Clone)]
+pub struct SnapshotReader(Arc<Mutex<Snapshot>>);
+
+impl SnapshotReader {
+    /// The latest published state (a copy).
+    #[must_use]
+    pub fn get(&self) -> Snapshot {
+        self.0
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+}
+
 /// A recording playing on its own thread.
 pub struct Player {
     shared: Arc<Mutex<Snapshot>>,
@@ -197,6 +212,13 @@ impl Player {
             thread: Some(thread),
             stop,
         })
+    }
+
+    /// A handle that reads the latest published state, for another thread (the page's
+    /// server) while the window holds the player.
+    #[must_use]
+    pub fn reader(&self) -> SnapshotReader {
+        SnapshotReader(Arc::clone(&self.shared))
     }
 
     /// The latest published state (a copy; never blocks on the fusion).

@@ -1,0 +1,177 @@
+//! The page's app: the link to the box and the cockpit.
+
+use eframe::wasm_bindgen::JsCast as _;
+use glass_display::ui::{STALE_SECS, apply_style, cockpit_ui, register_pipelines};
+use glass_display::wire::State;
+
+/// First and longest wait before reconnecting, s.
+const BACKOFF_SECS: (f64, f64) = (0.25, 4.0);
+
+pub fn start() {
+    let web_options = eframe::WebOptions {
+        // egui-wgpu 0.37 asks for WebGPU outside secure contexts too (a box on a cockpit
+        // Wi-Fi serves plain HTTP, where browsers give none): WebGL2 only.
+        wgpu_options: egui_wgpu::WgpuConfiguration {
+            wgpu_setup: egui_wgpu::WgpuSetup::CreateNew(egui_wgpu::WgpuSetupCreateNew {
+                instance_descriptor: wgpu::InstanceDescriptor {
+                    backends: wgpu::Backends::GL,
+                    ..wgpu::InstanceDescriptor::new_without_display_handle()
+                },
+                ..egui_wgpu::WgpuSetupCreateNew::without_display_handle()
+            }),
+            ..Default::default()
+        },
+        // As the window and the headless host: frames equal the snapshots.
+        dithering: false,
+        ..Default::default()
+    };
+    wasm_bindgen_futures::spawn_local(async move {
+        let Some(document) = web_sys::window().and_then(|w| w.document()) else {
+            return;
+        };
+        let Some(canvas) = document
+            .get_element_by_id("cockpit")
+            .and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok())
+        else {
+            return;
+        };
+        let started = eframe::WebRunner::new()
+            .start(
+                canvas,
+                web_options,
+                Box::new(|cc| Ok(Box::new(Page::new(cc)))),
+            )
+            .await;
+        if let (Err(e), Some(status)) = (started, document.get_element_by_id("status")) {
+            status.set_text_content(Some(&format!("the cockpit could not start: {e:?}")));
+        }
+    });
+}
+
+/// The WebSocket to the box, reopened with backoff when it drops.
+struct Link {
+    url: String,
+    socket: Option<(ewebsock::WsSender, ewebsock::WsReceiver)>,
+    open: bool,
+    retry_at: f64,
+    backoff: f64,
+}
+
+impl Link {
+    fn new() -> Self {
+        let location = web_sys::window().map(|w| w.location());
+        let host = location
+            .as_ref()
+            .and_then(|l| l.host().ok())
+            .unwrap_or_default();
+        Self {
+            url: format!("ws://{host}/state"),
+            socket: None,
+            open: false,
+            retry_at: 0.0,
+            backoff: BACKOFF_SECS.0,
+        }
+    }
+
+    /// The states that arrived since the last call (newest last); reconnects when due.
+    fn poll(&mut self, now: f64, ctx: &egui::Context) -> Option<State> {
+        if self.socket.is_none() && now >= self.retry_at {
+            let wake = ctx.clone();
+            self.socket = ewebsock::connect_with_wakeup(
+                self.url.clone(),
+                ewebsock::Options::default(),
+                move || wake.request_repaint(),
+            )
+            .ok();
+            if self.socket.is_none() {
+                self.drop_link(now);
+            }
+        }
+        let mut newest = None;
+        let mut dropped = false;
+        if let Some((_, rx)) = &self.socket {
+            while let Some(event) = rx.try_recv() {
+                match event {
+                    ewebsock::WsEvent::Opened => self.open = true,
+                    ewebsock::WsEvent::Message(ewebsock::WsMessage::Text(text)) => {
+                        if let Ok(s) = serde_json::from_str::<State>(&text) {
+                            newest = Some(s);
+                        }
+                    }
+                    ewebsock::WsEvent::Message(_) => {}
+                    ewebsock::WsEvent::Error(_) | ewebsock::WsEvent::Closed => dropped = true,
+                }
+            }
+        }
+        if dropped {
+            self.drop_link(now);
+        } else if newest.is_some() {
+            self.backoff = BACKOFF_SECS.0;
+        }
+        newest
+    }
+
+    fn drop_link(&mut self, now: f64) {
+        self.socket = None;
+        self.open = false;
+        self.retry_at = now + self.backoff;
+        self.backoff = (self.backoff * 2.0).min(BACKOFF_SECS.1);
+    }
+}
+
+struct Page {
+    link: Link,
+    /// The newest state and when it arrived (egui time, s).
+    state: Option<(State, f64)>,
+    night: bool,
+}
+
+impl Page {
+    fn new(cc: &eframe::CreationContext<'_>) -> Self {
+        apply_style(&cc.egui_ctx);
+        if let Some(rs) = cc.wgpu_render_state.as_ref() {
+            register_pipelines(&mut rs.renderer.write(), &rs.device, rs.target_format);
+        }
+        Self {
+            link: Link::new(),
+            state: None,
+            night: false,
+        }
+    }
+}
+
+impl eframe::App for Page {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        let now = ctx.input(|i| i.time);
+        if let Some(s) = self.link.poll(now, &ctx) {
+            self.state = Some((s, now));
+        }
+        let display = match &self.state {
+            Some((s, at)) => s.display(now - at, self.night),
+            // Nothing yet: ATT FAIL, never a horizon that looks good.
+            None => State::of_display(&glass_display::ui::Display::at(0.0, 0.0, 0.0), [0.0; 3])
+                .display(f64::INFINITY, self.night),
+        };
+        cockpit_ui(ui, &display);
+        let stale = self
+            .state
+            .as_ref()
+            .is_none_or(|(_, at)| now - at > STALE_SECS);
+        let (text, color) = match (self.link.open, stale) {
+            (true, false) => ("● LINK", egui::Color32::from_rgb(0, 200, 80)),
+            (true, true) => ("● NO DATA", egui::Color32::from_rgb(255, 176, 0)),
+            (false, _) => ("● NO LINK", egui::Color32::from_rgb(235, 20, 20)),
+        };
+        let r = ui.max_rect();
+        ui.painter().text(
+            r.right_bottom() + egui::vec2(-12.0, -10.0),
+            egui::Align2::RIGHT_BOTTOM,
+            text,
+            egui::FontId::new(16.0, egui::FontFamily::Monospace),
+            color,
+        );
+        // At the display rate even when no state arrives (so staleness shows).
+        ctx.request_repaint_after(std::time::Duration::from_millis(50));
+    }
+}

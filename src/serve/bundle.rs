@@ -1,0 +1,48 @@
+//! The cockpit page's files, inside the binary: the HTML, the manifest and icon from
+//! `crates/web/static`, the JavaScript and WebAssembly that `build.rs` made of `crates/web`.
+
+/// One file of the page.
+pub struct File {
+    /// Its path on the server.
+    pub path: &'static str,
+    /// Its `Content-Type`.
+    pub content_type: &'static str,
+    /// Its bytes.
+    pub body: &'static [u8],
+}
+
+/// Every file the page needs.
+pub const FILES: [File; 5] = [
+    File {
+        path: "/",
+        content_type: "text/html; charset=utf-8",
+        body: include_bytes!("../../crates/web/static/index.html"),
+    },
+    File {
+        path: "/glass_web.js",
+        content_type: "text/javascript; charset=utf-8",
+        body: include_bytes!(concat!(env!("OUT_DIR"), "/glass_web.js")),
+    },
+    File {
+        path: "/glass_web_bg.wasm",
+        content_type: "application/wasm",
+        body: include_bytes!(concat!(env!("OUT_DIR"), "/glass_web_bg.wasm")),
+    },
+    File {
+        path: "/manifest.webmanifest",
+        content_type: "application/manifest+json",
+        body: include_bytes!("../../crates/web/static/manifest.webmanifest"),
+    },
+    File {
+        path: "/icon.svg",
+        content_type: "image/svg+xml",
+        body: include_bytes!("../../crates/web/static/icon.svg"),
+    },
+];
+
+/// The file served at `path` (`/index.html` is `/`).
+#[must_use]
+pub fn file(path: &str) -> Option<&'static File> {
+    let path = if path == "/index.html" { "/" } else { path };
+    FILES.iter().find(|f| f.path == path)
+}

@@ -1,0 +1,202 @@
+"""The cockpit page in a real browser: headless Chromium (SwiftShader's WebGL2) loads it from
+`glass-ahrs replay recordings/demo.mcap --serve 127.0.0.1:0 --headless` on loopback.
+
+- what the frame means: sky above, ground below, a right bank raises the right side of the
+  horizon;
+- the page equals the headless frame of the same paused moment (`glass-ahrs render`),
+  within a stated tolerance;
+- the box killed: ATT FAIL on the page within 300 ms of its last state (plus one frame);
+  the box restarted on the same port: the page reconnects and draws again by itself.
+"""
+
+import io
+import os
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from PIL import Image
+
+ROOT = Path(__file__).resolve().parents[2]
+BIN = Path(os.environ.get("GLASS_AHRS_BIN", ROOT / "target" / "release" / "glass-ahrs"))
+DEMO = ROOT / "recordings" / "demo.mcap"
+# The flags that give headless Chromium WebGL2 without a GPU (docs/display.md).
+CHROMIUM_FLAGS = [
+    "--headless=new",
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--ignore-gpu-blocklist",
+    "--window-size=1280,800",
+]
+# A paused moment of the demo flight: a standard-rate right turn with the GPS off.
+AT_S = 540
+# The link indicator's corner (the headless frame has none).
+INDICATOR = (150, 36)
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_box(addr, *extra):
+    box = subprocess.Popen(
+        [str(BIN), "replay", str(DEMO), "--serve", addr, "--headless", "--quit-after", "180", *extra],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    url = box.stdout.readline().strip()
+    assert url.startswith("http://127.0.0.1:"), url
+    return box, url
+
+
+def stop_box(box):
+    box.kill()
+    box.wait(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    os.environ["SE_OFFLINE"] = "true"
+    os.environ["SE_AVOID_STATS"] = "true"
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    for flag in CHROMIUM_FLAGS:
+        options.add_argument(flag)
+    options.binary_location = "/usr/bin/chromium"
+    driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=options)
+    yield driver
+    driver.quit()
+
+
+def shot(driver):
+    return Image.open(io.BytesIO(driver.get_screenshot_as_png())).convert("RGB")
+
+
+def is_sky(p):
+    return p[2] > 150 and p[2] > p[0] + 60
+
+
+def is_ground(p):
+    return p[0] > 90 and p[0] > p[2] + 40 and p[1] > 40
+
+
+def is_red(p):
+    return p[0] > 180 and p[1] < 80 and p[2] < 80
+
+
+def counts(img):
+    w, h = img.size
+    px = img.load()
+    sky = ground = red = 0
+    for y in range(h // 8, h, 6):
+        for x in range(0, w, 6):
+            p = px[x, y]
+            sky += is_sky(p)
+            ground += is_ground(p)
+            red += is_red(p)
+    return sky, ground, red
+
+
+def drawn(img):
+    sky, ground, _ = counts(img)
+    return sky > 200 and ground > 200
+
+
+def failed(img):
+    sky, ground, red = counts(img)
+    return sky == 0 and ground == 0 and red > 20
+
+
+def wait_for(driver, test, secs):
+    until = time.monotonic() + secs
+    img = shot(driver)
+    while not test(img) and time.monotonic() < until:
+        time.sleep(0.2)
+        img = shot(driver)
+    return img
+
+
+def horizon_row(img, x):
+    """The first row below the tape, going down at column x, that is not sky."""
+    w, h = img.size
+    px = img.load()
+    for y in range(h // 8, h):
+        if not is_sky(px[x, y]):
+            return y
+    return h
+
+
+def test_the_page_draws_the_box_state_and_equals_the_headless_frame(browser, tmp_path):
+    box, url = start_box("127.0.0.1:0", "--paused", "--start", str(AT_S))
+    try:
+        browser.get(url)
+        page = wait_for(browser, drawn, 60)
+        assert drawn(page), "the page never drew a horizon"
+        time.sleep(1.0)
+        page = shot(browser)
+    finally:
+        stop_box(box)
+    w, h = page.size
+    page.save(tmp_path / "page.png")
+    # What it means: sky above, ground below; the demo banks right here, so the horizon
+    # stands higher (a smaller row) on the right than on the left.
+    px = page.load()
+    assert is_sky(px[w // 2, h // 8 + 30]) or is_sky(px[w // 10, h // 8 + 30])
+    assert is_ground(px[w // 2, h - 20]) or is_ground(px[w * 9 // 10, h - 20])
+    left, right = horizon_row(page, w // 10), horizon_row(page, w * 9 // 10)
+    assert right < left - 20, f"horizon at x=10 %: row {left}, at x=90 %: row {right}"
+
+    # The same moment, headless, at the page's size.
+    ref_path = tmp_path / "headless.png"
+    subprocess.run(
+        [str(BIN), "render", str(DEMO), "--at", str(AT_S), "--size", f"{w}x{h}", "-o", str(ref_path)],
+        check=True,
+        capture_output=True,
+    )
+    ref = Image.open(ref_path).convert("RGB")
+    assert ref.size == page.size
+    a, b = page.load(), ref.load()
+    differ = total = 0
+    for y in range(0, h, 2):
+        for x in range(0, w, 2):
+            if x > w - INDICATOR[0] and y > h - INDICATOR[1]:
+                continue
+            total += 1
+            pa, pb = a[x, y], b[x, y]
+            differ += max(abs(pa[i] - pb[i]) for i in range(3)) > 48
+    share = differ / total
+    print(f"page vs headless: {100 * share:.2f} % of pixels differ by more than 48 levels")
+    # Stated tolerance (docs/display.md): at most 1 % of the pixels more than 48 levels
+    # apart (measured: 0.12 %). SwiftShader's GL and lavapipe's Vulkan rasterise edges and
+    # text a little differently; the picture must be the same picture.
+    assert share < 0.01, f"{100 * share:.2f} % of the pixels differ"
+
+
+def test_a_lost_box_shows_att_fail_and_the_page_recovers_by_itself(browser):
+    port = free_port()
+    addr = f"127.0.0.1:{port}"
+    box, url = start_box(addr)
+    try:
+        browser.get(url)
+        assert drawn(wait_for(browser, drawn, 60)), "the page never drew a horizon"
+    finally:
+        stop_box(box)
+    # No state for 300 ms: ATT FAIL, shown on the next frame (the page draws at 20 Hz).
+    time.sleep(0.35)
+    assert failed(shot(browser)), "no ATT FAIL 350 ms after the box went away"
+    # The box comes back on the same address: the page reconnects on its own (backoff at
+    # most 4 s) and draws the horizon again, with no reload.
+    box, _ = start_box(addr)
+    try:
+        img = wait_for(browser, drawn, 20)
+        assert drawn(img), "the page did not recover after the box came back"
+    finally:
+        stop_box(box)
