@@ -83,6 +83,21 @@ fn main() {
     bindgen
         .generate(&out)
         .unwrap_or_else(|e| panic!("wasm-bindgen on {}: {e}", wasm.display()));
+    // A tablet on a cockpit Wi-Fi downloads a third of it: served gzipped when the
+    // browser accepts it (every browser does).
+    gzip(&out.join("glass_web_bg.wasm"));
+    gzip(&out.join("glass_web.js"));
+}
+
+fn gzip(path: &Path) {
+    use std::io::Write as _;
+    let data = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+    enc.write_all(&data).expect("compressing into memory");
+    let gz = enc.finish().expect("compressing into memory");
+    let mut name = path.as_os_str().to_owned();
+    name.push(".gz");
+    std::fs::write(&name, gz).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
 }
 
 /// Adds the wasm32 target with rustup when the toolchain lacks it.
@@ -113,4 +128,6 @@ fn placeholder(out: &Path) {
     let js = "document.getElementById('status').textContent = 'This glass-ahrs was built with GLASS_AHRS_WEB=skip: it has no cockpit page.'; export default async function init() {}\n";
     std::fs::write(out.join("glass_web.js"), js).expect("OUT_DIR is writable");
     std::fs::write(out.join("glass_web_bg.wasm"), b"").expect("OUT_DIR is writable");
+    gzip(&out.join("glass_web_bg.wasm"));
+    gzip(&out.join("glass_web.js"));
 }

@@ -1,4 +1,5 @@
-//! The display: every WGSL file validated by naga (no GPU needed), the meaning of the
+//! The display: every WGSL file validated by naga and translated to GLSL ES 3.00 for WebGL2
+//! (no GPU needed), the meaning of the
 //! picture checked without reference images, and image snapshots of what the pilot sees.
 //!
 //! Snapshots: `tests/snapshots/*.png`, made on Mesa's lavapipe (llvmpipe, Vulkan 1.3,
@@ -45,6 +46,72 @@ fn every_shader_validates() {
         n += 1;
     }
     assert_eq!(n, 2);
+}
+
+/// The tablet page runs the same shaders on WebGL2: every entry point of every WGSL file
+/// goes through naga's GLSL ES 3.00 back end for WebGL (what wgpu's GL backend does in the
+/// browser), validated with no capabilities beyond the downlevel WebGL2 set.
+#[test]
+fn every_shader_translates_to_glsl_es_300_for_webgl2() {
+    use naga::back::glsl;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut translated = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("wgsl") {
+            continue;
+        }
+        let source = std::fs::read_to_string(&path).unwrap();
+        let module = naga::front::wgsl::parse_str(&source).unwrap();
+        let info = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::empty(),
+        )
+        .validate(&module)
+        .unwrap();
+        let options = glsl::Options {
+            version: glsl::Version::Embedded {
+                version: 300,
+                is_webgl: true,
+            },
+            ..glsl::Options::default()
+        };
+        // The pipelines set `SRGB_TARGET` by the surface's format: both ways.
+        for srgb in [0.0, 1.0] {
+            let mut constants = naga::back::PipelineConstants::default();
+            constants.insert("SRGB_TARGET".to_owned(), srgb);
+            for ep in &module.entry_points {
+                let (module, info) = naga::back::pipeline_constants::process_overrides(
+                    &module,
+                    &info,
+                    Some((ep.stage, ep.name.as_str())),
+                    &constants,
+                )
+                .unwrap_or_else(|e| panic!("{} {}: {e}", path.display(), ep.name));
+                let pipeline = glsl::PipelineOptions {
+                    shader_stage: ep.stage,
+                    entry_point: ep.name.clone(),
+                    multiview: None,
+                };
+                let mut out = String::new();
+                glsl::Writer::new(
+                    &mut out,
+                    &module,
+                    &info,
+                    &options,
+                    &pipeline,
+                    naga::proc::BoundsCheckPolicies::default(),
+                )
+                .and_then(|mut w| w.write())
+                .unwrap_or_else(|e| panic!("{} {}: {e}", path.display(), ep.name));
+                assert!(out.starts_with("#version 300 es"), "{}", ep.name);
+                translated += 1;
+            }
+        }
+    }
+    // attitude.wgsl: two vertex stages, the world, the ladder, three marks and the fail
+    // pass; heading.wgsl: a vertex stage, the tape and its fail pass.
+    assert!(translated >= 2 * 11, "only {translated} entry points");
 }
 
 /// One GPU for the whole test binary (tests run in threads).

@@ -285,3 +285,29 @@ fn two_hundred_connections_at_once_are_bounded_and_the_box_recovers() {
         "RSS {before} KiB → {during} KiB"
     );
 }
+
+#[test]
+fn serve_options_that_cannot_work_are_named() {
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/demo.mcap");
+    for (args, says) in [
+        (vec!["--serve", "not-an-address"], "--serve not-an-address"),
+        (
+            vec!["--serve", "127.0.0.1:0", "--serve-hz", "100"],
+            "--serve-hz",
+        ),
+        (
+            vec!["--serve", "127.0.0.1:0", "--serve-hz", "NaN"],
+            "--serve-hz",
+        ),
+        (vec!["--headless"], "--serve"),
+        (vec!["--text", "--serve", "127.0.0.1:0"], "--text"),
+    ] {
+        let out = bin().arg("replay").arg(&demo).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(says),
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}

@@ -353,7 +353,12 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Some(Command::Replay(a)) if a.text => replay_text(&a.input, a.every, &a.filter.options()?),
+        Some(Command::Replay(a)) if a.text => {
+            if a.serve.serve.is_some() || a.headless {
+                bail!("replay --text prints a readout; --serve and --headless play in real time");
+            }
+            replay_text(&a.input, a.every, &a.filter.options()?)
+        }
         Some(Command::Replay(a)) => window(
             &a.input,
             &a.filter.options()?,

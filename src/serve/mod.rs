@@ -216,6 +216,7 @@ enum Request {
     File {
         path: String,
         head_only: bool,
+        gzip: bool,
         len: usize,
     },
     /// The state WebSocket.
@@ -242,6 +243,7 @@ fn serve_connection(stream: TcpStream, shared: &Shared) {
         Request::File {
             path,
             head_only,
+            gzip,
             len,
         } => {
             let mut stream = stream;
@@ -249,14 +251,18 @@ fn serve_connection(stream: TcpStream, shared: &Shared) {
                 return;
             }
             if let Some(f) = bundle::file(&path) {
+                let (body, encoding) = match f.gzipped {
+                    Some(gz) if gzip => (gz, "Content-Encoding: gzip\r\n"),
+                    _ => (f.body, ""),
+                };
                 let head = format!(
-                    "HTTP/1.1 200 OK\r\nContent-Type: {}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nX-Content-Type-Options: nosniff\r\nConnection: close\r\n\r\n",
+                    "HTTP/1.1 200 OK\r\nContent-Type: {}\r\nContent-Length: {}\r\n{encoding}Vary: Accept-Encoding\r\nCache-Control: no-cache\r\nX-Content-Type-Options: nosniff\r\nConnection: close\r\n\r\n",
                     f.content_type,
-                    f.body.len()
+                    body.len()
                 );
                 let _ = stream.write_all(head.as_bytes());
                 if !head_only {
-                    let _ = stream.write_all(f.body);
+                    let _ = stream.write_all(body);
                 }
             } else {
                 shared.stats.bad_requests.fetch_add(1, Ordering::Relaxed);
@@ -379,6 +385,10 @@ fn classify(req: &httparse::Request<'_, '_>, len: usize) -> Request {
         "GET" | "HEAD" => Request::File {
             path: path.to_owned(),
             head_only: method == "HEAD",
+            gzip: header("accept-encoding").is_some_and(|v| {
+                v.split(',')
+                    .any(|e| e.split(';').next().is_some_and(|e| e.trim() == "gzip"))
+            }),
             len,
         },
         _ => Request::Error {
@@ -459,6 +469,9 @@ fn stream_states(stream: TcpStream, shared: &Shared) {
                 let mut state = (shared.source)();
                 state.seq = shared.seq.fetch_add(1, Ordering::Relaxed);
                 state.sent_ms = now.duration_since(shared.started).as_secs_f64() * 1e3;
+                state.sent_unix_ms = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0.0, |d| d.as_secs_f64() * 1e3);
                 let Ok(text) = serde_json::to_string(&state) else {
                     return;
                 };
@@ -476,8 +489,9 @@ fn stream_states(stream: TcpStream, shared: &Shared) {
                 }
             }
         }
-        let wait = next.saturating_duration_since(Instant::now());
-        std::thread::sleep(wait.min(Duration::from_millis(5)));
+        // Until the next state is due: what the client sends (a close, a ping) waits that
+        // long at most, and an idle connection costs 20 wake-ups a second.
+        std::thread::sleep(next.saturating_duration_since(Instant::now()));
     }
 }
 

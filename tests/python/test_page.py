@@ -33,8 +33,10 @@ CHROMIUM_FLAGS = [
 ]
 # A paused moment of the demo flight: a standard-rate right turn with the GPS off.
 AT_S = 540
-# The link indicator's corner (the headless frame has none).
+# The page's own corners (the headless frame has neither): the link indicator at the
+# bottom right, the night button at the bottom left.
 INDICATOR = (150, 36)
+BUTTON = (90, 64)
 
 
 def free_port():
@@ -168,6 +170,8 @@ def test_the_page_draws_the_box_state_and_equals_the_headless_frame(browser, tmp
     for y in range(0, h, 2):
         for x in range(0, w, 2):
             if x > w - INDICATOR[0] and y > h - INDICATOR[1]:
+                continue
+            if x < BUTTON[0] and y > h - BUTTON[1]:
                 continue
             total += 1
             pa, pb = a[x, y], b[x, y]

@@ -21,8 +21,12 @@ pub struct State {
     /// How old the estimate behind it (its newest gyro sample) was when the state was sent,
     /// ms; `None` before the first sample.
     pub estimate_age_ms: Option<f64>,
-    /// When the server sent it, same clock, ms.
+    /// When the server sent it, ms on its monotonic clock since it started.
     pub sent_ms: f64,
+    /// When the server sent it, ms since the Unix epoch by the box's wall clock: on one
+    /// machine (the loopback benchmark) the page's `performance.timeOrigin + now()` reads
+    /// the same clock, which gives the latency from the estimate to its frame.
+    pub sent_unix_ms: f64,
     /// Heading, pitch and roll, °.
     pub yaw_deg: f32,
     /// Pitch, °.
@@ -92,6 +96,7 @@ impl State {
             seq: 0,
             estimate_age_ms: None,
             sent_ms: 0.0,
+            sent_unix_ms: 0.0,
             yaw_deg: deg(f.yaw_rad),
             pitch_deg: deg(f.pitch_rad),
             roll_deg: deg(f.roll_rad),

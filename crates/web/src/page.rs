@@ -124,6 +124,45 @@ struct Page {
     /// The newest state and when it arrived (egui time, s).
     state: Option<(State, f64)>,
     night: bool,
+    /// For the benchmark (`benches/page.py`): per new state drawn, the ms from the estimate
+    /// to the frame that draws it, and each frame's CPU time, in `window.glassAhrs`.
+    probe: Probe,
+}
+
+/// Figures the benchmark reads from the page: `window.glassAhrs.latencyMs` and
+/// `window.glassAhrs.frameMs` (the newest 2000 of each).
+struct Probe {
+    latency_ms: js_sys::Array,
+    frame_ms: js_sys::Array,
+}
+
+impl Probe {
+    fn new() -> Self {
+        let probe = Self {
+            latency_ms: js_sys::Array::new(),
+            frame_ms: js_sys::Array::new(),
+        };
+        let obj = js_sys::Object::new();
+        let _ = js_sys::Reflect::set(&obj, &"latencyMs".into(), &probe.latency_ms);
+        let _ = js_sys::Reflect::set(&obj, &"frameMs".into(), &probe.frame_ms);
+        if let Some(w) = web_sys::window() {
+            let _ = js_sys::Reflect::set(&w, &"glassAhrs".into(), &obj);
+        }
+        probe
+    }
+
+    fn push(list: &js_sys::Array, v: f64) {
+        if list.length() >= 2000 {
+            list.shift();
+        }
+        list.push(&v.into());
+    }
+
+    /// The wall clock as the page sees it, ms since the epoch.
+    fn now_unix_ms() -> Option<f64> {
+        let p = web_sys::window()?.performance()?;
+        Some(p.time_origin() + p.now())
+    }
 }
 
 impl Page {
@@ -136,15 +175,24 @@ impl Page {
             link: Link::new(),
             state: None,
             night: false,
+            probe: Probe::new(),
         }
     }
 }
 
 impl eframe::App for Page {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         let now = ctx.input(|i| i.time);
+        if let Some(cpu) = frame.info().cpu_usage {
+            Probe::push(&self.probe.frame_ms, f64::from(cpu) * 1e3);
+        }
         if let Some(s) = self.link.poll(now, &ctx) {
+            if let (Some(age), Some(drawn)) = (s.estimate_age_ms, Probe::now_unix_ms())
+                && s.sent_unix_ms > 0.0
+            {
+                Probe::push(&self.probe.latency_ms, drawn - (s.sent_unix_ms - age));
+            }
             self.state = Some((s, now));
         }
         let display = match &self.state {
@@ -171,6 +219,18 @@ impl eframe::App for Page {
             egui::FontId::new(16.0, egui::FontFamily::Monospace),
             color,
         );
+        // Night palette: one touch-sized button (44 px and more, as in the window).
+        egui::Area::new(egui::Id::unique("page-controls"))
+            .anchor(egui::Align2::LEFT_BOTTOM, egui::vec2(10.0, -10.0))
+            .show(&ctx, |ui| {
+                let label = if self.night { "DAY" } else { "NIGHT" };
+                if ui
+                    .add(egui::Button::new(label).min_size(egui::vec2(64.0, 44.0)))
+                    .clicked()
+                {
+                    self.night = !self.night;
+                }
+            });
         // At the display rate even when no state arrives (so staleness shows).
         ctx.request_repaint_after(std::time::Duration::from_millis(50));
     }
