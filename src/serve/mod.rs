@@ -498,22 +498,10 @@ fn stream_states(stream: TcpStream, shared: &Shared) {
 /// The states of a replay: the player's latest snapshot as the window would show it.
 #[must_use]
 pub fn replay_source(reader: crate::replay::player::SnapshotReader, name: String) -> StateSource {
-    use glass_display::ui::Display;
     use glass_display::wire::{Replay, Source};
     Arc::new(move || {
         let snap = reader.get();
-        let age = snap.gyro_age_secs();
-        let mut state = if let Some(est) = &snap.estimate {
-            State::of_display(
-                &Display::from_estimate(est, age, false, snap.slip),
-                est.bias_rad_per_sec.map(f64::to_degrees),
-            )
-        } else {
-            let mut d = Display::at(0.0, 0.0, 0.0);
-            d.frame.failed = true;
-            State::of_display(&d, [0.0; 3])
-        };
-        state.estimate_age_ms = age.is_finite().then_some(age * 1e3);
+        let mut state = State::of_estimate(snap.estimate.as_ref(), snap.gyro_age_secs(), snap.slip);
         state.replay = Some(Replay {
             position_s: snap.position_secs(),
             length_s: snap.length_secs(),
@@ -542,7 +530,6 @@ pub fn live_source(
     shared: Arc<std::sync::Mutex<crate::sensor::live::LiveSnapshot>>,
     clock: crate::sensor::port::Clock,
 ) -> StateSource {
-    use glass_display::ui::Display;
     use glass_display::wire::Source;
     Arc::new(move || {
         let mut snap = shared
@@ -550,18 +537,7 @@ pub fn live_source(
             .unwrap_or_else(std::sync::PoisonError::into_inner)
             .clone();
         snap.now_ns = clock.now_ns();
-        let age = snap.gyro_age_secs();
-        let mut state = if let Some(est) = &snap.estimate {
-            State::of_display(
-                &Display::from_estimate(est, age, false, None),
-                est.bias_rad_per_sec.map(f64::to_degrees),
-            )
-        } else {
-            let mut d = Display::at(0.0, 0.0, 0.0);
-            d.frame.failed = true;
-            State::of_display(&d, [0.0; 3])
-        };
-        state.estimate_age_ms = age.is_finite().then_some(age * 1e3);
+        let mut state = State::of_estimate(snap.estimate.as_ref(), snap.gyro_age_secs(), None);
         state.sources = snap
             .sources
             .iter()

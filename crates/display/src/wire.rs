@@ -10,7 +10,7 @@
 
 use crate::render::Frame;
 use crate::ui::Display;
-use glass_core::Mode;
+use glass_core::{Estimate, Mode};
 use serde::{Deserialize, Serialize};
 
 /// One state, as the page receives it.
@@ -110,6 +110,24 @@ impl State {
             sources: Vec::new(),
             replay: None,
         }
+    }
+
+    /// The state of an estimate whose newest gyro sample is `age_secs` old, as the window
+    /// would draw it; `None` (no gyro sample yet) is ATT FAIL.
+    #[must_use]
+    pub fn of_estimate(est: Option<&Estimate>, age_secs: f64, slip: Option<f32>) -> Self {
+        let mut state = if let Some(est) = est {
+            Self::of_display(
+                &Display::from_estimate(est, age_secs, false, slip),
+                est.bias_rad_per_sec.map(f64::to_degrees),
+            )
+        } else {
+            let mut d = Display::at(0.0, 0.0, 0.0);
+            d.frame.failed = true;
+            Self::of_display(&d, [0.0; 3])
+        };
+        state.estimate_age_ms = age_secs.is_finite().then_some(age_secs * 1e3);
+        state
     }
 
     /// What the page draws for this state, `age_secs` after it arrived: ATT FAIL when the
