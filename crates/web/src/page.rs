@@ -158,10 +158,11 @@ impl Probe {
         list.push(&v.into());
     }
 
-    /// The wall clock as the page sees it, ms since the epoch.
+    /// The wall clock as the page sees it, ms since the epoch (`Date.now()`: the clock the
+    /// box's `SystemTime` reads; `performance.timeOrigin + now()` can stand tens of ms
+    /// apart from it).
     fn now_unix_ms() -> Option<f64> {
-        let p = web_sys::window()?.performance()?;
-        Some(p.time_origin() + p.now())
+        Some(js_sys::Date::now())
     }
 }
 
