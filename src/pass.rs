@@ -4,7 +4,8 @@
 //! See [`pass`]; the recording is read by [`Messages`], so warnings about the file and
 //! undecodable messages are reported once, as by every other command.
 
-use glass_core::{Ahrs, Counters, Estimate, FilterOptions, GainError};
+use crate::replay::ReplayError;
+use glass_core::{Ahrs, Counters, Estimate, FilterOptions};
 use glass_format::convert::{feed, recorded_profile};
 use glass_format::{
     AttitudeMsg, Decoded, Message, Messages, POSE_TOPIC, Record, RecordError, Topic, Writer,
@@ -12,23 +13,22 @@ use glass_format::{
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Why a pass stopped.
+/// Why a pass stopped: the reasons a replay stops (an unreadable recording, a noise model
+/// that admits no gain), or `fuse` asked to write over its own input.
 #[derive(Debug, thiserror::Error)]
 pub enum PassError {
-    /// Reading the input or writing the output failed.
+    /// Reading, writing or the filter's design failed.
     #[error(transparent)]
-    Record(#[from] RecordError),
-    /// The noise model admits no gain.
-    #[error("{path}: the gyro error model admits no gain: {source}")]
-    Gain {
-        /// The recording.
-        path: PathBuf,
-        /// Why.
-        source: GainError,
-    },
+    Replay(#[from] ReplayError),
     /// `fuse` was asked to write over its own input.
     #[error("{0}: fuse cannot write over its own input")]
     SameFile(PathBuf),
+}
+
+impl From<RecordError> for PassError {
+    fn from(e: RecordError) -> Self {
+        Self::Replay(ReplayError::Record(e))
+    }
 }
 
 /// Counts of what a pass over a recording did, for the closing summary line.
@@ -113,7 +113,7 @@ pub fn pass<W: FnMut(String)>(
         let t = record.log_time_ns();
         if filter.is_none() && matches!(message, Some(Message::Gyro(_))) {
             let config = options.config(recorded_profile(&record));
-            filter = Some(Ahrs::new(config).map_err(|source| PassError::Gain {
+            filter = Some(Ahrs::new(config).map_err(|source| ReplayError::Gain {
                 path: path.clone(),
                 source,
             })?);
