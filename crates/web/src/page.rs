@@ -232,7 +232,9 @@ impl eframe::App for Page {
                     self.night = !self.night;
                 }
             });
-        // At the display rate even when no state arrives (so staleness shows).
-        ctx.request_repaint_after(std::time::Duration::from_millis(50));
+        // Every frame of the screen, as an instrument does: a state is drawn on the first
+        // frame after it arrives (a wake-up per message alone left it waiting ~50 ms in
+        // Chromium), and staleness shows without a message.
+        ctx.request_repaint();
     }
 }
