@@ -161,8 +161,8 @@ impl Probe {
     /// The wall clock as the page sees it, ms since the epoch (`Date.now()`: the clock the
     /// box's `SystemTime` reads; `performance.timeOrigin + now()` can stand tens of ms
     /// apart from it).
-    fn now_unix_ms() -> Option<f64> {
-        Some(js_sys::Date::now())
+    fn now_unix_ms() -> f64 {
+        js_sys::Date::now()
     }
 }
 
@@ -189,9 +189,10 @@ impl eframe::App for Page {
             Probe::push(&self.probe.frame_ms, f64::from(cpu) * 1e3);
         }
         if let Some(s) = self.link.poll(now, &ctx) {
-            if let (Some(age), Some(drawn)) = (s.estimate_age_ms, Probe::now_unix_ms())
+            if let Some(age) = s.estimate_age_ms
                 && s.sent_unix_ms > 0.0
             {
+                let drawn = Probe::now_unix_ms();
                 Probe::push(&self.probe.latency_ms, drawn - (s.sent_unix_ms - age));
             }
             self.state = Some((s, now));
