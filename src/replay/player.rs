@@ -224,10 +224,7 @@ impl Player {
     /// The latest published state (a copy; never blocks on the fusion).
     #[must_use]
     pub fn snapshot(&self) -> Snapshot {
-        self.shared
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .clone()
+        SnapshotReader(Arc::clone(&self.shared)).get()
     }
 
     /// Sends a control.

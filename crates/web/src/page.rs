@@ -73,7 +73,7 @@ impl Link {
         }
     }
 
-    /// The states that arrived since the last call (newest last); reconnects when due.
+    /// The newest state that arrived since the last call; reconnects when due.
     fn poll(&mut self, now: f64, ctx: &egui::Context) -> Option<State> {
         if self.socket.is_none() && now >= self.retry_at {
             let wake = ctx.clone();
