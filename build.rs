@@ -21,6 +21,7 @@ fn main() {
     for input in [
         "crates/web",
         "crates/display",
+        "crates/format",
         "crates/core",
         "shaders",
         "assets/fonts",

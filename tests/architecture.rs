@@ -19,7 +19,10 @@ fn allowed_ours() -> BTreeMap<&'static str, &'static [&'static str]> {
         ("glass-display", &["glass-core"][..]),
         ("glass-gnss", &["glass-core"][..]),
         ("glass-sim", &["glass-core", "glass-gnss"][..]),
-        ("glass-web", &["glass-core", "glass-display"][..]),
+        (
+            "glass-web",
+            &["glass-core", "glass-format", "glass-display"][..],
+        ),
         (
             "glass-ahrs",
             &[

@@ -335,7 +335,7 @@ fn snapshots_of_what_the_pilot_sees() {
 
 #[test]
 fn snapshot_of_the_window_with_its_controls() {
-    use glass_ahrs::replay::player::Snapshot;
+    use glass_ahrs::replay::Snapshot;
     use glass_ahrs::window::app::{Controls, app_ui, apply_style};
     use glass_core::{Counters, Estimate, Euler};
     // Its own GPU: the window's style must not leak into the other snapshots.

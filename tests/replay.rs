@@ -82,3 +82,86 @@ fn a_seek_anywhere_in_a_long_flight_gives_the_straight_pass_state() {
         replay.checkpoints()
     );
 }
+
+/// The browser's replay reads the recording from memory: the same states as from the file,
+/// and the playback's controls act as the window's.
+#[test]
+fn a_recording_in_memory_replays_as_the_file_and_playback_follows_its_controls() {
+    use glass_format::replay::{Control, Playback, slip_of};
+
+    let scratch = tempfile::tempdir().unwrap();
+    let path = scratch.path().join("flight.mcap");
+    let opts = SimOptions::new(Scenario::Flight, 5);
+    write_simulation(&opts, &path).unwrap();
+    let bytes: std::sync::Arc<[u8]> = std::fs::read(&path).unwrap().into();
+
+    let file = Replay::open(&path, |_| Config::default()).unwrap();
+    let memory = Replay::from_bytes(std::path::Path::new("flight.mcap"), bytes.clone(), |_| {
+        Config::default()
+    })
+    .unwrap();
+    assert_eq!(file.span_ns(), memory.span_ns());
+    let (start, end) = memory.span_ns().unwrap();
+    for k in 0..=12 {
+        let t = start + (end - start) / 12 * k;
+        assert_eq!(
+            file.state_at(t).unwrap(),
+            memory.state_at(t).unwrap(),
+            "at {t} ns"
+        );
+    }
+
+    // The slip a seek shows is the last accelerometer sample's at or before the playhead.
+    let at_s = 300.3;
+    let target = start + (at_s * 1e9) as u64;
+    let mut last_slip = None;
+    for rec in Reader::open(&path).unwrap() {
+        let rec = rec.unwrap();
+        if rec.log_time_ns() > target {
+            break;
+        }
+        if let Ok(Some(m)) = rec.decode() {
+            last_slip = slip_of(&m).or(last_slip);
+        }
+    }
+    assert!(last_slip.is_some(), "the simulation has an accelerometer");
+    let mut play = Playback::new(memory).unwrap();
+    play.advance(2.0);
+    assert!(play.snapshot().playing);
+    assert!((play.snapshot().position_secs() - 2.0).abs() < 1e-6);
+    play.control(Control::Pause);
+    play.control(Control::Seek(at_s));
+    let snap = play.snapshot().clone();
+    assert_eq!(snap.playhead_ns, target);
+    assert_eq!(snap.slip, last_slip);
+    assert_eq!(snap.estimate, file.state_at(target).unwrap());
+    // Paused: real time passes, the playhead holds.
+    play.advance(5.0);
+    assert_eq!(play.snapshot().playhead_ns, target);
+
+    // GPS off: no fix reaches the filter, and it coasts; on again, it is aided.
+    let fused = snap.counters.gps_accepted;
+    play.control(Control::GpsOff(true));
+    play.control(Control::Speed(16.0));
+    play.control(Control::Play);
+    for _ in 0..10 {
+        play.advance(0.1);
+    }
+    let off = play.snapshot().clone();
+    assert!(
+        (off.position_secs() - at_s - 16.0).abs() < 1e-3,
+        "{}",
+        off.position_secs()
+    );
+    assert_eq!(off.counters.gps_accepted, fused);
+    assert_eq!(off.estimate.unwrap().mode, glass_core::Mode::Coasting);
+    play.control(Control::GpsOff(false));
+    play.advance(0.5);
+    let on = play.snapshot();
+    assert!(on.counters.gps_accepted > fused);
+    assert_eq!(on.estimate.unwrap().mode, glass_core::Mode::Aided);
+    // To the end, and it stops there.
+    play.advance(1000.0);
+    assert!(!play.snapshot().playing);
+    assert_eq!(play.snapshot().playhead_ns, end);
+}

@@ -3,11 +3,13 @@
 //! line (mode, biases, GPS counters).
 //!
 //! The fusion runs on the [`Player`]'s thread; each frame the window reads its latest
-//! [`crate::replay::player::Snapshot`] and draws, at the screen's refresh or 20 Hz at least.
+//! [`crate::replay::Snapshot`] and draws, at the screen's refresh or 20 Hz at least.
 
-use crate::replay::player::{Control, Player, Snapshot};
+use crate::replay::player::Player;
+use crate::replay::{Control, Snapshot};
 pub use glass_display::ui::apply_style;
-use glass_display::ui::{Display, cockpit_ui, mm_ss, register_pipelines};
+use glass_display::ui::register_pipelines;
+use glass_display::ui::replay::{ReplayRequest, ReplayView, replay_ui};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
@@ -94,9 +96,6 @@ pub struct CockpitApp {
     screenshot: Option<Screenshot>,
 }
 
-/// Height of the control bar, points: large enough for a finger.
-const BAR: f32 = 64.0;
-
 impl CockpitApp {
     /// Sets up fonts, visuals and the pipelines on eframe's wgpu renderer.
     #[must_use]
@@ -153,99 +152,42 @@ pub struct Requests {
     pub toggle_fullscreen: bool,
 }
 
-fn controls_ui(ui: &mut egui::Ui, c: &Controls, req: &mut Requests) {
+/// What the shared replay screen shows for `c`.
+fn view(c: &Controls) -> ReplayView {
     let snap = &c.snap;
-    ui.horizontal_centered(|ui| {
-        let gps = if snap.gps_off { "GPS OFF" } else { "GPS ON" };
-        if ui.selectable_label(snap.gps_off, gps).clicked() {
-            req.player.push(Control::GpsOff(!snap.gps_off));
-        }
-        if ui.selectable_label(c.night, "Night").clicked() {
-            req.toggle_night = true;
-        }
-        if ui.selectable_label(c.fullscreen, "Full").clicked() {
-            req.toggle_fullscreen = true;
-        }
-        ui.separator();
-        // B612 has no media symbols: words.
-        let play = if snap.playing { "Pause" } else { "Play" };
-        if ui.button(play).clicked() {
-            req.player.push(if snap.playing {
-                Control::Pause
-            } else {
-                Control::Play
-            });
-        }
-        for s in [1.0, 2.0, 4.0, 8.0, 16.0] {
-            if ui
-                .selectable_label((snap.speed - s).abs() < 1e-9, format!("{s:.0}×"))
-                .clicked()
-            {
-                req.player.push(Control::Speed(s));
-            }
-        }
-        let mut pos = snap.position_secs();
-        let length = snap.length_secs().max(0.1);
-        let time = format!("{} / {}", mm_ss(snap.position_secs()), mm_ss(length));
-        // The timeline takes what is left of the bar.
-        ui.spacing_mut().slider_width = (ui.available_width() - 150.0).max(60.0);
-        let slider = egui::Slider::new(&mut pos, 0.0..=length).show_value(false);
-        if ui.add(slider).changed() {
-            req.player.push(Control::Seek(pos));
-        }
-        ui.label(time);
-    });
+    ReplayView {
+        name: c.name.clone(),
+        estimate: snap.estimate,
+        gyro_age_secs: snap.gyro_age_secs(),
+        slip: snap.slip,
+        counters: snap.counters,
+        warning: snap.warnings.last().cloned(),
+        playing: snap.playing,
+        speed: snap.speed,
+        gps_off: snap.gps_off,
+        position_secs: snap.position_secs(),
+        length_secs: snap.length_secs(),
+        night: c.night,
+        fullscreen: c.fullscreen,
+    }
 }
 
-fn status_ui(ui: &mut egui::Ui, c: &Controls) {
-    let snap = &c.snap;
-    let counters = &snap.counters;
-    let (mode, bias) = match &snap.estimate {
-        Some(e) => (
-            e.mode.as_str().to_uppercase(),
-            e.bias_rad_per_sec.map(f64::to_degrees),
-        ),
-        None => ("NO DATA".to_owned(), [0.0; 3]),
-    };
-    let text = format!(
-        "{}   {mode}   bias p/q/r {:+.4} {:+.4} {:+.4} °/s   GPS {} fused, {} gated out, {} invalid{}",
-        c.name,
-        bias[0],
-        bias[1],
-        bias[2],
-        counters.gps_accepted,
-        counters.gps_gated,
-        counters.gps_invalid,
-        snap.warnings
-            .last()
-            .map_or(String::new(), |w| format!("   ⚠ {w}"))
-    );
-    ui.label(egui::RichText::new(text).size(14.0));
-}
-
-/// The whole window's UI for one frame: control bar, status line and the cockpit screen.
-/// Shared by the window and the headless snapshot of it.
+/// The whole window's UI for one frame: the replay screen the browser draws too
+/// ([`replay_ui`]: control bar, status line and the cockpit). Shared by the window and the
+/// headless snapshot of it.
 pub fn app_ui(ui: &mut egui::Ui, c: &Controls) -> Requests {
     let mut req = Requests::default();
-    egui::Panel::bottom("controls")
-        .exact_size(BAR)
-        .show(ui, |ui| controls_ui(ui, c, &mut req));
-    egui::Panel::bottom("status")
-        .exact_size(24.0)
-        .show(ui, |ui| status_ui(ui, c));
-    let display = if let Some(est) = &c.snap.estimate {
-        Display::from_estimate(est, c.snap.gyro_age_secs(), c.night, c.snap.slip)
-    } else {
-        // Nothing fused yet: no attitude to show.
-        let mut d = Display::at(0.0, 0.0, 0.0);
-        d.mode = glass_core::Mode::Failed;
-        d.frame.failed = true;
-        d.night = c.night;
-        d
-    };
-    egui::CentralPanel::default()
-        .frame(egui::Frame::NONE)
-        .show(ui, |ui| cockpit_ui(ui, &display));
+    for r in replay_ui(ui, &view(c)) {
+        match r {
+            ReplayRequest::Play => req.player.push(Control::Play),
+            ReplayRequest::Pause => req.player.push(Control::Pause),
+            ReplayRequest::Speed(s) => req.player.push(Control::Speed(s)),
+            ReplayRequest::Seek(t) => req.player.push(Control::Seek(t)),
+            ReplayRequest::GpsOff(off) => req.player.push(Control::GpsOff(off)),
+            ReplayRequest::ToggleNight => req.toggle_night = true,
+            ReplayRequest::ToggleFullscreen => req.toggle_fullscreen = true,
+        }
+    }
     req
 }
 

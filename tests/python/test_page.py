@@ -204,3 +204,131 @@ def test_a_lost_box_shows_att_fail_and_the_page_recovers_by_itself(browser):
         assert drawn(img), "the page did not recover after the box came back"
     finally:
         stop_box(box)
+
+
+def view(driver):
+    return driver.execute_script("return window.glassAhrs && window.glassAhrs.view")
+
+
+def wait_view(driver, test, secs):
+    until = time.monotonic() + secs
+    v = view(driver)
+    while not (v and test(v)) and time.monotonic() < until:
+        time.sleep(0.1)
+        v = view(driver)
+    return v
+
+
+def recording_length_s(path):
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        stats = make_reader(f).get_summary().statistics
+    return (stats.message_end_time - stats.message_start_time) * 1e-9
+
+
+def control(driver, command, value=0):
+    driver.execute_script("window.glassAhrs.control(arguments[0], arguments[1])", command, value)
+
+
+# The page's own corner in a replay (LIVE and OPEN, top left): the window has neither.
+REPLAY_BUTTONS = (160, 64)
+
+
+def test_a_recording_opened_in_the_page_replays_there_as_in_the_window(browser, tmp_path):
+    box, url = start_box("127.0.0.1:0")
+    try:
+        browser.get(url)
+        assert drawn(wait_for(browser, drawn, 60)), "the page never drew a horizon"
+        assert view(browser)["showing"] == "live"
+        # The file picker, as a user picking demo.mcap.
+        browser.find_element("id", "open-file").send_keys(str(DEMO))
+        v = wait_view(browser, lambda v: v["showing"] == "replay", 60)
+        assert v["showing"] == "replay", v
+        assert v["name"] == "demo.mcap"
+        # Its length as the official reader sees it.
+        assert abs(v["lengthS"] - recording_length_s(DEMO)) < 1e-3, v
+        # It plays, in real time, from the start.
+        first = v["positionS"]
+        time.sleep(1.5)
+        v = view(browser)
+        assert v["playing"] and 0.5 < v["positionS"] - first < 3.0, (first, v)
+
+        # Held at the window test's moment: the same screen as the desktop window there.
+        control(browser, "pause")
+        control(browser, "seek", AT_S)
+        v = wait_view(browser, lambda v: not v["playing"] and abs(v["positionS"] - AT_S) < 1e-6, 20)
+        assert not v["playing"] and abs(v["positionS"] - AT_S) < 1e-6, v
+        time.sleep(0.5)
+        page = shot(browser)
+    finally:
+        stop_box(box)
+    w, h = page.size
+    page.save(tmp_path / "page-replay.png")
+    ref_path = tmp_path / "window.png"
+    subprocess.run(
+        [str(BIN), "render", str(DEMO), "--at", str(AT_S), "--window", "--size", f"{w}x{h}", "-o", str(ref_path)],
+        check=True,
+        capture_output=True,
+    )
+    ref = Image.open(ref_path).convert("RGB")
+    assert ref.size == page.size
+    a, b = page.load(), ref.load()
+    differ = total = 0
+    for y in range(0, h, 2):
+        for x in range(0, w, 2):
+            if x < REPLAY_BUTTONS[0] and y < REPLAY_BUTTONS[1]:
+                continue
+            total += 1
+            pa, pb = a[x, y], b[x, y]
+            differ += max(abs(pa[i] - pb[i]) for i in range(3)) > 48
+    share = differ / total
+    print(f"page replay vs window: {100 * share:.2f} % of pixels differ by more than 48 levels")
+    # The same tolerance as the live page against the headless frame (docs/display.md).
+    assert share < 0.01, f"{100 * share:.2f} % of the pixels differ"
+
+
+def test_the_page_replay_coasts_with_the_gps_off_and_refuses_a_bad_file(browser, tmp_path):
+    box, url = start_box("127.0.0.1:0")
+    try:
+        browser.get(url)
+        assert drawn(wait_for(browser, drawn, 60)), "the page never drew a horizon"
+        # Dropped on the page, as from a file manager: a drop event carrying the file.
+        data = DEMO.read_bytes()
+        import base64
+
+        browser.execute_script(
+            """
+            const bytes = Uint8Array.from(atob(arguments[0]), (c) => c.charCodeAt(0));
+            const dt = new DataTransfer();
+            dt.items.add(new File([bytes], "dropped.mcap"));
+            const canvas = document.getElementById("cockpit");
+            for (const type of ["dragenter", "dragover", "drop"]) {
+              canvas.dispatchEvent(new DragEvent(type, { dataTransfer: dt, bubbles: true, cancelable: true }));
+            }
+            """,
+            base64.b64encode(data).decode(),
+        )
+        v = wait_view(browser, lambda v: v["showing"] == "replay", 60)
+        assert v["showing"] == "replay" and v["name"] == "dropped.mcap", v
+        # Aided with the GPS, after the alignment; the GPS switched off, it coasts.
+        control(browser, "speed", 16)
+        v = wait_view(browser, lambda v: v["mode"] == "aided", 30)
+        assert v["mode"] == "aided", v
+        control(browser, "gpsOff", 1)
+        v = wait_view(browser, lambda v: v["mode"] == "coasting", 20)
+        assert v["mode"] == "coasting" and v["gpsOff"], v
+        control(browser, "gpsOff", 0)
+        v = wait_view(browser, lambda v: v["mode"] == "aided", 20)
+        assert v["mode"] == "aided" and not v["gpsOff"], v
+
+        # Not a recording: a sentence on the screen, and the replay goes on.
+        bad = tmp_path / "notes.mcap"
+        bad.write_text("this is not a recording\n" * 100)
+        browser.find_element("id", "open-file").send_keys(str(bad))
+        v = wait_view(browser, lambda v: "error" in v, 20)
+        assert "notes.mcap" in v.get("error", ""), v
+        assert v["showing"] == "replay" and v["name"] == "dropped.mcap", v
+        assert drawn(shot(browser)), "the replay stopped drawing after a bad file"
+    finally:
+        stop_box(box)

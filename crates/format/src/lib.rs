@@ -12,6 +12,7 @@ use std::path::PathBuf;
 pub mod convert;
 mod messages;
 mod read;
+pub mod replay;
 #[cfg(not(target_arch = "wasm32"))]
 mod write;
 

@@ -124,12 +124,12 @@ impl Reader<BufReader<File>> {
         };
         let mut file = File::open(path).map_err(io)?;
         file.seek(SeekFrom::Start(offset)).map_err(io)?;
-        let mut r = Self::new(path, BufReader::with_capacity(1 << 16, file));
-        r.pos = offset;
-        r.phase = Phase::Data;
-        r.schemas.clone_from(&known.schemas);
-        r.channels.clone_from(&known.channels);
-        Ok(r)
+        Ok(Self::resumed(
+            path,
+            BufReader::with_capacity(1 << 16, file),
+            offset,
+            known,
+        ))
     }
 }
 
@@ -141,6 +141,18 @@ impl<R: Read> Reader<R> {
             schemas: self.schemas.clone(),
             channels: self.channels.clone(),
         }
+    }
+
+    /// Reads on from `source`, which stands at byte `offset` of the recording, the start of
+    /// a record (a chunk), with the channels an earlier reader of the same recording had
+    /// seen; `path` names it in errors and warnings.
+    pub fn resumed(path: &Path, source: R, offset: u64, known: &Channels) -> Self {
+        let mut r = Self::new(path, source);
+        r.pos = offset;
+        r.phase = Phase::Data;
+        r.schemas.clone_from(&known.schemas);
+        r.channels.clone_from(&known.channels);
+        r
     }
 
     /// Reads from `source`; `path` names it in errors and warnings.

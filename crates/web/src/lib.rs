@@ -4,10 +4,14 @@
 //!
 //! The page never shows a frozen horizon that looks good: with no state for
 //! [`glass_display::ui::STALE_SECS`] it draws ATT FAIL, and it reconnects by itself with
-//! backoff. Natively this crate is empty; the box serves its WebAssembly build.
+//! backoff. It also replays a recording the user opens (file picker or drag and drop),
+//! fused in the page by the same playback and drawn by the same replay screen as the
+//! desktop window. Natively this crate is empty; the box serves its WebAssembly build.
 //!
 //! [`cockpit_ui`]: glass_display::ui::cockpit_ui
 
+#[cfg(target_arch = "wasm32")]
+mod local;
 #[cfg(target_arch = "wasm32")]
 mod page;
 

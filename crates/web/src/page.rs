@@ -1,8 +1,14 @@
-//! The page's app: the link to the box and the cockpit.
+//! The page's app: the link to the box and the cockpit, or a recording replayed in the page.
 
+use crate::local::{LocalReplay, Picker};
 use eframe::wasm_bindgen::JsCast as _;
+use eframe::wasm_bindgen::closure::Closure;
+use glass_display::ui::replay::ReplayRequest;
 use glass_display::ui::{STALE_SECS, apply_style, cockpit_ui, register_pipelines};
 use glass_display::wire::State;
+use std::cell::RefCell;
+use std::rc::Rc;
+use std::sync::Arc;
 
 /// First and longest wait before reconnecting, s.
 const BACKOFF_SECS: (f64, f64) = (0.25, 4.0);
@@ -119,34 +125,76 @@ impl Link {
     }
 }
 
+/// What the page shows: the box's live stream, or a recording opened in the page.
+enum Showing {
+    Live(Link),
+    Replay(Box<LocalReplay>),
+}
+
 struct Page {
-    link: Link,
-    /// The newest state and when it arrived (egui time, s).
+    showing: Showing,
+    /// The newest state from the box and when it arrived (egui time, s).
     state: Option<(State, f64)>,
     night: bool,
-    /// For the benchmark (`benches/page.py`): per new state drawn, the ms from the estimate
-    /// to the frame that draws it, and each frame's CPU time, in `window.glassAhrs`.
+    picker: Picker,
+    /// The last file that could not be opened: why, and until when it shows (egui time).
+    error: Option<(String, f64)>,
+    /// For the benchmark (`benches/page.py`) and the tests: see [`Probe`].
     probe: Probe,
 }
 
-/// Figures the benchmark reads from the page: `window.glassAhrs.latencyMs` and
-/// `window.glassAhrs.frameMs` (the newest 2000 of each).
+/// How long a file's error stays on the screen, s.
+const ERROR_SECS: f64 = 10.0;
+
+/// What scripts (the benchmark, the tests) read from and send to the page, as
+/// `window.glassAhrs`:
+/// - `latencyMs`: per new state drawn, the ms from the estimate to the frame that draws it;
+///   `frameMs`: each frame's CPU time (the newest 2000 of each);
+/// - `view`: what the page shows now (`showing`: `"live"` or `"replay"`, and for a replay
+///   `name`, `positionS`, `lengthS`, `playing`, `speed`, `gpsOff`, `mode`), and `error`;
+/// - `control(command, value)`: the replay's controls, as the bar's buttons give them:
+///   `"play"`, `"pause"`, `"speed"` (×), `"seek"` (s), `"gpsOff"` (1 or 0).
 struct Probe {
     latency_ms: js_sys::Array,
     frame_ms: js_sys::Array,
+    object: js_sys::Object,
+    controls: Rc<RefCell<Vec<ReplayRequest>>>,
+    /// Kept alive for as long as the page: JavaScript calls it.
+    control: Closure<dyn FnMut(String, f64)>,
 }
 
 impl Probe {
     fn new() -> Self {
+        let controls = Rc::new(RefCell::new(Vec::new()));
+        let queue = Rc::clone(&controls);
+        let control = Closure::<dyn FnMut(String, f64)>::new(move |cmd: String, value: f64| {
+            let r = match cmd.as_str() {
+                "play" => ReplayRequest::Play,
+                "pause" => ReplayRequest::Pause,
+                "speed" => ReplayRequest::Speed(value),
+                "seek" => ReplayRequest::Seek(value),
+                "gpsOff" => ReplayRequest::GpsOff(value != 0.0),
+                _ => return,
+            };
+            let mut q = queue.borrow_mut();
+            // Bounded: a script cannot grow the page without limit.
+            if q.len() < 64 {
+                q.push(r);
+            }
+        });
         let probe = Self {
             latency_ms: js_sys::Array::new(),
             frame_ms: js_sys::Array::new(),
+            object: js_sys::Object::new(),
+            controls,
+            control,
         };
-        let obj = js_sys::Object::new();
-        let _ = js_sys::Reflect::set(&obj, &"latencyMs".into(), &probe.latency_ms);
-        let _ = js_sys::Reflect::set(&obj, &"frameMs".into(), &probe.frame_ms);
+        let obj = &probe.object;
+        let _ = js_sys::Reflect::set(obj, &"latencyMs".into(), &probe.latency_ms);
+        let _ = js_sys::Reflect::set(obj, &"frameMs".into(), &probe.frame_ms);
+        let _ = js_sys::Reflect::set(obj, &"control".into(), probe.control.as_ref());
         if let Some(w) = web_sys::window() {
-            let _ = js_sys::Reflect::set(&w, &"glassAhrs".into(), &obj);
+            let _ = js_sys::Reflect::set(&w, &"glassAhrs".into(), obj);
         }
         probe
     }
@@ -158,12 +206,65 @@ impl Probe {
         list.push(&v.into());
     }
 
+    /// Publishes what the page shows now as `window.glassAhrs.view`.
+    fn view(&self, showing: &Showing, error: Option<&str>) {
+        let v = js_sys::Object::new();
+        let set = |k: &str, x: &wasm_bindgen::JsValue| {
+            let _ = js_sys::Reflect::set(&v, &k.into(), x);
+        };
+        match showing {
+            Showing::Live(_) => set("showing", &"live".into()),
+            Showing::Replay(r) => {
+                let view = r.view(false, false);
+                set("showing", &"replay".into());
+                set("name", &r.name().into());
+                set("positionS", &view.position_secs.into());
+                set("lengthS", &view.length_secs.into());
+                set("playing", &view.playing.into());
+                set("speed", &view.speed.into());
+                set("gpsOff", &view.gps_off.into());
+                let mode = view.estimate.map_or("none", |e| e.mode.as_str());
+                set("mode", &mode.into());
+            }
+        }
+        if let Some(e) = error {
+            set("error", &e.into());
+        }
+        let _ = js_sys::Reflect::set(&self.object, &"view".into(), &v);
+    }
+
     /// The wall clock as the page sees it, ms since the epoch (`Date.now()`: the clock the
     /// box's `SystemTime` reads; `performance.timeOrigin + now()` can stand tens of ms
     /// apart from it).
     fn now_unix_ms() -> f64 {
         js_sys::Date::now()
     }
+}
+
+/// Is the page full screen?
+fn fullscreen() -> bool {
+    web_sys::window()
+        .and_then(|w| w.document())
+        .and_then(|d| d.fullscreen_element())
+        .is_some()
+}
+
+fn toggle_fullscreen() {
+    let Some(d) = web_sys::window().and_then(|w| w.document()) else {
+        return;
+    };
+    if d.fullscreen_element().is_some() {
+        d.exit_fullscreen();
+    } else if let Some(root) = d.document_element() {
+        // Refused outside a touch or click: then nothing changes.
+        let _ = root.request_fullscreen();
+    }
+}
+
+/// A touch-sized button (44 px and more, as in the window).
+fn big_button(ui: &mut egui::Ui, label: &str) -> bool {
+    ui.add(egui::Button::new(label).min_size(egui::vec2(64.0, 44.0)))
+        .clicked()
 }
 
 impl Page {
@@ -173,22 +274,33 @@ impl Page {
             register_pipelines(&mut rs.renderer.write(), &rs.device, rs.target_format);
         }
         Self {
-            link: Link::new(),
+            showing: Showing::Live(Link::new()),
             state: None,
             night: false,
+            picker: Picker::new(&cc.egui_ctx),
+            error: None,
             probe: Probe::new(),
         }
     }
-}
 
-impl eframe::App for Page {
-    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
-        let ctx = ui.ctx().clone();
-        let now = ctx.input(|i| i.time);
-        if let Some(cpu) = frame.info().cpu_usage {
-            Probe::push(&self.probe.frame_ms, f64::from(cpu) * 1e3);
+    /// Opens a file the user gave (picked or dropped): a replay in the page, or an error
+    /// on the screen, and whatever showed before goes on.
+    fn open(&mut self, name: &str, bytes: Result<Arc<[u8]>, String>, now: f64) {
+        match bytes.and_then(|b| LocalReplay::open(name, b)) {
+            Ok(r) => {
+                self.showing = Showing::Replay(Box::new(r));
+                self.error = None;
+            }
+            Err(e) => self.error = Some((e, now + ERROR_SECS)),
         }
-        if let Some(s) = self.link.poll(now, &ctx) {
+    }
+
+    fn live_ui(&mut self, ui: &mut egui::Ui, now: f64) {
+        let ctx = ui.ctx().clone();
+        let Showing::Live(link) = &mut self.showing else {
+            return;
+        };
+        if let Some(s) = link.poll(now, &ctx) {
             if let Some(age) = s.estimate_age_ms
                 && s.sent_unix_ms > 0.0
             {
@@ -208,7 +320,7 @@ impl eframe::App for Page {
             .state
             .as_ref()
             .is_none_or(|(_, at)| now - at > STALE_SECS);
-        let (text, color) = match (self.link.open, stale) {
+        let (text, color) = match (link.open, stale) {
             (true, false) => ("● LINK", egui::Color32::from_rgb(0, 200, 80)),
             (true, true) => ("● NO DATA", egui::Color32::from_rgb(255, 176, 0)),
             (false, _) => ("● NO LINK", egui::Color32::from_rgb(235, 20, 20)),
@@ -221,18 +333,95 @@ impl eframe::App for Page {
             egui::FontId::new(16.0, egui::FontFamily::Monospace),
             color,
         );
-        // Night palette: one touch-sized button (44 px and more, as in the window).
+        // Night palette and a recording to replay in the page.
+        let mut open = false;
         egui::Area::new(egui::Id::unique("page-controls"))
             .anchor(egui::Align2::LEFT_BOTTOM, egui::vec2(10.0, -10.0))
             .show(&ctx, |ui| {
-                let label = if self.night { "DAY" } else { "NIGHT" };
-                if ui
-                    .add(egui::Button::new(label).min_size(egui::vec2(64.0, 44.0)))
-                    .clicked()
-                {
-                    self.night = !self.night;
-                }
+                ui.horizontal(|ui| {
+                    if big_button(ui, if self.night { "DAY" } else { "NIGHT" }) {
+                        self.night = !self.night;
+                    }
+                    open = big_button(ui, "OPEN");
+                });
             });
+        if open {
+            self.picker.open_dialog();
+        }
+    }
+
+    fn replay_ui(&mut self, ui: &mut egui::Ui, now: f64) {
+        let ctx = ui.ctx().clone();
+        let Showing::Replay(replay) = &mut self.showing else {
+            return;
+        };
+        for r in self.probe.controls.borrow_mut().drain(..) {
+            replay.request(r);
+        }
+        replay.frame(now);
+        let view = replay.view(self.night, fullscreen());
+        for r in glass_display::ui::replay::replay_ui(ui, &view) {
+            match r {
+                ReplayRequest::ToggleNight => self.night = !self.night,
+                ReplayRequest::ToggleFullscreen => toggle_fullscreen(),
+                other => replay.request(other),
+            }
+        }
+        // Back to the box, or another recording: the page's own corner.
+        let (mut live, mut open) = (false, false);
+        egui::Area::new(egui::Id::unique("replay-page-controls"))
+            .anchor(egui::Align2::LEFT_TOP, egui::vec2(10.0, 10.0))
+            .show(&ctx, |ui| {
+                ui.horizontal(|ui| {
+                    live = big_button(ui, "LIVE");
+                    open = big_button(ui, "OPEN");
+                });
+            });
+        if open {
+            self.picker.open_dialog();
+        }
+        if live {
+            self.showing = Showing::Live(Link::new());
+            self.state = None;
+        }
+    }
+}
+
+impl eframe::App for Page {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        let now = ctx.input(|i| i.time);
+        if let Some(cpu) = frame.info().cpu_usage {
+            Probe::push(&self.probe.frame_ms, f64::from(cpu) * 1e3);
+        }
+        // A file dropped on the page is read like a picked one, then opened from the queue.
+        for f in ctx.input_mut(|i| std::mem::take(&mut i.raw.dropped_files)) {
+            self.picker.read_dropped(f, &ctx);
+        }
+        while let Some((name, bytes)) = self.picker.take() {
+            self.open(&name, bytes, now);
+        }
+        if matches!(self.showing, Showing::Live(_)) {
+            self.live_ui(ui, now);
+            // Controls sent while live have nothing to act on.
+            self.probe.controls.borrow_mut().clear();
+        } else {
+            self.replay_ui(ui, now);
+        }
+        if self.error.as_ref().is_some_and(|(_, until)| now > *until) {
+            self.error = None;
+        }
+        if let Some((e, _)) = &self.error {
+            ui.painter().text(
+                ui.max_rect().left_top() + egui::vec2(12.0, 64.0),
+                egui::Align2::LEFT_TOP,
+                e,
+                egui::FontId::new(16.0, egui::FontFamily::Proportional),
+                egui::Color32::from_rgb(255, 176, 0),
+            );
+        }
+        self.probe
+            .view(&self.showing, self.error.as_ref().map(|(e, _)| e.as_str()));
         // Every frame of the screen, as an instrument does: a state is drawn on the first
         // frame after it arrives (a wake-up per message alone left it waiting ~50 ms in
         // Chromium), and staleness shows without a message.

@@ -9,6 +9,7 @@ pub mod allan_chart;
 pub mod dop_chart;
 pub mod headless;
 pub mod plot;
+pub mod replay;
 
 use crate::render::{self, Frame, Pipelines};
 use egui::{Align2, Color32, FontFamily, FontId, Pos2, Rect, Shape, Stroke, Vec2};
@@ -186,6 +187,9 @@ pub fn register_pipelines(
 /// Touch-sized controls and B612 everywhere (window, page and snapshots alike).
 pub fn apply_style(ctx: &egui::Context) {
     install_fonts(ctx);
+    // Dark whatever the system prefers (a browser in a light theme, too): every host draws
+    // the same screen.
+    ctx.set_theme(egui::Theme::Dark);
     ctx.set_visuals(egui::Visuals::dark());
     let mut style = (*ctx.global_style()).clone();
     style.spacing.interact_size = egui::vec2(56.0, 44.0);
