@@ -219,6 +219,21 @@ impl<R: Read> Reader<R> {
         Ok(n)
     }
 
+    /// Reads up to `len` bytes (fewer at the end of the source), growing the buffer as they
+    /// come.
+    fn fill_to(&mut self, len: u64) -> Result<Vec<u8>, RecordError> {
+        let mut body = Vec::with_capacity(len.min(1 << 16) as usize);
+        loop {
+            match (&mut self.source).take(len).read_to_end(&mut body) {
+                Ok(_) => break,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(self.io_error(e)),
+            }
+        }
+        self.pos += body.len() as u64;
+        Ok(body)
+    }
+
     fn lost_after(&self) -> String {
         match self.last_good_time {
             Some(t) => format!("after log_time {:.3} s", t as f64 * 1e-9),
@@ -275,8 +290,10 @@ impl<R: Read> Reader<R> {
             ));
             return Ok(false);
         }
-        let mut body = vec![0u8; len as usize];
-        let got = self.fill(&mut body)?;
+        // Read, not allocated up front: a corrupt length costs no more memory than the bytes
+        // the file really holds.
+        let body = self.fill_to(len)?;
+        let got = body.len();
         if (got as u64) < len {
             let lost = self.lost_after();
             self.warn(&format!(
@@ -526,14 +543,24 @@ use {unlz4_c as unlz4, unzstd_c as unzstd};
 #[cfg(target_arch = "wasm32")]
 use {unlz4_rust as unlz4, unzstd_rust as unzstd};
 
+/// What a decompressor reserves before it has seen output: a chunk's header may claim far
+/// more than its data holds, and memory follows what really comes out.
+fn first_capacity(data: &[u8], size: usize) -> usize {
+    size.min(data.len().saturating_mul(4)).min(1 << 20)
+}
+
 #[cfg(not(target_arch = "wasm32"))]
 fn unzstd_c(data: &[u8], size: usize) -> Result<Vec<u8>, String> {
-    zstd::bulk::decompress(data, size).map_err(|e| e.to_string())
+    let mut out = Vec::with_capacity(first_capacity(data, size));
+    zstd::stream::read::Decoder::new(data)
+        .and_then(|d| d.take(size as u64 + 1).read_to_end(&mut out))
+        .map_err(|e| e.to_string())?;
+    Ok(out)
 }
 
 #[cfg(not(target_arch = "wasm32"))]
 fn unlz4_c(data: &[u8], size: usize) -> Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(size);
+    let mut out = Vec::with_capacity(first_capacity(data, size));
     lz4::Decoder::new(data)
         .and_then(|d| d.take(size as u64 + 1).read_to_end(&mut out))
         .map_err(|e| e.to_string())?;
@@ -542,7 +569,7 @@ fn unlz4_c(data: &[u8], size: usize) -> Result<Vec<u8>, String> {
 
 #[cfg(any(target_arch = "wasm32", test))]
 fn unzstd_rust(data: &[u8], size: usize) -> Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(size);
+    let mut out = Vec::with_capacity(first_capacity(data, size));
     ruzstd::decoding::StreamingDecoder::new(data)
         .map_err(|e| e.to_string())?
         .take(size as u64 + 1)
@@ -553,7 +580,7 @@ fn unzstd_rust(data: &[u8], size: usize) -> Result<Vec<u8>, String> {
 
 #[cfg(any(target_arch = "wasm32", test))]
 fn unlz4_rust(data: &[u8], size: usize) -> Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(size);
+    let mut out = Vec::with_capacity(first_capacity(data, size));
     lz4_flex::frame::FrameDecoder::new(data)
         .take(size as u64 + 1)
         .read_to_end(&mut out)
