@@ -322,3 +322,34 @@ fn fixes_noisier_than_the_design_still_align_and_stay_honest() {
         assert!((0.55..0.85).contains(&frac), "axis {k}: {frac} inside 1σ");
     }
 }
+
+/// A fix whose innovation covariance cannot be inverted (a receiver's 1σ so large that its
+/// variance is infinite) is refused and counted, never passed by a test ratio of 0.
+#[test]
+fn a_fix_that_cannot_be_weighed_is_refused_not_accepted() {
+    let mut f = Ahrs::new(Config::default()).unwrap();
+    let fix = |sigma: Option<[f64; 3]>| GpsAttitude {
+        attitude: Euler::from_degrees(10.0, 2.0, -3.0),
+        valid: true,
+        sigma_rad: sigma,
+        slow_sigma_rad: None,
+    };
+    let mut t = 0u64;
+    f.propagate(t, &Vector3::zeros());
+    f.correct(t, &fix(None)).unwrap();
+    for _ in 0..4 {
+        t += 50_000_000;
+        f.propagate(t, &Vector3::zeros());
+    }
+    let before = *f.counters();
+    let est = f.estimate();
+    assert_eq!(
+        f.correct(t, &fix(Some([1e200; 3]))),
+        Err(Rejection::Singular)
+    );
+    assert_eq!(f.counters().gps_unusable, before.gps_unusable + 1);
+    assert_eq!(f.counters().gps_accepted, before.gps_accepted);
+    assert_eq!(f.estimate(), est, "a refused fix changes nothing");
+    // An ordinary fix after it is fused as before.
+    assert!(f.correct(t, &fix(None)).is_ok());
+}

@@ -125,6 +125,10 @@ pub enum Rejection {
     /// The baseline points within 5° of the vertical: its heading means nothing.
     #[error("the antenna baseline is near vertical; its heading is undefined")]
     Geometry,
+    /// The innovation covariance cannot be inverted (or is not finite): the fix cannot be
+    /// weighed against the prediction, so it is not used (a test ratio of 0 would pass it).
+    #[error("the GPS attitude cannot be weighed: its innovation covariance is singular")]
+    Singular,
     /// Partial fixes need the quaternion filter (`--paper` takes full attitudes only).
     #[error("the paper's filter takes full GPS attitudes only")]
     Unsupported,
@@ -161,8 +165,9 @@ pub struct Counters {
     pub resets: u64,
     /// Baseline or heading fixes fused (also counted in `gps_accepted`).
     pub gps_partial: u64,
-    /// Baseline or heading fixes that could not be used: before a full attitude, near
-    /// vertical, or with the paper's filter.
+    /// Fixes that could not be used: a baseline or heading before a full attitude, near
+    /// vertical, or with the paper's filter; any fix whose innovation covariance is
+    /// singular.
     pub gps_unusable: u64,
 }
 

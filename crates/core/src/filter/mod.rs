@@ -255,7 +255,15 @@ impl Ahrs {
             self.fold_covariance(t_ns);
             self.cov.p.fixed_view::<3, 3>(0, 0) + r
         };
-        let s_inv = s.try_inverse().unwrap_or_else(Matrix3::zeros);
+        // A covariance that cannot be inverted weighs nothing: refused, never a test ratio
+        // of 0 that passes any gate.
+        let Some(s_inv) = s
+            .try_inverse()
+            .filter(|m| s.iter().chain(m.iter()).all(|x| x.is_finite()))
+        else {
+            self.counters.gps_unusable += 1;
+            return Err(Rejection::Singular);
+        };
         let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
         // A NaN test ratio fails the gate too.
         let passes = nis <= self.cfg.gate_chi2;

@@ -89,9 +89,13 @@ impl Ahrs {
         h6.view_mut((0, 0), (m, 3)).copy_from(&h);
         let rm = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(r));
         let s = &h6 * &p * h6.transpose() + &rm;
-        let Some(s_inv) = s.clone().try_inverse() else {
+        let Some(s_inv) = s
+            .clone()
+            .try_inverse()
+            .filter(|m| s.iter().chain(m.iter()).all(|x| x.is_finite()))
+        else {
             self.counters.gps_unusable += 1;
-            return Err(Rejection::Geometry);
+            return Err(Rejection::Singular);
         };
         let nis = (z.transpose() * &s_inv * &z)[(0, 0)];
         let passes = nis <= GATE_CHI2_PARTIAL[m - 1];
