@@ -352,3 +352,248 @@ fn live_lists_the_serial_ports() {
         "{text}"
     );
 }
+
+/// A worker that fails is never silent: the replay's thread made to panic (the test's fail
+/// point) leaves the window showing ATT FAIL, and the command says why and exits non-zero;
+/// headless, serving the page, it stops with the same sentence.
+#[test]
+fn a_failed_replay_thread_shows_att_fail_and_fails_the_command() {
+    let scratch = common::scratch();
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/demo.mcap");
+    let shot = scratch.path().join("failed.png");
+    let run = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x1024x24"])
+        .arg(env!("CARGO_BIN_EXE_glass-ahrs"))
+        .arg("replay")
+        .arg(&demo)
+        .args(["--start", "540", "--screenshot"])
+        .arg(&shot)
+        .env("GLASS_AHRS_FAIL_POINT", "player")
+        .output()
+        .expect("xvfb-run (Debian's xvfb; tests/run installs it)");
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("the replay thread failed: fail point `player`"),
+        "{stderr}"
+    );
+    // ATT FAIL: no sky and no ground anywhere above the bar (whose selected speed is
+    // blue), a red cross.
+    let (w, h, px) = png_pixels(&shot);
+    let (mut sky, mut ground, mut red) = (0, 0, 0);
+    for p in px[..(w * (h - 100) * 4) as usize].chunks(4) {
+        let (r, g, b) = (i32::from(p[0]), i32::from(p[1]), i32::from(p[2]));
+        sky += usize::from(b > 150 && b > r + 60);
+        ground += usize::from(r > 90 && r > b + 40 && g > 40);
+        red += usize::from(r > 180 && g < 80 && b < 80);
+    }
+    assert!(
+        sky == 0 && ground == 0 && red > 100,
+        "sky {sky}, ground {ground}, red {red}"
+    );
+
+    let started = std::time::Instant::now();
+    let headless = bin()
+        .arg("replay")
+        .arg(&demo)
+        .args(["--serve", "127.0.0.1:0", "--headless", "--quit-after", "60"])
+        .env("GLASS_AHRS_FAIL_POINT", "player")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&headless.stderr);
+    assert!(!headless.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("the replay thread failed: fail point `player`"),
+        "{stderr}"
+    );
+    assert!(
+        started.elapsed().as_secs_f64() < 30.0,
+        "it did not stop at once"
+    );
+}
+
+/// The recording writer's compressor thread made to panic: the command names it, with the
+/// panic's message, and exits non-zero.
+#[test]
+fn a_failed_compressor_thread_is_reported_with_its_message() {
+    let scratch = common::scratch();
+    let out = bin()
+        .args(["sim", "--scenario", "static", "--duration", "30", "-o"])
+        .arg(scratch.path().join("s.mcap"))
+        .env("GLASS_AHRS_FAIL_POINT", "compressor")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("the compressor thread panicked: fail point `compressor`"),
+        "{stderr}"
+    );
+}
+
+/// Every command that writes a file writes it atomically: a failing run, against an
+/// existing output or a new name, leaves the existing file byte for byte as it was and no
+/// half-file in the folder. Failures before the output is opened (a missing input, a bad
+/// value) and after (the writer's thread made to fail mid-recording) alike.
+#[test]
+fn a_failing_run_leaves_its_output_as_it_was_and_no_half_file() {
+    let scratch = common::scratch();
+    let dir = scratch.path();
+    let good = dir.join("good.mcap");
+    ok(&bin()
+        .args(["sim", "--scenario", "static", "--duration", "20", "-o"])
+        .arg(&good)
+        .output()
+        .unwrap());
+    let missing = dir.join("missing.mcap");
+    let s = |p: &Path| p.to_str().unwrap().to_owned();
+    // (what fails, the arguments with OUT for the output, a fail point to set)
+    let cases: Vec<(&str, Vec<String>, Option<&str>)> = vec![
+        (
+            "sim, its writer failing",
+            vec![
+                "sim".into(),
+                "--scenario".into(),
+                "static".into(),
+                "--duration".into(),
+                "30".into(),
+                "-o".into(),
+                "OUT".into(),
+            ],
+            Some("compressor"),
+        ),
+        (
+            "fuse of a missing file",
+            vec!["fuse".into(), s(&missing), "-o".into(), "OUT".into()],
+            None,
+        ),
+        (
+            "fuse, its writer failing",
+            vec!["fuse".into(), s(&good), "-o".into(), "OUT".into()],
+            Some("compressor"),
+        ),
+        (
+            "gnss solve of a missing file",
+            vec![
+                "gnss".into(),
+                "solve".into(),
+                s(&missing),
+                "-o".into(),
+                "OUT".into(),
+            ],
+            None,
+        ),
+        (
+            "gnss calibrate of a missing file",
+            vec![
+                "gnss".into(),
+                "calibrate".into(),
+                s(&missing),
+                s(&missing),
+                s(&missing),
+                "-o".into(),
+                "OUT".into(),
+            ],
+            None,
+        ),
+        (
+            "tune of a missing file",
+            vec![
+                "tune".into(),
+                s(&dir.join("missing.json")),
+                "-o".into(),
+                "OUT".into(),
+            ],
+            None,
+        ),
+        (
+            "render of a missing file",
+            vec![
+                "render".into(),
+                s(&missing),
+                "--at".into(),
+                "1".into(),
+                "-o".into(),
+                "OUT".into(),
+            ],
+            None,
+        ),
+        (
+            "render past the end",
+            vec![
+                "render".into(),
+                s(&good),
+                "--at".into(),
+                "1e6".into(),
+                "-o".into(),
+                "OUT".into(),
+            ],
+            None,
+        ),
+        (
+            "allan of a missing file",
+            vec!["allan".into(), s(&missing), "--chart".into(), "OUT".into()],
+            None,
+        ),
+    ];
+    for (what, args, fail) in &cases {
+        for existing in [true, false] {
+            let out = dir.join(if existing { "existing.out" } else { "new.out" });
+            if existing {
+                std::fs::write(&out, b"a good file from before").unwrap();
+            }
+            let before: Vec<_> = std::fs::read_dir(dir)
+                .unwrap()
+                .map(|e| e.unwrap().file_name())
+                .collect();
+            let mut cmd = bin();
+            cmd.args(
+                args.iter()
+                    .map(|a| if a == "OUT" { s(&out) } else { a.clone() }),
+            );
+            if let Some(f) = fail {
+                cmd.env("GLASS_AHRS_FAIL_POINT", f);
+            }
+            let run = cmd.output().unwrap();
+            assert!(!run.status.success(), "{what}: it should have failed");
+            if existing {
+                assert_eq!(
+                    std::fs::read(&out).unwrap(),
+                    b"a good file from before",
+                    "{what}: the existing output changed"
+                );
+            } else {
+                assert!(
+                    !out.exists(),
+                    "{what}: a half-file was left at the new name"
+                );
+            }
+            let mut after: Vec<_> = std::fs::read_dir(dir)
+                .unwrap()
+                .map(|e| e.unwrap().file_name())
+                .collect();
+            let mut before = before;
+            before.sort();
+            after.sort();
+            assert_eq!(before, after, "{what}: files were left behind");
+            let _ = std::fs::remove_file(&out);
+        }
+    }
+}
+
+/// An error says each of its causes once ("No such file or directory" was said twice).
+#[test]
+fn a_missing_file_is_said_once() {
+    let scratch = common::scratch();
+    let run = bin()
+        .arg("fuse")
+        .arg(scratch.path().join("missing.mcap"))
+        .arg("-o")
+        .arg(scratch.path().join("out.mcap"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success());
+    assert_eq!(stderr.matches("No such file or directory").count(), 1, "{stderr}");
+    assert!(stderr.contains("missing.mcap"), "{stderr}");
+}

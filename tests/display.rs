@@ -200,6 +200,22 @@ fn the_picture_means_what_it_should() {
             assert!(!is_sky(c) && !is_ground(c), "({x}, {y}) {c:?}");
         }
     }
+    // Anything non-finite that reaches the screen is ATT FAIL too, whoever made it.
+    let mut nan_pitch = Display::at(0.0, 0.0, 0.0);
+    nan_pitch.frame.pitch_rad = f32::NAN;
+    let mut nan_slip = Display::at(0.0, 0.0, 0.0);
+    nan_slip.frame.slip = Some(f32::NAN);
+    let mut inf_sigma = Display::at(0.0, 0.0, 0.0);
+    inf_sigma.sigma_deg[1] = f32::INFINITY;
+    for (what, d) in [("pitch", nan_pitch), ("slip", nan_slip), ("sigma", inf_sigma)] {
+        let img = frame(&d, w, h);
+        for y in (h / 10 + 2..h).step_by(7) {
+            for x in (0..w).step_by(7) {
+                let c = px(&img, w, x, y);
+                assert!(!is_sky(c) && !is_ground(c), "non-finite {what}: ({x}, {y}) {c:?}");
+            }
+        }
+    }
     // Night dims everything.
     let mut night = Display::at(0.0, 0.0, 0.0);
     night.night = true;
@@ -369,6 +385,7 @@ fn snapshot_of_the_window_with_its_controls() {
                 ..Counters::default()
             },
             warnings: Vec::new(),
+            failed: None,
         },
         night: false,
         fullscreen: false,

@@ -54,7 +54,7 @@ pub struct SolveArgs {
     pub unknown_bias: bool,
     /// Follow the line-bias drift: average the per-epoch biases over a centred window of
     /// this many hours (a second pass; needs the whole recording).
-    #[arg(long, value_name = "HOURS")]
+    #[arg(long, value_name = "HOURS", value_parser = super::finite_f64)]
     pub track_line_bias: Option<f64>,
     /// Known line bias per baseline when there is no calibration, mm.
     #[arg(
@@ -65,7 +65,7 @@ pub struct SolveArgs {
     )]
     pub line_bias_mm: Option<Vec<f64>>,
     /// Phase error 1σ, mm (default: the calibration's for the steps applied, else 5).
-    #[arg(long)]
+    #[arg(long, value_parser = super::finite_f64)]
     pub phase_sigma_mm: Option<f64>,
     /// Print the summary as JSON.
     #[arg(long)]
@@ -87,13 +87,13 @@ pub struct CalibrateArgs {
     #[arg(long)]
     pub check: Vec<String>,
     /// Map grid spacing, degrees.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, value_parser = super::finite_f64)]
     pub step_deg: f64,
     /// Line-bias averaging window, hours.
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = 4.0, value_parser = super::finite_f64)]
     pub window_hours: f64,
     /// Map smoothness weight (each grid edge as this many samples of zero gradient).
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, value_parser = super::finite_f64)]
     pub smoothing: f64,
     /// Print the summary as JSON.
     #[arg(long)]
@@ -104,10 +104,10 @@ pub struct CalibrateArgs {
 #[derive(Debug, Args)]
 pub struct DopArgs {
     /// Single-difference phase noise, mm.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = super::finite_f64)]
     pub noise_mm: f64,
     /// Elevation mask, degrees.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = super::finite_f64)]
     pub mask_deg: f64,
     /// Print the rows as JSON.
     #[arg(long)]

@@ -79,28 +79,28 @@ pub struct RenderArgs {
     /// A recording to take the frame from (with `--at`); else the attitude options are used.
     pub input: Option<PathBuf>,
     /// Seconds from the recording's first message.
-    #[arg(long)]
+    #[arg(long, value_parser = finite_f64)]
     pub at: Option<f64>,
     /// Heading, degrees.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = finite_f32)]
     pub yaw: f32,
     /// Pitch, degrees.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = finite_f32)]
     pub pitch: f32,
     /// Roll, degrees (positive right wing down).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = finite_f32)]
     pub roll: f32,
     /// A flag to show.
     #[arg(long, value_enum)]
     pub flag: Option<RenderFlag>,
     /// Seconds coasting, for `--flag gps-lost`.
-    #[arg(long, default_value_t = 83.0)]
+    #[arg(long, default_value_t = 83.0, value_parser = finite_f64)]
     pub coast: f64,
     /// Predicted 1σ, degrees, for `--flag gps-lost`.
-    #[arg(long, default_value_t = 2.4)]
+    #[arg(long, default_value_t = 2.4, value_parser = finite_f32)]
     pub sigma: f32,
     /// Slip/skid (lateral specific force over g); none: the indicator is not shown.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = finite_f32)]
     pub slip: Option<f32>,
     /// Night palette.
     #[arg(long)]
@@ -133,32 +133,32 @@ pub struct SimArgs {
     #[arg(long, value_parser = parse_profile, default_value = "horizon")]
     pub gyro: GyroProfile,
     /// Gyro and accelerometer rate, Hz.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, value_parser = finite_f64)]
     pub gyro_hz: f64,
     /// GPS attitude rate, Hz (must divide the gyro rate).
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, value_parser = finite_f64)]
     pub gps_hz: f64,
     /// Length of the run, s: the bench time of `static` (default 1800 s), or a longer
     /// `flight`/`outage` (racetrack patterns are added after the level-off).
-    #[arg(long)]
+    #[arg(long, value_parser = finite_f64)]
     pub duration: Option<f64>,
     /// Leave the accelerometer out.
     #[arg(long)]
     pub no_accel: bool,
     /// Probability that a GPS epoch is missing.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = finite_f64)]
     pub gps_dropout: f64,
     /// Probability that a GPS epoch is flagged `valid: false`.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = finite_f64)]
     pub gps_invalid: f64,
     /// Probability that a GPS epoch carries an undetected wrong integer fix (5–10°).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = finite_f64)]
     pub gps_wrong_fix: f64,
     /// Time-correlated GPS attitude error 1σ, degrees (first-order Gauss–Markov).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = finite_f64)]
     pub gps_correlated_deg: f64,
     /// Correlation time of that error, s.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, value_parser = finite_f64)]
     pub gps_correlated_tau: f64,
     /// Where `/gps/attitude` comes from: the truth plus the `--gps-*` noise, or simulated
     /// carrier phases (`/gnss/phase`, with the phase pattern and line-bias drift of
@@ -170,10 +170,10 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 1)]
     pub installation: u64,
     /// GPS time at the start of the run, s (where the satellites are).
-    #[arg(long, default_value_t = 30_000.0)]
+    #[arg(long, default_value_t = 30_000.0, value_parser = finite_f64)]
     pub gnss_time: f64,
     /// Initial heading, degrees (default: the scenario's; a `static` bench faces east).
-    #[arg(long)]
+    #[arg(long, value_parser = finite_f64)]
     pub heading_deg: Option<f64>,
 }
 
@@ -271,7 +271,7 @@ pub struct EvalArgs {
     #[arg(long)]
     pub json: bool,
     /// Bias error that counts as converged, °/s.
-    #[arg(long, default_value_t = eval::DEFAULT_BIAS_TOLERANCE_DPS)]
+    #[arg(long, default_value_t = eval::DEFAULT_BIAS_TOLERANCE_DPS, value_parser = finite_f64)]
     pub bias_tolerance_dps: f64,
 }
 
@@ -284,7 +284,7 @@ pub struct ReplayArgs {
     #[arg(long)]
     pub text: bool,
     /// Seconds of flight between printed lines (with `--text`).
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = finite_f64)]
     pub every: f64,
     #[command(flatten)]
     pub filter: FilterArgs,
@@ -305,7 +305,7 @@ pub struct ServeArgs {
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "0.0.0.0:8080")]
     pub serve: Option<String>,
     /// States per second on the WebSocket (1 to 60).
-    #[arg(long, default_value_t = 20.0, value_name = "HZ")]
+    #[arg(long, default_value_t = 20.0, value_name = "HZ", value_parser = finite_f64)]
     pub serve_hz: f64,
 }
 
@@ -319,13 +319,13 @@ pub struct WindowArgs {
     #[arg(long)]
     pub night: bool,
     /// Close the window after this many seconds (scripts, screenshots, CI).
-    #[arg(long)]
+    #[arg(long, value_parser = finite_f64)]
     pub quit_after: Option<f64>,
     /// Start this many seconds into the recording.
-    #[arg(long)]
+    #[arg(long, value_parser = finite_f64)]
     pub start: Option<f64>,
     /// Playback speed, × real time (1 to 16).
-    #[arg(long)]
+    #[arg(long, value_parser = finite_f64)]
     pub speed: Option<f64>,
     /// Start paused.
     #[arg(long)]
@@ -415,8 +415,9 @@ pub(crate) fn start_server(serve: &ServeArgs, source: StateSource) -> Result<Opt
     Ok(Some(server))
 }
 
-/// Waits for Ctrl-C (or SIGTERM) or `--quit-after`.
-fn run_headless(quit_after: Option<f64>) -> Result<()> {
+/// Waits for Ctrl-C (or SIGTERM) or `--quit-after`; stops with the error `failed` gives
+/// once a worker has failed.
+fn run_headless(quit_after: Option<f64>, failed: impl Fn() -> Option<String>) -> Result<()> {
     use std::sync::atomic::{AtomicBool, Ordering};
     let stop = std::sync::Arc::new(AtomicBool::new(false));
     let s2 = std::sync::Arc::clone(&stop);
@@ -425,6 +426,9 @@ fn run_headless(quit_after: Option<f64>) -> Result<()> {
     while !stop.load(Ordering::Relaxed)
         && quit_after.is_none_or(|q| started.elapsed().as_secs_f64() < q)
     {
+        if let Some(why) = failed() {
+            bail!("{why}");
+        }
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     Ok(())
@@ -458,16 +462,21 @@ fn window(
         if server.is_none() {
             bail!("replay --headless plays for --serve (or --gdl90): give --serve ADDR");
         }
-        return run_headless(w.quit_after);
+        let reader = player.reader();
+        return run_headless(w.quit_after, move || reader.get().failed);
     }
     if w.paused && w.screenshot.is_some() {
         // The screenshot shows the paused state, not whatever the first frame caught.
         let at = w.start.unwrap_or(0.0);
         if crate::window::app::settle(&player, at, std::time::Duration::from_secs(20)).is_none() {
+            if let Some(why) = player.failed() {
+                bail!("{why}");
+            }
             bail!("{}: could not hold the replay at {at} s", input.display());
         }
     }
-    run_window(
+    let reader = player.reader();
+    let shown = run_window(
         player,
         name,
         &WindowOptions {
@@ -476,8 +485,37 @@ fn window(
             quit_after_secs: w.quit_after,
             screenshot: w.screenshot.clone(),
         },
-    )?;
-    Ok(())
+    );
+    // The window showed ATT FAIL and why; the command says it too, and fails.
+    if let Some(why) = reader.get().failed {
+        bail!("{why}");
+    }
+    Ok(shown?)
+}
+
+/// A number option's value: finite, or clap's error naming the option ("invalid value
+/// 'nan' for '--pitch <PITCH>': not a finite number").
+///
+/// # Errors
+/// A sentence for text that is not a finite number.
+pub(crate) fn finite_f64(text: &str) -> std::result::Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        Ok(_) => Err("not a finite number".to_owned()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// [`finite_f64`] for the display's single-precision options.
+///
+/// # Errors
+/// A sentence for text that is not a finite number (in `f32`'s range too).
+pub(crate) fn finite_f32(text: &str) -> std::result::Result<f32, String> {
+    match text.trim().parse::<f32>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        Ok(_) => Err("not a finite number (in single precision)".to_owned()),
+        Err(e) => Err(e.to_string()),
+    }
 }
 
 /// Parses `WIDTHxHEIGHT`.
@@ -514,7 +552,7 @@ fn render(a: &RenderArgs) -> Result<()> {
         let Some((start, end)) = replay.span_ns() else {
             bail!("{}: the recording holds no messages", input.display());
         };
-        if !(at >= 0.0 && at.is_finite()) || start + (at * 1e9) as u64 > end {
+        if !(at >= 0.0 && at.is_finite()) || start.saturating_add((at * 1e9) as u64) > end {
             bail!(
                 "{}: --at {at} is outside the recording (0 to {:.1} s)",
                 input.display(),
@@ -650,7 +688,8 @@ pub(crate) fn warn(text: String) {
 
 /// Writes a command's output file (a PNG, a gains or calibration file).
 pub(crate) fn save(path: &Path, bytes: &[u8]) -> Result<()> {
-    std::fs::write(path, bytes).with_context(|| format!("{}: cannot write", path.display()))
+    glass_format::atomic::write_file(path, bytes)
+        .with_context(|| format!("{}: cannot write", path.display()))
 }
 
 /// A one-line progress bar on stderr for files of more than 5 MB, when stderr is a

@@ -24,11 +24,11 @@ pub struct TuneArgs {
     #[arg(long, value_name = "FILE.mcap")]
     pub gps_static: Option<PathBuf>,
     /// GPS attitude rate, Hz, when no static recording gives it.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, value_parser = super::finite_f64)]
     pub gps_hz: f64,
     /// 1σ of the gyros' turn-on bias, °/s (the datasheet's run-to-run bias); default:
     /// three times the largest mean rate of the bench record, at least 0.01 °/s.
-    #[arg(long)]
+    #[arg(long, value_parser = super::finite_f64)]
     pub bias_initial_dps: Option<f64>,
     /// The gains file to write (TOML).
     #[arg(short = 'o', long = "output")]

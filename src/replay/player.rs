@@ -56,7 +56,22 @@ impl Player {
         let (shared2, stop2) = (Arc::clone(&shared), Arc::clone(&stop));
         let thread = std::thread::Builder::new()
             .name("glass-ahrs replay".to_owned())
-            .spawn(move || run(playback, &rx, &shared2, &stop2, &on_update))
+            .spawn(move || {
+                let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    run(playback, &rx, &shared2, &stop2, &on_update);
+                }));
+                if let Err(p) = ran {
+                    // Never a frozen horizon: the display shows ATT FAIL and why.
+                    let mut snap = shared2.lock().unwrap_or_else(PoisonError::into_inner);
+                    snap.failed = Some(format!(
+                        "the replay thread failed: {}",
+                        glass_format::panic_message(&*p)
+                    ));
+                    snap.playing = false;
+                    drop(snap);
+                    on_update();
+                }
+            })
             .map_err(|source| {
                 ReplayError::Record(glass_format::RecordError::Io {
                     path: path.to_owned(),
@@ -84,6 +99,12 @@ impl Player {
         SnapshotReader(Arc::clone(&self.shared)).get()
     }
 
+    /// Why the player stopped working (its thread panicked), if it did.
+    #[must_use]
+    pub fn failed(&self) -> Option<String> {
+        self.snapshot().failed
+    }
+
     /// Sends a control.
     pub fn control(&self, c: Control) {
         // Only fails once the thread has stopped, and then nothing is playing anyway.
@@ -107,8 +128,10 @@ fn run(
     stop: &std::sync::atomic::AtomicBool,
     on_update: &dyn Fn(),
 ) {
+    let fail = glass_format::fail_point("player");
     let mut last = Instant::now();
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        assert!(!fail, "fail point `player`");
         loop {
             match controls.try_recv() {
                 Ok(c) => playback.control(c),

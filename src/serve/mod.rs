@@ -501,7 +501,9 @@ pub fn replay_source(reader: crate::replay::player::SnapshotReader, name: String
     use glass_display::wire::{Replay, Source};
     Arc::new(move || {
         let snap = reader.get();
-        let mut state = State::of_estimate(snap.estimate.as_ref(), snap.gyro_age_secs(), snap.slip);
+        // A failed player: ATT FAIL (no estimate), never its last horizon frozen.
+        let estimate = snap.estimate.as_ref().filter(|_| snap.failed.is_none());
+        let mut state = State::of_estimate(estimate, snap.gyro_age_secs(), snap.slip);
         state.replay = Some(Replay {
             position_s: snap.position_secs(),
             length_s: snap.length_secs(),
@@ -511,13 +513,15 @@ pub fn replay_source(reader: crate::replay::player::SnapshotReader, name: String
         });
         state.sources = vec![Source {
             name: name.clone(),
-            down: false,
-            line: format!(
-                "{name}: {:.0} of {:.0} s{}",
-                snap.position_secs(),
-                snap.length_secs(),
-                if snap.playing { "" } else { ", paused" }
-            ),
+            down: snap.failed.is_some(),
+            line: snap.failed.clone().unwrap_or_else(|| {
+                format!(
+                    "{name}: {:.0} of {:.0} s{}",
+                    snap.position_secs(),
+                    snap.length_secs(),
+                    if snap.playing { "" } else { ", paused" }
+                )
+            }),
         }];
         state
     })

@@ -50,13 +50,17 @@ impl WindowOptions {
 }
 
 /// Pauses `player` at `at_secs` and waits (up to `timeout`) until it holds still there with
-/// an estimate: the state a paused window and a headless render of it both show.
+/// an estimate: the state a paused window and a headless render of it both show. `None`
+/// when it does not in time, or the player failed.
 #[must_use]
 pub fn settle(player: &Player, at_secs: f64, timeout: Duration) -> Option<Snapshot> {
     let until = Instant::now() + timeout;
     let mut asked = None::<Instant>;
     while Instant::now() < until {
         let snap = player.snapshot();
+        if snap.failed.is_some() {
+            return None;
+        }
         let (start, end) = snap.span_ns;
         let target = start
             .saturating_add((at_secs.max(0.0) * 1e9) as u64)
@@ -162,6 +166,7 @@ fn view(c: &Controls) -> ReplayView {
         slip: snap.slip,
         counters: snap.counters,
         warning: snap.warnings.last().cloned(),
+        failed: snap.failed.clone(),
         playing: snap.playing,
         speed: snap.speed,
         gps_off: snap.gps_off,
@@ -248,7 +253,8 @@ fn save_png(path: &std::path::Path, image: &egui::ColorImage) -> Result<(), Stri
     let (w, h) = (image.size[0] as u32, image.size[1] as u32);
     let png =
         glass_display::render::offscreen::encode_png(w, h, &rgba).map_err(|e| e.to_string())?;
-    std::fs::write(path, png).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+    glass_format::atomic::write_file(path, &png)
+        .map_err(|e| format!("{}: cannot write: {e}", path.display()))
 }
 
 /// Why the window could not run.

@@ -9,6 +9,8 @@ use glass_core::Mode;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
+#[cfg(not(target_arch = "wasm32"))]
+pub mod atomic;
 pub mod convert;
 mod messages;
 mod read;
@@ -20,6 +22,25 @@ pub use messages::{Decoded, Messages};
 pub use read::{Channels, Reader, Record};
 #[cfg(not(target_arch = "wasm32"))]
 pub use write::{Writer, WriterOptions};
+
+/// The message a panic carried (a `&str` or `String` payload), for a worker thread's
+/// failure to be reported in words.
+#[must_use]
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| (*s).to_owned())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic with no message".to_owned())
+}
+
+/// Fault injection for the tests that a worker's failure is reported: true when the
+/// environment variable `GLASS_AHRS_FAIL_POINT` names `point` (read once per call; call
+/// it when a worker starts, not per sample). Nothing sets it outside those tests.
+#[must_use]
+pub fn fail_point(point: &str) -> bool {
+    std::env::var("GLASS_AHRS_FAIL_POINT").is_ok_and(|v| v.split(',').any(|p| p == point))
+}
 
 /// `x` rounded to `decimals` decimal places, so that JSON bodies stay short (recordings
 /// compress several times better than with all 17 digits of an `f64`).

@@ -171,6 +171,9 @@ struct ChunkIndex {
 /// The compressor thread's end: owns the file and the running data-section CRC.
 struct Sink {
     file: BufWriter<File>,
+    /// Written under a temporary name (an offline output): made durable at the end, for
+    /// the rename over the target.
+    atomic: bool,
     sync: bool,
     offset: u64,
     crc: crc32fast::Hasher,
@@ -299,13 +302,19 @@ impl Sink {
         self.file.write_all(&sum)?;
         self.file.write_all(&footer)?;
         self.file.write_all(mcap::MAGIC)?;
-        self.flush()
+        self.flush()?;
+        if self.atomic {
+            self.file.get_ref().sync_all()?;
+        }
+        Ok(())
     }
 }
 
 fn compressor(mut sink: Sink, jobs: &Receiver<Job>) -> std::io::Result<()> {
+    let fail = crate::fail_point("compressor");
     for job in jobs {
         match job {
+            Job::Chunk(_) if fail => panic!("fail point `compressor`"),
             Job::Chunk(c) => sink.chunk(&c)?,
             Job::Flush(done) => {
                 let r = sink.flush();
@@ -323,8 +332,15 @@ fn compressor(mut sink: Sink, jobs: &Receiver<Job>) -> std::io::Result<()> {
 }
 
 /// Writes a recording: zstd chunks, JSON messages, one channel per topic.
+///
+/// Offline (the default options) it writes under a temporary name and renames the file over
+/// its target only when [`Writer::finish`] succeeds ([`crate::atomic`]): a failing run leaves
+/// an existing target as it was and no half-file. Live ([`WriterOptions::live`]) it writes
+/// in place, so a power cut keeps every flushed chunk.
 pub struct Writer {
     path: PathBuf,
+    /// The temporary file of an offline output, until it is renamed over `path`.
+    pending: Option<crate::atomic::Pending>,
     options: WriterOptions,
     jobs: Option<SyncSender<Job>>,
     thread: Option<JoinHandle<std::io::Result<()>>>,
@@ -375,9 +391,16 @@ impl Writer {
             path: path.to_owned(),
             source,
         };
-        let file = File::create(path).map_err(io)?;
+        let (pending, file) = if options.live_chunk_ns.is_some() {
+            (None, File::create(path).map_err(io)?)
+        } else {
+            let (p, f) = crate::atomic::Pending::create(path).map_err(io)?;
+            (Some(p), f)
+        };
+        let atomic = pending.is_some();
         let mut sink = Sink {
             file: BufWriter::with_capacity(1 << 16, file),
+            atomic,
             sync: options.live_chunk_ns.is_some(),
             offset: 0,
             crc: crc32fast::Hasher::new(),
@@ -396,6 +419,7 @@ impl Writer {
             .map_err(io)?;
         Ok(Self {
             path: path.to_owned(),
+            pending,
             options,
             jobs: Some(jobs),
             thread: Some(thread),
@@ -424,7 +448,10 @@ impl Writer {
     fn stopped(&mut self) -> RecordError {
         let detail = match self.thread.take().map(JoinHandle::join) {
             Some(Ok(Err(e))) => e,
-            Some(Err(_)) => std::io::Error::other("the compressor thread panicked"),
+            Some(Err(p)) => std::io::Error::other(format!(
+                "the compressor thread panicked: {}",
+                crate::panic_message(&*p)
+            )),
             _ => std::io::Error::other("the compressor thread stopped"),
         };
         self.jobs = None;
@@ -671,6 +698,20 @@ impl Writer {
         }
     }
 
+    /// An offline output, complete and durable: renamed over its target.
+    fn rename_into_place(&mut self) -> Result<(), RecordError> {
+        let Some(pending) = self.pending.take() else {
+            return Ok(());
+        };
+        let io = |source| RecordError::Io {
+            path: self.path.clone(),
+            source,
+        };
+        // The compressor synced and closed it; the rename needs only the name.
+        let file = File::open(pending.part()).map_err(io)?;
+        pending.commit(&file).map_err(io)
+    }
+
     /// Writes the summary and closes the file.
     ///
     /// # Errors
@@ -688,14 +729,21 @@ impl Writer {
         self.send(Job::Finish(summary))?;
         self.jobs = None;
         match self.thread.take().map(JoinHandle::join) {
-            Some(Ok(Ok(()))) => Ok(()),
+            Some(Ok(Ok(()))) => self.rename_into_place(),
             Some(Ok(Err(source))) => Err(RecordError::Io {
                 path: self.path.clone(),
                 source,
             }),
-            _ => Err(RecordError::Io {
+            Some(Err(p)) => Err(RecordError::Io {
                 path: self.path.clone(),
-                source: std::io::Error::other("the compressor thread panicked"),
+                source: std::io::Error::other(format!(
+                    "the compressor thread panicked: {}",
+                    crate::panic_message(&*p)
+                )),
+            }),
+            None => Err(RecordError::Io {
+                path: self.path.clone(),
+                source: std::io::Error::other("the compressor thread had stopped"),
             }),
         }
     }

@@ -80,6 +80,7 @@ impl LocalReplay {
             slip: snap.slip,
             counters: snap.counters,
             warning: snap.warnings.last().cloned(),
+            failed: snap.failed.clone(),
             playing: snap.playing,
             speed: snap.speed,
             gps_off: snap.gps_off,

@@ -64,6 +64,36 @@ impl Display {
         }
     }
 
+    /// This display, or ATT FAIL when any value is not finite (an attitude, the slip, a
+    /// σ, the coasting time): nothing non-finite reaches the screen looking valid.
+    #[must_use]
+    pub fn checked(&self) -> Self {
+        let f = &self.frame;
+        let finite = [f.yaw_rad, f.pitch_rad, f.roll_rad]
+            .iter()
+            .chain(self.sigma_deg.iter())
+            .chain(f.slip.iter())
+            .all(|x| x.is_finite())
+            && self.coast_secs.is_finite()
+            && f.brightness.is_finite();
+        if finite {
+            return *self;
+        }
+        let mut d = *self;
+        d.frame.failed = true;
+        d.mode = Mode::Failed;
+        if !f.brightness.is_finite() {
+            d.frame.brightness = 1.0;
+        }
+        for x in [&mut d.frame.yaw_rad, &mut d.frame.pitch_rad, &mut d.frame.roll_rad] {
+            if !x.is_finite() {
+                *x = 0.0;
+            }
+        }
+        d.frame.slip = d.frame.slip.filter(|s| s.is_finite());
+        d
+    }
+
     /// A valid display at the given attitude (degrees), for `render` and tests.
     #[must_use]
     pub fn at(yaw_deg: f32, pitch_deg: f32, roll_deg: f32) -> Self {
@@ -378,8 +408,11 @@ fn flags(ui: &egui::Ui, d: &Display, adi: Rect) {
 }
 
 /// Draws the cockpit screen into `ui`'s whole available rect: heading tape on top, the
-/// attitude director below, numbers and flags over them.
+/// attitude director below, numbers and flags over them. A display with any non-finite
+/// value is drawn as ATT FAIL ([`Display::checked`]), whoever made it.
 pub fn cockpit_ui(ui: &mut egui::Ui, d: &Display) {
+    let checked = d.checked();
+    let d = &checked;
     let rect = ui.available_rect_before_wrap();
     let tape_h = (rect.height() * 0.10).round();
     let tape = Rect::from_min_size(rect.min, Vec2::new(rect.width(), tape_h));

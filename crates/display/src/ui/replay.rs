@@ -25,6 +25,9 @@ pub struct ReplayView {
     pub counters: Counters,
     /// The newest warning about the recording.
     pub warning: Option<String>,
+    /// The player failed (its thread stopped): ATT FAIL, and this sentence on the status
+    /// line.
+    pub failed: Option<String>,
     /// Playing (not paused)?
     pub playing: bool,
     /// × real time.
@@ -121,8 +124,9 @@ fn status_ui(ui: &mut egui::Ui, v: &ReplayView) {
         counters.gps_accepted,
         counters.gps_gated,
         counters.gps_invalid,
-        v.warning
+        v.failed
             .as_ref()
+            .or(v.warning.as_ref())
             .map_or(String::new(), |w| format!("   ⚠ {w}"))
     );
     ui.label(egui::RichText::new(text).size(14.0));
@@ -137,10 +141,10 @@ pub fn replay_ui(ui: &mut egui::Ui, v: &ReplayView) -> Vec<ReplayRequest> {
     egui::Panel::bottom("status")
         .exact_size(24.0)
         .show(ui, |ui| status_ui(ui, v));
-    let display = if let Some(est) = &v.estimate {
+    let display = if let (Some(est), None) = (&v.estimate, &v.failed) {
         Display::from_estimate(est, v.gyro_age_secs, v.night, v.slip)
     } else {
-        // Nothing fused yet: no attitude to show.
+        // Nothing fused yet, or the player failed: no attitude to show.
         let mut d = Display::at(0.0, 0.0, 0.0);
         d.mode = Mode::Failed;
         d.frame.failed = true;

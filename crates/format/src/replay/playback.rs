@@ -43,6 +43,9 @@ pub struct Snapshot {
     pub counters: Counters,
     /// Warnings about the file, and a reading error if one stopped playback.
     pub warnings: Vec<String>,
+    /// The player itself failed (its thread panicked), in a sentence: the display shows
+    /// ATT FAIL and says so, and the command exits non-zero.
+    pub failed: Option<String>,
 }
 
 impl Snapshot {
@@ -96,6 +99,7 @@ impl<S: Source> Playback<S> {
             slip: None,
             counters: Counters::default(),
             warnings: replay.warnings().to_vec(),
+            failed: None,
         };
         let mut p = Self {
             replay,
