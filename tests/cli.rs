@@ -431,6 +431,40 @@ fn a_failed_compressor_thread_is_reported_with_its_message() {
     );
 }
 
+/// The failing runs of each command that writes: what fails, the arguments (`OUT` for the
+/// output, `GOOD` a good recording, `MISSING` a file that is not there), a fail point.
+const FAILING_RUNS: [(&str, &str, Option<&str>); 9] = [
+    (
+        "sim, its writer failing",
+        "sim --scenario static --duration 30 -o OUT",
+        Some("compressor"),
+    ),
+    ("fuse of a missing file", "fuse MISSING -o OUT", None),
+    (
+        "fuse, its writer failing",
+        "fuse GOOD -o OUT",
+        Some("compressor"),
+    ),
+    (
+        "gnss solve of a missing file",
+        "gnss solve MISSING -o OUT",
+        None,
+    ),
+    (
+        "gnss calibrate of missing files",
+        "gnss calibrate MISSING MISSING MISSING -o OUT",
+        None,
+    ),
+    ("tune of a missing file", "tune MISSING -o OUT", None),
+    (
+        "render of a missing file",
+        "render MISSING --at 1 -o OUT",
+        None,
+    ),
+    ("render past the end", "render GOOD --at 1e6 -o OUT", None),
+    ("allan of a missing file", "allan MISSING --chart OUT", None),
+];
+
 /// Every command that writes a file writes it atomically: a failing run, against an
 /// existing output or a new name, leaves the existing file byte for byte as it was and no
 /// half-file in the folder. Failures before the output is opened (a missing input, a bad
@@ -446,97 +480,7 @@ fn a_failing_run_leaves_its_output_as_it_was_and_no_half_file() {
         .output()
         .unwrap());
     let missing = dir.join("missing.mcap");
-    let s = |p: &Path| p.to_str().unwrap().to_owned();
-    // (what fails, the arguments with OUT for the output, a fail point to set)
-    let cases: Vec<(&str, Vec<String>, Option<&str>)> = vec![
-        (
-            "sim, its writer failing",
-            vec![
-                "sim".into(),
-                "--scenario".into(),
-                "static".into(),
-                "--duration".into(),
-                "30".into(),
-                "-o".into(),
-                "OUT".into(),
-            ],
-            Some("compressor"),
-        ),
-        (
-            "fuse of a missing file",
-            vec!["fuse".into(), s(&missing), "-o".into(), "OUT".into()],
-            None,
-        ),
-        (
-            "fuse, its writer failing",
-            vec!["fuse".into(), s(&good), "-o".into(), "OUT".into()],
-            Some("compressor"),
-        ),
-        (
-            "gnss solve of a missing file",
-            vec![
-                "gnss".into(),
-                "solve".into(),
-                s(&missing),
-                "-o".into(),
-                "OUT".into(),
-            ],
-            None,
-        ),
-        (
-            "gnss calibrate of a missing file",
-            vec![
-                "gnss".into(),
-                "calibrate".into(),
-                s(&missing),
-                s(&missing),
-                s(&missing),
-                "-o".into(),
-                "OUT".into(),
-            ],
-            None,
-        ),
-        (
-            "tune of a missing file",
-            vec![
-                "tune".into(),
-                s(&dir.join("missing.json")),
-                "-o".into(),
-                "OUT".into(),
-            ],
-            None,
-        ),
-        (
-            "render of a missing file",
-            vec![
-                "render".into(),
-                s(&missing),
-                "--at".into(),
-                "1".into(),
-                "-o".into(),
-                "OUT".into(),
-            ],
-            None,
-        ),
-        (
-            "render past the end",
-            vec![
-                "render".into(),
-                s(&good),
-                "--at".into(),
-                "1e6".into(),
-                "-o".into(),
-                "OUT".into(),
-            ],
-            None,
-        ),
-        (
-            "allan of a missing file",
-            vec!["allan".into(), s(&missing), "--chart".into(), "OUT".into()],
-            None,
-        ),
-    ];
-    for (what, args, fail) in &cases {
+    for (what, args, fail) in FAILING_RUNS {
         for existing in [true, false] {
             let out = dir.join(if existing { "existing.out" } else { "new.out" });
             if existing {
@@ -547,10 +491,12 @@ fn a_failing_run_leaves_its_output_as_it_was_and_no_half_file() {
                 .map(|e| e.unwrap().file_name())
                 .collect();
             let mut cmd = bin();
-            cmd.args(
-                args.iter()
-                    .map(|a| if a == "OUT" { s(&out) } else { a.clone() }),
-            );
+            cmd.args(args.split(' ').map(|a| match a {
+                "OUT" => out.clone(),
+                "GOOD" => good.clone(),
+                "MISSING" => missing.clone(),
+                other => other.into(),
+            }));
             if let Some(f) = fail {
                 cmd.env("GLASS_AHRS_FAIL_POINT", f);
             }
@@ -594,6 +540,10 @@ fn a_missing_file_is_said_once() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(!run.status.success());
-    assert_eq!(stderr.matches("No such file or directory").count(), 1, "{stderr}");
+    assert_eq!(
+        stderr.matches("No such file or directory").count(),
+        1,
+        "{stderr}"
+    );
     assert!(stderr.contains("missing.mcap"), "{stderr}");
 }

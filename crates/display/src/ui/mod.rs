@@ -85,7 +85,11 @@ impl Display {
         if !f.brightness.is_finite() {
             d.frame.brightness = 1.0;
         }
-        for x in [&mut d.frame.yaw_rad, &mut d.frame.pitch_rad, &mut d.frame.roll_rad] {
+        for x in [
+            &mut d.frame.yaw_rad,
+            &mut d.frame.pitch_rad,
+            &mut d.frame.roll_rad,
+        ] {
             if !x.is_finite() {
                 *x = 0.0;
             }
