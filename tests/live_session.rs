@@ -119,3 +119,156 @@ fn a_gyro_mounted_other_than_the_file_says_is_reported() {
         o.warnings
     );
 }
+
+/// The bytes of a box at rest on level ground whose antenna array is mounted pitched +1.5°
+/// and rolled −0.8°: 100 Hz `$GYRO` (still) and 10 Hz `$PASHR`, fed from `from_s` to
+/// `to_s`; `every` runs after each gyro sample with its time.
+fn at_rest(
+    session: &mut Session,
+    from_s: f64,
+    to_s: f64,
+    mut every: impl FnMut(&mut Session, u64),
+) {
+    let mut k = (from_s * 100.0).round() as u64;
+    while (k as f64) < to_s * 100.0 {
+        let t = k * 10_000_000;
+        let gyro = nmea_line(&format!("GYRO,{},0.0000,0.0000,0.0000", t / 1000));
+        session.on_bytes(0, t, gyro.as_bytes()).unwrap();
+        if k.is_multiple_of(10) {
+            let att =
+                nmea_line("PASHR,120000.000,123.000,T,-0.800,+1.500,+0.00,0.050,0.050,0.100,1,1");
+            session.on_bytes(0, t, att.as_bytes()).unwrap();
+        }
+        every(session, t);
+        k += 1;
+    }
+}
+
+#[test]
+#[allow(clippy::float_cmp, reason = "offsets rounded to thousandths: exact")]
+fn a_level_during_the_session_takes_the_array_offset_off_from_then_on() {
+    let mut session = Session::new(
+        Aircraft::default(),
+        Config::default(),
+        &["/dev/fake".to_owned()],
+        None,
+    )
+    .unwrap();
+    session.on_connected(0, 0).unwrap();
+    let poll = |s: &mut Session, t: u64| s.poll_controls(t).unwrap();
+    at_rest(&mut session, 0.0, 20.0, poll);
+    // Not levelled: the array's pitch and roll are taken for the aircraft's.
+    let before = session.snapshot(20_000_000_000).estimate.unwrap().attitude;
+    assert!(
+        (before.pitch_rad.to_degrees() - 1.5).abs() < 0.2
+            && (before.roll_rad.to_degrees() + 0.8).abs() < 0.2,
+        "{:?}",
+        before.to_degrees_normalized()
+    );
+    session.start_level(20_000_000_000, 5);
+    at_rest(&mut session, 20.0, 26.0, poll);
+    let [h, p, r] = session.aircraft().antenna.offset_deg;
+    assert!(
+        h == 0.0 && (p - 1.5).abs() < 1e-9 && (r + 0.8).abs() < 1e-9,
+        "{:?}",
+        session.aircraft().antenna
+    );
+    assert!(session.aircraft().level.is_some());
+    // From then on the fusion uses the new offsets: level, within what the filter settles.
+    at_rest(&mut session, 26.0, 50.0, poll);
+    let fused = session.snapshot(50_000_000_000).counters.gps_accepted;
+    at_rest(&mut session, 50.0, 60.0, poll);
+    let snap = session.snapshot(60_000_000_000);
+    let after = snap.estimate.unwrap();
+    let d = after.attitude.to_degrees_normalized();
+    assert!(d[1].abs() < 0.1 && d[2].abs() < 0.1, "{d:?}");
+    assert!((d[0] - 123.0).abs() < 0.5, "{d:?}");
+    assert_ne!(after.mode, Mode::Failed);
+    // And it fuses them: all 100 fixes of the last 10 s, none gated out.
+    assert_eq!(
+        snap.counters.gps_accepted - fused,
+        100,
+        "{:?}",
+        snap.counters
+    );
+}
+
+#[test]
+#[allow(clippy::float_cmp, reason = "offsets rounded to thousandths: exact")]
+fn recordings_start_and_stop_on_command_and_read_back_closed() {
+    use glass_ahrs::sensor::control::{self, Command, ControlSetup};
+    let dir = tempfile::tempdir().unwrap();
+    let plane = dir.path().join("plane.toml");
+    std::fs::write(&plane, "").unwrap();
+    let mut session = Session::new(
+        Aircraft::default(),
+        Config::default(),
+        &["/dev/fake".to_owned()],
+        None,
+    )
+    .unwrap();
+    let (controls, inbox) = control::link(
+        ControlSetup {
+            record_dir: Some(dir.path().to_path_buf()),
+            aircraft_file: Some(plane.clone()),
+        },
+        None,
+    );
+    session.attach_controls(inbox);
+    let status = controls.shared();
+    session.on_connected(0, 0).unwrap();
+    let poll = |s: &mut Session, t: u64| s.poll_controls(t).unwrap();
+    at_rest(&mut session, 0.0, 1.0, poll);
+    controls.request(Command::RecordStart).unwrap();
+    controls.request(Command::Level { secs: 5 }).unwrap();
+    at_rest(&mut session, 1.0, 3.0, poll);
+    let v = status.view(3_000_000_000);
+    let name = v.recording.clone().unwrap();
+    assert!(
+        name.starts_with("glass-")
+            && std::path::Path::new(&name)
+                .extension()
+                .is_some_and(|e| e == "mcap")
+            && name.len() == 26,
+        "{name}"
+    );
+    assert_eq!(v.level.as_deref(), Some("levelling: 2 of 5 s"), "{v:?}");
+    assert!(v.level_running);
+    at_rest(&mut session, 3.0, 7.0, poll);
+    let v = status.view(7_000_000_000);
+    assert!(!v.level_running, "{v:?}");
+    let level = v.level.unwrap();
+    assert!(
+        level.starts_with("levelled: pitch +1.50°, roll \u{2212}0.80°")
+            && level.ends_with(&format!("saved to {}", plane.display())),
+        "{level}"
+    );
+    assert_eq!(
+        Aircraft::load(&plane).unwrap().antenna.offset_deg,
+        [0.0, 1.5, -0.8]
+    );
+    controls.request(Command::RecordStop).unwrap();
+    at_rest(&mut session, 7.0, 7.5, poll);
+    let v = status.view(7_500_000_000);
+    assert_eq!(v.recording, None);
+    assert_eq!(v.record_note, Some(format!("stopped: {name} finished")));
+    // Closed: our reader finds the summary and footer, nothing to warn about, and the
+    // level's event inside.
+    let mut reader = glass_format::Reader::open(&dir.path().join(&name)).unwrap();
+    let (mut gyro, mut events) = (0, Vec::new());
+    for rec in &mut reader {
+        let rec = rec.unwrap();
+        match rec.topic_name() {
+            "/imu/gyro" => gyro += 1,
+            "/box/event" => events.push(String::from_utf8(rec.raw.data.to_vec()).unwrap()),
+            _ => {}
+        }
+    }
+    assert!(reader.take_warnings().is_empty());
+    assert!((590..=610).contains(&gyro), "{gyro} gyro samples in 6 s");
+    assert_eq!(events.len(), 1, "{events:?}");
+    assert!(events[0].contains("\"levelled\""), "{events:?}");
+    // Nothing more is written to it after the stop, and nothing else was made.
+    let files: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(files.len(), 2, "{files:?}");
+}

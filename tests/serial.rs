@@ -401,3 +401,347 @@ fn live_serves_the_cockpit_page_state_and_shows_att_fail_when_the_gyro_stops() {
     let last = states.last().unwrap();
     assert!(last.failed, "the stream never went to ATT FAIL: {last:?}");
 }
+
+/// A process killed when the test ends early (a failed assertion): a generator left alone
+/// blocks on its pty for ever once nobody reads it.
+struct Reaped(Option<Child>);
+
+impl Reaped {
+    fn take(mut self) -> Child {
+        self.0.take().unwrap()
+    }
+}
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        if let Some(c) = &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// A `live --serve` box on the pty at `dir/gps` with `args`: the process, its address and
+/// its pairing code (the line after the URL).
+fn live_served(dir: &Path, args: &[&std::ffi::OsStr]) -> (Reaped, String, String) {
+    use std::io::BufRead as _;
+    let mut program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
+        .arg("live")
+        .arg("--port")
+        .arg(dir.join("gps"))
+        .args([
+            "--headless",
+            "--exit-when-idle",
+            "3",
+            "--serve",
+            "127.0.0.1:0",
+        ])
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = std::io::BufReader::new(program.stdout.take().unwrap());
+    let (mut url, mut code) = (String::new(), String::new());
+    out.read_line(&mut url).unwrap();
+    out.read_line(&mut code).unwrap();
+    let addr = url
+        .trim()
+        .trim_start_matches("http://")
+        .trim_end_matches('/')
+        .to_owned();
+    let code = code
+        .trim()
+        .strip_prefix("pairing code: ")
+        .unwrap()
+        .to_owned();
+    (Reaped(Some(program)), addr, code)
+}
+
+/// `POST path` with the pairing code: the status code and the body.
+fn control(addr: &str, path: &str, code: &str) -> (u16, String) {
+    use std::io::{Read as _, Write as _};
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    write!(
+        s,
+        "POST {path} HTTP/1.1\r\nHost: {addr}\r\nX-Pairing-Code: {code}\r\nContent-Length: 0\r\n\r\n"
+    )
+    .unwrap();
+    let mut text = String::new();
+    let _ = s.read_to_string(&mut text);
+    let status = text
+        .split(' ')
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    let body = text
+        .split_once("\r\n\r\n")
+        .map_or("", |(_, b)| b)
+        .to_owned();
+    (status, body)
+}
+
+type Ws = tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<std::net::TcpStream>>;
+
+fn state_socket(addr: &str) -> Ws {
+    let (ws, _) = tungstenite::connect(format!("ws://{addr}/state")).unwrap();
+    if let tungstenite::stream::MaybeTlsStream::Plain(s) = ws.get_ref() {
+        s.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+    }
+    ws
+}
+
+/// The first state within `secs` for which `want` holds; the test fails without one.
+fn state_where(
+    ws: &mut Ws,
+    secs: f64,
+    what: &str,
+    want: impl Fn(&glass_display::wire::State) -> bool,
+) -> glass_display::wire::State {
+    let until = Instant::now() + Duration::from_secs_f64(secs);
+    let mut last = None;
+    while Instant::now() < until {
+        if let Ok(tungstenite::Message::Text(t)) = ws.read() {
+            let s: glass_display::wire::State = serde_json::from_str(&t).unwrap();
+            if want(&s) {
+                return s;
+            }
+            last = Some(s);
+        }
+    }
+    panic!("no state with {what} in {secs} s; the last: {last:?}");
+}
+
+/// What our reader finds in a recording: messages per topic, and the texts on `/box/event`;
+/// a file that was not closed (no summary, no footer) fails the test.
+fn read_closed(path: &Path) -> (std::collections::BTreeMap<String, usize>, Vec<String>) {
+    let mut reader = Reader::open(path).unwrap();
+    let mut counts = std::collections::BTreeMap::new();
+    let mut events = Vec::new();
+    for rec in &mut reader {
+        let rec = rec.unwrap();
+        *counts.entry(rec.topic_name().to_owned()).or_insert(0) += 1;
+        if rec.topic_name() == "/box/event" {
+            let v: Value = serde_json::from_slice(&rec.raw.data).unwrap();
+            events.push(v["text"].as_str().unwrap().to_owned());
+        }
+    }
+    let warnings = reader.take_warnings();
+    assert!(warnings.is_empty(), "{}: {warnings:?}", path.display());
+    (counts, events)
+}
+
+/// The official Python `mcap` reader over the file, with CRC validation and every JSON
+/// body against the schema it carries: messages per topic.
+fn python_reads(path: &Path) -> Value {
+    let script = r#"
+import json, sys
+import jsonschema
+from mcap.reader import make_reader
+counts, validators = {}, {}
+with open(sys.argv[1], "rb") as f:
+    reader = make_reader(f, validate_crcs=True)
+    assert reader.get_summary() is not None, "no summary"
+    for schema, channel, message in reader.iter_messages():
+        if schema.id not in validators:
+            validators[schema.id] = jsonschema.Draft202012Validator(json.loads(schema.data))
+        validators[schema.id].validate(json.loads(message.data))
+        counts[channel.topic] = counts.get(channel.topic, 0) + 1
+print(json.dumps(counts))
+"#;
+    let out = Command::new("python3")
+        .args(["-c", script])
+        .arg(path)
+        .output()
+        .expect("python3 with mcap and jsonschema (tests/run installs them)");
+    assert!(
+        out.status.success(),
+        "the official reader refused {}: {}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn is_timestamped(name: &str) -> bool {
+    // glass-YYYYMMDD-HHMMSS.mcap
+    let b = name.as_bytes();
+    name.len() == 26
+        && name.starts_with("glass-")
+        && Path::new(name).extension().is_some_and(|e| e == "mcap")
+        && b[6..14].iter().all(u8::is_ascii_digit)
+        && b[14] == b'-'
+        && b[15..21].iter().all(u8::is_ascii_digit)
+}
+
+#[test]
+#[allow(clippy::float_cmp, reason = "offsets rounded to thousandths: exact")]
+fn the_page_levels_the_box_and_records_on_command_over_a_real_pty() {
+    let scratch = common::scratch();
+    let dir = scratch.path().to_path_buf();
+    let plane = dir.join("plane.toml");
+    std::fs::write(&plane, "[gyro]\nx_axis = \"forward\"\ny_axis = \"right\"\n").unwrap();
+    let rec = dir.join("rec");
+    std::fs::create_dir(&rec).unwrap();
+    let (program, addr, code) = live_served(
+        &dir,
+        &[
+            "--aircraft".as_ref(),
+            plane.as_os_str(),
+            "--record-dir".as_ref(),
+            rec.as_os_str(),
+        ],
+    );
+    // At rest, the array pitched +1.5° and rolled −0.8°.
+    let generator = Reaped(Some(peer(
+        "level",
+        &dir,
+        &["--secs", "10", "--settle", "0.3"],
+    )));
+    let mut ws = state_socket(&addr);
+    let s = state_where(&mut ws, 8.0, "a live attitude", |s| !s.failed);
+    let c = s.controls.unwrap();
+    assert!(
+        c.recording.is_none() && c.level.is_none() && !c.level_running,
+        "{c:?}"
+    );
+
+    assert_eq!(control(&addr, "/api/record/start", &code).0, 202);
+    let (status, body) = control(&addr, "/api/record/start", &code);
+    assert!(
+        status == 409 && body.contains("already recording"),
+        "{status} {body}"
+    );
+    assert_eq!(control(&addr, "/api/level?secs=5", &code).0, 202);
+    let s = state_where(&mut ws, 3.0, "recording and levelling", |s| {
+        s.controls
+            .as_ref()
+            .is_some_and(|c| c.recording.is_some() && c.level_running)
+    });
+    let c = s.controls.unwrap();
+    let name = c.recording.unwrap();
+    assert!(is_timestamped(&name), "{name}");
+    assert!(c.level.unwrap().starts_with("levelling: "));
+    let (status, body) = control(&addr, "/api/level?secs=5", &code);
+    assert!(
+        status == 409 && body.contains("already running"),
+        "{status} {body}"
+    );
+
+    // The level ends after its 5 s: the sentence, and the aircraft file saved.
+    let s = state_where(&mut ws, 9.0, "the level's outcome", |s| {
+        s.controls
+            .as_ref()
+            .is_some_and(|c| !c.level_running && c.level.is_some())
+    });
+    let level = s.controls.unwrap().level.unwrap();
+    assert!(
+        level.starts_with("levelled: pitch +1.5")
+            && level.contains("roll \u{2212}0.")
+            && level.ends_with(&format!("saved to {}", plane.display())),
+        "{level}"
+    );
+    let a = glass_ahrs::sensor::mount::Aircraft::load(&plane).unwrap();
+    let [h, p, r] = a.antenna.offset_deg;
+    // 0.05° noise on ~50 attitudes.
+    assert!(
+        close(p, 1.5, 0.06) && close(r, -0.8, 0.06) && h == 0.0,
+        "{:?}",
+        a.antenna
+    );
+    assert_eq!(a.level.unwrap().secs, 5.0);
+    assert_eq!(a.gyro, glass_ahrs::sensor::mount::GyroMount::default());
+
+    // Stop: the file is finished while the box goes on.
+    assert_eq!(control(&addr, "/api/record/stop", &code).0, 202);
+    let s = state_where(&mut ws, 3.0, "the recording stopped", |s| {
+        s.controls.as_ref().is_some_and(|c| c.recording.is_none())
+    });
+    assert_eq!(
+        s.controls.unwrap().record_note,
+        Some(format!("stopped: {name} finished"))
+    );
+    let (status, body) = control(&addr, "/api/record/stop", &code);
+    assert!(
+        status == 409 && body.contains("not recording"),
+        "{status} {body}"
+    );
+    let path = rec.join(&name);
+    let (counts, events) = read_closed(&path);
+    assert!(counts["/imu/gyro"] > 400, "{counts:?}");
+    assert!(counts["/gps/attitude"] > 40, "{counts:?}");
+    assert_eq!(events.len(), 1, "{events:?}");
+    assert_eq!(events[0], level);
+    let py = python_reads(&path);
+    for (topic, n) in &counts {
+        assert_eq!(py[topic].as_u64(), Some(*n as u64), "{topic}: {py}");
+    }
+
+    wait(generator.take(), 30, "the generator");
+    let stderr = wait(program.take(), 30, "glass-ahrs live");
+    // Only the one recording was made.
+    assert_eq!(std::fs::read_dir(&rec).unwrap().count(), 1, "{stderr}");
+}
+
+#[test]
+fn a_record_file_stops_finished_and_a_new_one_starts_beside_it() {
+    let scratch = common::scratch();
+    let dir = scratch.path().to_path_buf();
+    let first = dir.join("first.mcap");
+    let (program, addr, code) = live_served(&dir, &["--record".as_ref(), first.as_os_str()]);
+    let generator = Reaped(Some(peer(
+        "level",
+        &dir,
+        &["--secs", "8", "--settle", "0.3"],
+    )));
+    let mut ws = state_socket(&addr);
+    let s = state_where(&mut ws, 8.0, "a live attitude", |s| !s.failed);
+    assert_eq!(s.controls.unwrap().recording.as_deref(), Some("first.mcap"));
+    // A level with no --aircraft file: applied, not saved.
+    assert_eq!(control(&addr, "/api/level?secs=5", &code).0, 202);
+    // A second of data in first.mcap.
+    std::thread::sleep(Duration::from_secs(1));
+
+    assert_eq!(control(&addr, "/api/record/stop", &code).0, 202);
+    let s = state_where(&mut ws, 3.0, "the recording stopped", |s| {
+        s.controls.as_ref().is_some_and(|c| c.recording.is_none())
+    });
+    assert_eq!(
+        s.controls.unwrap().record_note.as_deref(),
+        Some("stopped: first.mcap finished")
+    );
+    // Finished while the box runs on: closed, and the official reader agrees.
+    let (at_stop, _) = read_closed(&first);
+    assert!(at_stop["/imu/gyro"] > 10, "{at_stop:?}");
+    assert_eq!(
+        python_reads(&first)["/imu/gyro"].as_u64(),
+        Some(at_stop["/imu/gyro"] as u64)
+    );
+
+    // A new one starts in first.mcap's folder, under a new name.
+    assert_eq!(control(&addr, "/api/record/start", &code).0, 202);
+    let s = state_where(&mut ws, 3.0, "a new recording", |s| {
+        s.controls.as_ref().is_some_and(|c| c.recording.is_some())
+    });
+    let name = s.controls.unwrap().recording.unwrap();
+    assert!(is_timestamped(&name), "{name}");
+    let s = state_where(&mut ws, 9.0, "the level's outcome", |s| {
+        s.controls
+            .as_ref()
+            .is_some_and(|c| !c.level_running && c.level.is_some())
+    });
+    let level = s.controls.unwrap().level.unwrap();
+    assert!(
+        level.starts_with("levelled: ") && level.ends_with("not saved: no --aircraft file"),
+        "{level}"
+    );
+    wait(generator.take(), 30, "the generator");
+    let _ = wait(program.take(), 30, "glass-ahrs live");
+    // The session's end finished the new one.
+    let (counts, events) = read_closed(&dir.join(&name));
+    assert!(counts["/imu/gyro"] > 100, "{counts:?}");
+    assert_eq!(events, vec![level]);
+    // Nothing more went into first.mcap after its stop.
+    assert_eq!(read_closed(&first).0, at_stop);
+}

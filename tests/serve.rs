@@ -311,3 +311,299 @@ fn serve_options_that_cannot_work_are_named() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// The whole head (status line and headers) and the body, as text.
+fn exchange(addr: SocketAddr, request: &[u8]) -> (String, String) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    s.write_all(request).unwrap();
+    let mut out = Vec::new();
+    let _ = s.read_to_end(&mut out);
+    let text = String::from_utf8_lossy(&out).into_owned();
+    let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
+    (head.to_owned(), body.to_owned())
+}
+
+/// `POST path` with the pairing code (if any) and no body.
+fn post(addr: SocketAddr, path: &str, code: Option<&str>) -> (String, String) {
+    let code = code.map_or(String::new(), |c| format!("X-Pairing-Code: {c}\r\n"));
+    exchange(
+        addr,
+        format!("POST {path} HTTP/1.1\r\nHost: {addr}\r\n{code}Content-Length: 0\r\n\r\n")
+            .as_bytes(),
+    )
+}
+
+/// A live box with `--serve` and no sensor on its port (it waits for one): its address
+/// and pairing code.
+struct LiveBox {
+    child: Child,
+    addr: SocketAddr,
+    code: String,
+    _dir: tempfile::TempDir,
+}
+
+impl Drop for LiveBox {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn live_box() -> LiveBox {
+    let dir = common::scratch();
+    let mut child = bin()
+        .arg("live")
+        .arg("--port")
+        .arg(dir.path().join("gps"))
+        .args([
+            "--headless",
+            "--exit-when-idle",
+            "60",
+            "--serve",
+            "127.0.0.1:0",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut out = BufReader::new(child.stdout.take().unwrap());
+    let (mut url, mut pairing) = (String::new(), String::new());
+    out.read_line(&mut url).unwrap();
+    out.read_line(&mut pairing).unwrap();
+    let addr = url
+        .trim()
+        .trim_start_matches("http://")
+        .trim_end_matches('/')
+        .parse()
+        .unwrap();
+    // The line right after the URL: `pairing code: 123456`.
+    let code = pairing
+        .trim_end()
+        .strip_prefix("pairing code: ")
+        .unwrap_or_else(|| panic!("printed {pairing:?} after the URL"))
+        .to_owned();
+    assert!(
+        code.len() == 6 && code.bytes().all(|b| b.is_ascii_digit()),
+        "{code:?}"
+    );
+    LiveBox {
+        child,
+        addr,
+        code,
+        _dir: dir,
+    }
+}
+
+/// A code that is not `code`: each digit moved on by one.
+fn wrong(code: &str) -> String {
+    code.bytes()
+        .map(|b| char::from(b'0' + (b - b'0' + 1) % 10))
+        .collect()
+}
+
+#[test]
+fn a_replay_has_no_controls_and_says_so() {
+    let b = serve(&[]);
+    for path in [
+        "/api/pair",
+        "/api/level",
+        "/api/record/start",
+        "/api/record/stop",
+    ] {
+        for code in [None, Some("123456")] {
+            let (head, body) = post(b.addr, path, code);
+            assert!(head.starts_with("HTTP/1.1 409"), "{path}: {head}");
+            assert!(
+                body.contains("replay has nothing to change"),
+                "{path}: {body}"
+            );
+        }
+        let (head, _) = exchange(
+            b.addr,
+            format!("GET {path} HTTP/1.1\r\nHost: x\r\n\r\n").as_bytes(),
+        );
+        assert!(
+            head.starts_with("HTTP/1.1 405") && head.contains("Allow: POST"),
+            "{path}: {head}"
+        );
+    }
+    // A replay's state carries no controls.
+    let mut ws = connect(b.addr);
+    let states = read_states(&mut ws, 0.5);
+    assert!(!states.is_empty() && states.iter().all(|s| s.controls.is_none()));
+}
+
+/// Malformed or oversized control requests: 4xx, and none reaches the box; a small body is
+/// read and ignored.
+fn malformed_control_requests_get_4xx(addr: SocketAddr, code: &str) {
+    let with = |extra: &str| {
+        format!("POST /api/level HTTP/1.1\r\nHost: x\r\nX-Pairing-Code: {code}\r\n{extra}\r\n")
+            .into_bytes()
+    };
+    for (request, expect) in [
+        (with("Content-Length: 5000\r\n"), "413"),
+        (with("Transfer-Encoding: chunked\r\n"), "413"),
+        (with("Content-Length: twelve\r\n"), "400"),
+        (with("Content-Length: 0\r\nContent-Length: 0\r\n"), "400"),
+        (with("X-Pairing-Code: 000000\r\n"), "400"),
+        (
+            b"POST /api/level?secs=2 HTTP/1.1\r\nHost: x\r\nX-Pairing-Code: CODE\r\n\r\n".to_vec(),
+            "400",
+        ),
+        (
+            b"POST /api/level?secs=1e9 HTTP/1.1\r\nHost: x\r\nX-Pairing-Code: CODE\r\n\r\n"
+                .to_vec(),
+            "400",
+        ),
+        (
+            b"PUT /api/level HTTP/1.1\r\nHost: x\r\n\r\n".to_vec(),
+            "405",
+        ),
+        (
+            b"OPTIONS /api/pair HTTP/1.1\r\nHost: x\r\n\r\n".to_vec(),
+            "405",
+        ),
+        // Not text: compared as bytes, and simply wrong.
+        (
+            b"POST /api/level HTTP/1.1\r\nX-Pairing-Code: \xff\xfe\r\n\r\n".to_vec(),
+            "403",
+        ),
+        (
+            format!(
+                "POST /api/pair HTTP/1.1\r\nX-Pairing-Code: {}\r\n\r\n",
+                "9".repeat(9000)
+            )
+            .into_bytes(),
+            "431",
+        ),
+    ] {
+        // The code goes where `CODE` stands (requests that are not text are sent as they are).
+        let request = match String::from_utf8(request) {
+            Ok(text) => text.replace("CODE", code).into_bytes(),
+            Err(e) => e.into_bytes(),
+        };
+        let (head, body) = exchange(addr, &request);
+        assert!(
+            head.starts_with(&format!("HTTP/1.1 {expect}")),
+            "{:?}: {head} {body}",
+            String::from_utf8_lossy(&request[..request.len().min(60)])
+        );
+    }
+    // A small body is read and ignored.
+    let (head, _) = exchange(
+        addr,
+        format!("POST /api/pair HTTP/1.1\r\nX-Pairing-Code: {code}\r\nContent-Length: 11\r\n\r\n{{\"a\": true}}")
+            .as_bytes(),
+    );
+    assert!(head.starts_with("HTTP/1.1 204"), "{head}");
+}
+
+#[test]
+fn live_controls_need_the_pairing_code_and_wrong_ones_are_rate_limited() {
+    let b = live_box();
+    let (addr, code) = (b.addr, b.code.clone());
+    let bad = wrong(&code);
+
+    // Pairing: 204 with the code (blanks around it are no matter), 403 without or wrong.
+    let (head, body) = post(addr, "/api/pair", Some(&code));
+    assert!(
+        head.starts_with("HTTP/1.1 204") && body.is_empty(),
+        "{head}"
+    );
+    let (head, body) = post(addr, "/api/pair", Some(&format!("  {code} ")));
+    assert!(head.starts_with("HTTP/1.1 204"), "{head} {body}");
+    let (head, body) = post(addr, "/api/pair", None);
+    assert!(
+        head.starts_with("HTTP/1.1 403") && body.contains("X-Pairing-Code"),
+        "{head} {body}"
+    );
+    for c in [bad.as_str(), &code[..5], &format!("{code}0"), "", "abcdef"] {
+        let (head, _) = post(addr, "/api/pair", Some(c));
+        assert!(head.starts_with("HTTP/1.1 403"), "{c:?}: {head}");
+    }
+    // The right code clears the wrong ones so far (four counted: "" is no code).
+    assert!(
+        post(addr, "/api/pair", Some(&code))
+            .0
+            .starts_with("HTTP/1.1 204")
+    );
+
+    malformed_control_requests_get_4xx(addr, &code);
+
+    // No --record-dir and no --record: nowhere to record; nothing to stop.
+    let (head, body) = post(addr, "/api/record/start", Some(&code));
+    assert!(
+        head.starts_with("HTTP/1.1 409") && body.contains("--record-dir"),
+        "{head} {body}"
+    );
+    let (head, body) = post(addr, "/api/record/stop", Some(&code));
+    assert!(
+        head.starts_with("HTTP/1.1 409") && body.contains("not recording"),
+        "{head} {body}"
+    );
+    // A level starts (202), a second is refused while it runs (409); with no sensor it
+    // fails, and the state stream says why.
+    let (head, body) = post(addr, "/api/level?secs=5", Some(&code));
+    assert!(
+        head.starts_with("HTTP/1.1 202") && body.contains("5 s"),
+        "{head} {body}"
+    );
+    let (head, body) = post(addr, "/api/level", Some(&code));
+    assert!(
+        head.starts_with("HTTP/1.1 409") && body.contains("already"),
+        "{head} {body}"
+    );
+    let mut ws = connect(addr);
+    let until = Instant::now() + Duration::from_secs(12);
+    let mut seen_running = false;
+    let ended = loop {
+        assert!(Instant::now() < until, "the level never ended");
+        let Ok(tungstenite::Message::Text(t)) = ws.read() else {
+            continue;
+        };
+        let s: State = serde_json::from_str(&t).unwrap();
+        let c = s.controls.expect("a live box's state carries its controls");
+        assert_eq!(c.recording, None);
+        if c.level_running {
+            seen_running = true;
+            assert!(
+                c.level
+                    .as_deref()
+                    .is_some_and(|l| l.starts_with("levelling: ")),
+                "{c:?}"
+            );
+        } else if seen_running {
+            break c.level.unwrap();
+        }
+    };
+    assert!(
+        ended.contains("only 0 valid GPS attitudes in 5 s"),
+        "{ended}"
+    );
+
+    // Five wrong codes within the minute: 403 each, then 429 for every control from this
+    // address, the right code too, with how long to wait.
+    for _ in 0..5 {
+        assert!(
+            post(addr, "/api/pair", Some(&bad))
+                .0
+                .starts_with("HTTP/1.1 403")
+        );
+    }
+    for path in ["/api/pair", "/api/level", "/api/record/start"] {
+        let (head, body) = post(addr, path, Some(&code));
+        assert!(head.starts_with("HTTP/1.1 429"), "{path}: {head}");
+        let retry: u64 = head
+            .lines()
+            .find_map(|l| l.strip_prefix("Retry-After: "))
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!((1..=60).contains(&retry), "{head}");
+        assert!(body.contains("wrong pairing codes"), "{body}");
+    }
+    // The page itself and its state are not limited.
+    assert!(get(addr, "/").0.contains("200"));
+    assert!(!read_states(&mut ws, 0.3).is_empty());
+}

@@ -2,10 +2,12 @@
 //! fusion and a recording) out.
 
 use super::{FilterArgs, ServeArgs, warn};
+use crate::sensor::control::{self, ControlSetup, Controls};
 use crate::sensor::drive::{Ports, drive, measure_level, process_cpu_secs};
 use crate::sensor::live::Session;
-use crate::sensor::mount::{Aircraft, LevelRecord};
+use crate::sensor::mount::Aircraft;
 use crate::sensor::port::{self, PortSpec};
+use crate::serve::control::{BoxAccess, pairing_code};
 use crate::serve::live_source;
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -29,6 +31,11 @@ pub struct LiveArgs {
     /// Record everything decoded, and each port's raw bytes, to this MCAP file.
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
+    /// The folder the page's "record" control writes new recordings to
+    /// (`glass-YYYYMMDD-HHMMSS.mcap`, UTC; an existing file is never overwritten). Without
+    /// it, `--record FILE`'s folder. Needs `--serve`.
+    #[arg(long, value_name = "DIR")]
+    pub record_dir: Option<PathBuf>,
     /// No window: fuse (and record) until Ctrl-C, or `--exit-when-idle`.
     #[arg(long)]
     pub headless: bool,
@@ -85,6 +92,52 @@ fn specs(ports: &[String]) -> Result<Vec<PortSpec>> {
     ports.iter().map(|p| Ok(PortSpec::parse(p)?)).collect()
 }
 
+/// Where the page's "record" control writes: `--record-dir`, else `--record FILE`'s folder.
+fn record_dir(a: &LiveArgs) -> Result<Option<PathBuf>> {
+    if let Some(dir) = &a.record_dir {
+        if a.serve.serve.is_none() {
+            bail!(
+                "live --record-dir {}: recordings there are started from the cockpit page; give --serve too (or --record FILE)",
+                dir.display()
+            );
+        }
+        if !dir.is_dir() {
+            bail!("live --record-dir {}: not a folder", dir.display());
+        }
+        return Ok(Some(dir.clone()));
+    }
+    Ok(a.record.as_ref().map(|file| match file.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }))
+}
+
+/// The page's controls (level, recording), behind a pairing code: only with `--serve`.
+fn attach_controls(
+    a: &LiveArgs,
+    record_dir: Option<PathBuf>,
+    session: &mut Session,
+) -> Result<(Option<Controls>, Option<String>)> {
+    if a.serve.serve.is_none() {
+        return Ok((None, None));
+    }
+    let setup = ControlSetup {
+        record_dir,
+        aircraft_file: a.aircraft.clone(),
+    };
+    let recording = a.record.as_ref().map(|p| {
+        p.file_name().map_or_else(
+            || p.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        )
+    });
+    let (controls, inbox) = control::link(setup, recording);
+    session.attach_controls(inbox);
+    let code = pairing_code()
+        .map_err(|e| anyhow::anyhow!("live --serve: cannot make a pairing code: {e}"))?;
+    Ok((Some(controls), Some(code)))
+}
+
 /// `glass-ahrs live`.
 ///
 /// # Errors
@@ -102,6 +155,7 @@ pub fn live(a: &LiveArgs) -> Result<()> {
     }
     let specs = specs(&a.ports)?;
     let aircraft = load_aircraft(a.aircraft.as_deref())?;
+    let record_dir = record_dir(a)?;
     let recorder = match &a.record {
         Some(p) => Some(Writer::create_with(
             p,
@@ -112,11 +166,24 @@ pub fn live(a: &LiveArgs) -> Result<()> {
     };
     let names: Vec<String> = specs.iter().map(|s| s.path.clone()).collect();
     let mut session = Session::new(aircraft, a.filter.options()?.config(None), &names, recorder)?;
+    let (controls, code) = attach_controls(a, record_dir, &mut session)?;
     let ports = Ports::open(&specs)?;
     let stop = Arc::new(AtomicBool::new(false));
     let started = std::time::Instant::now();
     let shared = Arc::new(Mutex::new(session.snapshot(0)));
-    let server = super::start_server(&a.serve, live_source(Arc::clone(&shared), ports.clock))?;
+    let source = live_source(
+        Arc::clone(&shared),
+        ports.clock,
+        controls.as_ref().map(Controls::shared),
+    );
+    let access = match (controls, &code) {
+        (Some(controls), Some(code)) => BoxAccess::Live {
+            code: code.clone(),
+            controls,
+        },
+        _ => BoxAccess::Replay,
+    };
+    let server = super::start_server_with(&a.serve, source, access)?;
     if a.headless || (server.is_some() && !super::have_display()) {
         let s2 = Arc::clone(&stop);
         // Ctrl-C or SIGTERM: stop and finish the recording. A second handler cannot be set
@@ -164,6 +231,7 @@ pub fn live(a: &LiveArgs) -> Result<()> {
         fullscreen: a.fullscreen,
         night: a.night,
         quit_after_secs: a.quit_after,
+        pairing_code: code,
     };
     let window = crate::window::live::run_live_window(Arc::clone(&shared), clock, &opts);
     stop.store(true, Ordering::Relaxed);
@@ -192,20 +260,7 @@ pub fn level(a: &LevelArgs) -> Result<()> {
     }
     eprintln!("level: hold still for {:.0} s…", a.secs);
     let m = measure_level(&specs, &aircraft, a.secs)?;
-    // Thousandths of a degree: far below what the GPS resolves, and readable in the file.
-    let round = |x: f64| (x * 1000.0).round() / 1000.0;
-    aircraft.antenna.offset_deg[1] = round(m.pitch_deg);
-    aircraft.antenna.offset_deg[2] = round(m.roll_deg);
-    if let Some(h) = a.heading {
-        aircraft.antenna.offset_deg[0] = round(glass_core::wrap_deg(m.heading_deg - h));
-    }
-    aircraft.level = Some(LevelRecord {
-        when_unix_s: std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs()),
-        secs: a.secs,
-        gyro_rest_dps: m.gyro_rest_dps.map(|x| (x * 1e4).round() / 1e4),
-    });
+    m.apply(&mut aircraft, a.secs, a.heading);
     aircraft.save(&a.aircraft)?;
     eprintln!(
         "level: antenna offset heading {:.2}°, pitch {:.2}°, roll {:.2}° from {} attitudes; gyro at rest {:+.3}/{:+.3}/{:+.3} °/s; saved to {}",

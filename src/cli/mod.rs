@@ -401,11 +401,25 @@ pub(crate) fn have_display() -> bool {
 
 /// Starts the page's server when `--serve` asks for it, printing its URL on stdout.
 pub(crate) fn start_server(serve: &ServeArgs, source: StateSource) -> Result<Option<Server>> {
+    start_server_with(serve, source, crate::serve::control::BoxAccess::Replay)
+}
+
+/// [`start_server`] with what the page may change; a live box's pairing code is printed on
+/// stdout too, as `pairing code: 123456` on the line after the URL.
+pub(crate) fn start_server_with(
+    serve: &ServeArgs,
+    source: StateSource,
+    access: crate::serve::control::BoxAccess,
+) -> Result<Option<Server>> {
     let Some(addr) = &serve.serve else {
         return Ok(None);
     };
-    let server = Server::start(parse_addr(addr)?, serve.serve_hz, source)?;
+    let code = access.pairing_code().map(str::to_owned);
+    let server = Server::start_with(parse_addr(addr)?, serve.serve_hz, source, access)?;
     println!("{}", server.url());
+    if let Some(code) = &code {
+        println!("pairing code: {code}");
+    }
     std::io::stdout().flush().context("stdout")?;
     eprintln!(
         "cockpit page: {} (state at {} Hz)",

@@ -3,6 +3,8 @@
 
 use super::decode::{Reading, decode};
 use super::framing::Framer;
+pub use super::level::LevelMeasure;
+use super::level::{LevelAverage, LevelError};
 use super::live::{LiveSnapshot, Session};
 use super::mount::Aircraft;
 use super::port::{self, Clock, PortEvent, PortSpec};
@@ -21,25 +23,9 @@ pub enum DriveError {
     /// The recording could not be written.
     #[error(transparent)]
     Record(#[from] RecordError),
-    /// Too few GPS attitudes for `level`.
-    #[error(
-        "level: only {n} valid GPS attitudes in {secs:.0} s; a full attitude source (PASHR, NAV-ATT) is needed"
-    )]
-    TooFewAttitudes {
-        /// How many came.
-        n: u32,
-        /// In how long, s.
-        secs: f64,
-    },
-    /// The gyros moved during `level`.
-    #[error(
-        "level: the gyros say the aircraft moved (rate spread {:.2}/{:.2}/{:.2} °/s); hold it still and run again",
-        spread_dps[0], spread_dps[1], spread_dps[2]
-    )]
-    Moved {
-        /// Standard deviation of each axis's rate, °/s.
-        spread_dps: [f64; 3],
-    },
+    /// `level` measured nothing usable: too few GPS attitudes, or the aircraft moved.
+    #[error(transparent)]
+    Level(#[from] LevelError),
 }
 
 /// The ports' threads and their events.
@@ -124,6 +110,9 @@ pub fn drive(
             Err(RecvTimeoutError::Disconnected) => break,
         }
         let now = ports.clock.now_ns();
+        // The page's commands (level, recording): taken here, between port events, so
+        // the fusion never waits for them.
+        session.poll_controls(now)?;
         if now >= next_flush {
             session.flush()?;
             next_flush = now + 1_000_000_000;
@@ -158,20 +147,6 @@ pub fn process_cpu_secs() -> Option<f64> {
     Some(ticks / 100.0)
 }
 
-/// What `level` measured: mean array attitude (degrees) and gyro rates at rest.
-pub struct LevelMeasure {
-    /// Mean heading of the array, °.
-    pub heading_deg: f64,
-    /// Mean pitch, °.
-    pub pitch_deg: f64,
-    /// Mean roll, °.
-    pub roll_deg: f64,
-    /// Mean gyro rates at rest, body axes, °/s.
-    pub gyro_rest_dps: [f64; 3],
-    /// Valid attitudes averaged.
-    pub attitudes: u32,
-}
-
 /// Averages `secs` of the ports' GPS attitudes and gyro rates at rest.
 ///
 /// # Errors
@@ -184,8 +159,7 @@ pub fn measure_level(
 ) -> Result<LevelMeasure, DriveError> {
     let ports = Ports::open(specs)?;
     let mut framers: Vec<Framer> = specs.iter().map(|_| Framer::new()).collect();
-    let (mut sin, mut cos, mut pitch, mut roll, mut n_att) = (0.0, 0.0, 0.0, 0.0, 0u32);
-    let (mut gyro_sum, mut gyro_sq, mut n_gyro) = ([0.0f64; 3], [0.0f64; 3], 0u32);
+    let mut average = LevelAverage::new();
     let until = (secs * 1e9) as u64;
     while ports.clock.now_ns() < until {
         let Ok(ev) = ports.rx.recv_timeout(Duration::from_millis(100)) else {
@@ -202,53 +176,15 @@ pub fn measure_level(
                         euler_rad,
                         valid: true,
                         ..
-                    } => {
-                        sin += euler_rad[0].sin();
-                        cos += euler_rad[0].cos();
-                        pitch += euler_rad[1];
-                        roll += euler_rad[2];
-                        n_att += 1;
-                    }
+                    } => average.attitude(euler_rad),
                     Reading::Gyro {
                         rate_rad_per_sec, ..
-                    } => {
-                        let body = aircraft.gyro_to_body(&rate_rad_per_sec);
-                        for i in 0..3 {
-                            gyro_sum[i] += body[i].to_degrees();
-                            gyro_sq[i] += body[i].to_degrees().powi(2);
-                        }
-                        n_gyro += 1;
-                    }
+                    } => average.gyro(&aircraft.gyro_to_body(&rate_rad_per_sec)),
                     _ => {}
                 }
             }
         }
     }
     ports.close();
-    if n_att < 10 {
-        return Err(DriveError::TooFewAttitudes { n: n_att, secs });
-    }
-    let rest = gyro_sum.map(|s| s / f64::from(n_gyro.max(1)));
-    if n_gyro > 0 {
-        let spread: Vec<f64> = (0..3)
-            .map(|i| {
-                (gyro_sq[i] / f64::from(n_gyro) - rest[i] * rest[i])
-                    .max(0.0)
-                    .sqrt()
-            })
-            .collect();
-        if spread.iter().any(|s| *s > 0.5) {
-            return Err(DriveError::Moved {
-                spread_dps: [spread[0], spread[1], spread[2]],
-            });
-        }
-    }
-    let n = f64::from(n_att);
-    Ok(LevelMeasure {
-        heading_deg: sin.atan2(cos).to_degrees(),
-        pitch_deg: (pitch / n).to_degrees(),
-        roll_deg: (roll / n).to_degrees(),
-        gyro_rest_dps: rest,
-        attitudes: n_att,
-    })
+    Ok(average.finish(secs)?)
 }

@@ -20,6 +20,10 @@ use glass_format::{
 use std::collections::BTreeSet;
 
 use super::clock::ClockMap;
+use super::control::{
+    BOX_EVENT_SCHEMA, BOX_EVENT_TOPIC, Command, Inbox, LevelState, QUEUE, new_recording_path,
+};
+use super::level::LevelAverage;
 use super::mount_check::MountCheck;
 pub use super::status::{Link, LiveSnapshot, SourceCounters, SourceStatus};
 use base64::Engine as _;
@@ -68,6 +72,17 @@ pub struct Session {
     warnings: Vec<String>,
     check: MountCheck,
     warned_once: BTreeSet<String>,
+    /// The page's commands, when the session has controls (`live --serve`).
+    controls: Option<Inbox>,
+    /// A level measurement under way.
+    level_run: Option<LevelRun>,
+}
+
+/// A level measurement of a running session.
+struct LevelRun {
+    average: LevelAverage,
+    started_ns: u64,
+    secs: u32,
 }
 
 /// A `RELPOSNED` baseline this far from the configured length is not used (as in `ArduPilot`).
@@ -120,6 +135,8 @@ impl Session {
             warnings: Vec::new(),
             check: MountCheck::default(),
             warned_once: BTreeSet::new(),
+            controls: None,
+            level_run: None,
         })
     }
 
@@ -279,6 +296,10 @@ impl Session {
                 let t = self.gps_time(source, itow_ms, t_arrival);
                 if valid {
                     self.sources[source].last_full_itow = itow_ms;
+                    if let Some(run) = &mut self.level_run {
+                        // The array's own attitude: what `glass-ahrs level` averages.
+                        run.average.attitude(euler_rad);
+                    }
                 }
                 let array = Euler {
                     yaw_rad: euler_rad[0],
@@ -347,6 +368,9 @@ impl Session {
             None => t_arrival,
         };
         let rate = self.aircraft.gyro_to_body(&rate_rad_per_sec);
+        if let Some(run) = &mut self.level_run {
+            run.average.gyro(&rate);
+        }
         self.filter.propagate(t, &rate);
         let est = self.filter.estimate();
         self.check.gyro(t, &rate, &est.attitude);
@@ -509,6 +533,186 @@ impl Session {
                 .map(i128::from(ms) * 1_000_000, arrival_ns),
             None => arrival_ns,
         }
+    }
+
+    /// Takes the page's commands from `inbox` from now on ([`Session::poll_controls`]).
+    pub fn attach_controls(&mut self, inbox: Inbox) {
+        self.controls = Some(inbox);
+    }
+
+    /// The aircraft file in use (a level measurement changes its antenna offsets).
+    #[must_use]
+    pub fn aircraft(&self) -> &Aircraft {
+        &self.aircraft
+    }
+
+    /// Carries out the page's commands that wait (a few at most), and ends a level
+    /// measurement that is due. The drive loop calls it with the host's time.
+    ///
+    /// # Errors
+    /// [`RecordError`] when the level's event cannot be written to the recording.
+    pub fn poll_controls(&mut self, now_ns: u64) -> Result<(), RecordError> {
+        for _ in 0..QUEUE {
+            let Some(command) = self.controls.as_ref().and_then(Inbox::next) else {
+                break;
+            };
+            match command {
+                Command::Level { secs } => self.start_level(now_ns, secs),
+                Command::RecordStart => self.start_recording(),
+                Command::RecordStop => self.stop_recording(),
+            }
+        }
+        let due = self.level_run.as_ref().is_some_and(|r| {
+            now_ns
+                >= r.started_ns
+                    .saturating_add(u64::from(r.secs) * 1_000_000_000)
+        });
+        if due {
+            self.end_level(now_ns)?;
+        }
+        Ok(())
+    }
+
+    /// Starts averaging `secs` of GPS attitudes and gyro rates at rest (as `glass-ahrs
+    /// level` does); [`Session::poll_controls`] ends it. One already running goes on.
+    pub fn start_level(&mut self, now_ns: u64, secs: u32) {
+        if self.level_run.is_some() {
+            return;
+        }
+        self.level_run = Some(LevelRun {
+            average: LevelAverage::new(),
+            started_ns: now_ns,
+            secs,
+        });
+        if let Some(c) = &self.controls {
+            c.set_level(LevelState::Running {
+                started_ns: now_ns,
+                secs,
+            });
+        }
+    }
+
+    /// The level measurement is due: on success the antenna offsets change for every fix
+    /// from now on and are saved to the aircraft file, if there is one.
+    fn end_level(&mut self, now_ns: u64) -> Result<(), RecordError> {
+        let Some(run) = self.level_run.take() else {
+            return Ok(());
+        };
+        let secs = f64::from(run.secs);
+        let (event, text) = match run.average.finish(secs) {
+            Ok(m) => {
+                m.apply(&mut self.aircraft, secs, None);
+                let file = self
+                    .controls
+                    .as_ref()
+                    .and_then(|c| c.setup.aircraft_file.clone());
+                let saved = match file {
+                    Some(p) => match self.aircraft.save(&p) {
+                        Ok(()) => format!("saved to {}", p.display()),
+                        Err(e) => format!("not saved: {e}"),
+                    },
+                    None => "not saved: no --aircraft file".to_owned(),
+                };
+                let signed = |x: f64| format!("{x:+.2}").replace('-', "\u{2212}");
+                let o = self.aircraft.antenna.offset_deg;
+                (
+                    "levelled",
+                    format!(
+                        "levelled: pitch {}°, roll {}° from {} attitudes, {saved}",
+                        signed(o[1]),
+                        signed(o[2]),
+                        m.attitudes
+                    ),
+                )
+            }
+            Err(e) => ("level-failed", e.to_string()),
+        };
+        if let Some(w) = &mut self.recorder {
+            let body = serde_json::json!({
+                "event": event,
+                "text": text,
+                "offset_deg": self.aircraft.antenna.offset_deg,
+            });
+            w.write_extra(
+                now_ns,
+                BOX_EVENT_TOPIC,
+                BOX_EVENT_SCHEMA,
+                body.to_string().as_bytes(),
+            )?;
+        }
+        if let Some(c) = &self.controls {
+            c.set_level(LevelState::Done(text));
+        }
+        Ok(())
+    }
+
+    /// Starts a new recording in the record folder (the page's `record/start`).
+    fn start_recording(&mut self) {
+        let Some(c) = &self.controls else {
+            return;
+        };
+        if self.recorder.is_some() {
+            // Already recording: nothing to start (the asking side says so first).
+            c.set_recording(c.recording_name(), None);
+            return;
+        }
+        let Some(dir) = c.setup.record_dir.clone() else {
+            c.set_recording(None, Some("recording not started: no folder".to_owned()));
+            return;
+        };
+        let unix_s = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        let made = new_recording_path(&dir, unix_s)
+            .map_err(|e| e.to_string())
+            .and_then(|path| {
+                Writer::create_with(
+                    &path,
+                    &std::collections::BTreeMap::new(),
+                    glass_format::WriterOptions::live(),
+                )
+                .map(|w| (path.clone(), w))
+                .map_err(|e| {
+                    // The name was reserved empty: give it back.
+                    let _ = std::fs::remove_file(&path);
+                    e.to_string()
+                })
+            });
+        match made {
+            Ok((path, w)) => {
+                let name = path.file_name().map_or_else(
+                    || path.display().to_string(),
+                    |n| n.to_string_lossy().into_owned(),
+                );
+                self.recorder = Some(w);
+                c.set_recording(Some(name.clone()), Some(format!("recording to {name}")));
+            }
+            Err(e) => {
+                let text = format!("recording not started: {e}");
+                c.set_recording(None, Some(text.clone()));
+                self.warnings.push(text);
+            }
+        }
+    }
+
+    /// Finishes the recording being written (the page's `record/stop`): summary and footer.
+    fn stop_recording(&mut self) {
+        let Some(c) = &self.controls else {
+            return;
+        };
+        let name = c
+            .recording_name()
+            .unwrap_or_else(|| "the recording".to_owned());
+        let note = match self.recorder.take().map(Writer::finish) {
+            None => None,
+            Some(Ok(())) => Some(format!("stopped: {name} finished")),
+            Some(Err(e)) => {
+                let text = format!("recording {name} could not be finished: {e}");
+                self.warnings.push(text.clone());
+                Some(text)
+            }
+        };
+        c.set_recording(None, note);
     }
 
     /// The path of source `source`.

@@ -9,19 +9,23 @@
 //! [`STALL_SECS`]. Connections are bounded in count ([`MAX_CONNECTIONS`], then 503), time
 //! (a request head within 5 s) and memory (heads of [`MAX_HEAD_BYTES`], incoming frames
 //! of [`MAX_FRAME_BYTES`], a bounded write buffer). Malformed requests and unknown paths
-//! get 4xx; nothing a client sends reaches the fusion.
+//! get 4xx; nothing a client sends reaches the fusion but the controls of a live box
+//! ([`control`]: `POST /api/…` with the pairing code), and those only as a command on a
+//! bounded queue that the drive loop takes when it comes round.
 //!
 //! `tungstenite` (WebSocket, sync, no runtime) and `httparse` (request heads): maintained,
 //! small, and they need nothing else on a box whose other work is the fusion; see
 //! docs/display.md.
 
 pub mod bundle;
+pub mod control;
 
+use control::{Action, BoxAccess, Limiter};
 use glass_display::wire::State;
 use std::io::{Read, Write};
-use std::net::{SocketAddr, TcpListener, TcpStream};
-use std::sync::Arc;
+use std::net::{IpAddr, SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use tungstenite::protocol::WebSocketConfig;
@@ -79,6 +83,8 @@ pub struct Stats {
 
 struct Shared {
     source: StateSource,
+    access: BoxAccess,
+    limiter: Mutex<Limiter>,
     period: Duration,
     started: Instant,
     seq: AtomicU64,
@@ -106,11 +112,25 @@ pub fn parse_addr(text: &str) -> Result<SocketAddr, ServeError> {
 }
 
 impl Server {
-    /// Listens on `addr` and serves the page and `source`'s states at `hz`.
+    /// Listens on `addr` and serves the page and `source`'s states at `hz`, with no
+    /// controls (a replay: they answer 409).
     ///
     /// # Errors
     /// [`ServeError`] when the address cannot be bound or the rate is out of range.
     pub fn start(addr: SocketAddr, hz: f64, source: StateSource) -> Result<Self, ServeError> {
+        Self::start_with(addr, hz, source, BoxAccess::Replay)
+    }
+
+    /// [`Server::start`] with what the page may change (`access`).
+    ///
+    /// # Errors
+    /// [`ServeError`] when the address cannot be bound or the rate is out of range.
+    pub fn start_with(
+        addr: SocketAddr,
+        hz: f64,
+        source: StateSource,
+        access: BoxAccess,
+    ) -> Result<Self, ServeError> {
         if !(1.0..=60.0).contains(&hz) {
             return Err(ServeError::Rate(hz));
         }
@@ -123,6 +143,8 @@ impl Server {
         listener.set_nonblocking(true).map_err(bind)?;
         let shared = Arc::new(Shared {
             source,
+            access,
+            limiter: Mutex::new(Limiter::default()),
             period: Duration::from_secs_f64(1.0 / hz),
             started: Instant::now(),
             seq: AtomicU64::new(0),
@@ -173,7 +195,7 @@ impl Drop for Server {
 fn accept_loop(listener: &TcpListener, shared: &Arc<Shared>) {
     while !shared.stop.load(Ordering::Relaxed) {
         match listener.accept() {
-            Ok((stream, _peer)) => {
+            Ok((stream, peer)) => {
                 let stats = &shared.stats;
                 if stats.open.load(Ordering::Relaxed) >= MAX_CONNECTIONS {
                     stats.refused.fetch_add(1, Ordering::Relaxed);
@@ -185,7 +207,7 @@ fn accept_loop(listener: &TcpListener, shared: &Arc<Shared>) {
                 let spawned = std::thread::Builder::new()
                     .name("glass-ahrs client".to_owned())
                     .spawn(move || {
-                        serve_connection(stream, &s2);
+                        serve_connection(stream, peer.ip(), &s2);
                         s2.stats.open.fetch_sub(1, Ordering::Relaxed);
                     });
                 if spawned.is_err() {
@@ -221,11 +243,21 @@ enum Request {
     },
     /// The state WebSocket.
     State,
+    /// A control of the box (`POST /api/…`): its pairing code header, and the lengths of
+    /// the head and of the body (read and ignored).
+    Control {
+        action: Action,
+        code: Option<Vec<u8>>,
+        len: usize,
+        body: usize,
+    },
+    /// Another method than POST on a control's path.
+    ControlMethod { len: usize },
     /// An error status and its reason.
     Error { status: &'static str, len: usize },
 }
 
-fn serve_connection(stream: TcpStream, shared: &Shared) {
+fn serve_connection(stream: TcpStream, peer: IpAddr, shared: &Shared) {
     let setup = stream
         .set_nonblocking(false)
         .and_then(|()| stream.set_read_timeout(Some(Duration::from_millis(200))))
@@ -275,7 +307,96 @@ fn serve_connection(stream: TcpStream, shared: &Shared) {
             let _ = consume(&mut stream, len);
             respond(&mut stream, status);
         }
+        Request::ControlMethod { len } => {
+            shared.stats.bad_requests.fetch_add(1, Ordering::Relaxed);
+            let mut stream = stream;
+            let _ = consume(&mut stream, len);
+            answer(
+                &mut stream,
+                &control::Answer {
+                    status: "405 Method Not Allowed",
+                    text: "the controls take POST only".to_owned(),
+                    headers: "Allow: POST\r\n".to_owned(),
+                },
+            );
+        }
+        Request::Control {
+            action,
+            code,
+            len,
+            body,
+        } => {
+            let mut stream = stream;
+            // A client that sends less body than it said is just closed.
+            if consume(&mut stream, len).is_err() || read_body(&mut stream, body).is_err() {
+                shared.stats.bad_requests.fetch_add(1, Ordering::Relaxed);
+                return;
+            }
+            let a = control::handle(
+                &shared.access,
+                &shared.limiter,
+                limit_key(peer),
+                &action,
+                code.as_deref(),
+            );
+            if a.status.starts_with('4') {
+                shared.stats.bad_requests.fetch_add(1, Ordering::Relaxed);
+            }
+            answer(&mut stream, &a);
+        }
     }
+}
+
+/// The address the rate limit counts by: IPv4 as is (also mapped into IPv6), IPv6 by its
+/// /64 (one host may hold a whole /64).
+fn limit_key(peer: IpAddr) -> IpAddr {
+    match peer.to_canonical() {
+        IpAddr::V6(v6) => {
+            let s = v6.segments();
+            IpAddr::V6(std::net::Ipv6Addr::new(s[0], s[1], s[2], s[3], 0, 0, 0, 0))
+        }
+        v4 @ IpAddr::V4(_) => v4,
+    }
+}
+
+/// A control's answer: a sentence in plain text (none for 204).
+fn answer(stream: &mut TcpStream, a: &control::Answer) {
+    let head = if a.status.starts_with("204") {
+        format!(
+            "HTTP/1.1 {}\r\nCache-Control: no-store\r\n{}Connection: close\r\n\r\n",
+            a.status, a.headers
+        )
+    } else {
+        format!(
+            "HTTP/1.1 {}\r\nContent-Type: text/plain; charset=utf-8\r\nContent-Length: {}\r\nCache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\n{}Connection: close\r\n\r\n{}\n",
+            a.status,
+            a.text.len() + 1,
+            a.headers,
+            a.text
+        )
+    };
+    let _ = stream.write_all(head.as_bytes());
+}
+
+/// Reads and drops a body of `len` bytes (at most [`control::MAX_BODY_BYTES`]), giving the
+/// client [`HEAD_SECS`] for it.
+fn read_body(stream: &mut TcpStream, len: usize) -> std::io::Result<()> {
+    let deadline = Instant::now() + Duration::from_secs_f64(HEAD_SECS);
+    let mut buf = [0u8; control::MAX_BODY_BYTES];
+    let mut got = 0;
+    while got < len {
+        match stream.read(&mut buf[..len - got]) {
+            Ok(0) => return Err(std::io::ErrorKind::UnexpectedEof.into()),
+            Ok(n) => got += n,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) && Instant::now() < deadline => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(())
 }
 
 fn respond(stream: &mut TcpStream, status: &str) {
@@ -352,14 +473,17 @@ fn read_head(stream: &TcpStream, stop: &AtomicBool) -> Option<Request> {
 
 fn classify(req: &httparse::Request<'_, '_>, len: usize) -> Request {
     let method = req.method.unwrap_or("");
-    let path = req.path.unwrap_or("");
-    let path = path.split('?').next().unwrap_or(path);
+    let full_path = req.path.unwrap_or("");
+    let path = full_path.split('?').next().unwrap_or(full_path);
     let header = |name: &str| {
         req.headers
             .iter()
             .find(|h| h.name.eq_ignore_ascii_case(name))
             .map(|h| String::from_utf8_lossy(h.value).to_ascii_lowercase())
     };
+    if let Some(action) = Action::of_path(full_path) {
+        return classify_control(req, action, method, len);
+    }
     if path == "/state" {
         let upgrade = header("upgrade").is_some_and(|v| v.contains("websocket"));
         return if method == "GET" && upgrade {
@@ -395,6 +519,65 @@ fn classify(req: &httparse::Request<'_, '_>, len: usize) -> Request {
             status: "405 Method Not Allowed",
             len,
         },
+    }
+}
+
+fn classify_control(
+    req: &httparse::Request<'_, '_>,
+    action: Action,
+    method: &str,
+    len: usize,
+) -> Request {
+    let values = |name: &'static str| {
+        req.headers
+            .iter()
+            .filter(move |h| h.name.eq_ignore_ascii_case(name))
+            .map(|h| h.value)
+    };
+    if method != "POST" {
+        return Request::ControlMethod { len };
+    }
+    if values("transfer-encoding").next().is_some() {
+        return Request::Error {
+            status: "413 Content Too Large",
+            len,
+        };
+    }
+    let mut lengths = values("content-length").map(|v| {
+        std::str::from_utf8(v)
+            .ok()
+            .and_then(|t| t.trim().parse::<usize>().ok())
+    });
+    let body = match (lengths.next(), lengths.next()) {
+        (None, _) => 0,
+        (Some(Some(n)), None) if n <= control::MAX_BODY_BYTES => n,
+        (Some(Some(_)), None) => {
+            return Request::Error {
+                status: "413 Content Too Large",
+                len,
+            };
+        }
+        // Not a number, or two lengths: no guessing which.
+        _ => {
+            return Request::Error {
+                status: "400 Bad Request",
+                len,
+            };
+        }
+    };
+    let mut codes = values("x-pairing-code");
+    let code = codes.next().map(<[u8]>::to_vec);
+    if codes.next().is_some() {
+        return Request::Error {
+            status: "400 Bad Request",
+            len,
+        };
+    }
+    Request::Control {
+        action,
+        code,
+        len,
+        body,
     }
 }
 
@@ -533,8 +716,9 @@ pub fn replay_source(reader: crate::replay::player::SnapshotReader, name: String
 pub fn live_source(
     shared: Arc<std::sync::Mutex<crate::sensor::live::LiveSnapshot>>,
     clock: crate::sensor::port::Clock,
+    controls: Option<Arc<crate::sensor::control::ControlShared>>,
 ) -> StateSource {
-    use glass_display::wire::Source;
+    use glass_display::wire::{BoxControls, Source};
     Arc::new(move || {
         let mut snap = shared
             .lock()
@@ -551,6 +735,15 @@ pub fn live_source(
                 line: s.line(snap.now_ns),
             })
             .collect();
+        state.controls = controls.as_ref().map(|c| {
+            let v = c.view(snap.now_ns);
+            BoxControls {
+                recording: v.recording,
+                record_note: v.record_note,
+                level: v.level,
+                level_running: v.level_running,
+            }
+        });
         state
     })
 }

@@ -19,6 +19,8 @@ pub struct LiveWindowOptions {
     pub night: bool,
     /// Close after this many seconds.
     pub quit_after_secs: Option<f64>,
+    /// The pairing code of the page's controls (`--serve`), shown small in a corner.
+    pub pairing_code: Option<String>,
 }
 
 const RED: Color32 = Color32::from_rgb(235, 20, 20);
@@ -124,6 +126,29 @@ struct LiveApp {
     fullscreen: bool,
     quit_at: Option<Instant>,
     clock: crate::sensor::port::Clock,
+    pairing_code: Option<String>,
+}
+
+/// `PAIR 123456`, small, in the top right corner: what the tablet's page asks for before it
+/// lets the pilot change the box.
+fn pairing_label(ctx: &egui::Context, code: &str) {
+    let painter = ctx.layer_painter(egui::LayerId::new(
+        egui::Order::Foreground,
+        egui::Id::unique("live-pairing-code"),
+    ));
+    let rect = ctx.content_rect();
+    let color = Color32::from_gray(220);
+    let galley = painter.layout_no_wrap(
+        format!("PAIR {code}"),
+        FontId::new(13.0, FontFamily::Monospace),
+        color,
+    );
+    let r = Align2::RIGHT_TOP.anchor_size(
+        egui::pos2(rect.max.x - 6.0, rect.min.y + 6.0),
+        galley.size() + Vec2::new(10.0, 4.0),
+    );
+    painter.rect_filled(r, 3.0, Color32::from_black_alpha(170));
+    painter.galley(r.min + Vec2::new(5.0, 2.0), galley, color);
 }
 
 impl eframe::App for LiveApp {
@@ -138,6 +163,9 @@ impl eframe::App for LiveApp {
         snap.now_ns = self.clock.now_ns();
         let ctx = ui.ctx().clone();
         let (night, full) = live_ui(ui, &snap, self.night, self.fullscreen);
+        if let Some(code) = &self.pairing_code {
+            pairing_label(&ctx, code);
+        }
         if night {
             self.night = !self.night;
         }
@@ -187,6 +215,7 @@ pub fn run_live_window(
                     .quit_after_secs
                     .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0))),
                 clock,
+                pairing_code: opts2.pairing_code.clone(),
             }))
         }),
     );

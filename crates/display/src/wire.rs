@@ -51,6 +51,29 @@ pub struct State {
     pub sources: Vec<Source>,
     /// Replay position, when the box plays a recording.
     pub replay: Option<Replay>,
+    /// What the controls that change the box are doing (a live box; `None` for a replay,
+    /// which has nothing to change). Left out of the JSON when `None`, and optional on
+    /// reading: a page older than the controls ignores it, and one newer reads a box older.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controls: Option<BoxControls>,
+}
+
+/// The controls that change a live box (`level`, recording): where they stand. Changing
+/// them takes the pairing code (docs/display.md, "Controls that change the box").
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct BoxControls {
+    /// The file being recorded, by name; `None` when not recording.
+    pub recording: Option<String>,
+    /// What the last start or stop of a recording did, in a sentence ("stopped:
+    /// glass-20260101-120000.mcap finished", or why it failed).
+    pub record_note: Option<String>,
+    /// Where the level measurement stands, in a sentence: "levelling: 12 of 30 s",
+    /// "levelled: pitch +1.20°, roll −0.40° from 300 attitudes, saved to a.toml", or why
+    /// it failed; `None` before the first.
+    pub level: Option<String>,
+    /// A level measurement is running.
+    pub level_running: bool,
 }
 
 /// One source of the box.
@@ -109,6 +132,7 @@ impl State {
             bias_dps: bias_dps.map(|b| if b.is_finite() { b } else { 0.0 }),
             sources: Vec::new(),
             replay: None,
+            controls: None,
         }
     }
 
@@ -192,6 +216,35 @@ mod tests {
         assert!(!page.frame.failed);
         // Old: ATT FAIL, whatever it says.
         assert!(back.display(0.31, false).frame.failed);
+    }
+
+    #[test]
+    fn the_controls_round_trip_and_are_optional() {
+        let mut s = State::of_display(&Display::at(10.0, 1.0, -2.0), [0.0; 3]);
+        // None: not in the JSON at all, so a page older than the controls reads it as before.
+        let text = serde_json::to_string(&s).unwrap();
+        assert!(!text.contains("controls"), "{text}");
+        assert_eq!(serde_json::from_str::<State>(&text).unwrap(), s);
+        s.controls = Some(BoxControls {
+            recording: Some("glass-20260101-120000.mcap".to_owned()),
+            record_note: Some("recording to glass-20260101-120000.mcap".to_owned()),
+            level: Some("levelling: 12 of 30 s".to_owned()),
+            level_running: true,
+        });
+        let text = serde_json::to_string(&s).unwrap();
+        let back: State = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, s);
+        // A box that sends only some of the fields: the rest take their defaults.
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["controls"] = serde_json::json!({ "level_running": true });
+        let partial: State = serde_json::from_value(v).unwrap();
+        assert_eq!(
+            partial.controls,
+            Some(BoxControls {
+                level_running: true,
+                ..BoxControls::default()
+            })
+        );
     }
 
     #[test]
