@@ -19,25 +19,6 @@ pub const DEFAULT_LEVEL_SECS: u32 = 30;
 /// The shortest and longest `level` a control may ask for, s.
 pub const LEVEL_SECS: std::ops::RangeInclusive<u32> = 5..=300;
 
-/// The topic of what the box's controls did, in a recording.
-pub const BOX_EVENT_TOPIC: &str = "/box/event";
-/// Its schema: name and JSON Schema.
-pub const BOX_EVENT_SCHEMA: (&str, &str) = (
-    "glass_ahrs.BoxEvent",
-    r#"{
-  "$schema": "https://json-schema.org/draft/2020-12/schema",
-  "title": "glass_ahrs.BoxEvent",
-  "description": "A control of the box did something (topic /box/event): a level measurement ended. Time is the MCAP log_time.",
-  "type": "object",
-  "properties": {
-    "event": { "enum": ["levelled", "level-failed"] },
-    "text": { "type": "string", "description": "what happened, in one sentence" },
-    "offset_deg": { "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3, "description": "the antenna offsets now in use: heading, pitch, roll" }
-  },
-  "required": ["event", "text"]
-}"#,
-);
-
 /// What the page asked the box to do.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Command {

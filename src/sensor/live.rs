@@ -20,16 +20,14 @@ use glass_format::{
 use std::collections::BTreeSet;
 
 use super::clock::ClockMap;
-use super::control::{
-    BOX_EVENT_SCHEMA, BOX_EVENT_TOPIC, Command, Inbox, LevelState, QUEUE, new_recording_path,
-};
+use super::control::{Command, Inbox, LevelState, QUEUE, new_recording_path};
 use super::level::LevelAverage;
 use super::mount_check::MountCheck;
 pub use super::status::{Link, LiveSnapshot, SourceCounters, SourceStatus};
 use base64::Engine as _;
 use base64::engine::general_purpose::STANDARD as BASE64;
 pub use glass_format::EVENT_TOPIC;
-use glass_format::{EVENT_SCHEMA, RAW_SCHEMA};
+use glass_format::{BOX_EVENT_SCHEMA, BOX_EVENT_TOPIC, EVENT_SCHEMA, RAW_SCHEMA};
 
 /// The `/raw/<name>` topic of a port: the last part of its path, made safe.
 #[must_use]

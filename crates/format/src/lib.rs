@@ -66,6 +66,12 @@ pub const EVENT_SCHEMA: (&str, &str) = (
     "glass_ahrs.SensorEvent",
     include_str!("schemas/SensorEvent.json"),
 );
+/// `/box/event` of a live recording: what a control of the box did (a level measurement
+/// ended).
+pub const BOX_EVENT_TOPIC: &str = "/box/event";
+/// Its schema: name and JSON Schema.
+pub const BOX_EVENT_SCHEMA: (&str, &str) =
+    ("glass_ahrs.BoxEvent", include_str!("schemas/BoxEvent.json"));
 /// The schema of a live recording's `/raw/<port>` topics: name and JSON Schema.
 pub const RAW_SCHEMA: (&str, &str) = (
     "glass_ahrs.RawSerial",
