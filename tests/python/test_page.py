@@ -332,3 +332,114 @@ def test_the_page_replay_coasts_with_the_gps_off_and_refuses_a_bad_file(browser,
         assert drawn(shot(browser)), "the replay stopped drawing after a bad file"
     finally:
         stop_box(box)
+
+
+def click(driver, name):
+    """Clicks the page's own button `name` where the page drew it (window.glassAhrs.buttons)."""
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    xy = driver.execute_script("return window.glassAhrs.buttons[arguments[0]]", name)
+    assert xy, f"no {name} button on the page"
+    actions = ActionChains(driver)
+    actions.w3c_actions.pointer_action.move_to_location(int(xy[0]), int(xy[1]))
+    actions.w3c_actions.pointer_action.click()
+    actions.perform()
+
+
+def wait_button(driver, name, secs):
+    until = time.monotonic() + secs
+    while time.monotonic() < until:
+        if driver.execute_script("return !!(window.glassAhrs.buttons || {})[arguments[0]]", name):
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def type_code(driver, code):
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.keys import Keys
+
+    ActionChains(driver).send_keys(code + Keys.ENTER).perform()
+
+
+def test_the_box_panel_pairs_with_the_code_and_records_and_levels_the_live_box(browser, tmp_path):
+    """`live --serve` on a real pty fed by the sensor peer at rest: the page's BOX panel is
+    read-only until the code the box printed is typed; a wrong code is refused; then
+    RECORD / STOP REC make a closed recording the official reader reads, and LEVEL starts
+    a level measurement on the box."""
+    import sys
+
+    from mcap.reader import make_reader
+
+    link = tmp_path / "gps"
+    records = tmp_path / "records"
+    records.mkdir()
+    # A new aircraft file: the mount's defaults.
+    (tmp_path / "aircraft.toml").write_text("")
+    peer = subprocess.Popen(
+        [sys.executable, str(ROOT / "tests" / "python" / "sensor_peer.py"), "level",
+         "--link", str(link), "--out", str(tmp_path / "peer"), "--secs", "60", "--settle", "0.2"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    until = time.monotonic() + 10
+    while not link.exists() and time.monotonic() < until:
+        time.sleep(0.05)
+    box = subprocess.Popen(
+        [str(BIN), "live", "--port", str(link), "--serve", "127.0.0.1:0", "--headless",
+         "--record-dir", str(records), "--aircraft", str(tmp_path / "aircraft.toml"),
+         "--quit-after", "90"],
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+    )
+    try:
+        url = box.stdout.readline().strip()
+        assert url.startswith("http://127.0.0.1:"), url
+        line = box.stdout.readline().strip()
+        assert line.startswith("pairing code: "), line
+        code = line.split(": ")[1]
+        assert len(code) == 6 and code.isdigit(), code
+
+        browser.get(url)
+        browser.execute_script("localStorage.clear()")
+        browser.get(url)
+        assert drawn(wait_for(browser, drawn, 60)), "the page never drew the live horizon"
+        click(browser, "box")
+        assert wait_button(browser, "pair", 5), "the box panel did not open"
+        assert not view(browser)["paired"]
+        # No control without the code: the panel offers only the code field.
+        assert not wait_button(browser, "recordStart", 0.5)
+
+        wrong = str((int(code[0]) + 1) % 10) + code[1:]
+        type_code(browser, wrong)
+        v = wait_view(browser, lambda v: "boxNote" in v, 10)
+        assert "wrong pairing code" in v.get("boxNote", ""), v
+        assert not v["paired"] and not wait_button(browser, "recordStart", 0.3)
+
+        type_code(browser, code)
+        v = wait_view(browser, lambda v: v["paired"], 10)
+        assert v["paired"], v
+        assert wait_button(browser, "recordStart", 5)
+
+        click(browser, "recordStart")
+        # The box says it records (its state stream): the button turns into STOP REC.
+        assert wait_button(browser, "recordStop", 10), view(browser)
+        time.sleep(2.0)
+        click(browser, "recordStop")
+        assert wait_button(browser, "recordStart", 10), view(browser)
+        made = sorted(records.glob("*.mcap"))
+        assert len(made) == 1, made
+        with open(made[0], "rb") as f:
+            reader = make_reader(f, validate_crcs=True)
+            summary = reader.get_summary()
+            assert summary is not None, "the recording was not closed"
+            topics = {c.topic for c in summary.channels.values()}
+            n = sum(1 for _ in reader.iter_messages(topics=["/imu/gyro"]))
+        assert "/imu/gyro" in topics and n > 100, (topics, n)
+
+        click(browser, "level")
+        v = wait_view(browser, lambda v: "levelling" in v.get("boxNote", ""), 10)
+        assert "levelling" in v.get("boxNote", ""), v
+    finally:
+        box.kill()
+        box.wait(timeout=10)
+        peer.kill()
+        peer.wait(timeout=10)

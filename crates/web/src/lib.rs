@@ -11,6 +11,8 @@
 //! [`cockpit_ui`]: glass_display::ui::cockpit_ui
 
 #[cfg(target_arch = "wasm32")]
+mod controls;
+#[cfg(target_arch = "wasm32")]
 mod local;
 #[cfg(target_arch = "wasm32")]
 mod page;

@@ -1,5 +1,6 @@
 //! The page's app: the link to the box and the cockpit, or a recording replayed in the page.
 
+use crate::controls::BoxPanel;
 use crate::local::{LocalReplay, Picker};
 use eframe::wasm_bindgen::JsCast as _;
 use eframe::wasm_bindgen::closure::Closure;
@@ -137,6 +138,8 @@ struct Page {
     state: Option<(State, f64)>,
     night: bool,
     picker: Picker,
+    /// The controls that change the box, behind the pairing code.
+    panel: BoxPanel,
     /// The last file that could not be opened: why, and until when it shows (egui time).
     error: Option<(String, f64)>,
     /// For the benchmark (`benches/page.py`) and the tests: see [`Probe`].
@@ -151,7 +154,11 @@ const ERROR_SECS: f64 = 10.0;
 /// - `latencyMs`: per new state drawn, the ms from the estimate to the frame that draws it;
 ///   `frameMs`: each frame's CPU time (the newest 2000 of each);
 /// - `view`: what the page shows now (`showing`: `"live"` or `"replay"`, and for a replay
-///   `name`, `positionS`, `lengthS`, `playing`, `speed`, `gpsOff`, `mode`), and `error`;
+///   `name`, `positionS`, `lengthS`, `playing`, `speed`, `gpsOff`, `mode`), `error`, and
+///   the box panel's `paired` and `boxNote` (the box's last answer);
+/// - `buttons`: the centre of each of the page's own buttons drawn in the last frame, CSS
+///   px from the canvas's top left (`night`, `open`, `box`, `live`, and in the box panel
+///   `pair`, `level`, `recordStart` or `recordStop`, `close`), for a script that clicks;
 /// - `control(command, value)`: the replay's controls, as the bar's buttons give them:
 ///   `"play"`, `"pause"`, `"speed"` (×), `"seek"` (s), `"gpsOff"` (1 or 0).
 struct Probe {
@@ -206,8 +213,19 @@ impl Probe {
         list.push(&v.into());
     }
 
+    /// Publishes the buttons' centres as `window.glassAhrs.buttons`.
+    fn buttons(&self, buttons: &[(&'static str, egui::Rect)]) {
+        let b = js_sys::Object::new();
+        for (name, rect) in buttons {
+            let c = rect.center();
+            let xy = js_sys::Array::of2(&f64::from(c.x).into(), &f64::from(c.y).into());
+            let _ = js_sys::Reflect::set(&b, &(*name).into(), &xy);
+        }
+        let _ = js_sys::Reflect::set(&self.object, &"buttons".into(), &b);
+    }
+
     /// Publishes what the page shows now as `window.glassAhrs.view`.
-    fn view(&self, showing: &Showing, error: Option<&str>) {
+    fn view(&self, showing: &Showing, error: Option<&str>, panel: &BoxPanel) {
         let v = js_sys::Object::new();
         let set = |k: &str, x: &wasm_bindgen::JsValue| {
             let _ = js_sys::Reflect::set(&v, &k.into(), x);
@@ -229,6 +247,10 @@ impl Probe {
         }
         if let Some(e) = error {
             set("error", &e.into());
+        }
+        set("paired", &panel.paired().into());
+        if let Some(n) = panel.note() {
+            set("boxNote", &n.into());
         }
         let _ = js_sys::Reflect::set(&self.object, &"view".into(), &v);
     }
@@ -261,10 +283,16 @@ fn toggle_fullscreen() {
     }
 }
 
-/// A touch-sized button (44 px and more, as in the window).
-fn big_button(ui: &mut egui::Ui, label: &str) -> bool {
-    ui.add(egui::Button::new(label).min_size(egui::vec2(64.0, 44.0)))
-        .clicked()
+/// A touch-sized button (44 px and more, as in the window); its place goes to `buttons`.
+fn big_button(
+    ui: &mut egui::Ui,
+    label: &str,
+    name: &'static str,
+    buttons: &mut Vec<(&'static str, egui::Rect)>,
+) -> bool {
+    let r = ui.add(egui::Button::new(label).min_size(egui::vec2(64.0, 44.0)));
+    buttons.push((name, r.rect));
+    r.clicked()
 }
 
 impl Page {
@@ -278,6 +306,7 @@ impl Page {
             state: None,
             night: false,
             picker: Picker::new(&cc.egui_ctx),
+            panel: BoxPanel::new(),
             error: None,
             probe: Probe::new(),
         }
@@ -295,7 +324,12 @@ impl Page {
         }
     }
 
-    fn live_ui(&mut self, ui: &mut egui::Ui, now: f64) {
+    fn live_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        now: f64,
+        buttons: &mut Vec<(&'static str, egui::Rect)>,
+    ) {
         let ctx = ui.ctx().clone();
         let Showing::Live(link) = &mut self.showing else {
             return;
@@ -333,24 +367,36 @@ impl Page {
             egui::FontId::new(16.0, egui::FontFamily::Monospace),
             color,
         );
-        // Night palette and a recording to replay in the page.
-        let mut open = false;
+        // Night palette, a recording to replay in the page, the box's controls.
+        let (mut open, mut panel) = (false, false);
         egui::Area::new(egui::Id::unique("page-controls"))
             .anchor(egui::Align2::LEFT_BOTTOM, egui::vec2(10.0, -10.0))
             .show(&ctx, |ui| {
                 ui.horizontal(|ui| {
-                    if big_button(ui, if self.night { "DAY" } else { "NIGHT" }) {
+                    let night = if self.night { "DAY" } else { "NIGHT" };
+                    if big_button(ui, night, "night", buttons) {
                         self.night = !self.night;
                     }
-                    open = big_button(ui, "OPEN");
+                    open = big_button(ui, "OPEN", "open", buttons);
+                    panel = big_button(ui, "BOX", "box", buttons);
                 });
             });
         if open {
             self.picker.open_dialog();
         }
+        if panel {
+            self.panel.toggle();
+        }
+        let controls = self.state.as_ref().and_then(|(s, _)| s.controls.as_ref());
+        self.panel.ui(&ctx, controls, buttons);
     }
 
-    fn replay_ui(&mut self, ui: &mut egui::Ui, now: f64) {
+    fn replay_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        now: f64,
+        buttons: &mut Vec<(&'static str, egui::Rect)>,
+    ) {
         let ctx = ui.ctx().clone();
         let Showing::Replay(replay) = &mut self.showing else {
             return;
@@ -373,8 +419,8 @@ impl Page {
             .anchor(egui::Align2::LEFT_TOP, egui::vec2(10.0, 10.0))
             .show(&ctx, |ui| {
                 ui.horizontal(|ui| {
-                    live = big_button(ui, "LIVE");
-                    open = big_button(ui, "OPEN");
+                    live = big_button(ui, "LIVE", "live", buttons);
+                    open = big_button(ui, "OPEN", "open", buttons);
                 });
             });
         if open {
@@ -401,13 +447,15 @@ impl eframe::App for Page {
         while let Some((name, bytes)) = self.picker.take() {
             self.open(&name, bytes, now);
         }
+        let mut buttons = Vec::new();
         if matches!(self.showing, Showing::Live(_)) {
-            self.live_ui(ui, now);
+            self.live_ui(ui, now, &mut buttons);
             // Controls sent while live have nothing to act on.
             self.probe.controls.borrow_mut().clear();
         } else {
-            self.replay_ui(ui, now);
+            self.replay_ui(ui, now, &mut buttons);
         }
+        self.probe.buttons(&buttons);
         if self.error.as_ref().is_some_and(|(_, until)| now > *until) {
             self.error = None;
         }
@@ -420,8 +468,11 @@ impl eframe::App for Page {
                 egui::Color32::from_rgb(255, 176, 0),
             );
         }
-        self.probe
-            .view(&self.showing, self.error.as_ref().map(|(e, _)| e.as_str()));
+        self.probe.view(
+            &self.showing,
+            self.error.as_ref().map(|(e, _)| e.as_str()),
+            &self.panel,
+        );
         // Every frame of the screen, as an instrument does: a state is drawn on the first
         // frame after it arrives (a wake-up per message alone left it waiting ~50 ms in
         // Chromium), and staleness shows without a message.
