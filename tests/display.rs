@@ -207,12 +207,19 @@ fn the_picture_means_what_it_should() {
     nan_slip.frame.slip = Some(f32::NAN);
     let mut inf_sigma = Display::at(0.0, 0.0, 0.0);
     inf_sigma.sigma_deg[1] = f32::INFINITY;
-    for (what, d) in [("pitch", nan_pitch), ("slip", nan_slip), ("sigma", inf_sigma)] {
+    for (what, d) in [
+        ("pitch", nan_pitch),
+        ("slip", nan_slip),
+        ("sigma", inf_sigma),
+    ] {
         let img = frame(&d, w, h);
         for y in (h / 10 + 2..h).step_by(7) {
             for x in (0..w).step_by(7) {
                 let c = px(&img, w, x, y);
-                assert!(!is_sky(c) && !is_ground(c), "non-finite {what}: ({x}, {y}) {c:?}");
+                assert!(
+                    !is_sky(c) && !is_ground(c),
+                    "non-finite {what}: ({x}, {y}) {c:?}"
+                );
             }
         }
     }
