@@ -547,3 +547,28 @@ fn a_missing_file_is_said_once() {
     );
     assert!(stderr.contains("missing.mcap"), "{stderr}");
 }
+
+/// `live --headless --quit-after` ends the session on time (it used to run on until
+/// Ctrl-C); a value that is not a finite number is refused with a sentence naming it.
+#[test]
+fn a_headless_live_session_quits_after_the_time_given() {
+    let scratch = common::scratch();
+    let started = std::time::Instant::now();
+    let run = bin()
+        .args(["live", "--headless", "--quit-after", "1", "--port"])
+        .arg(scratch.path().join("no-such-port"))
+        .output()
+        .unwrap();
+    ok(&run);
+    let secs = started.elapsed().as_secs_f64();
+    assert!((0.9..15.0).contains(&secs), "{secs} s");
+    let run = bin()
+        .args(["live", "--headless", "--quit-after", "nan", "--port", "x"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        !run.status.success() && stderr.contains("--quit-after"),
+        "{stderr}"
+    );
+}

@@ -745,3 +745,119 @@ fn a_record_file_stops_finished_and_a_new_one_starts_beside_it() {
     // Nothing more went into first.mcap after its stop.
     assert_eq!(read_closed(&first).0, at_stop);
 }
+
+fn rss_kib(pid: u32) -> u64 {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmRSS:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
+        })
+        .unwrap_or(0)
+}
+
+/// A live box with 8 page clients and a ninth that never reads: the fusion keeps its rate
+/// (every one of the 1 kHz gyro samples sent is fused), every reading client gets the
+/// 20 Hz stream, and the box's memory stays bounded.
+#[test]
+fn a_live_box_keeps_its_fusion_rate_with_eight_clients_and_a_stalled_one() {
+    use std::io::{BufRead as _, Write as _};
+    let scratch = common::scratch();
+    let dir = scratch.path().to_path_buf();
+    let program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
+        .arg("live")
+        .arg("--port")
+        .arg(format!("{}:921600", dir.join("gps").display()))
+        .args([
+            "--headless",
+            "--exit-when-idle",
+            "2",
+            "--serve",
+            "127.0.0.1:0",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut program = Reaped(Some(program));
+    let child = program.0.as_mut().unwrap();
+    let pid = child.id();
+    let mut url = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut url)
+        .unwrap();
+    let addr = url
+        .trim()
+        .trim_start_matches("http://")
+        .trim_end_matches('/')
+        .to_owned();
+    let generator = Reaped(Some(peer(
+        "rate",
+        &dir,
+        &["--secs", "8", "--settle", "0.3"],
+    )));
+    // A client that completes the handshake and never reads a byte.
+    let mut stalled = std::net::TcpStream::connect(&addr).unwrap();
+    stalled
+        .write_all(
+            format!(
+                "GET /state HTTP/1.1\r\nHost: {addr}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n"
+            )
+            .as_bytes(),
+        )
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let rss_start = rss_kib(pid);
+    let readers: Vec<_> = (0..8)
+        .map(|_| {
+            let addr = addr.clone();
+            std::thread::spawn(move || {
+                let (mut ws, _) = tungstenite::connect(format!("ws://{addr}/state")).unwrap();
+                let mut live = 0;
+                let until = Instant::now() + Duration::from_secs(4);
+                while Instant::now() < until {
+                    let Ok(tungstenite::Message::Text(t)) = ws.read() else {
+                        break;
+                    };
+                    let s: glass_display::wire::State = serde_json::from_str(&t).unwrap();
+                    live += usize::from(!s.failed);
+                }
+                live
+            })
+        })
+        .collect();
+    for r in readers {
+        let live = r.join().unwrap();
+        // 20 Hz for 4 s is 80; a loaded CI machine may lose a few to scheduling.
+        assert!(live >= 60, "{live} live states in 4 s");
+    }
+    let rss_end = rss_kib(pid);
+    drop(stalled);
+    wait(generator.take(), 30, "the generator");
+    let stderr = wait(program.take(), 30, "glass-ahrs live");
+    let sent: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("timeline.json")).unwrap()).unwrap();
+    let sent = sent["gyro"].as_u64().unwrap();
+    let fused: u64 = stderr
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("live: ")?
+                .split(" gyro samples")
+                .next()?
+                .parse()
+                .ok()
+        })
+        .unwrap_or_else(|| panic!("no summary line\n{stderr}"));
+    // The first sample starts the filter's clock; each one after it is a time update.
+    assert_eq!(
+        fused,
+        sent - 1,
+        "the fusion lost samples while serving\n{stderr}"
+    );
+    assert!(sent > 7000, "{sent} samples sent");
+    assert!(
+        rss_end < rss_start + 8 * 1024,
+        "resident memory grew from {rss_start} to {rss_end} KiB"
+    );
+}

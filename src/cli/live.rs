@@ -43,7 +43,7 @@ pub struct LiveArgs {
     #[arg(long, value_name = "FILE.toml")]
     pub aircraft: Option<PathBuf>,
     /// Stop once no port has sent a byte for this many seconds (the end of a stream).
-    #[arg(long, value_name = "SECS")]
+    #[arg(long, value_name = "SECS", value_parser = super::finite_f64)]
     pub exit_when_idle: Option<f64>,
     /// Start fullscreen (a cockpit tablet).
     #[arg(long)]
@@ -51,8 +51,9 @@ pub struct LiveArgs {
     /// Start in the night palette.
     #[arg(long)]
     pub night: bool,
-    /// Close after this many seconds.
-    #[arg(long)]
+    /// Stop after this many seconds (the window closes; headless, the session ends and
+    /// its recording is finished).
+    #[arg(long, value_parser = super::finite_f64)]
     pub quit_after: Option<f64>,
     #[command(flatten)]
     pub filter: FilterArgs,
@@ -70,11 +71,11 @@ pub struct LevelArgs {
     #[arg(long, value_name = "FILE.toml")]
     pub aircraft: PathBuf,
     /// Seconds of data to average.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, value_parser = super::finite_f64)]
     pub secs: f64,
     /// The aircraft's true heading while levelling (from a compass rose or a surveyed
     /// line), degrees: the antenna array's heading offset is measured too.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::finite_f64)]
     pub heading: Option<f64>,
 }
 
@@ -189,6 +190,20 @@ pub fn live(a: &LiveArgs) -> Result<()> {
         // Ctrl-C or SIGTERM: stop and finish the recording. A second handler cannot be set
         // in one process (tests call this twice): then only end of stream stops it.
         let _ = ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed));
+        if let Some(secs) = a.quit_after {
+            let s3 = Arc::clone(&stop);
+            std::thread::Builder::new()
+                .name("glass-ahrs quit-after".to_owned())
+                .spawn(move || {
+                    // A time too long to count is for ever.
+                    let Ok(d) = std::time::Duration::try_from_secs_f64(secs.max(0.0)) else {
+                        return;
+                    };
+                    std::thread::sleep(d);
+                    s3.store(true, Ordering::Relaxed);
+                })
+                .context("cannot start the --quit-after timer")?;
+        }
         // The page reads the session's snapshots; without one nobody does.
         let publish = server.is_some().then_some(&*shared);
         let result = drive(&mut session, &ports, &stop, a.exit_when_idle, publish, warn);

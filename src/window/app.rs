@@ -118,9 +118,9 @@ impl CockpitApp {
             player,
             night: opts.night,
             fullscreen: opts.fullscreen,
-            quit_at: opts
-                .quit_after_secs
-                .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0))),
+            quit_at: opts.quit_after_secs.and_then(|s| {
+                Instant::now().checked_add(Duration::try_from_secs_f64(s.max(0.0)).ok()?)
+            }),
             name,
             screenshot: opts.screenshot.clone().map(|path| Screenshot {
                 path,

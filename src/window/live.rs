@@ -211,9 +211,9 @@ pub fn run_live_window(
                 shared,
                 night: opts2.night,
                 fullscreen: opts2.fullscreen,
-                quit_at: opts2
-                    .quit_after_secs
-                    .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0))),
+                quit_at: opts2.quit_after_secs.and_then(|s| {
+                    Instant::now().checked_add(Duration::try_from_secs_f64(s.max(0.0)).ok()?)
+                }),
                 clock,
                 pairing_code: opts2.pairing_code.clone(),
             }))
