@@ -139,6 +139,23 @@ fn attach_controls(
     Ok((Some(controls), Some(code)))
 }
 
+/// Sets `stop` after `secs` seconds (`--quit-after` of a headless session); a time too
+/// long to count is for ever.
+fn stop_after(stop: &Arc<AtomicBool>, secs: f64) -> Result<()> {
+    let Ok(wait) = std::time::Duration::try_from_secs_f64(secs.max(0.0)) else {
+        return Ok(());
+    };
+    let stop = Arc::clone(stop);
+    std::thread::Builder::new()
+        .name("glass-ahrs quit-after".to_owned())
+        .spawn(move || {
+            std::thread::sleep(wait);
+            stop.store(true, Ordering::Relaxed);
+        })
+        .context("cannot start the --quit-after timer")?;
+    Ok(())
+}
+
 /// `glass-ahrs live`.
 ///
 /// # Errors
@@ -191,18 +208,7 @@ pub fn live(a: &LiveArgs) -> Result<()> {
         // in one process (tests call this twice): then only end of stream stops it.
         let _ = ctrlc::set_handler(move || s2.store(true, Ordering::Relaxed));
         if let Some(secs) = a.quit_after {
-            let s3 = Arc::clone(&stop);
-            std::thread::Builder::new()
-                .name("glass-ahrs quit-after".to_owned())
-                .spawn(move || {
-                    // A time too long to count is for ever.
-                    let Ok(d) = std::time::Duration::try_from_secs_f64(secs.max(0.0)) else {
-                        return;
-                    };
-                    std::thread::sleep(d);
-                    s3.store(true, Ordering::Relaxed);
-                })
-                .context("cannot start the --quit-after timer")?;
+            stop_after(&stop, secs)?;
         }
         // The page reads the session's snapshots; without one nobody does.
         let publish = server.is_some().then_some(&*shared);
