@@ -572,3 +572,53 @@ fn a_headless_live_session_quits_after_the_time_given() {
         "{stderr}"
     );
 }
+
+/// A recording is the box's black box: `live --record` onto an existing file refuses with a
+/// sentence naming it and leaves it as it was; `--overwrite` replaces it; `{time}` in the
+/// name makes a new file each start.
+#[test]
+fn live_never_replaces_a_recording_silently() {
+    let scratch = common::scratch();
+    let dir = scratch.path();
+    let port = dir.join("no-such-port");
+    let live = |record: &Path, extra: &[&str]| {
+        bin()
+            .args(["live", "--headless", "--quit-after", "0.3", "--port"])
+            .arg(&port)
+            .arg("--record")
+            .arg(record)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let old = dir.join("flight.mcap");
+    std::fs::write(&old, b"yesterday's flight").unwrap();
+    let run = live(&old, &[]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("flight.mcap exists") && stderr.contains("--overwrite"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read(&old).unwrap(), b"yesterday's flight");
+
+    ok(&live(&old, &["--overwrite"]));
+    assert!(std::fs::read(&old).unwrap().starts_with(b"\x89MCAP0\r\n"));
+
+    let pattern = dir.join("trip-{time}.mcap");
+    ok(&live(&pattern, &[]));
+    ok(&live(&pattern, &[]));
+    let mut made: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("trip-"))
+        .collect();
+    made.sort();
+    assert_eq!(made.len(), 2, "{made:?}");
+    // trip-YYYYMMDD-HHMMSS.mcap, the second with -2 when started within the same second.
+    assert!(
+        made.iter()
+            .all(|n| n.len() >= "trip-20261215-120000.mcap".len()),
+        "{made:?}"
+    );
+}

@@ -28,9 +28,15 @@ pub struct LiveArgs {
     /// List the serial ports the system has, and exit.
     #[arg(long)]
     pub list_ports: bool,
-    /// Record everything decoded, and each port's raw bytes, to this MCAP file.
+    /// Record everything decoded, and each port's raw bytes, to this MCAP file. An
+    /// existing file is refused (a recording is never replaced silently) unless
+    /// `--overwrite`; `{time}` in the name becomes the UTC start time, `YYYYMMDD-HHMMSS`
+    /// (`--record 'flight-{time}.mcap'`: a new file each start).
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
+    /// Let `--record FILE` replace an existing file.
+    #[arg(long)]
+    pub overwrite: bool,
     /// The folder the page's "record" control writes new recordings to
     /// (`glass-YYYYMMDD-HHMMSS.mcap`, UTC; an existing file is never overwritten). Without
     /// it, `--record FILE`'s folder. Needs `--serve`.
@@ -116,6 +122,7 @@ fn record_dir(a: &LiveArgs) -> Result<Option<PathBuf>> {
 /// The page's controls (level, recording), behind a pairing code: only with `--serve`.
 fn attach_controls(
     a: &LiveArgs,
+    record: Option<&Path>,
     record_dir: Option<PathBuf>,
     session: &mut Session,
 ) -> Result<(Option<Controls>, Option<String>)> {
@@ -126,7 +133,7 @@ fn attach_controls(
         record_dir,
         aircraft_file: a.aircraft.clone(),
     };
-    let recording = a.record.as_ref().map(|p| {
+    let recording = record.map(|p| {
         p.file_name().map_or_else(
             || p.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
@@ -156,6 +163,34 @@ fn stop_after(stop: &Arc<AtomicBool>, secs: f64) -> Result<()> {
     Ok(())
 }
 
+/// Now, s since 1970 (0 before it).
+fn unix_now() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
+}
+
+/// `--record`: the file claimed (refused when it exists, unless `--overwrite`; `{time}`
+/// filled in) and its live writer.
+fn open_record(a: &LiveArgs) -> Result<(Option<PathBuf>, Option<Writer>)> {
+    let record = match &a.record {
+        Some(p) => Some(
+            control::claim_recording_path(p, unix_now(), a.overwrite)
+                .with_context(|| format!("live --record {}", p.display()))?,
+        ),
+        None => None,
+    };
+    let recorder = match &record {
+        Some(p) => Some(Writer::create_with(
+            p,
+            &std::collections::BTreeMap::new(),
+            WriterOptions::live(),
+        )?),
+        None => None,
+    };
+    Ok((record, recorder))
+}
+
 /// `glass-ahrs live`.
 ///
 /// # Errors
@@ -174,17 +209,10 @@ pub fn live(a: &LiveArgs) -> Result<()> {
     let specs = specs(&a.ports)?;
     let aircraft = load_aircraft(a.aircraft.as_deref())?;
     let record_dir = record_dir(a)?;
-    let recorder = match &a.record {
-        Some(p) => Some(Writer::create_with(
-            p,
-            &std::collections::BTreeMap::new(),
-            WriterOptions::live(),
-        )?),
-        None => None,
-    };
+    let (record, recorder) = open_record(a)?;
     let names: Vec<String> = specs.iter().map(|s| s.path.clone()).collect();
     let mut session = Session::new(aircraft, a.filter.options()?.config(None), &names, recorder)?;
-    let (controls, code) = attach_controls(a, record_dir, &mut session)?;
+    let (controls, code) = attach_controls(a, record.as_deref(), record_dir, &mut session)?;
     let ports = Ports::open(&specs)?;
     let stop = Arc::new(AtomicBool::new(false));
     let started = std::time::Instant::now();

@@ -301,15 +301,69 @@ pub fn utc_stamp(unix_s: u64) -> String {
 /// # Errors
 /// The I/O error, with the folder named, when no file can be made there.
 pub fn new_recording_path(dir: &Path, unix_s: u64) -> std::io::Result<PathBuf> {
-    let stamp = utc_stamp(unix_s);
+    claim_recording_path(&dir.join("glass-{time}.mcap"), unix_s, false)
+}
+
+/// Reserves the path of `--record`: `template` with `{time}` in its name replaced by
+/// `YYYYMMDD-HHMMSS` (UTC) and `-2`, `-3`, … added when that name exists; without
+/// `{time}`, the path itself, which must not exist unless `overwrite` (a recording is the
+/// box's black box and is never replaced silently). The file is made (empty) so that
+/// nobody else takes the name.
+///
+/// # Errors
+/// A sentence naming the file when it exists (without `overwrite`), or the I/O error with
+/// the folder named.
+pub fn claim_recording_path(
+    template: &Path,
+    unix_s: u64,
+    overwrite: bool,
+) -> std::io::Result<PathBuf> {
+    let name = template
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let dir = template.parent().unwrap_or(Path::new(""));
+    let named = |e: std::io::Error| {
+        let shown = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        };
+        std::io::Error::new(e.kind(), format!("{}: {e}", shown.display()))
+    };
+    if !name.contains("{time}") {
+        let mut o = std::fs::OpenOptions::new();
+        o.write(true);
+        if overwrite {
+            o.create(true).truncate(true);
+        } else {
+            o.create_new(true);
+        }
+        return match o.open(template) {
+            Ok(_) => Ok(template.to_owned()),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Err(std::io::Error::new(
+                e.kind(),
+                format!(
+                    "{} exists: a recording is never replaced; give --overwrite, or a name with {{time}} (e.g. 'flight-{{time}}.mcap') for a new file each time",
+                    template.display()
+                ),
+            )),
+            Err(e) => Err(named(e)),
+        };
+    }
+    let stamped = name.replace("{time}", &utc_stamp(unix_s));
+    let (stem, ext) = match stamped.rsplit_once('.') {
+        Some((s, e)) if !s.is_empty() => (s.to_owned(), format!(".{e}")),
+        _ => (stamped.clone(), String::new()),
+    };
     let mut last = None;
     for k in 1..=100 {
-        let name = if k == 1 {
-            format!("glass-{stamp}.mcap")
+        let file = if k == 1 {
+            format!("{stem}{ext}")
         } else {
-            format!("glass-{stamp}-{k}.mcap")
+            format!("{stem}-{k}{ext}")
         };
-        let path = dir.join(name);
+        let path = dir.join(file);
         match std::fs::OpenOptions::new()
             .write(true)
             .create_new(true)
@@ -317,20 +371,12 @@ pub fn new_recording_path(dir: &Path, unix_s: u64) -> std::io::Result<PathBuf> {
         {
             Ok(_) => return Ok(path),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => last = Some(e),
-            Err(e) => {
-                return Err(std::io::Error::new(
-                    e.kind(),
-                    format!("{}: {e}", dir.display()),
-                ));
-            }
+            Err(e) => return Err(named(e)),
         }
     }
     Err(std::io::Error::new(
         last.map_or(std::io::ErrorKind::AlreadyExists, |e| e.kind()),
-        format!(
-            "{}: 100 recordings named glass-{stamp}… exist",
-            dir.display()
-        ),
+        format!("{}: 100 recordings named {stem}… exist", dir.display()),
     ))
 }
 
