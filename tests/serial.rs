@@ -283,9 +283,18 @@ fn level_measures_the_antenna_offset_and_saves_it() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let generator = peer("level", &dir, &["--secs", "7", "--settle", "0.3"]);
+    let generator = peer(
+        "level",
+        &dir,
+        &["--secs", "7", "--settle", "0.3", "--garbage", "4"],
+    );
     wait(generator, 30, "the generator");
     let stderr = wait(program, 30, "glass-ahrs level");
+    // The bad lines are counted and said, not dropped silently.
+    assert!(
+        stderr.contains("8 frames ignored (4 with a bad checksum, 4 that did not decode)"),
+        "{stderr}"
+    );
     let a = glass_ahrs::sensor::mount::Aircraft::load(&file).unwrap();
     let [h, p, r] = a.antenna.offset_deg;
     // 0.05° noise on ~50 attitudes: the means are within 0.05° of the truth.

@@ -308,7 +308,15 @@ pub fn level(a: &LevelArgs) -> Result<()> {
         bail!("level: --secs must be at least 5");
     }
     eprintln!("level: hold still for {:.0} s…", a.secs);
-    let m = measure_level(&specs, &aircraft, a.secs)?;
+    let (m, input) = measure_level(&specs, &aircraft, a.secs)?;
+    if input.bad_checksum + input.undecodable > 0 {
+        warn(format!(
+            "level: {} frames ignored ({} with a bad checksum, {} that did not decode)",
+            input.bad_checksum + input.undecodable,
+            input.bad_checksum,
+            input.undecodable
+        ));
+    }
     m.apply(&mut aircraft, a.secs, a.heading);
     aircraft.save(&a.aircraft)?;
     eprintln!(

@@ -147,7 +147,17 @@ pub fn process_cpu_secs() -> Option<f64> {
     Some(ticks / 100.0)
 }
 
-/// Averages `secs` of the ports' GPS attitudes and gyro rates at rest.
+/// What `level` read besides what it averaged: frames it could not use.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LevelInput {
+    /// Candidate frames with a wrong checksum.
+    pub bad_checksum: u64,
+    /// Frames with a good checksum that did not decode (a malformed sentence or message).
+    pub undecodable: u64,
+}
+
+/// Averages `secs` of the ports' GPS attitudes and gyro rates at rest; also counts the
+/// frames that could not be used, so that `level` can say how many it ignored.
 ///
 /// # Errors
 /// [`DriveError`] when the ports cannot be read, too few attitudes came, or the gyros
@@ -156,10 +166,11 @@ pub fn measure_level(
     specs: &[PortSpec],
     aircraft: &Aircraft,
     secs: f64,
-) -> Result<LevelMeasure, DriveError> {
+) -> Result<(LevelMeasure, LevelInput), DriveError> {
     let ports = Ports::open(specs)?;
     let mut framers: Vec<Framer> = specs.iter().map(|_| Framer::new()).collect();
     let mut average = LevelAverage::new();
+    let mut input = LevelInput::default();
     let until = (secs * 1e9) as u64;
     while ports.clock.now_ns() < until {
         let Ok(ev) = ports.rx.recv_timeout(Duration::from_millis(100)) else {
@@ -170,7 +181,11 @@ pub fn measure_level(
         };
         framers[source].push(&data);
         while let Some(frame) = framers[source].next_frame() {
-            for r in decode(&frame).unwrap_or_default() {
+            let Ok(readings) = decode(&frame) else {
+                input.undecodable += 1;
+                continue;
+            };
+            for r in readings {
                 match r {
                     Reading::Attitude {
                         euler_rad,
@@ -186,5 +201,6 @@ pub fn measure_level(
         }
     }
     ports.close();
-    Ok(average.finish(secs)?)
+    input.bad_checksum = framers.iter().map(|f| f.counters().bad_checksum).sum();
+    Ok((average.finish(secs)?, input))
 }

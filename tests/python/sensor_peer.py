@@ -9,8 +9,9 @@ removed and made again to pull and replug the "cable".
     sensor_peer.py script --link PATH --out DIR     the decoding test stream
     sensor_peer.py rate --link PATH --out DIR --secs S
                                                     1 kHz gyro + 10 Hz GPS for S seconds
-    sensor_peer.py level --link PATH --out DIR --secs S
+    sensor_peer.py level --link PATH --out DIR --secs S [--garbage N]
                                                     at rest, array pitched 1.5°, rolled -0.8°
+                                                    (and N bad lines of each kind)
 
 It writes DIR/expect.json (the readings in order, per topic), DIR/sent-N.bin (every byte
 written on connection N) and DIR/timeline.json (when it pulled the port).
@@ -373,11 +374,16 @@ def level(args):
                       "%+.2f" % (-0.8 + s.rng.gauss(0, 0.05)), "%+.2f" % (1.5 + s.rng.gauss(0, 0.05)),
                       "+0.00", "0.05", "0.05", "0.10", "1", "1"]
             dev.write((str(ash.ASHRATT("ASH", fields)) + "\r\n").encode())
+        if args.garbage and k % 50 == 25 and k // 50 < args.garbage:
+            # One line with a wrong checksum, one with a right checksum and a body that
+            # does not decode: `level` must count both, not drop them silently.
+            dev.write(b"$GYRO,1,0.1,0.2,0.3*00\r\n")
+            dev.write(nmea_checksum_line("GYRO,not-a-time,0.1,0.2,0.3"))
         k += 1
         time.sleep(0.01)
     sent = [bytes(dev.sent)]
     dev.pull()
-    finish(args, s.expect, sent, {})
+    finish(args, s.expect, sent, {"garbage": args.garbage})
 
 
 def finish(args, expect, sent, timeline):
@@ -399,6 +405,8 @@ def main():
     ap.add_argument("--secs", type=float, default=10.0)
     ap.add_argument("--settle", type=float, default=0.8)
     ap.add_argument("--gap", type=float, default=1.0)
+    ap.add_argument("--garbage", type=int, default=0,
+                    help="level: this many bad-checksum and this many undecodable lines")
     args = ap.parse_args()
     {"script": script, "rate": rate, "level": level}[args.mode](args)
 
