@@ -622,3 +622,85 @@ fn live_never_replaces_a_recording_silently() {
         "{made:?}"
     );
 }
+
+/// A port's reader thread that fails is a port lost with the reason, on the console and in
+/// the page's state (the source down, its line naming the failure), never a silent port.
+#[test]
+fn a_failed_port_reader_is_reported_as_a_lost_port_with_its_reason() {
+    use std::io::BufRead as _;
+    let scratch = common::scratch();
+    let mut child = bin()
+        .args([
+            "live",
+            "--headless",
+            "--quit-after",
+            "4",
+            "--serve",
+            "127.0.0.1:0",
+            "--port",
+        ])
+        .arg(scratch.path().join("gps"))
+        .env("GLASS_AHRS_FAIL_POINT", "port")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut url = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut url)
+        .unwrap();
+    let addr = url
+        .trim()
+        .trim_start_matches("http://")
+        .trim_end_matches('/');
+    let (mut ws, _) = tungstenite::connect(format!("ws://{addr}/state")).unwrap();
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(3);
+    let mut seen = None;
+    while std::time::Instant::now() < until {
+        let Ok(tungstenite::Message::Text(t)) = ws.read() else {
+            break;
+        };
+        let s: glass_display::wire::State = serde_json::from_str(&t).unwrap();
+        if let Some(src) = s
+            .sources
+            .iter()
+            .find(|s| s.line.contains("reader thread failed"))
+        {
+            seen = Some((src.down, s.failed));
+            break;
+        }
+    }
+    drop(ws);
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        seen,
+        Some((true, true)),
+        "the state never named the failed reader\n{stderr}"
+    );
+    assert!(
+        stderr.contains("its reader thread failed (fail point `port`)"),
+        "{stderr}"
+    );
+}
+
+/// The live session's thread that fails (the window's worker): the command says why and
+/// exits non-zero; the window showed ATT FAIL with the sentence meanwhile.
+#[test]
+fn a_failed_live_thread_fails_the_command_with_its_message() {
+    let scratch = common::scratch();
+    let run = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1024x700x24"])
+        .arg(env!("CARGO_BIN_EXE_glass-ahrs"))
+        .args(["live", "--quit-after", "3", "--port"])
+        .arg(scratch.path().join("gps"))
+        .env("GLASS_AHRS_FAIL_POINT", "live")
+        .output()
+        .expect("xvfb-run (Debian's xvfb; tests/run installs it)");
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("error: the live thread failed: fail point `live`"),
+        "{stderr}"
+    );
+}

@@ -481,6 +481,7 @@ fn snapshot_of_the_live_window_with_a_lost_source() {
         sends: sends.iter().copied().collect(),
     };
     let snap = LiveSnapshot {
+        failed: None,
         estimate: Some(Estimate {
             time_ns: Some(now),
             attitude: Euler::from_degrees(75.0, 3.0, -12.0),

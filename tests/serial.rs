@@ -778,13 +778,8 @@ fn a_live_box_keeps_its_fusion_rate_with_eight_clients_and_a_stalled_one() {
         .arg("live")
         .arg("--port")
         .arg(format!("{}:921600", dir.join("gps").display()))
-        .args([
-            "--headless",
-            "--exit-when-idle",
-            "2",
-            "--serve",
-            "127.0.0.1:0",
-        ])
+        // A fixed time, not an idle timeout: a loaded machine may start the generator late.
+        .args(["--headless", "--quit-after", "14", "--serve", "127.0.0.1:0"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()

@@ -4,7 +4,7 @@
 use super::{FilterArgs, ServeArgs, warn};
 use crate::sensor::control::{self, ControlSetup, Controls};
 use crate::sensor::drive::{Ports, drive, measure_level, process_cpu_secs};
-use crate::sensor::live::Session;
+use crate::sensor::live::{LiveSnapshot, Session};
 use crate::sensor::mount::Aircraft;
 use crate::sensor::port::{self, PortSpec};
 use crate::serve::control::{BoxAccess, pairing_code};
@@ -191,6 +191,46 @@ fn open_record(a: &LiveArgs) -> Result<(Option<PathBuf>, Option<Writer>)> {
     Ok((record, recorder))
 }
 
+/// The live session on a thread of its own (the window is on the main thread). A panic
+/// there is caught: the snapshot says why (the window shows ATT FAIL and the sentence) and
+/// the thread's result is that error.
+fn spawn_worker(
+    mut session: Session,
+    ports: Ports,
+    stop: &Arc<AtomicBool>,
+    shared: &Arc<Mutex<LiveSnapshot>>,
+    idle: Option<f64>,
+) -> Result<std::thread::JoinHandle<Result<()>>> {
+    let (shared2, stop2) = (Arc::clone(shared), Arc::clone(stop));
+    std::thread::Builder::new()
+        .name("glass-ahrs live".to_owned())
+        .spawn(move || -> Result<()> {
+            let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                drive(&mut session, &ports, &stop2, idle, Some(&shared2), warn)
+            }));
+            ports.close();
+            let r = match ran {
+                Ok(r) => r,
+                Err(p) => {
+                    // The window shows ATT FAIL and why; the command fails with it. The
+                    // recording keeps every chunk flushed before (it is written in place).
+                    let why = format!(
+                        "the live thread failed: {}",
+                        glass_format::panic_message(&*p)
+                    );
+                    shared2
+                        .lock()
+                        .unwrap_or_else(std::sync::PoisonError::into_inner)
+                        .failed = Some(why.clone());
+                    bail!("{why}");
+                }
+            };
+            session.finish()?;
+            Ok(r?)
+        })
+        .context("cannot start the live thread")
+}
+
 /// `glass-ahrs live`.
 ///
 /// # Errors
@@ -266,16 +306,7 @@ pub fn live(a: &LiveArgs) -> Result<()> {
         return Ok(());
     }
     let clock = ports.clock;
-    let (shared2, stop2, idle) = (Arc::clone(&shared), Arc::clone(&stop), a.exit_when_idle);
-    let worker = std::thread::Builder::new()
-        .name("glass-ahrs live".to_owned())
-        .spawn(move || -> Result<()> {
-            let r = drive(&mut session, &ports, &stop2, idle, Some(&shared2), warn);
-            ports.close();
-            session.finish()?;
-            Ok(r?)
-        })
-        .context("cannot start the live thread")?;
+    let worker = spawn_worker(session, ports, &stop, &shared, a.exit_when_idle)?;
     let opts = crate::window::live::LiveWindowOptions {
         fullscreen: a.fullscreen,
         night: a.night,
@@ -284,9 +315,12 @@ pub fn live(a: &LiveArgs) -> Result<()> {
     };
     let window = crate::window::live::run_live_window(Arc::clone(&shared), clock, &opts);
     stop.store(true, Ordering::Relaxed);
-    let worked = worker
-        .join()
-        .map_err(|_| anyhow::anyhow!("the live thread failed"))?;
+    let worked = worker.join().map_err(|p| {
+        anyhow::anyhow!(
+            "the live thread failed: {}",
+            glass_format::panic_message(&*p)
+        )
+    })?;
     window?;
     worked
 }

@@ -416,15 +416,21 @@ pub(crate) fn start_server_with(
     };
     let code = access.pairing_code().map(str::to_owned);
     let server = Server::start_with(parse_addr(addr)?, serve.serve_hz, source, access)?;
-    println!("{}", server.url());
+    // For scripts; a closed stdout (the reader went away) is no reason to stop serving, and
+    // the console line below says the same.
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{}", server.url());
     if let Some(code) = &code {
-        println!("pairing code: {code}");
+        let _ = writeln!(out, "pairing code: {code}");
     }
-    std::io::stdout().flush().context("stdout")?;
+    let _ = out.flush();
+    drop(out);
     eprintln!(
-        "cockpit page: {} (state at {} Hz)",
+        "cockpit page: {} (state at {} Hz){}",
         server.url(),
-        serve.serve_hz
+        serve.serve_hz,
+        code.as_ref()
+            .map_or(String::new(), |c| format!(", pairing code {c}"))
     );
     Ok(Some(server))
 }

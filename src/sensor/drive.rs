@@ -74,6 +74,9 @@ impl Ports {
 ///
 /// # Errors
 /// [`DriveError::Record`] when the recording cannot be written.
+///
+/// # Panics
+/// Only at the tests' fail point `live` (`GLASS_AHRS_FAIL_POINT`).
 pub fn drive(
     session: &mut Session,
     ports: &Ports,
@@ -85,6 +88,7 @@ pub fn drive(
     let mut last_byte = ports.clock.now_ns();
     let mut next_flush = last_byte + 1_000_000_000;
     let mut next_publish = 0;
+    assert!(!glass_format::fail_point("live"), "fail point `live`");
     loop {
         match ports.rx.recv_timeout(Duration::from_millis(50)) {
             Ok(PortEvent::Bytes {
@@ -107,7 +111,9 @@ pub fn drive(
                 session.on_lost(source, host_ns, &reason)?;
             }
             Err(RecvTimeoutError::Timeout) => {}
-            Err(RecvTimeoutError::Disconnected) => break,
+            // Every reader thread has ended (each failure was reported as a lost port): the
+            // session goes on, so the display keeps saying so, until stopped or idle.
+            Err(RecvTimeoutError::Disconnected) => std::thread::sleep(Duration::from_millis(50)),
         }
         let now = ports.clock.now_ns();
         // The page's commands (level, recording): taken here, between port events, so

@@ -729,6 +729,7 @@ impl Session {
             counters: *self.filter.counters(),
             sources: self.sources.iter().map(|s| s.status.clone()).collect(),
             warnings: self.warnings.clone(),
+            failed: None,
         }
     }
 

@@ -132,10 +132,26 @@ pub fn spawn(
 ) -> std::io::Result<std::thread::JoinHandle<()>> {
     std::thread::Builder::new()
         .name(format!("port {}", spec.path))
-        .spawn(move || run(source, &spec, clock, &tx, &stop))
+        .spawn(move || {
+            let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                run(source, &spec, clock, &tx, &stop);
+            }));
+            // A reader that failed is a port lost, with the reason: never a silent one.
+            if let Err(p) = ran {
+                let _ = tx.send(PortEvent::Lost {
+                    source,
+                    host_ns: clock.now_ns(),
+                    reason: format!(
+                        "its reader thread failed ({}); the port is no longer read",
+                        glass_format::panic_message(&*p)
+                    ),
+                });
+            }
+        })
 }
 
 fn run(source: usize, spec: &PortSpec, clock: Clock, tx: &Sender<PortEvent>, stop: &AtomicBool) {
+    assert!(!glass_format::fail_point("port"), "fail point `port`");
     let mut last_reason = None::<String>;
     while !stop.load(Ordering::Relaxed) {
         let port = serialport::new(&spec.path, spec.baud)

@@ -104,6 +104,9 @@ pub struct LiveSnapshot {
     pub sources: Vec<SourceStatus>,
     /// Warnings so far (mounting, duplicate sources), newest last.
     pub warnings: Vec<String>,
+    /// The live session's thread failed (a panic), in a sentence: the display shows ATT
+    /// FAIL and says so, never the last attitude frozen.
+    pub failed: Option<String>,
 }
 
 impl LiveSnapshot {

@@ -725,7 +725,8 @@ pub fn live_source(
             .unwrap_or_else(std::sync::PoisonError::into_inner)
             .clone();
         snap.now_ns = clock.now_ns();
-        let mut state = State::of_estimate(snap.estimate.as_ref(), snap.gyro_age_secs(), None);
+        let estimate = snap.estimate.as_ref().filter(|_| snap.failed.is_none());
+        let mut state = State::of_estimate(estimate, snap.gyro_age_secs(), None);
         state.sources = snap
             .sources
             .iter()
@@ -735,6 +736,13 @@ pub fn live_source(
                 line: s.line(snap.now_ns),
             })
             .collect();
+        if let Some(why) = &snap.failed {
+            state.sources.push(Source {
+                name: "box".to_owned(),
+                down: true,
+                line: why.clone(),
+            });
+        }
         state.controls = controls.as_ref().map(|c| {
             let v = c.view(snap.now_ns);
             BoxControls {

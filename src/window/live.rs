@@ -75,6 +75,9 @@ pub fn live_ui(
                     .color(color),
             );
         }
+        if let Some(f) = &snap.failed {
+            ui.label(egui::RichText::new(format!("⚠ {f}")).size(13.0).color(RED));
+        }
         if let Some(w) = snap.warnings.last() {
             ui.label(
                 egui::RichText::new(format!("⚠ {w}"))
@@ -83,7 +86,9 @@ pub fn live_ui(
             );
         }
     });
-    let display = snap.estimate.as_ref().map_or_else(
+    // A failed session shows no attitude: ATT FAIL, and why below.
+    let estimate = snap.estimate.as_ref().filter(|_| snap.failed.is_none());
+    let display = estimate.map_or_else(
         || {
             // No gyro yet: nothing to show but the cross.
             let mut d = Display::at(0.0, 0.0, 0.0);
