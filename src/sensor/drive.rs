@@ -69,6 +69,10 @@ impl Ports {
     }
 }
 
+/// How often a live recording's open chunk is written out and synced, ns (the writer's
+/// live chunks are as long): a power cut loses at most this much.
+const FLUSH_EVERY_NS: u64 = 500_000_000;
+
 /// Runs a session until `stop` (or `exit_when_idle` seconds without a byte), publishing
 /// snapshots to `shared`; a lost port is also told to `warn`.
 ///
@@ -86,7 +90,7 @@ pub fn drive(
     mut warn: impl FnMut(String),
 ) -> Result<(), DriveError> {
     let mut last_byte = ports.clock.now_ns();
-    let mut next_flush = last_byte + 1_000_000_000;
+    let mut next_flush = last_byte + FLUSH_EVERY_NS;
     let mut next_publish = 0;
     assert!(!glass_format::fail_point("live"), "fail point `live`");
     loop {
@@ -121,7 +125,7 @@ pub fn drive(
         session.poll_controls(now)?;
         if now >= next_flush {
             session.flush()?;
-            next_flush = now + 1_000_000_000;
+            next_flush = now + FLUSH_EVERY_NS;
         }
         // For the window: at most every 10 ms (above any display's refresh), not once per
         // gyro sample.

@@ -733,7 +733,7 @@ impl Session {
         }
     }
 
-    /// Writes the open chunk out (call once a second: a live recording loses at most that).
+    /// Writes the open chunk out (call twice a second: a live recording loses at most that).
     ///
     /// # Errors
     /// [`RecordError`] when the recording cannot be written.

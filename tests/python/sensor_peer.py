@@ -14,7 +14,8 @@ removed and made again to pull and replug the "cable".
                                                     (and N bad lines of each kind)
 
 It writes DIR/expect.json (the readings in order, per topic), DIR/sent-N.bin (every byte
-written on connection N) and DIR/timeline.json (when it pulled the port).
+written on connection N) and DIR/timeline.json (when it pulled the port; for `rate`, the
+samples sent and when).
 """
 
 import argparse
@@ -336,6 +337,9 @@ def rate(args):
     time.sleep(args.settle)
     start = time.monotonic()
     n = 0
+    # (CLOCK_MONOTONIC s, the last $GYRO time stamp written by then, µs), every ~50 ms: a
+    # test can tell what had been sent at any moment.
+    writes = []
     while True:
         now = time.monotonic() - start
         if now >= args.secs:
@@ -348,11 +352,14 @@ def rate(args):
                 chunk += s.nav_att()
             n += 1
         dev.write(bytes(chunk))
+        if not writes or time.monotonic() - writes[-1][0] >= 0.05:
+            writes.append((time.monotonic(), s.t_us))
         time.sleep(0.001)
     time.sleep(0.05)
     sent = [bytes(dev.sent)]
     dev.pull()
-    finish(args, s.expect, sent, {"secs": args.secs, "gyro": n})
+    finish(args, s.expect, sent, {"secs": args.secs, "gyro": n, "first_t_us": 1_000_000 + s.gyro_dt_us,
+                                  "dt_us": s.gyro_dt_us, "writes": writes})
 
 
 def level(args):

@@ -39,11 +39,12 @@ impl Default for WriterOptions {
 }
 
 impl WriterOptions {
-    /// Live recording: chunks of at most one second, each synced to disk when finished.
+    /// Live recording: chunks of at most half a second, each synced to disk when finished
+    /// (a power cut loses at most that, with the margin the power-loss test asks of 1 s).
     #[must_use]
     pub fn live() -> Self {
         Self {
-            live_chunk_ns: Some(1_000_000_000),
+            live_chunk_ns: Some(500_000_000),
             ..Self::default()
         }
     }
