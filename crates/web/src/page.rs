@@ -168,6 +168,10 @@ struct Probe {
     controls: Rc<RefCell<Vec<ReplayRequest>>>,
     /// Kept alive for as long as the page: JavaScript calls it.
     control: Closure<dyn FnMut(String, f64)>,
+    /// What `view` and `buttons` last published: they are published again only when they
+    /// change, not as new JavaScript objects every frame.
+    last_view: String,
+    last_buttons: String,
 }
 
 impl Probe {
@@ -195,6 +199,8 @@ impl Probe {
             object: js_sys::Object::new(),
             controls,
             control,
+            last_view: String::new(),
+            last_buttons: String::new(),
         };
         let obj = &probe.object;
         let _ = js_sys::Reflect::set(obj, &"latencyMs".into(), &probe.latency_ms);
@@ -214,7 +220,12 @@ impl Probe {
     }
 
     /// Publishes the buttons' centres as `window.glassAhrs.buttons`.
-    fn buttons(&self, buttons: &[(&'static str, egui::Rect)]) {
+    fn buttons(&mut self, buttons: &[(&'static str, egui::Rect)]) {
+        let signature = format!("{buttons:?}");
+        if signature == self.last_buttons {
+            return;
+        }
+        self.last_buttons = signature;
         let b = js_sys::Object::new();
         for (name, rect) in buttons {
             let c = rect.center();
@@ -225,7 +236,29 @@ impl Probe {
     }
 
     /// Publishes what the page shows now as `window.glassAhrs.view`.
-    fn view(&self, showing: &Showing, error: Option<&str>, panel: &BoxPanel) {
+    fn view(&mut self, showing: &Showing, error: Option<&str>, panel: &BoxPanel) {
+        let replay = match showing {
+            Showing::Live(_) => None,
+            Showing::Replay(r) => Some(r.view(false, false)),
+        };
+        let signature = format!(
+            "{:?} {:?} {error:?} {} {:?}",
+            replay.as_ref().map(|v| (
+                &v.name,
+                v.position_secs,
+                v.length_secs,
+                v.playing,
+                v.speed,
+                v.gps_off
+            )),
+            replay.as_ref().and_then(|v| v.estimate.map(|e| e.mode)),
+            panel.paired(),
+            panel.note()
+        );
+        if signature == self.last_view {
+            return;
+        }
+        self.last_view = signature;
         let v = js_sys::Object::new();
         let set = |k: &str, x: &wasm_bindgen::JsValue| {
             let _ = js_sys::Reflect::set(&v, &k.into(), x);
