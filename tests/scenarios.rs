@@ -572,3 +572,59 @@ fn time_correlated_gps_error_is_survived_but_costs_accuracy() {
         coloured.aided.rms_deg
     );
 }
+
+/// The longest outage before `failed`, per profile (a limit stated in docs/robustness.md):
+/// aided at rest with 2 Hz fixes, then no GPS at all; the mode is `coasting` from the aiding
+/// timeout until the predicted 1σ passes the limit (15°) or 600 s have passed, then
+/// `failed`. Printed for the docs; asserted against the configuration's own bounds.
+#[test]
+fn the_longest_outage_before_failed_is_the_sigma_or_the_time_limit() {
+    for profile in [GyroProfile::Horizon, GyroProfile::Fog] {
+        let cfg = Config {
+            noise: profile.noise_model(),
+            ..Config::default()
+        };
+        let mut f = Ahrs::new(cfg).unwrap();
+        let level = Euler::from_degrees(90.0, 0.0, 0.0);
+        let step = 10_000_000u64; // 100 Hz
+        let mut t = 0u64;
+        for k in 0..12_000 {
+            t += step;
+            f.propagate(t, &Vector3::zeros());
+            if k % 50 == 49 {
+                f.correct(t, &fix(level)).unwrap();
+            }
+        }
+        assert_eq!(f.mode(), Mode::Aided, "{profile:?}");
+        let gps_lost = t;
+        let mut coasting_from = None;
+        let failed_after = loop {
+            t += step;
+            f.propagate(t, &Vector3::zeros());
+            let secs = (t - gps_lost) as f64 * 1e-9;
+            match f.mode() {
+                Mode::Coasting => {
+                    coasting_from.get_or_insert(secs);
+                }
+                Mode::Failed => break secs,
+                m => assert!(secs <= cfg.aiding_timeout_secs + 0.01, "{m:?} at {secs} s"),
+            }
+            assert!(secs < cfg.max_coast_secs + 2.0, "never failed");
+        };
+        let coasting_from = coasting_from.unwrap();
+        let sigma_deg = f.estimate().sigma_rad.map(f64::to_degrees);
+        println!(
+            "{profile:?}: coasting after {coasting_from:.2} s, failed after {failed_after:.1} s (1σ then {:.1} / {:.1} / {:.1}°)",
+            sigma_deg[0], sigma_deg[1], sigma_deg[2]
+        );
+        assert!((coasting_from - cfg.aiding_timeout_secs).abs() < 0.02);
+        // Failed by the time limit, or earlier by the σ limit (then some σ is past it).
+        let by_sigma = sigma_deg
+            .iter()
+            .any(|s| *s > cfg.max_sigma_rad.to_degrees());
+        assert!(
+            by_sigma || (failed_after - cfg.max_coast_secs).abs() < 0.02,
+            "{profile:?}: failed after {failed_after} s with 1σ {sigma_deg:?}"
+        );
+    }
+}
