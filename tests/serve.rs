@@ -607,3 +607,61 @@ fn live_controls_need_the_pairing_code_and_wrong_ones_are_rate_limited() {
     assert!(get(addr, "/").0.contains("200"));
     assert!(!read_states(&mut ws, 0.3).is_empty());
 }
+
+/// A connection thread that fails (the tests' fail point) is reported with its message and
+/// closes only its connection; 70 of them (more than the 64 places) leave the server
+/// serving, so a failed thread gives its place back.
+#[test]
+fn a_failed_connection_is_reported_and_gives_its_place_back() {
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/demo.mcap");
+    let mut child = bin()
+        .arg("replay")
+        .arg(&demo)
+        .args(["--serve", "127.0.0.1:0", "--headless", "--quit-after", "60"])
+        .env("GLASS_AHRS_FAIL_POINT", "serve")
+        .env("RUST_BACKTRACE", "0")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Read the console as it comes: a full pipe must not stall the box.
+    let mut err = child.stderr.take().unwrap();
+    let console = std::thread::spawn(move || {
+        let mut t = String::new();
+        let _ = std::io::Read::read_to_string(&mut err, &mut t);
+        t
+    });
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr: SocketAddr = line
+        .trim()
+        .trim_start_matches("http://")
+        .trim_end_matches('/')
+        .parse()
+        .unwrap();
+    let b = Box_ { child, addr };
+    for _ in 0..70 {
+        let mut s = TcpStream::connect(addr).unwrap();
+        s.write_all(b"GET /fail-point HTTP/1.1\r\nHost: x\r\n\r\n")
+            .unwrap();
+        let mut rest = Vec::new();
+        // Closed without an answer.
+        let _ = std::io::Read::read_to_end(&mut s, &mut rest);
+        assert!(rest.is_empty(), "{}", String::from_utf8_lossy(&rest));
+    }
+    assert!(
+        get(addr, "/").0.contains("200"),
+        "the page is no longer served"
+    );
+    drop(b);
+    let stderr = console.join().unwrap();
+    assert_eq!(
+        stderr
+            .matches("a connection of the page's server failed (fail point `serve`)")
+            .count(),
+        70,
+        "{stderr}"
+    );
+}

@@ -79,6 +79,9 @@ pub struct Stats {
     pub states_dropped: AtomicU64,
     /// WebSocket clients closed for stalling, or for sending too much or garbage.
     pub clients_closed: AtomicU64,
+    /// Connection threads that failed (a panic): each reported with its message, its
+    /// connection closed, the others served on.
+    pub failed: AtomicU64,
 }
 
 struct Shared {
@@ -207,8 +210,19 @@ fn accept_loop(listener: &TcpListener, shared: &Arc<Shared>) {
                 let spawned = std::thread::Builder::new()
                     .name("glass-ahrs client".to_owned())
                     .spawn(move || {
-                        serve_connection(stream, peer.ip(), &s2);
+                        let served = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                            serve_connection(stream, peer.ip(), &s2);
+                        }));
+                        // Counted out whatever happened: a failed thread must not hold a
+                        // place of the 64 for ever.
                         s2.stats.open.fetch_sub(1, Ordering::Relaxed);
+                        if let Err(p) = served {
+                            s2.stats.failed.fetch_add(1, Ordering::Relaxed);
+                            eprintln!(
+                                "warning: a connection of the page's server failed ({}); it was closed, the others go on",
+                                glass_format::panic_message(&*p)
+                            );
+                        }
                     });
                 if spawned.is_err() {
                     stats.open.fetch_sub(1, Ordering::Relaxed);
@@ -282,6 +296,10 @@ fn serve_connection(stream: TcpStream, peer: IpAddr, shared: &Shared) {
             if consume(&mut stream, len).is_err() {
                 return;
             }
+            assert!(
+                !(path == "/fail-point" && glass_format::fail_point("serve")),
+                "fail point `serve`"
+            );
             if let Some(f) = bundle::file(&path) {
                 let (body, encoding) = match f.gzipped {
                     Some(gz) if gzip => (gz, "Content-Encoding: gzip\r\n"),
