@@ -627,7 +627,6 @@ fn live_never_replaces_a_recording_silently() {
 /// the page's state (the source down, its line naming the failure), never a silent port.
 #[test]
 fn a_failed_port_reader_is_reported_as_a_lost_port_with_its_reason() {
-    use std::io::BufRead as _;
     let scratch = common::scratch();
     let mut child = bin()
         .args([
@@ -645,14 +644,7 @@ fn a_failed_port_reader_is_reported_as_a_lost_port_with_its_reason() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let mut url = String::new();
-    std::io::BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut url)
-        .unwrap();
-    let addr = url
-        .trim()
-        .trim_start_matches("http://")
-        .trim_end_matches('/');
+    let (addr, _) = common::served(&mut child, false);
     let (mut ws, _) = tungstenite::connect(format!("ws://{addr}/state")).unwrap();
     let until = std::time::Instant::now() + std::time::Duration::from_secs(3);
     let mut seen = None;

@@ -353,7 +353,6 @@ fn ctrl_c_ends_a_headless_session_with_the_recording_finished() {
 
 #[test]
 fn live_serves_the_cockpit_page_state_and_shows_att_fail_when_the_gyro_stops() {
-    use std::io::BufRead as _;
     let scratch = common::scratch();
     let dir = scratch.path().to_path_buf();
     let mut program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
@@ -371,14 +370,7 @@ fn live_serves_the_cockpit_page_state_and_shows_att_fail_when_the_gyro_stops() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let mut url = String::new();
-    std::io::BufReader::new(program.stdout.take().unwrap())
-        .read_line(&mut url)
-        .unwrap();
-    let addr = url
-        .trim()
-        .trim_start_matches("http://")
-        .trim_end_matches('/');
+    let (addr, _) = common::served(&mut program, false);
     let generator = peer("rate", &dir, &["--secs", "4"]);
     let (mut ws, _) = tungstenite::connect(format!("ws://{addr}/state")).unwrap();
     let mut states: Vec<glass_display::wire::State> = Vec::new();
@@ -433,7 +425,6 @@ impl Drop for Reaped {
 /// A `live --serve` box on the pty at `dir/gps` with `args`: the process, its address and
 /// its pairing code (the line after the URL).
 fn live_served(dir: &Path, args: &[&std::ffi::OsStr]) -> (Reaped, String, String) {
-    use std::io::BufRead as _;
     let mut program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
         .arg("live")
         .arg("--port")
@@ -450,21 +441,8 @@ fn live_served(dir: &Path, args: &[&std::ffi::OsStr]) -> (Reaped, String, String
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let mut out = std::io::BufReader::new(program.stdout.take().unwrap());
-    let (mut url, mut code) = (String::new(), String::new());
-    out.read_line(&mut url).unwrap();
-    out.read_line(&mut code).unwrap();
-    let addr = url
-        .trim()
-        .trim_start_matches("http://")
-        .trim_end_matches('/')
-        .to_owned();
-    let code = code
-        .trim()
-        .strip_prefix("pairing code: ")
-        .unwrap()
-        .to_owned();
-    (Reaped(Some(program)), addr, code)
+    let (addr, code) = common::served(&mut program, true);
+    (Reaped(Some(program)), addr, code.unwrap())
 }
 
 /// `POST path` with the pairing code: the status code and the body.
@@ -771,7 +749,7 @@ fn rss_kib(pid: u32) -> u64 {
 /// 20 Hz stream, and the box's memory stays bounded.
 #[test]
 fn a_live_box_keeps_its_fusion_rate_with_eight_clients_and_a_stalled_one() {
-    use std::io::{BufRead as _, Write as _};
+    use std::io::Write as _;
     let scratch = common::scratch();
     let dir = scratch.path().to_path_buf();
     let program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
@@ -787,15 +765,7 @@ fn a_live_box_keeps_its_fusion_rate_with_eight_clients_and_a_stalled_one() {
     let mut program = Reaped(Some(program));
     let child = program.0.as_mut().unwrap();
     let pid = child.id();
-    let mut url = String::new();
-    std::io::BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut url)
-        .unwrap();
-    let addr = url
-        .trim()
-        .trim_start_matches("http://")
-        .trim_end_matches('/')
-        .to_owned();
+    let (addr, _) = common::served(child, false);
     let generator = Reaped(Some(peer(
         "rate",
         &dir,

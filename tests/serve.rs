@@ -11,7 +11,7 @@ mod common;
 use common::bin;
 use glass_core::Mode;
 use glass_display::wire::State;
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::path::Path;
 use std::process::{Child, Stdio};
@@ -41,17 +41,7 @@ fn serve(extra: &[&str]) -> Box_ {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let url = line.trim();
-    assert!(url.starts_with("http://127.0.0.1:"), "printed {line:?}");
-    let addr = url
-        .trim_start_matches("http://")
-        .trim_end_matches('/')
-        .parse()
-        .unwrap();
+    let addr = common::served(&mut child, false).0.parse().unwrap();
     Box_ { child, addr }
 }
 
@@ -367,22 +357,9 @@ fn live_box() -> LiveBox {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let mut out = BufReader::new(child.stdout.take().unwrap());
-    let (mut url, mut pairing) = (String::new(), String::new());
-    out.read_line(&mut url).unwrap();
-    out.read_line(&mut pairing).unwrap();
-    let addr = url
-        .trim()
-        .trim_start_matches("http://")
-        .trim_end_matches('/')
-        .parse()
-        .unwrap();
     // The line right after the URL: `pairing code: 123456`.
-    let code = pairing
-        .trim_end()
-        .strip_prefix("pairing code: ")
-        .unwrap_or_else(|| panic!("printed {pairing:?} after the URL"))
-        .to_owned();
+    let (addr, code) = common::served(&mut child, true);
+    let (addr, code) = (addr.parse().unwrap(), code.unwrap());
     assert!(
         code.len() == 6 && code.bytes().all(|b| b.is_ascii_digit()),
         "{code:?}"
@@ -631,16 +608,7 @@ fn a_failed_connection_is_reported_and_gives_its_place_back() {
         let _ = std::io::Read::read_to_string(&mut err, &mut t);
         t
     });
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let addr: SocketAddr = line
-        .trim()
-        .trim_start_matches("http://")
-        .trim_end_matches('/')
-        .parse()
-        .unwrap();
+    let addr: SocketAddr = common::served(&mut child, false).0.parse().unwrap();
     let b = Box_ { child, addr };
     for _ in 0..70 {
         let mut s = TcpStream::connect(addr).unwrap();
