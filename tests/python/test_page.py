@@ -34,9 +34,9 @@ CHROMIUM_FLAGS = [
 # A paused moment of the demo flight: a standard-rate right turn with the GPS off.
 AT_S = 540
 # The page's own corners (the headless frame has neither): the link indicator at the
-# bottom right, the night button at the bottom left.
+# bottom right, the NIGHT, OPEN and BOX buttons (64 px each, 8 px apart) at the bottom left.
 INDICATOR = (150, 36)
-BUTTON = (90, 64)
+BUTTON = (230, 64)
 
 
 def free_port():
@@ -136,6 +136,30 @@ def horizon_row(img, x):
     return h
 
 
+def share_differing(page, render_args, ref_path, masked):
+    """`glass-ahrs render DEMO *render_args` at the page's size, to `ref_path`, against the
+    page's screenshot: the share of pixels (every other row and column, outside `masked`,
+    the page's own corners) that differ by more than 48 levels in some channel."""
+    w, h = page.size
+    subprocess.run(
+        [str(BIN), "render", str(DEMO), *render_args, "--size", f"{w}x{h}", "-o", str(ref_path)],
+        check=True,
+        capture_output=True,
+    )
+    ref = Image.open(ref_path).convert("RGB")
+    assert ref.size == page.size
+    a, b = page.load(), ref.load()
+    differ = total = 0
+    for y in range(0, h, 2):
+        for x in range(0, w, 2):
+            if masked(x, y):
+                continue
+            total += 1
+            pa, pb = a[x, y], b[x, y]
+            differ += max(abs(pa[i] - pb[i]) for i in range(3)) > 48
+    return differ / total
+
+
 def test_the_page_draws_the_box_state_and_equals_the_headless_frame(browser, tmp_path):
     box, url = start_box("127.0.0.1:0", "--paused", "--start", str(AT_S))
     try:
@@ -157,29 +181,12 @@ def test_the_page_draws_the_box_state_and_equals_the_headless_frame(browser, tmp
     assert right < left - 20, f"horizon at x=10 %: row {left}, at x=90 %: row {right}"
 
     # The same moment, headless, at the page's size.
-    ref_path = tmp_path / "headless.png"
-    subprocess.run(
-        [str(BIN), "render", str(DEMO), "--at", str(AT_S), "--size", f"{w}x{h}", "-o", str(ref_path)],
-        check=True,
-        capture_output=True,
-    )
-    ref = Image.open(ref_path).convert("RGB")
-    assert ref.size == page.size
-    a, b = page.load(), ref.load()
-    differ = total = 0
-    for y in range(0, h, 2):
-        for x in range(0, w, 2):
-            if x > w - INDICATOR[0] and y > h - INDICATOR[1]:
-                continue
-            if x < BUTTON[0] and y > h - BUTTON[1]:
-                continue
-            total += 1
-            pa, pb = a[x, y], b[x, y]
-            differ += max(abs(pa[i] - pb[i]) for i in range(3)) > 48
-    share = differ / total
+    share = share_differing(page, ["--at", str(AT_S)], tmp_path / "headless.png",
+                            lambda x, y: (x > w - INDICATOR[0] and y > h - INDICATOR[1])
+                            or (x < BUTTON[0] and y > h - BUTTON[1]))
     print(f"page vs headless: {100 * share:.2f} % of pixels differ by more than 48 levels")
     # Stated tolerance (docs/display.md): at most 1 % of the pixels more than 48 levels
-    # apart (measured: 0.12 %). SwiftShader's GL and lavapipe's Vulkan rasterise edges and
+    # apart (measured: 0.16 %). SwiftShader's GL and lavapipe's Vulkan rasterise edges and
     # text a little differently; the picture must be the same picture.
     assert share < 0.01, f"{100 * share:.2f} % of the pixels differ"
 
@@ -265,24 +272,8 @@ def test_a_recording_opened_in_the_page_replays_there_as_in_the_window(browser, 
         stop_box(box)
     w, h = page.size
     page.save(tmp_path / "page-replay.png")
-    ref_path = tmp_path / "window.png"
-    subprocess.run(
-        [str(BIN), "render", str(DEMO), "--at", str(AT_S), "--window", "--size", f"{w}x{h}", "-o", str(ref_path)],
-        check=True,
-        capture_output=True,
-    )
-    ref = Image.open(ref_path).convert("RGB")
-    assert ref.size == page.size
-    a, b = page.load(), ref.load()
-    differ = total = 0
-    for y in range(0, h, 2):
-        for x in range(0, w, 2):
-            if x < REPLAY_BUTTONS[0] and y < REPLAY_BUTTONS[1]:
-                continue
-            total += 1
-            pa, pb = a[x, y], b[x, y]
-            differ += max(abs(pa[i] - pb[i]) for i in range(3)) > 48
-    share = differ / total
+    share = share_differing(page, ["--at", str(AT_S), "--window"], tmp_path / "window.png",
+                            lambda x, y: x < REPLAY_BUTTONS[0] and y < REPLAY_BUTTONS[1])
     print(f"page replay vs window: {100 * share:.2f} % of pixels differ by more than 48 levels")
     # The same tolerance as the live page against the headless frame (docs/display.md).
     assert share < 0.01, f"{100 * share:.2f} % of the pixels differ"
