@@ -48,14 +48,13 @@ impl Pending {
         &self.part
     }
 
-    /// Makes the temporary file durable and renames it over the target (the folder is
-    /// synced too, where the OS allows, so the rename survives a power cut). `file` is the
-    /// handle [`Pending::create`] gave, flushed by the caller.
+    /// Renames the temporary file over the target (the folder is synced too, where the OS
+    /// allows, so the rename survives a power cut). The caller has written the file
+    /// completely and made it durable (`File::sync_all`) first.
     ///
     /// # Errors
     /// The OS's error; the target is then as it was and the temporary file is removed.
-    pub fn commit(mut self, file: &File) -> std::io::Result<()> {
-        file.sync_all()?;
+    pub fn commit(mut self) -> std::io::Result<()> {
         std::fs::rename(&self.part, &self.target)?;
         self.committed = true;
         if let Some(dir) = self.target.parent() {
@@ -87,8 +86,8 @@ impl Drop for Pending {
 pub fn write_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let (pending, mut file) = Pending::create(path)?;
     file.write_all(bytes)?;
-    file.flush()?;
-    pending.commit(&file)
+    file.sync_all()?;
+    pending.commit()
 }
 
 #[cfg(test)]

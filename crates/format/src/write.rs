@@ -704,13 +704,11 @@ impl Writer {
         let Some(pending) = self.pending.take() else {
             return Ok(());
         };
-        let io = |source| RecordError::Io {
+        // The compressor synced and closed it; the rename needs only the name.
+        pending.commit().map_err(|source| RecordError::Io {
             path: self.path.clone(),
             source,
-        };
-        // The compressor synced and closed it; the rename needs only the name.
-        let file = File::open(pending.part()).map_err(io)?;
-        pending.commit(&file).map_err(io)
+        })
     }
 
     /// Writes the summary and closes the file.
