@@ -29,8 +29,7 @@ fn fly(real: &str, told: &str) -> Outcome {
     let told = Aircraft::parse(told, "told").unwrap();
     let gyro_from_body = real.body_from_gyro().inverse();
     let body_from_array = real.body_from_array();
-    let mut session =
-        Session::new(told, Config::default(), &["/dev/fake".to_owned()], None).unwrap();
+    let mut session = fake_port_session(told);
     session.on_connected(0, 0).unwrap();
     let mut truth = Euler::from_degrees(0.0, 0.0, 0.0);
     let mut worst = 0.0f64;
@@ -82,6 +81,11 @@ fn fly(real: &str, told: &str) -> Outcome {
         mode_at_end: snap.estimate.unwrap().mode,
         warnings: snap.warnings,
     }
+}
+
+/// A session over one port that is never opened (bytes are handed to it), not recording.
+fn fake_port_session(aircraft: Aircraft) -> Session {
+    Session::new(aircraft, Config::default(), &["/dev/fake".to_owned()], None).unwrap()
 }
 
 #[test]
@@ -147,13 +151,7 @@ fn at_rest(
 #[test]
 #[allow(clippy::float_cmp, reason = "offsets rounded to thousandths: exact")]
 fn a_level_during_the_session_takes_the_array_offset_off_from_then_on() {
-    let mut session = Session::new(
-        Aircraft::default(),
-        Config::default(),
-        &["/dev/fake".to_owned()],
-        None,
-    )
-    .unwrap();
+    let mut session = fake_port_session(Aircraft::default());
     session.on_connected(0, 0).unwrap();
     let poll = |s: &mut Session, t: u64| s.poll_controls(t).unwrap();
     at_rest(&mut session, 0.0, 20.0, poll);
@@ -200,13 +198,7 @@ fn recordings_start_and_stop_on_command_and_read_back_closed() {
     let dir = tempfile::tempdir().unwrap();
     let plane = dir.path().join("plane.toml");
     std::fs::write(&plane, "").unwrap();
-    let mut session = Session::new(
-        Aircraft::default(),
-        Config::default(),
-        &["/dev/fake".to_owned()],
-        None,
-    )
-    .unwrap();
+    let mut session = fake_port_session(Aircraft::default());
     let (controls, inbox) = control::link(
         ControlSetup {
             record_dir: Some(dir.path().to_path_buf()),
