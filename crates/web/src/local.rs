@@ -90,12 +90,6 @@ impl LocalReplay {
             fullscreen,
         }
     }
-
-    /// The recording's name.
-    #[must_use]
-    pub fn name(&self) -> &str {
-        &self.name
-    }
 }
 
 /// A file the user gave the page: its name and bytes, or why they could not be read.

@@ -4,7 +4,7 @@ use crate::controls::BoxPanel;
 use crate::local::{LocalReplay, Picker};
 use eframe::wasm_bindgen::JsCast as _;
 use eframe::wasm_bindgen::closure::Closure;
-use glass_display::ui::replay::ReplayRequest;
+use glass_display::ui::replay::{ReplayRequest, ReplayView};
 use glass_display::ui::{STALE_SECS, apply_style, cockpit_ui, register_pipelines};
 use glass_display::wire::State;
 use std::cell::RefCell;
@@ -236,14 +236,11 @@ impl Probe {
     }
 
     /// Publishes what the page shows now as `window.glassAhrs.view`.
-    fn view(&mut self, showing: &Showing, error: Option<&str>, panel: &BoxPanel) {
-        let replay = match showing {
-            Showing::Live(_) => None,
-            Showing::Replay(r) => Some(r.view(false, false)),
-        };
+    /// `replay` is the replay screen drawn this frame (`None`: the box's stream).
+    fn view(&mut self, replay: Option<&ReplayView>, error: Option<&str>, panel: &BoxPanel) {
         let signature = format!(
             "{:?} {:?} {error:?} {} {:?}",
-            replay.as_ref().map(|v| (
+            replay.map(|v| (
                 &v.name,
                 v.position_secs,
                 v.length_secs,
@@ -251,7 +248,7 @@ impl Probe {
                 v.speed,
                 v.gps_off
             )),
-            replay.as_ref().and_then(|v| v.estimate.map(|e| e.mode)),
+            replay.and_then(|v| v.estimate.map(|e| e.mode)),
             panel.paired(),
             panel.note()
         );
@@ -263,12 +260,11 @@ impl Probe {
         let set = |k: &str, x: &wasm_bindgen::JsValue| {
             let _ = js_sys::Reflect::set(&v, &k.into(), x);
         };
-        match showing {
-            Showing::Live(_) => set("showing", &"live".into()),
-            Showing::Replay(r) => {
-                let view = r.view(false, false);
+        match replay {
+            None => set("showing", &"live".into()),
+            Some(view) => {
                 set("showing", &"replay".into());
-                set("name", &r.name().into());
+                set("name", &view.name.as_str().into());
                 set("positionS", &view.position_secs.into());
                 set("lengthS", &view.length_secs.into());
                 set("playing", &view.playing.into());
@@ -424,15 +420,16 @@ impl Page {
         self.panel.ui(&ctx, controls, buttons);
     }
 
+    /// The replay screen for one frame; what it drew (`None` once LIVE goes back to the box).
     fn replay_ui(
         &mut self,
         ui: &mut egui::Ui,
         now: f64,
         buttons: &mut Vec<(&'static str, egui::Rect)>,
-    ) {
+    ) -> Option<ReplayView> {
         let ctx = ui.ctx().clone();
         let Showing::Replay(replay) = &mut self.showing else {
-            return;
+            return None;
         };
         for r in self.probe.controls.borrow_mut().drain(..) {
             replay.request(r);
@@ -462,7 +459,9 @@ impl Page {
         if live {
             self.showing = Showing::Live(Link::new());
             self.state = None;
+            return None;
         }
+        Some(view)
     }
 }
 
@@ -481,13 +480,14 @@ impl eframe::App for Page {
             self.open(&name, bytes, now);
         }
         let mut buttons = Vec::new();
-        if matches!(self.showing, Showing::Live(_)) {
+        let replayed = if matches!(self.showing, Showing::Live(_)) {
             self.live_ui(ui, now, &mut buttons);
             // Controls sent while live have nothing to act on.
             self.probe.controls.borrow_mut().clear();
+            None
         } else {
-            self.replay_ui(ui, now, &mut buttons);
-        }
+            self.replay_ui(ui, now, &mut buttons)
+        };
         self.probe.buttons(&buttons);
         if self.error.as_ref().is_some_and(|(_, until)| now > *until) {
             self.error = None;
@@ -502,7 +502,7 @@ impl eframe::App for Page {
             );
         }
         self.probe.view(
-            &self.showing,
+            replayed.as_ref(),
             self.error.as_ref().map(|(e, _)| e.as_str()),
             &self.panel,
         );
