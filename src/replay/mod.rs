@@ -2,6 +2,6 @@
 //! [`glass_format::replay`] (shared with the browser), on a thread of its own
 //! ([`player::Player`]).
 
-pub use glass_format::replay::{Control, Replay, ReplayError, Resumed, Snapshot};
+pub use glass_format::replay::{Control, Replay, ReplayError, Snapshot};
 
 pub mod player;

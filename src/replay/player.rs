@@ -128,10 +128,9 @@ fn run(
     stop: &std::sync::atomic::AtomicBool,
     on_update: &dyn Fn(),
 ) {
-    let fail = glass_format::fail_point("player");
+    assert!(!glass_format::fail_point("player"), "fail point `player`");
     let mut last = Instant::now();
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {
-        assert!(!fail, "fail point `player`");
         loop {
             match controls.try_recv() {
                 Ok(c) => playback.control(c),
