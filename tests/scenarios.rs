@@ -7,7 +7,7 @@
 use glass_ahrs::eval::{FusedRun, fuse_simulation, rotation_error_deg};
 use glass_core::GyroProfile;
 use glass_core::{
-    Ahrs, Config, Euler, Formulation, GpsAttitude, Mode, Rejection, wrap_deg, wrap_pi,
+    Ahrs, Config, Correction, Euler, Formulation, GpsAttitude, Mode, Rejection, wrap_deg, wrap_pi,
 };
 use glass_sim::{GpsModel, Scenario, SimEvent, SimOptions, Simulator};
 use nalgebra::{Matrix3, Vector3, Vector6};
@@ -400,6 +400,87 @@ fn bad_gyro_data_fails_loudly_and_recovers() {
     f.propagate(t, &Vector3::zeros());
     assert!(f.correct(t, &fix(level)).is_ok());
     assert_ne!(f.mode(), Mode::Failed);
+}
+
+/// A gyro at its range limit leaves the attitude unknown: `failed` (ATT FAIL) and counted,
+/// back with the first full GPS attitude once the rates are inside the range again. A box
+/// that does not know its range takes nothing as saturated.
+#[test]
+fn a_saturated_gyro_fails_until_a_fix_sets_the_attitude_again() {
+    let range = 250f64.to_radians();
+    let mut f = Ahrs::new(Config {
+        gyro_range_rad_per_sec: Some(range),
+        ..Config::default()
+    })
+    .unwrap();
+    let level = Euler::from_degrees(90.0, 0.0, 0.0);
+    let mut t = 0u64;
+    let step = 10_000_000u64;
+    for k in 0..2000 {
+        t += step;
+        f.propagate(t, &Vector3::zeros());
+        if k % 50 == 49 {
+            f.correct(t, &fix(level)).unwrap();
+        }
+    }
+    assert_ne!(f.mode(), Mode::Failed);
+    // Just inside the range: an ordinary (fast) rate.
+    t += step;
+    f.propagate(t, &Vector3::new(0.0, 0.99 * range, 0.0));
+    assert_ne!(f.mode(), Mode::Failed);
+    assert_eq!(f.counters().gyro_saturated, 0);
+    // Stuck at the limit, negative side, for a second.
+    for _ in 0..100 {
+        t += step;
+        f.propagate(t, &Vector3::new(0.0, 0.0, -range));
+    }
+    assert_eq!(f.mode(), Mode::Failed);
+    assert_eq!(f.counters().gyro_saturated, 100);
+    assert!(f.estimate().attitude.is_finite());
+    // Rates back inside the range are not enough: the attitude is still unknown...
+    for _ in 0..20 {
+        t += step;
+        f.propagate(t, &Vector3::zeros());
+    }
+    assert_eq!(f.mode(), Mode::Failed);
+    // ...until a full GPS attitude sets it.
+    assert_eq!(f.correct(t, &fix(level)), Ok(Correction::Reset));
+    assert_ne!(f.mode(), Mode::Failed);
+    let e = f.estimate().attitude.to_degrees_normalized();
+    assert!(rotation_error_deg(&e, &[90.0, 0.0, 0.0]) < 0.01, "{e:?}");
+
+    // Without a range, the same rate is integrated as any other.
+    let mut g = Ahrs::new(Config::default()).unwrap();
+    g.propagate(0, &Vector3::zeros());
+    g.correct(0, &fix(level)).unwrap();
+    g.propagate(step, &Vector3::new(0.0, 0.0, -range));
+    assert_ne!(g.mode(), Mode::Failed);
+    assert_eq!(g.counters().gyro_saturated, 0);
+}
+
+/// A receiver sending 50 attitudes a second: the filter fuses one every 80 ms (the first
+/// that is 75 ms or more after the previous one weighed) and counts the rest, so its 1σ
+/// does not shrink on 50 copies of the same error a second.
+#[test]
+fn fixes_at_fifty_hertz_are_thinned_to_the_designed_rate() {
+    let mut f = Ahrs::new(Config::default()).unwrap();
+    let level = Euler::from_degrees(10.0, 1.0, -2.0);
+    let mut t = 0u64;
+    for k in 0..5000u64 {
+        t += 1_000_000;
+        f.propagate(t, &Vector3::zeros());
+        if k % 20 == 19 {
+            let _ = f.correct(t, &fix(level));
+        }
+    }
+    let c = *f.counters();
+    // 250 fixes in 5 s: one weighed every 4th (80 ms apart).
+    assert_eq!(c.gps_accepted + c.gps_gated + c.resets, 63, "{c:?}");
+    assert_eq!(c.gps_too_frequent, 250 - 63, "{c:?}");
+    assert!(matches!(
+        f.correct(t + 20_000_000, &fix(level)),
+        Err(Rejection::TooFrequent { .. })
+    ));
 }
 
 #[test]

@@ -207,6 +207,12 @@ pub struct FilterArgs {
     /// instead of the profile's.
     #[arg(long, value_name = "FILE.toml")]
     pub gains: Option<PathBuf>,
+    /// The gyro's measuring range, °/s (its datasheet's full scale, e.g. 2000 for an
+    /// ICM-42688-P at its widest): a sample within 0.5 % of it on any axis is taken as
+    /// saturated, and the attitude as unknown (ATT FAIL) until the next full GPS attitude.
+    /// Default: unknown, nothing is taken as saturated.
+    #[arg(long, value_name = "DPS", value_parser = positive_f64)]
+    pub gyro_range_dps: Option<f64>,
 }
 
 impl FilterArgs {
@@ -225,6 +231,7 @@ impl FilterArgs {
             no_gating: self.no_gating,
             constant_gain: self.constant_gain,
             noise,
+            gyro_range_rad_per_sec: self.gyro_range_dps.map(f64::to_radians),
         })
     }
 }
@@ -523,6 +530,17 @@ pub(crate) fn finite_f64(text: &str) -> std::result::Result<f64, String> {
         Ok(x) if x.is_finite() => Ok(x),
         Ok(_) => Err("not a finite number".to_owned()),
         Err(e) => Err(e.to_string()),
+    }
+}
+
+/// [`finite_f64`] above zero.
+///
+/// # Errors
+/// A sentence for text that is not a finite number above zero.
+pub(crate) fn positive_f64(text: &str) -> std::result::Result<f64, String> {
+    match finite_f64(text)? {
+        x if x > 0.0 => Ok(x),
+        _ => Err("not above zero".to_owned()),
     }
 }
 

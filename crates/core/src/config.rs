@@ -38,6 +38,17 @@ pub struct Config {
     /// Converged (aligning → aided, Kalman → constant gain) when every bias 1σ is within
     /// this factor of its steady-state value.
     pub converged_factor: f64,
+    /// The gyro's measuring range, rad/s per axis (`None`: unknown, nothing is taken as
+    /// saturated). A sample within 0.5 % of it on any axis is a saturated gyro: the true
+    /// rate may be larger, so the attitude is no longer known. The mode is `failed` until
+    /// the next full GPS attitude sets it again (counted in `Counters::gyro_saturated`).
+    pub gyro_range_rad_per_sec: Option<f64>,
+    /// Full GPS attitudes closer together than this, s, are not fused (counted in
+    /// `Counters::gps_too_frequent`): the gain is designed for independent fixes a few a
+    /// second, and a receiver that sends 50 a second sends the same error 50 times, which
+    /// would make the 1σ shrink far below the error. 0.075 s lets 10 Hz through with margin
+    /// for jitter.
+    pub min_fix_interval_secs: f64,
 }
 
 impl Default for Config {
@@ -55,6 +66,8 @@ impl Default for Config {
             max_gyro_gap_secs: 0.3,
             max_gps_age_secs: 0.4,
             converged_factor: 1.5,
+            gyro_range_rad_per_sec: None,
+            min_fix_interval_secs: 0.075,
         }
     }
 }
@@ -88,6 +101,8 @@ pub struct FilterOptions {
     pub constant_gain: bool,
     /// A noise model (from a gains file) overriding the profile's.
     pub noise: Option<NoiseModel>,
+    /// The gyro's range, rad/s (see [`Config::gyro_range_rad_per_sec`]).
+    pub gyro_range_rad_per_sec: Option<f64>,
 }
 
 impl FilterOptions {
@@ -113,6 +128,7 @@ impl FilterOptions {
         if self.constant_gain {
             cfg.time_varying_gain = false;
         }
+        cfg.gyro_range_rad_per_sec = self.gyro_range_rad_per_sec;
         cfg
     }
 }

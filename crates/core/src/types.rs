@@ -116,6 +116,13 @@ pub enum Rejection {
     /// No gyro sample yet: nothing to correct.
     #[error("no gyro sample has arrived yet")]
     NoGyro,
+    /// The fix came sooner after the previous one than the filter fuses
+    /// (`Config::min_fix_interval_secs`).
+    #[error("the GPS attitude came {since_secs:.3} s after the previous one; not fused")]
+    TooFrequent {
+        /// Time since the previous full fix, s.
+        since_secs: f64,
+    },
     /// A baseline or heading alone cannot start (or restart after a failure) the filter: it
     /// leaves pitch or roll unknown. A full attitude must come first.
     #[error(
@@ -141,7 +148,8 @@ pub enum Rejection {
 }
 
 /// Event counters; never reset while the filter lives.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct Counters {
     /// Gyro samples used.
     pub gyro_samples: u64,
@@ -151,6 +159,9 @@ pub struct Counters {
     pub gyro_out_of_order: u64,
     /// Gaps between gyro samples longer than the stale limit.
     pub gyro_gaps: u64,
+    /// Gyro samples at the gyro's range limit (`Config::gyro_range_rad_per_sec`): each
+    /// leaves the attitude unknown (`failed`) until a full GPS attitude sets it again.
+    pub gyro_saturated: u64,
     /// GPS fixes fused.
     pub gps_accepted: u64,
     /// GPS fixes rejected by the gate.
@@ -161,6 +172,9 @@ pub struct Counters {
     pub gps_non_finite: u64,
     /// GPS fixes too old or too new for the gyro time.
     pub gps_stale: u64,
+    /// Full GPS attitudes that came sooner than `Config::min_fix_interval_secs` after the
+    /// previous one (not fused).
+    pub gps_too_frequent: u64,
     /// Attitude resets to GPS.
     pub resets: u64,
     /// Baseline or heading fixes fused (also counted in `gps_accepted`).

@@ -37,6 +37,9 @@ use crate::types::{
 };
 use history::{History, secs_between};
 
+/// A gyro sample this close to the range (a fraction of it) is saturated.
+const SATURATED: f64 = 0.995;
+
 #[derive(Clone, Copy, Debug)]
 enum Attitude {
     /// `[ψ, θ, φ]`, the paper's state.
@@ -81,6 +84,8 @@ pub struct Ahrs {
     /// three by a full attitude, some by a baseline or heading).
     aided_ns: [Option<u64>; 3],
     consecutive_rejections: u32,
+    /// Time of the latest full fix that was weighed (passed `admit`), ns.
+    last_fix_ns: Option<u64>,
     /// Innovation of the last gated-out fix, to tell a persistent offset from random jumps.
     last_rejected_innovation: Option<Vector3<f64>>,
     converged: bool,
@@ -132,6 +137,7 @@ impl Ahrs {
             history: History::new(),
             aided_ns: [None; 3],
             consecutive_rejections: 0,
+            last_fix_ns: None,
             last_rejected_innovation: None,
             converged: false,
             fix_steady: None,
@@ -186,6 +192,16 @@ impl Ahrs {
         self.counters.gyro_samples += 1;
         let omega = rate_rad_per_sec - self.bias;
         self.rate = omega;
+        if let Some(range) = self.cfg.gyro_range_rad_per_sec
+            && rate_rad_per_sec.amax() >= SATURATED * range
+        {
+            // The true rate may be anything beyond the range: integrating the clipped one
+            // would show a wrong attitude with a small 1σ.
+            self.counters.gyro_saturated += 1;
+            self.failed = true;
+            self.history.clear();
+            return;
+        }
         if dt_secs > self.cfg.max_gyro_gap_secs {
             self.counters.gyro_gaps += 1;
             self.failed = true;
@@ -230,6 +246,16 @@ impl Ahrs {
                 .slow_sigma_rad
                 .is_none_or(|s| s.iter().all(|x| x.is_finite() && *x >= 0.0));
         self.admit(t_ns, fix.valid, fix.attitude.is_finite() && sigma_ok)?;
+        if let Some(prev) = self.last_fix_ns
+            && t_ns > prev
+            && secs_between(t_ns, prev) < self.cfg.min_fix_interval_secs
+        {
+            self.counters.gps_too_frequent += 1;
+            return Err(Rejection::TooFrequent {
+                since_secs: secs_between(t_ns, prev),
+            });
+        }
+        self.last_fix_ns = Some(t_ns);
         let design_r = self.cfg.noise.gps_covariance_euler();
         let r_euler = match fix.sigma_rad {
             Some(s) => Matrix3::from_diagonal(&Vector3::from(s).map(|x| x * x)),
