@@ -28,9 +28,66 @@ impl ClockMap {
     }
 }
 
+/// Watches the host's wall clock against its monotonic one: a step (an NTP correction, a
+/// suspend and resume, a user setting the clock) shows as a change in their difference.
+#[derive(Clone, Copy, Debug)]
+pub struct WallWatch {
+    /// Wall minus monotonic, s, when last looked.
+    offset_secs: f64,
+}
+
+impl WallWatch {
+    /// A step smaller than this, s, is a clock's ordinary slewing, not reported.
+    pub const STEP_SECS: f64 = 0.5;
+
+    /// Starts from the clocks' difference now (`mono_ns` on the session's clock, `wall_s`
+    /// since the Unix epoch).
+    #[must_use]
+    pub fn new(mono_ns: u64, wall_s: f64) -> Self {
+        Self {
+            offset_secs: wall_s - mono_ns as f64 * 1e-9,
+        }
+    }
+
+    /// The step since the last look, s, if there was one. Look about once a second: a
+    /// difference that changes slowly (NTP slewing, at most 0.5 ms a second) is followed,
+    /// never added up into a step.
+    pub fn look(&mut self, mono_ns: u64, wall_s: f64) -> Option<f64> {
+        let offset = wall_s - mono_ns as f64 * 1e-9;
+        let step = offset - self.offset_secs;
+        self.offset_secs = offset;
+        (step.abs() >= Self::STEP_SECS).then_some(step)
+    }
+}
+
+/// The wall clock, s since the Unix epoch (0 before it).
+#[must_use]
+pub fn wall_secs() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wall_watch_sees_steps_not_slewing() {
+        let mut w = WallWatch::new(0, 1_000.0);
+        // Slewing: 0.1 s over 100 s, looked at every second, is not a step.
+        for k in 1..=100u32 {
+            let mono = u64::from(k) * 1_000_000_000;
+            assert_eq!(w.look(mono, 1_000.0 + f64::from(k) * 1.001), None);
+        }
+        // NTP steps back 2 s.
+        let back = w.look(101_000_000_000, 1_099.0).unwrap();
+        assert!((back + 2.1).abs() < 1e-9, "{back}");
+        assert_eq!(w.look(102_000_000_000, 1_100.0), None);
+        // Suspend and resume: 30 s forward.
+        let fwd = w.look(103_000_000_000, 1_131.0).unwrap();
+        assert!((fwd - 30.0).abs() < 1e-9, "{fwd}");
+    }
 
     #[test]
     fn clock_map_takes_the_least_delayed_arrival() {

@@ -1,6 +1,7 @@
 //! The ports' threads driving a live session ([`drive`]), and the `level` measurement over
 //! the same threads ([`measure_level`]).
 
+use super::clock::{WallWatch, wall_secs};
 use super::decode::{Reading, decode};
 use super::framing::Framer;
 pub use super::level::LevelMeasure;
@@ -92,6 +93,8 @@ pub fn drive(
     let mut last_byte = ports.clock.now_ns();
     let mut next_flush = last_byte + FLUSH_EVERY_NS;
     let mut next_publish = 0;
+    let mut wall = WallWatch::new(last_byte, wall_secs());
+    let mut next_wall_look = last_byte + 1_000_000_000;
     assert!(!glass_format::fail_point("live"), "fail point `live`");
     loop {
         match ports.rx.recv_timeout(Duration::from_millis(50)) {
@@ -123,6 +126,12 @@ pub fn drive(
         // The page's commands (level, recording): taken here, between port events, so
         // the fusion never waits for them.
         session.poll_controls(now)?;
+        if now >= next_wall_look {
+            if let Some(step) = wall.look(now, wall_secs()) {
+                session.on_wall_clock_step(now, step)?;
+            }
+            next_wall_look = now + 1_000_000_000;
+        }
         if now >= next_flush {
             session.flush()?;
             next_flush = now + FLUSH_EVERY_NS;

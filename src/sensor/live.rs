@@ -13,7 +13,7 @@
 use super::decode::{DecodeError, Reading, decode};
 use super::framing::Framer;
 use super::mount::Aircraft;
-use glass_core::{Ahrs, BaselineFix, Config, Euler, GpsAttitude};
+use glass_core::{Ahrs, BaselineFix, Config, Euler, GpsAttitude, Rejection};
 use glass_format::{
     AttitudeMsg, GpsAttitudeMsg, GpsBaselineMsg, GyroMsg, Message, RecordError, Writer,
 };
@@ -86,6 +86,12 @@ struct LevelRun {
 /// A `RELPOSNED` baseline this far from the configured length is not used (as in `ArduPilot`).
 const BASELINE_LENGTH_TOLERANCE: f64 = 0.2;
 
+/// Warnings the display keeps, newest last.
+const MAX_WARNINGS: usize = 16;
+
+/// Distinct warnings remembered so as to say each once.
+const MAX_WARNED: usize = 1024;
+
 impl Session {
     /// A session over `ports` (their paths, in `--port` order), recording to `recorder`.
     ///
@@ -157,10 +163,48 @@ impl Session {
     }
 
     fn warn(&mut self, t_ns: u64, source: usize, text: String) -> Result<(), RecordError> {
+        if self.warned_once.len() >= MAX_WARNED {
+            // Bounded over a flight of any length: a warning said long ago may come again.
+            self.warned_once.clear();
+        }
         if self.warned_once.insert(text.clone()) {
             self.event(t_ns, source, "warning", &text)?;
-            self.warnings.push(text);
+            self.note(text);
         }
+        Ok(())
+    }
+
+    /// A warning for the display: the newest [`MAX_WARNINGS`] are kept.
+    fn note(&mut self, text: String) {
+        if self.warnings.len() >= MAX_WARNINGS {
+            self.warnings.remove(0);
+        }
+        self.warnings.push(text);
+    }
+
+    /// The host's wall clock moved by `step_secs` against the monotonic clock (an NTP step,
+    /// a suspend and resume): said on the display and in the recording. Nothing the box
+    /// times moves: it stamps by the monotonic clock.
+    ///
+    /// # Errors
+    /// [`RecordError`] when the recording cannot be written.
+    pub fn on_wall_clock_step(&mut self, host_ns: u64, step_secs: f64) -> Result<(), RecordError> {
+        let text = format!(
+            "the host's wall clock stepped {} by {:.1} s; the box times by its monotonic clock, so no sample moved",
+            if step_secs < 0.0 { "back" } else { "forward" },
+            step_secs.abs()
+        );
+        if let Some(w) = &mut self.recorder {
+            let body =
+                serde_json::json!({ "event": "clock-step", "text": text, "step_s": step_secs });
+            w.write_extra(
+                host_ns,
+                BOX_EVENT_TOPIC,
+                BOX_EVENT_SCHEMA,
+                body.to_string().as_bytes(),
+            )?;
+        }
+        self.note(text);
         Ok(())
     }
 
@@ -369,7 +413,15 @@ impl Session {
         if let Some(run) = &mut self.level_run {
             run.average.gyro(&rate);
         }
+        let saturated = self.filter.counters().gyro_saturated;
         self.filter.propagate(t, &rate);
+        if self.filter.counters().gyro_saturated > saturated {
+            let text = format!(
+                "{}: the gyro reached its range limit; attitude unknown (ATT FAIL) until the next GPS attitude",
+                self.sources[source].status.port
+            );
+            self.warn(host_ns, source, text)?;
+        }
         let est = self.filter.estimate();
         self.check.gyro(t, &rate, &est.attitude);
         self.last_gyro_ns = Some(host_ns);
@@ -427,7 +479,7 @@ impl Session {
     ) -> Result<(), RecordError> {
         let body = self.aircraft.attitude_to_body(array);
         // A rejected fix is counted by the filter.
-        let _ = self.filter.correct(
+        let fused = self.filter.correct(
             t,
             &GpsAttitude {
                 attitude: body,
@@ -436,6 +488,14 @@ impl Session {
                 slow_sigma_rad: None,
             },
         );
+        if matches!(fused, Err(Rejection::TooFrequent { .. })) {
+            let text = format!(
+                "{}: GPS attitudes come faster than the filter fuses them (one per {:.0} ms at most); the others are counted, not fused",
+                self.sources[source].status.port,
+                self.filter.config().min_fix_interval_secs * 1e3
+            );
+            self.warn(host_ns, source, text)?;
+        }
         if valid {
             let warnings =
                 self.check
@@ -688,29 +748,31 @@ impl Session {
             Err(e) => {
                 let text = format!("recording not started: {e}");
                 c.set_recording(None, Some(text.clone()));
-                self.warnings.push(text);
+                self.note(text);
             }
         }
     }
 
     /// Finishes the recording being written (the page's `record/stop`): summary and footer.
     fn stop_recording(&mut self) {
-        let Some(c) = &self.controls else {
+        let Some(name) = self.controls.as_ref().map(|c| {
+            c.recording_name()
+                .unwrap_or_else(|| "the recording".to_owned())
+        }) else {
             return;
         };
-        let name = c
-            .recording_name()
-            .unwrap_or_else(|| "the recording".to_owned());
         let note = match self.recorder.take().map(Writer::finish) {
             None => None,
             Some(Ok(())) => Some(format!("stopped: {name} finished")),
             Some(Err(e)) => {
                 let text = format!("recording {name} could not be finished: {e}");
-                self.warnings.push(text.clone());
+                self.note(text.clone());
                 Some(text)
             }
         };
-        c.set_recording(None, note);
+        if let Some(c) = &self.controls {
+            c.set_recording(None, note);
+        }
     }
 
     /// The path of source `source`.

@@ -761,6 +761,8 @@ pub fn live_source(
                 line: why.clone(),
             });
         }
+        state.warnings = std::mem::take(&mut snap.warnings);
+        state.counters = Some(snap.counters);
         state.controls = controls.as_ref().map(|c| {
             let v = c.view(snap.now_ns);
             BoxControls {

@@ -10,7 +10,7 @@
 
 use crate::render::Frame;
 use crate::ui::Display;
-use glass_core::{Estimate, Mode};
+use glass_core::{Counters, Estimate, Mode};
 use serde::{Deserialize, Serialize};
 
 /// One state, as the page receives it.
@@ -56,6 +56,15 @@ pub struct State {
     /// reading: a page older than the controls ignores it, and one newer reads a box older.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub controls: Option<BoxControls>,
+    /// A live box's newest warnings, newest last (at most 16): a port that sends gyro data
+    /// twice, a gyro at its range limit, GPS attitudes faster than the filter fuses, the
+    /// host's wall clock stepping. Optional like `controls`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
+    /// A live box's filter counters (`glass_core::Counters`: samples, gaps, saturated
+    /// samples, fixes fused, gated, too frequent, resets). Optional like `controls`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub counters: Option<Counters>,
 }
 
 /// The controls that change a live box (`level`, recording): where they stand. Changing
@@ -133,6 +142,8 @@ impl State {
             sources: Vec::new(),
             replay: None,
             controls: None,
+            warnings: Vec::new(),
+            counters: None,
         }
     }
 
