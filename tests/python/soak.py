@@ -423,8 +423,9 @@ class Soak:
             problems.append(f"{lost} ports lost in the recording for {cycles} cycles")
         if sum(1 for s in steps if s < 0) < cycles or sum(1 for s in steps if s > 20) < cycles:
             problems.append(f"clock steps in the recording: {steps}")
-        if not any("range limit" in e.get("text", "") for e in events):
-            problems.append("no saturation warning in the recording")
+        for text, what in [("range limit", "saturation"), ("faster than the filter fuses", "50 Hz GPS")]:
+            if not any(text in e.get("text", "") for e in events):
+                problems.append(f"no {what} warning in the recording")
         if not {"failed", "coasting", "aided"} <= modes:
             problems.append(f"modes in the recording: {sorted(modes)}")
         self.failures += problems
