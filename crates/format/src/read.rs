@@ -86,6 +86,17 @@ pub struct Reader<R: Read = BufReader<File>> {
     backwards: HashMap<String, u64>,
     last_good_time: Option<u64>,
     warnings: Vec<String>,
+    /// The outer record being read, and a chunk's records decompressed: kept from one
+    /// record to the next, so a long file costs the same buffers throughout (freeing and
+    /// allocating them per chunk left the allocator holding more and more of its heap).
+    body: Vec<u8>,
+    inflated: Vec<u8>,
+    /// Where in `inflated` the next record of the chunk starts (its length: none left),
+    /// and the chunk's offset in the file. A chunk's messages are taken one at a time as
+    /// they are asked for, never all queued: a reader holds one chunk's bytes, not a
+    /// hundred thousand messages.
+    inflated_at: usize,
+    chunk_offset: u64,
 }
 
 impl Reader<BufReader<File>> {
@@ -166,6 +177,10 @@ impl<R: Read> Reader<R> {
             schemas: HashMap::new(),
             channels: HashMap::new(),
             pending: VecDeque::new(),
+            body: Vec::new(),
+            inflated: Vec::new(),
+            inflated_at: 0,
+            chunk_offset: 0,
             last_time: HashMap::new(),
             backwards: HashMap::new(),
             last_good_time: None,
@@ -219,19 +234,19 @@ impl<R: Read> Reader<R> {
         Ok(n)
     }
 
-    /// Reads up to `len` bytes (fewer at the end of the source), growing the buffer as they
-    /// come.
-    fn fill_to(&mut self, len: u64) -> Result<Vec<u8>, RecordError> {
-        let mut body = Vec::with_capacity(len.min(1 << 16) as usize);
+    /// Reads up to `len` bytes (fewer at the end of the source) into `body`, growing it as
+    /// they come.
+    fn fill_to(&mut self, len: u64, body: &mut Vec<u8>) -> Result<(), RecordError> {
+        body.clear();
         loop {
-            match (&mut self.source).take(len).read_to_end(&mut body) {
+            match (&mut self.source).take(len).read_to_end(body) {
                 Ok(_) => break,
                 Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
                 Err(e) => return Err(self.io_error(e)),
             }
         }
         self.pos += body.len() as u64;
-        Ok(body)
+        Ok(())
     }
 
     fn lost_after(&self) -> String {
@@ -292,7 +307,22 @@ impl<R: Read> Reader<R> {
         }
         // Read, not allocated up front: a corrupt length costs no more memory than the bytes
         // the file really holds.
-        let body = self.fill_to(len)?;
+        let mut body = std::mem::take(&mut self.body);
+        let stepped = self
+            .fill_to(len, &mut body)
+            .map(|()| self.record(opcode, len, offset, &body));
+        self.body = body;
+        stepped?
+    }
+
+    /// The outer record `body` (`len` bytes claimed) at `offset`: its messages queued.
+    fn record(
+        &mut self,
+        opcode: u8,
+        len: u64,
+        offset: u64,
+        body: &[u8],
+    ) -> Result<bool, RecordError> {
         let got = body.len();
         if (got as u64) < len {
             let lost = self.lost_after();
@@ -305,9 +335,13 @@ impl<R: Read> Reader<R> {
             return Ok(false);
         }
         match opcode {
-            op::CHUNK => self.chunk(&body, offset),
+            op::CHUNK => {
+                let mut inflated = std::mem::take(&mut self.inflated);
+                self.chunk(body, offset, &mut inflated);
+                self.inflated = inflated;
+            }
             op::SCHEMA | op::CHANNEL | op::MESSAGE if self.phase == Phase::Data => {
-                self.inner_record(opcode, &body, offset);
+                self.inner_record(opcode, body, offset);
             }
             op::DATA_END => self.phase = Phase::Summary,
             op::FOOTER => {
@@ -326,7 +360,9 @@ impl<R: Read> Reader<R> {
         Ok(true)
     }
 
-    fn chunk(&mut self, body: &[u8], offset: u64) {
+    fn chunk(&mut self, body: &[u8], offset: u64, records: &mut Vec<u8>) {
+        // Nothing of it is read unless it all checks out below.
+        self.inflated_at = usize::MAX;
         let (header, data) = match mcap::parse_record(op::CHUNK, body) {
             Ok(records::Record::Chunk { header, data }) => (header, data),
             Ok(_) => return,
@@ -342,47 +378,62 @@ impl<R: Read> Reader<R> {
             header.message_start_time as f64 * 1e-9,
             header.message_end_time as f64 * 1e-9
         );
-        let records = match decompress(&header, &data) {
-            Ok(r) => r,
-            Err(reason) => {
-                self.warn(&format!(
-                    "chunk at byte {offset} ({span}) cannot be decompressed ({reason}): its messages are skipped, the rest of the file is read"
-                ));
-                return;
-            }
-        };
-        if header.uncompressed_crc != 0 && crc32fast::hash(&records) != header.uncompressed_crc {
+        if let Err(reason) = decompress(&header, &data, records) {
+            self.warn(&format!(
+                "chunk at byte {offset} ({span}) cannot be decompressed ({reason}): its messages are skipped, the rest of the file is read"
+            ));
+            return;
+        }
+        if header.uncompressed_crc != 0 && crc32fast::hash(records) != header.uncompressed_crc {
             self.warn(&format!(
                 "chunk at byte {offset} ({span}) fails its CRC check: its messages are skipped, the rest of the file is read"
             ));
             return;
         }
-        let mut at = 0usize;
-        while at < records.len() {
-            if records.len() - at < 9 {
-                self.warn(&format!(
-                    "chunk at byte {offset} ends inside a record header: the rest of it is skipped"
-                ));
-                return;
-            }
-            let opcode = records[at];
-            let mut len_bytes = [0u8; 8];
-            len_bytes.copy_from_slice(&records[at + 1..at + 9]);
-            let len = u64::from_le_bytes(len_bytes);
-            let start = at + 9;
-            let Some(end) = usize::try_from(len)
-                .ok()
-                .and_then(|l| start.checked_add(l))
-                .filter(|e| *e <= records.len())
-            else {
-                self.warn(&format!(
-                    "chunk at byte {offset} holds a record longer than the chunk: the rest of it is skipped"
-                ));
-                return;
-            };
-            self.inner_record(opcode, &records[start..end], offset);
-            at = end;
+        self.inflated_at = 0;
+        self.chunk_offset = offset;
+    }
+
+    /// The next record of the chunk being read, handled: a message queued, a schema or a
+    /// channel kept. `false` when the chunk has no more (or the rest of it is damaged).
+    fn next_in_chunk(&mut self) -> bool {
+        let records = std::mem::take(&mut self.inflated);
+        let at = self.inflated_at;
+        let offset = self.chunk_offset;
+        let more = at < records.len();
+        if more {
+            self.inflated_at = self.inner_record_at(&records, at, offset);
         }
+        self.inflated = records;
+        more
+    }
+
+    /// Handles the record at `at` of a chunk's `records`; where the next one starts (the
+    /// end when the rest cannot be read).
+    fn inner_record_at(&mut self, records: &[u8], at: usize, offset: u64) -> usize {
+        if records.len() - at < 9 {
+            self.warn(&format!(
+                "chunk at byte {offset} ends inside a record header: the rest of it is skipped"
+            ));
+            return records.len();
+        }
+        let opcode = records[at];
+        let mut len_bytes = [0u8; 8];
+        len_bytes.copy_from_slice(&records[at + 1..at + 9]);
+        let len = u64::from_le_bytes(len_bytes);
+        let start = at + 9;
+        let Some(end) = usize::try_from(len)
+            .ok()
+            .and_then(|l| start.checked_add(l))
+            .filter(|e| *e <= records.len())
+        else {
+            self.warn(&format!(
+                "chunk at byte {offset} holds a record longer than the chunk: the rest of it is skipped"
+            ));
+            return records.len();
+        };
+        self.inner_record(opcode, &records[start..end], offset);
+        end
     }
 
     fn inner_record(&mut self, opcode: u8, body: &[u8], offset: u64) {
@@ -484,7 +535,9 @@ fn record_name(opcode: u8) -> &'static str {
     }
 }
 
-fn decompress(header: &records::ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
+/// Decompresses a chunk's records into `out` (cleared first).
+fn decompress(header: &records::ChunkHeader, data: &[u8], out: &mut Vec<u8>) -> Result<(), String> {
+    out.clear();
     let size = usize::try_from(header.uncompressed_size).map_err(|e| e.to_string())?;
     if header.uncompressed_size > MAX_RECORD_BYTES {
         return Err(format!(
@@ -492,19 +545,19 @@ fn decompress(header: &records::ChunkHeader, data: &[u8]) -> Result<Vec<u8>, Str
             header.uncompressed_size
         ));
     }
-    let out = match header.compression.as_str() {
-        "" => data.to_vec(),
-        "zstd" => unzstd(data, size)?,
-        "lz4" => unlz4(data, size)?,
+    match header.compression.as_str() {
+        "" => out.extend_from_slice(data),
+        "zstd" => unzstd(data, size, out)?,
+        "lz4" => unlz4(data, size, out)?,
         other => return Err(format!("unknown compression `{other}`")),
-    };
+    }
     if out.len() != size {
         return Err(format!(
             "{} bytes decompressed where the header says {size}",
             out.len()
         ));
     }
-    Ok(out)
+    Ok(())
 }
 
 impl<R: Read> Iterator for Reader<R> {
@@ -514,6 +567,9 @@ impl<R: Read> Iterator for Reader<R> {
         loop {
             if let Some(r) = self.pending.pop_front() {
                 return Some(Ok(r));
+            }
+            if self.next_in_chunk() {
+                continue;
             }
             if self.done {
                 let counts: Vec<(String, u64)> = self.backwards.drain().collect();
@@ -550,48 +606,50 @@ fn first_capacity(data: &[u8], size: usize) -> usize {
 }
 
 #[cfg(not(target_arch = "wasm32"))]
-fn unzstd_c(data: &[u8], size: usize) -> Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(first_capacity(data, size));
+fn unzstd_c(data: &[u8], size: usize, out: &mut Vec<u8>) -> Result<(), String> {
+    out.reserve(first_capacity(data, size));
     zstd::stream::read::Decoder::new(data)
-        .and_then(|d| d.take(size as u64 + 1).read_to_end(&mut out))
+        .and_then(|d| d.take(size as u64 + 1).read_to_end(out))
         .map_err(|e| e.to_string())?;
-    Ok(out)
+    Ok(())
 }
 
 #[cfg(not(target_arch = "wasm32"))]
-fn unlz4_c(data: &[u8], size: usize) -> Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(first_capacity(data, size));
+fn unlz4_c(data: &[u8], size: usize, out: &mut Vec<u8>) -> Result<(), String> {
+    out.reserve(first_capacity(data, size));
     lz4::Decoder::new(data)
-        .and_then(|d| d.take(size as u64 + 1).read_to_end(&mut out))
+        .and_then(|d| d.take(size as u64 + 1).read_to_end(out))
         .map_err(|e| e.to_string())?;
-    Ok(out)
+    Ok(())
 }
 
 #[cfg(any(target_arch = "wasm32", test))]
-fn unzstd_rust(data: &[u8], size: usize) -> Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(first_capacity(data, size));
+fn unzstd_rust(data: &[u8], size: usize, out: &mut Vec<u8>) -> Result<(), String> {
+    out.reserve(first_capacity(data, size));
     ruzstd::decoding::StreamingDecoder::new(data)
         .map_err(|e| e.to_string())?
         .take(size as u64 + 1)
-        .read_to_end(&mut out)
+        .read_to_end(out)
         .map_err(|e| e.to_string())?;
-    Ok(out)
+    Ok(())
 }
 
 #[cfg(any(target_arch = "wasm32", test))]
-fn unlz4_rust(data: &[u8], size: usize) -> Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(first_capacity(data, size));
+fn unlz4_rust(data: &[u8], size: usize, out: &mut Vec<u8>) -> Result<(), String> {
+    out.reserve(first_capacity(data, size));
     lz4_flex::frame::FrameDecoder::new(data)
         .take(size as u64 + 1)
-        .read_to_end(&mut out)
+        .read_to_end(out)
         .map_err(|e| e.to_string())?;
-    Ok(out)
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::io::Write as _;
+
+    type Decompress = fn(&[u8], usize, &mut Vec<u8>) -> Result<(), String>;
 
     /// The browser's decompressors give what the native ones give, byte for byte.
     #[test]
@@ -600,16 +658,22 @@ mod tests {
             .flat_map(|i| format!("{{\"p_dps\":{}.{}}}", i % 97, i % 13).into_bytes())
             .collect();
         let z = zstd::bulk::compress(&text, 1).unwrap();
-        assert_eq!(unzstd_rust(&z, text.len()).unwrap(), text);
-        assert_eq!(unzstd_c(&z, text.len()).unwrap(), text);
+        // Into a buffer that held something before (the reader reuses its own).
+        let run = |f: Decompress, data: &[u8]| {
+            let mut out = b"left over".to_vec();
+            out.clear();
+            f(data, text.len(), &mut out).map(|()| out)
+        };
+        assert_eq!(run(unzstd_rust, &z).unwrap(), text);
+        assert_eq!(run(unzstd_c, &z).unwrap(), text);
         let mut enc = lz4::EncoderBuilder::new().build(Vec::new()).unwrap();
         enc.write_all(&text).unwrap();
         let (l, result) = enc.finish();
         result.unwrap();
-        assert_eq!(unlz4_rust(&l, text.len()).unwrap(), text);
-        assert_eq!(unlz4_c(&l, text.len()).unwrap(), text);
+        assert_eq!(run(unlz4_rust, &l).unwrap(), text);
+        assert_eq!(run(unlz4_c, &l).unwrap(), text);
         // Damage is an error, not a panic.
-        assert!(unzstd_rust(&z[..z.len() / 2], text.len()).is_err());
-        assert!(unlz4_rust(&l[..l.len() / 2], text.len()).is_err());
+        assert!(run(unzstd_rust, &z[..z.len() / 2]).is_err());
+        assert!(run(unlz4_rust, &l[..l.len() / 2]).is_err());
     }
 }
