@@ -142,6 +142,15 @@ struct Checkpoint {
     slip: Option<f32>,
 }
 
+/// Keeps the first checkpoint and every other one after it.
+fn thin(checkpoints: &mut Vec<Checkpoint>) {
+    let mut k = 0;
+    checkpoints.retain(|_| {
+        k += 1;
+        k % 2 == 1
+    });
+}
+
 /// Standard gravity, m/s².
 const G: f64 = 9.806_65;
 
@@ -155,8 +164,13 @@ pub fn slip_of(msg: &Message) -> Option<f32> {
     }
 }
 
-/// Minimum log time between checkpoints, ns.
+/// Minimum log time between checkpoints, ns, to start with.
 const CHECKPOINT_EVERY_NS: u64 = 10_000_000_000;
+
+/// The most checkpoints kept: when a long recording reaches it, every other one is dropped
+/// and the spacing doubles, so a replay's memory does not grow with the recording's length
+/// (a 25-hour flight keeps checkpoints 160 s apart; a seek then fuses at most that much).
+const MAX_CHECKPOINTS: usize = 64;
 
 /// A recording opened for random access to its fused state.
 pub struct Replay<S: Source = FileSource> {
@@ -223,6 +237,7 @@ impl<S: Source> Replay<S> {
         let mut start_ns = None;
         let mut end_ns = None;
         let mut slip = None;
+        let mut every_ns = CHECKPOINT_EVERY_NS;
         for item in reader.by_ref() {
             let rec = item?;
             let t = rec.log_time_ns();
@@ -230,7 +245,11 @@ impl<S: Source> Replay<S> {
                 current_offset = Some(rec.offset);
                 let due = checkpoints
                     .last()
-                    .is_none_or(|c: &Checkpoint| t >= c.first_ns + CHECKPOINT_EVERY_NS);
+                    .is_none_or(|c: &Checkpoint| t >= c.first_ns.saturating_add(every_ns));
+                if due && checkpoints.len() == MAX_CHECKPOINTS {
+                    thin(&mut checkpoints);
+                    every_ns = every_ns.saturating_mul(2);
+                }
                 if due {
                     checkpoints.push(Checkpoint {
                         offset: rec.offset,
@@ -257,6 +276,7 @@ impl<S: Source> Replay<S> {
                 feed(f, t, &msg);
             }
         }
+
         Ok(Self {
             source,
             config,
