@@ -92,9 +92,19 @@ fn load_aircraft(path: Option<&Path>) -> Result<Aircraft> {
     }
 }
 
+/// The most ports one session reads (a thread each); tested with every byte of each
+/// recorded (docs/robustness.md, "Limits").
+pub const MAX_PORTS: usize = 64;
+
 fn specs(ports: &[String]) -> Result<Vec<PortSpec>> {
     if ports.is_empty() {
         bail!("live: give at least one --port PATH[:BAUD] (see --list-ports)");
+    }
+    if ports.len() > MAX_PORTS {
+        bail!(
+            "live: at most {MAX_PORTS} ports at once ({} --port given)",
+            ports.len()
+        );
     }
     ports.iter().map(|p| Ok(PortSpec::parse(p)?)).collect()
 }

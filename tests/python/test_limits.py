@@ -1,15 +1,19 @@
-"""Limits, stated and tested (docs/robustness.md): `fuse` handles a 25-hour recording (ten
-times the 2.5-hour flight the benchmarks use) in the same memory as the 2.5-hour one;
-`replay` handles it in under 64 MiB (its memory grows with the recording: not flat). Peak
-resident memory is the kernel's high-water mark of each process."""
+"""Limits, stated and tested (docs/robustness.md): `fuse` and `replay` handle a 25-hour
+recording (ten times the 2.5-hour flight the benchmarks use) in the memory of the 2.5-hour
+one (peak resident memory: the kernel's high-water mark of each process); `live` reads 64
+ports at once to the last byte and refuses a 65th; a 32 kHz gyro is fused and recorded
+sample for sample."""
 
 import os
+import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("GLASS_AHRS_BIN", ROOT / "target" / "release" / "glass-ahrs"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
 def hwm_mib(pid):
@@ -42,7 +46,7 @@ def peak_rss_mib(args, secs=None):
     return child.returncode, peak, err
 
 
-def test_ten_times_the_longest_flight_fuses_in_flat_memory_and_replays_in_bounded_memory(tmp_path):
+def test_ten_times_the_longest_flight_fuses_and_replays_in_flat_memory(tmp_path):
     peaks = {}
     for hours in (2.5, 25):
         rec = tmp_path / f"flight-{hours}h.mcap"
@@ -62,9 +66,110 @@ def test_ten_times_the_longest_flight_fuses_in_flat_memory_and_replays_in_bounde
         rec.unlink()
     print(f"peak RSS, MiB: fuse {peaks[2.5][0]:.1f} → {peaks[25][0]:.1f}, "
           f"replay {peaks[2.5][1]:.1f} → {peaks[25][1]:.1f} (2.5 h → 25 h)")
-    # fuse streams: flat. replay keeps its seek index and grows with the recording (about
-    # 1 MiB per 2.5 hours here, docs/robustness.md): bounded, not flat.
-    small, big = peaks[2.5][0], peaks[25][0]
-    assert big < small + 8, f"fuse: {small:.1f} MiB for 2.5 h, {big:.1f} MiB for 25 h"
-    small, big = peaks[2.5][1], peaks[25][1]
-    assert big < 64, f"replay: {small:.1f} MiB for 2.5 h, {big:.1f} MiB for 25 h"
+    # Both flat: ten times the flight costs under 4 MiB more (replay keeps at most 128 seek
+    # checkpoints, and the reader reuses its buffers; docs/robustness.md).
+    for k, what in ((0, "fuse"), (1, "replay")):
+        small, big = peaks[2.5][k], peaks[25][k]
+        assert big < small + 4, f"{what}: {small:.1f} MiB for 2.5 h, {big:.1f} MiB for 25 h"
+
+
+def record_live(tmp_path, n_ports, secs, write):
+    """`live --headless --record` over `n_ports` real ptys (soak.Port: a full buffer drops,
+    as a UART overruns); `write(ports, t)` sends what is due at `t` s. Returns the ports,
+    every byte each was sent, and the recording."""
+    from soak import Port
+
+    links = [str(tmp_path / f"p{k:02d}") for k in range(n_ports)]
+    ports = [Port(link) for link in links]
+    rec = tmp_path / "limit.mcap"
+    args = [str(BIN), "live", "--headless", "--record", str(rec)]
+    for link in links:
+        args += ["--port", link]
+    box = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    time.sleep(1.5)  # every port opened
+    sent = [bytearray() for _ in ports]
+    t0 = time.monotonic()
+    while (t := time.monotonic() - t0) < secs:
+        for k, data in write(t).items():
+            ports[k].write(data)
+            sent[k] += data
+        time.sleep(0.0005)
+    time.sleep(1.0)  # read to the end
+    box.send_signal(signal.SIGINT)
+    assert box.wait(30) == 0, box.stderr.read().decode(errors="replace")
+    for p in ports:
+        p.pull()
+    return ports, sent, rec
+
+
+def gyro_lines(hz):
+    """A writer of `hz` `$GYRO` lines a second (the sensor's own µs clock), and its count."""
+    from soak import checksum_line
+
+    n = [0]
+
+    def due(t):
+        chunk = bytearray()
+        while n[0] < int(t * hz):
+            n[0] += 1
+            chunk += checksum_line("GYRO,%d,0.0100,-0.0200,0.0300" % (1_000_000 + n[0] * 1_000_000 // hz))
+        return bytes(chunk)
+    return due, n
+
+
+def test_the_most_ports_at_once_are_each_read_to_the_last_byte(tmp_path):
+    """64 ports (the most `live` takes): one gyro at 1 kHz and 63 GPS attitude sources at
+    10 Hz. Every byte each was sent is in its `/raw/` topic, in order; one more port is
+    refused with a sentence."""
+    import base64
+    import json
+
+    from mcap.reader import make_reader
+    from pynmea2.types.proprietary import ash
+
+    gyro, n_gyro = gyro_lines(1000)
+    fixes = [0]
+
+    def write(t):
+        out = {0: gyro(t)}
+        if fixes[0] < int(t * 10):
+            fixes[0] += 1
+            for k in range(1, 64):
+                out[k] = (str(ash.ASHRATT("ASH", ["R", "085335.000", "%.2f" % (k * 5.0), "T", "+00.00",
+                                                  "+00.00", "+00.00", "0.100", "0.100", "0.100", "1", "1"]))
+                          + "\r\n").encode()
+        return out
+    ports, sent, rec = record_live(tmp_path, 64, 4.0, write)
+    got = {}
+    gyro_msgs = 0
+    with open(rec, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages():
+            if channel.topic.startswith("/raw/"):
+                got.setdefault(channel.topic, bytearray()).extend(
+                    base64.b64decode(json.loads(message.data)["data_base64"]))
+            elif channel.topic == "/imu/gyro":
+                gyro_msgs += 1
+    assert sum(p.dropped for p in ports) == 0
+    whole = [k for k in range(64) if bytes(got.get(f"/raw/p{k:02d}", b"")) == bytes(sent[k])]
+    assert len(whole) == 64, f"ports with every byte recorded: {len(whole)} of 64"
+    assert gyro_msgs == n_gyro[0] and fixes[0] >= 35, (gyro_msgs, n_gyro[0], fixes[0])
+    refused = subprocess.run([str(BIN), "live", "--headless",
+                              *[a for k in range(65) for a in ("--port", f"/dev/null{k}")]],
+                             capture_output=True, text=True, timeout=30)
+    assert refused.returncode != 0 and "at most 64 ports at once (65 --port given)" in refused.stderr, \
+        refused.stderr
+
+
+def test_the_fastest_gyro_is_fused_and_recorded_sample_for_sample(tmp_path):
+    """32 kHz of `$GYRO` lines (the fastest output data rate of today's MEMS gyros, the
+    ICM-42688-P's; 1.4 MB/s) on one pty for 4 s: every sample fused and recorded, no byte
+    dropped. A 921 600-baud UART carries about 2 kHz of these lines: there, the port is
+    the limit."""
+    from mcap.reader import make_reader
+
+    gyro, n = gyro_lines(32_000)
+    ports, _, rec = record_live(tmp_path, 1, 4.0, lambda t: {0: gyro(t)})
+    with open(rec, "rb") as f:
+        got = sum(1 for _ in make_reader(f).iter_messages(topics=["/imu/gyro"]))
+    assert ports[0].dropped == 0
+    assert n[0] > 100_000 and got == n[0], f"{got} of {n[0]} samples recorded"
