@@ -116,20 +116,20 @@ fn fuse_table(dir: &Path) -> std::path::PathBuf {
     raw
 }
 
-fn seek_table(raw: &Path) {
+fn seek_table(raw: &Path, secs: f64, title: &str) {
     let t = Instant::now();
     let replay = Replay::open(raw, |_| Config::default()).unwrap();
     let open_s = t.elapsed().as_secs_f64();
     let mut rng = Rng::new(3);
     let seeks: Vec<f64> = (0..200)
         .map(|_| {
-            let at = (rng.uniform() * 9000e9) as u64;
+            let at = (rng.uniform() * secs * 1e9) as u64;
             let t = Instant::now();
             std::hint::black_box(replay.state_at(at).unwrap());
             t.elapsed().as_secs_f64() * 1e3
         })
         .collect();
-    println!("\n## Seeking in the same recording (replay index)\n");
+    println!("\n## {title}\n");
     println!("| measure | value |");
     println!("|---|---|");
     println!(
@@ -144,9 +144,22 @@ fn seek_table(raw: &Path) {
     );
 }
 
+/// Ten times the flight: the replay keeps at most 64 checkpoints, so they are further
+/// apart and a seek fuses more.
+fn long_seek_table(dir: &Path) {
+    let raw = dir.join("flight-25h.mcap");
+    let mut opts = SimOptions::new(Scenario::Flight, 1);
+    opts.duration_secs = Some(90_000.0);
+    opts.accel = false;
+    write_simulation(&opts, &raw).unwrap();
+    seek_table(&raw, 90_000.0, "Seeking in a 25-hour recording (ten times the flight)");
+    let _ = std::fs::remove_file(&raw);
+}
+
 fn main() {
     let dir = std::env::temp_dir().join("glass-ahrs-bench");
     std::fs::create_dir_all(&dir).unwrap();
     let raw = fuse_table(&dir);
-    seek_table(&raw);
+    seek_table(&raw, 9000.0, "Seeking in the same recording (replay index)");
+    long_seek_table(&dir);
 }
