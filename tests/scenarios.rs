@@ -483,6 +483,56 @@ fn fixes_at_fifty_hertz_are_thinned_to_the_designed_rate() {
     ));
 }
 
+/// After a stall the first fix may be stale (a receiver's buffered line): the filter,
+/// failed, resets onto it. Three fresh fixes that agree with each other then outweigh that
+/// one fix, rather than the ten a settled filter asks for: the box is right again in 1.5 s,
+/// not 5.
+#[test]
+fn a_reset_onto_a_stale_fix_is_undone_by_three_that_agree() {
+    let mut f = Ahrs::new(Config::default()).unwrap();
+    let truth = Euler::from_degrees(75.0, 0.0, 0.0);
+    let mut t = 0u64;
+    let step = 10_000_000u64;
+    for k in 0..30_000u64 {
+        t += step;
+        f.propagate(t, &Vector3::zeros());
+        if k % 50 == 49 {
+            f.correct(t, &fix(truth)).unwrap();
+        }
+    }
+    assert_eq!(f.mode(), Mode::Aided);
+    // A 3 s stall: a gyro gap, `failed`; the first fix after it is 3 s old, 2.7° off.
+    t += 3_000_000_000;
+    f.propagate(t, &Vector3::zeros());
+    assert_eq!(f.mode(), Mode::Failed);
+    assert_eq!(
+        f.correct(t, &fix(Euler::from_degrees(72.3, 0.0, 0.0))),
+        Ok(Correction::Reset)
+    );
+    let resets = f.counters().resets;
+    let mut outcomes = Vec::new();
+    for k in 0..200u64 {
+        t += step;
+        f.propagate(t, &Vector3::zeros());
+        if k % 50 == 49 {
+            outcomes.push(f.correct(t, &fix(truth)));
+        }
+    }
+    assert!(
+        matches!(outcomes[0], Err(Rejection::Gated { .. })),
+        "{outcomes:?}"
+    );
+    assert!(
+        matches!(outcomes[1], Err(Rejection::Gated { .. })),
+        "{outcomes:?}"
+    );
+    assert_eq!(outcomes[2], Ok(Correction::Reset), "{outcomes:?}");
+    assert!(outcomes[3].is_ok(), "{outcomes:?}");
+    assert_eq!(f.counters().resets, resets + 1);
+    let e = f.estimate().attitude.to_degrees_normalized();
+    assert!(rotation_error_deg(&e, &[75.0, 0.0, 0.0]) < 0.05, "{e:?}");
+}
+
 #[test]
 fn nothing_non_finite_comes_out_of_hostile_input() {
     let mut rng = glass_sim::rng::Rng::new(99);

@@ -22,8 +22,9 @@ pub struct Config {
     pub gate_chi2: f64,
     /// After this many consecutive gated-out fixes that agree with each other the filter
     /// believes the GPS and resets its attitude to it (the GPS, not the filter, was right);
-    /// while still aligning, after at most 3 (a wrong first fix must not lock the truth out).
-    /// 0: never.
+    /// while still aligning, or until 3 fixes have been accepted since the last reset, after
+    /// at most 3 (a wrong first fix, or a stale one after the box stalled, must not lock the
+    /// truth out). 0: never.
     pub reset_after_rejections: u32,
     /// Without an accepted fix for longer than this, s, the mode is `coasting`.
     pub aiding_timeout_secs: f64,

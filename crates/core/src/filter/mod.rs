@@ -37,6 +37,9 @@ use crate::types::{
 };
 use history::{History, secs_between};
 
+/// Fixes accepted after a reset before the full `reset_after_rejections` applies again.
+const SETTLED_AFTER_FIXES: u64 = 3;
+
 /// A gyro sample this close to the range (a fraction of it) is saturated.
 const SATURATED: f64 = 0.995;
 
@@ -86,6 +89,8 @@ pub struct Ahrs {
     consecutive_rejections: u32,
     /// Time of the latest full fix that was weighed (passed `admit`), ns.
     last_fix_ns: Option<u64>,
+    /// `counters.gps_accepted` just after the latest reset (or the first fix).
+    accepted_at_reset: u64,
     /// Innovation of the last gated-out fix, to tell a persistent offset from random jumps.
     last_rejected_innovation: Option<Vector3<f64>>,
     converged: bool,
@@ -138,6 +143,7 @@ impl Ahrs {
             aided_ns: [None; 3],
             consecutive_rejections: 0,
             last_fix_ns: None,
+            accepted_at_reset: 0,
             last_rejected_innovation: None,
             converged: false,
             fix_steady: None,
@@ -402,7 +408,11 @@ impl Ahrs {
             // The steady state assumed this fix: from now on propagate honestly.
             self.fold_covariance(t_ns);
         }
-        let limit = if self.converged {
+        // Just reset (from `failed`, or onto a persistent offset), the attitude rests on
+        // one fix, which may have been stale or wrong: three that agree outweigh it.
+        let settled = self.converged
+            && self.counters.gps_accepted - self.accepted_at_reset >= SETTLED_AFTER_FIXES;
+        let limit = if settled {
             self.cfg.reset_after_rejections
         } else {
             self.cfg.reset_after_rejections.min(3)
@@ -656,6 +666,7 @@ impl Ahrs {
         self.last_rejected_innovation = None;
         self.aided_ns = [Some(t_ns); 3];
         self.counters.gps_accepted += 1;
+        self.accepted_at_reset = self.counters.gps_accepted;
         if first {
             Correction::Initialized
         } else {
