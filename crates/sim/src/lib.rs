@@ -102,6 +102,9 @@ pub enum SimError {
         /// Its rate.
         hz: f64,
     },
+    /// The GPS delay is negative, not finite or over a second.
+    #[error("the GPS delay must be from 0 to 1000 ms, not {0} ms")]
+    BadDelay(f64),
 }
 
 impl Simulator {
@@ -118,6 +121,9 @@ impl Simulator {
             if !(hz.is_finite() && hz > 0.0) {
                 return Err(SimError::BadRate(name));
             }
+        }
+        if !(0.0..=1.0).contains(&opts.gps.delay_secs) {
+            return Err(SimError::BadDelay(opts.gps.delay_secs * 1e3));
         }
         for (hz, what) in [(opts.gps.rate_hz, "GPS"), (opts.truth_hz, "truth")] {
             let ratio = opts.gyro_hz / hz;
@@ -178,6 +184,9 @@ impl Simulator {
         let truth_every = (o.gyro_hz / o.truth_hz).round() as u64;
         let ticks = (pilot.duration_secs() / dt_secs).floor() as u64;
         let outage = o.scenario.gps_outage_secs();
+        // Fixes on their way to the host (`GpsModel::delay_secs`): arrival time, epoch.
+        let delay_ns = (o.gps.delay_secs * 1e9).round() as u64;
+        let mut in_flight = std::collections::VecDeque::new();
 
         for k in 1..=ticks {
             let before = pilot.state().attitude;
@@ -188,6 +197,11 @@ impl Simulator {
             let t_ns = k * period_ns;
             let t_secs = t_ns as f64 * 1e-9;
             let mean_rate = (before.inverse() * state.attitude).scaled_axis() / dt_secs;
+            while in_flight.front().is_some_and(|(due, _)| *due <= t_ns) {
+                if let Some((due, epoch)) = in_flight.pop_front() {
+                    emit(due, SimEvent::Gps(epoch));
+                }
+            }
             emit(t_ns, SimEvent::Gyro(gyro.sample(&mean_rate, dt_secs)));
             let truth = Euler::from_quaternion(&state.attitude);
             let f = sensors::specific_force(
@@ -217,7 +231,11 @@ impl Simulator {
                 let epoch = gps.epoch(t_secs, &truth, 1.0 / o.gps.rate_hz);
                 let in_outage = outage.is_some_and(|(a, b)| t_secs >= a && t_secs < b);
                 if let (Some(epoch), false) = (epoch, in_outage) {
-                    emit(t_ns, SimEvent::Gps(epoch));
+                    if delay_ns == 0 {
+                        emit(t_ns, SimEvent::Gps(epoch));
+                    } else {
+                        in_flight.push_back((t_ns + delay_ns, epoch));
+                    }
                 }
             }
         }

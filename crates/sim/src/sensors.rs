@@ -97,6 +97,10 @@ pub struct GpsModel {
     pub correlated_tau_secs: f64,
     /// Probability that an epoch is missing (dropout, no message).
     pub dropout_probability: f64,
+    /// How long after the instant it describes a fix reaches the host, s (a receiver's
+    /// solution and transport latency: tens of ms is typical). The recording stamps it
+    /// with its arrival.
+    pub delay_secs: f64,
     /// Probability that an epoch is flagged `valid: false` (its angles are then garbage).
     pub invalid_probability: f64,
     /// Probability that an epoch carries an undetected wrong integer fix: a 5–10° error on
@@ -142,6 +146,7 @@ impl Default for GpsModel {
             correlated_sigma_deg: 0.0,
             correlated_tau_secs: 60.0,
             dropout_probability: 0.0,
+            delay_secs: 0.0,
             invalid_probability: 0.0,
             wrong_fix_probability: 0.0,
             carrier_phase: None,
