@@ -13,6 +13,7 @@
 pub mod carrier;
 pub mod cli;
 pub mod convert;
+pub mod delay;
 pub mod eval;
 pub mod pass;
 pub mod replay;

@@ -123,7 +123,7 @@ fn crates_depend_only_on_the_layers_below() {
 /// its own).
 const APP_LAYERS: [&[&str]; 4] = [
     &["convert", "pass", "replay", "sensor"],
-    &["carrier", "eval", "simulate"],
+    &["carrier", "delay", "eval", "simulate"],
     &["window", "serve"],
     &["cli"],
 ];

@@ -58,6 +58,16 @@ pub enum Command {
     /// On level ground at rest: measure the antenna array's offset and save it to the
     /// aircraft file.
     Level(live::LevelArgs),
+    /// How late the GPS attitudes of a recording reach the box, from its gyro: the value
+    /// for `--gps-delay-ms`.
+    Delay(DelayArgs),
+}
+
+/// `delay` arguments.
+#[derive(Debug, Args)]
+pub struct DelayArgs {
+    /// A recording with `/imu/gyro` and `/gps/attitude`, taken while the aircraft turns.
+    pub input: PathBuf,
 }
 
 /// A flag to show in a rendered frame.
@@ -148,6 +158,10 @@ pub struct SimArgs {
     /// Probability that a GPS epoch is missing.
     #[arg(long, default_value_t = 0.0, value_parser = finite_f64)]
     pub gps_dropout: f64,
+    /// How long after the instant it describes each GPS attitude reaches the host, ms (a
+    /// receiver's latency; the recording stamps fixes with their arrival).
+    #[arg(long, default_value_t = 0.0, value_parser = finite_f64)]
+    pub gps_delay_ms: f64,
     /// Probability that a GPS epoch is flagged `valid: false`.
     #[arg(long, default_value_t = 0.0, value_parser = finite_f64)]
     pub gps_invalid: f64,
@@ -213,9 +227,29 @@ pub struct FilterArgs {
     /// Default: unknown, nothing is taken as saturated.
     #[arg(long, value_name = "DPS", value_parser = positive_f64)]
     pub gyro_range_dps: Option<f64>,
+    /// How long after the instant it describes a GPS attitude reaches the box, ms (the
+    /// receiver's latency; `glass-ahrs delay FILE` measures it): each fix is weighed
+    /// against the attitude of that earlier instant. 0 to 400.
+    #[arg(long, value_name = "MS", default_value_t = 0.0, value_parser = finite_f64)]
+    pub gps_delay_ms: f64,
 }
 
 impl FilterArgs {
+    /// `--gps-delay-ms` in seconds.
+    ///
+    /// # Errors
+    /// A sentence naming the option when it is outside 0–400 ms (a fix older than the
+    /// filter's 400 ms limit is never fused).
+    pub fn gps_delay_secs(&self) -> Result<f64> {
+        if !(0.0..=400.0).contains(&self.gps_delay_ms) {
+            bail!(
+                "--gps-delay-ms must be from 0 to 400, not {}",
+                self.gps_delay_ms
+            );
+        }
+        Ok(self.gps_delay_ms * 1e-3)
+    }
+
     /// The filter options, with `--gains` loaded.
     ///
     /// # Errors
@@ -232,6 +266,7 @@ impl FilterArgs {
             constant_gain: self.constant_gain,
             noise,
             gyro_range_rad_per_sec: self.gyro_range_dps.map(f64::to_radians),
+            gps_delay_secs: self.gps_delay_secs()?,
         })
     }
 }
@@ -379,6 +414,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Tune(a)) => tune::tune(&a),
         Some(Command::Gnss(a)) => gnss::gnss(&a),
         Some(Command::Level(a)) => live::level(&a),
+        Some(Command::Delay(a)) => delay(&a),
         None => {
             let demo = demo_recording();
             if !demo.exists() {
@@ -696,6 +732,7 @@ fn sim(a: &SimArgs) -> Result<()> {
         gps: GpsModel {
             rate_hz: a.gps_hz,
             dropout_probability: a.gps_dropout,
+            delay_secs: a.gps_delay_ms * 1e-3,
             invalid_probability: a.gps_invalid,
             wrong_fix_probability: a.gps_wrong_fix,
             correlated_sigma_deg: a.gps_correlated_deg,
@@ -713,6 +750,20 @@ fn sim(a: &SimArgs) -> Result<()> {
         ..SimOptions::new(a.scenario, a.seed)
     };
     Ok(write_simulation(&opts, &a.output)?)
+}
+
+fn delay(a: &DelayArgs) -> Result<()> {
+    let d = crate::delay::estimate_file(&a.input, warn)
+        .with_context(|| format!("{}: no delay found", a.input.display()))?;
+    println!(
+        "GPS attitude delay: {:.1} ms (give --gps-delay-ms {:.0} to fuse, replay and live)",
+        d.delay_ms, d.delay_ms
+    );
+    println!(
+        "gyro against the fixes, rms per interval: {:.3}° at that delay, {:.3}° at none; {} intervals, {:.2}° rms of turning between fixes",
+        d.rms_at_delay_deg, d.rms_at_zero_deg, d.intervals, d.motion_rms_deg
+    );
+    Ok(())
 }
 
 /// Prints a warning about a file or a message: the one way every command reports them.

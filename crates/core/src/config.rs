@@ -50,6 +50,10 @@ pub struct Config {
     /// would make the 1σ shrink far below the error. 0.075 s lets 10 Hz through with margin
     /// for jitter.
     pub min_fix_interval_secs: f64,
+    /// How long after the instant it describes a GPS fix reaches the filter, s (the
+    /// receiver's latency): a fix stamped `t` is weighed against the attitude at
+    /// `t − gps_delay_secs`, which the filter keeps in its recent history.
+    pub gps_delay_secs: f64,
 }
 
 impl Default for Config {
@@ -69,6 +73,7 @@ impl Default for Config {
             converged_factor: 1.5,
             gyro_range_rad_per_sec: None,
             min_fix_interval_secs: 0.075,
+            gps_delay_secs: 0.0,
         }
     }
 }
@@ -104,6 +109,8 @@ pub struct FilterOptions {
     pub noise: Option<NoiseModel>,
     /// The gyro's range, rad/s (see [`Config::gyro_range_rad_per_sec`]).
     pub gyro_range_rad_per_sec: Option<f64>,
+    /// The GPS fixes' latency, s (see [`Config::gps_delay_secs`]).
+    pub gps_delay_secs: f64,
 }
 
 impl FilterOptions {
@@ -130,6 +137,7 @@ impl FilterOptions {
             cfg.time_varying_gain = false;
         }
         cfg.gyro_range_rad_per_sec = self.gyro_range_rad_per_sec;
+        cfg.gps_delay_secs = self.gps_delay_secs;
         cfg
     }
 }

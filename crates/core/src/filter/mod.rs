@@ -245,6 +245,7 @@ impl Ahrs {
     /// # Errors
     /// A [`Rejection`] saying why the fix was not fused; it is also counted.
     pub fn correct(&mut self, t_ns: u64, fix: &GpsAttitude) -> Result<Correction, Rejection> {
+        let t_ns = self.described_ns(t_ns);
         let sigma_ok = fix
             .sigma_rad
             .is_none_or(|s| s.iter().all(|x| x.is_finite() && *x > 0.0))
@@ -353,6 +354,11 @@ impl Ahrs {
         self.slow_var = fix.slow_sigma_rad.map_or([0.0; 3], |s| s.map(|x| x * x));
         self.counters.gps_accepted += 1;
         Ok(correction)
+    }
+
+    /// The instant a fix stamped `t_ns` describes ([`Config::gps_delay_secs`] earlier).
+    pub(crate) fn described_ns(&self, t_ns: u64) -> u64 {
+        t_ns.saturating_sub((self.cfg.gps_delay_secs * 1e9).round() as u64)
     }
 
     /// The checks every fix passes first: the receiver's flag, finite values, a gyro time

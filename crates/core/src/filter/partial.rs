@@ -23,6 +23,15 @@ impl Ahrs {
         t_ns: u64,
         fix: &BaselineFix,
     ) -> Result<Correction, Rejection> {
+        self.correct_baseline_at(self.described_ns(t_ns), fix)
+    }
+
+    /// [`Ahrs::correct_baseline`] for the instant `t_ns` the fix describes.
+    fn correct_baseline_at(
+        &mut self,
+        t_ns: u64,
+        fix: &BaselineFix,
+    ) -> Result<Correction, Rejection> {
         let body = Vector3::from(fix.body);
         let sigma_ok = fix
             .sigma_rad

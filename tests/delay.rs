@@ -1,0 +1,153 @@
+//! A GPS attitude that reaches the box late: the simulator delays its fixes
+//! (`sim --gps-delay-ms`), `delay` measures the delay from the gyro, and the filter told
+//! it (`--gps-delay-ms`) fuses every fix with no reset; an error of 20 ms in it costs no
+//! fix after the outage. Without it, the same flight gates fixes and resets.
+
+// Tests may unwrap: a panic is a failed test with its reason.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use glass_ahrs::delay::estimate_file;
+use glass_ahrs::eval;
+use glass_ahrs::pass::fuse;
+use glass_ahrs::simulate::write_simulation;
+use glass_core::{Counters, FilterOptions};
+use glass_sim::{Scenario, SimOptions};
+use std::path::Path;
+
+/// The outage flight (20 minutes, GPS off from 420 s to 720 s), 100 Hz gyro, its fixes
+/// `delay_ms` late.
+fn flight(dir: &Path, delay_ms: f64) -> std::path::PathBuf {
+    let path = dir.join(format!("delayed-{delay_ms}.mcap"));
+    let mut opts = SimOptions::new(Scenario::Outage, 3);
+    opts.gyro_hz = 100.0;
+    opts.gps.delay_secs = delay_ms * 1e-3;
+    write_simulation(&opts, &path).unwrap();
+    path
+}
+
+/// Fused with the filter told `told_ms`: its counters and its aided rms per axis.
+fn fused(dir: &Path, input: &Path, told_ms: f64) -> (Counters, [f64; 3]) {
+    let out = dir.join(format!("fused-{told_ms}.mcap"));
+    let options = FilterOptions {
+        gps_delay_secs: told_ms * 1e-3,
+        ..FilterOptions::default()
+    };
+    let summary = fuse(input, &out, &options, |w| panic!("{w}"), |_| {}).unwrap();
+    let r = eval::load(&out, 0.01, |w| panic!("{w}")).unwrap();
+    let rms = r.aided.rms_deg;
+    (summary.counters, [rms.yaw, rms.pitch, rms.roll])
+}
+
+fn fused_fraction(c: &Counters) -> f64 {
+    c.gps_accepted as f64 / (c.gps_accepted + c.gps_gated + c.gps_stale) as f64
+}
+
+#[test]
+fn a_late_gps_is_measured_to_within_10_ms_and_then_fused_whole() {
+    let dir = common::scratch();
+    for delay_ms in [60.0, 150.0] {
+        let input = flight(dir.path(), delay_ms);
+        let found = estimate_file(&input, |w| panic!("{w}")).unwrap();
+        assert!(
+            (found.delay_ms - delay_ms).abs() <= 10.0,
+            "{delay_ms} ms delay measured as {found:?}"
+        );
+        assert!(found.rms_at_delay_deg < found.rms_at_zero_deg);
+
+        let (c, rms) = fused(dir.path(), &input, found.delay_ms);
+        assert!(fused_fraction(&c) >= 0.95, "{delay_ms} ms, told: {c:?}");
+        assert_eq!(c.resets, 0, "{delay_ms} ms, told: {c:?}");
+        assert!(
+            rms.iter().all(|x| *x <= 0.1),
+            "{delay_ms} ms, told: {rms:?}"
+        );
+
+        // Told 20 ms wrong, either way: still every fix after the outage, no reset.
+        for wrong in [-20.0, 20.0] {
+            let (c, rms) = fused(dir.path(), &input, delay_ms + wrong);
+            assert!(
+                fused_fraction(&c) >= 0.95,
+                "{delay_ms} ms told {wrong} off: {c:?}"
+            );
+            assert_eq!(c.resets, 0, "{delay_ms} ms told {wrong} off: {c:?}");
+            assert!(
+                rms.iter().all(|x| *x <= 0.15),
+                "{delay_ms} ms told {wrong} off: {rms:?}"
+            );
+        }
+    }
+    // Not told at all, the 150 ms flight: what the delay alone does.
+    let input = flight(dir.path(), 150.0);
+    let (c, rms) = fused(dir.path(), &input, 0.0);
+    assert!(c.gps_gated > 20 && c.resets > 0, "{c:?}");
+    assert!(rms[0] > 0.2, "{rms:?}");
+}
+
+/// At rest nothing turns: there is no delay to find, and `delay` says so.
+#[test]
+fn a_recording_without_turns_gives_no_delay_but_a_reason() {
+    let dir = common::scratch();
+    let path = dir.path().join("static.mcap");
+    let mut opts = SimOptions::new(Scenario::Static, 1);
+    opts.duration_secs = Some(120.0);
+    write_simulation(&opts, &path).unwrap();
+    let e = estimate_file(&path, |w| panic!("{w}")).unwrap_err();
+    assert!(e.to_string().contains("turned too little"), "{e}");
+}
+
+/// The commands: `sim --gps-delay-ms` then `delay` prints the value to give; a delay out of
+/// range is refused with a sentence naming the option, and writes nothing.
+#[test]
+fn the_commands_measure_and_refuse_what_is_out_of_range() {
+    let dir = common::scratch();
+    let rec = dir.path().join("late.mcap");
+    common::ok(
+        &common::bin()
+            .args([
+                "sim",
+                "--scenario",
+                "flight",
+                "--seed",
+                "4",
+                "--gyro-hz",
+                "100",
+            ])
+            .args(["--gps-delay-ms", "80", "-o"])
+            .arg(&rec)
+            .output()
+            .unwrap(),
+    );
+    let out = common::ok(&common::bin().arg("delay").arg(&rec).output().unwrap());
+    let ms: f64 = out
+        .split_once("GPS attitude delay: ")
+        .and_then(|(_, rest)| rest.split_once(" ms"))
+        .map_or_else(|| panic!("{out}"), |(v, _)| v.parse().unwrap());
+    assert!((ms - 80.0).abs() <= 10.0, "{out}");
+    assert!(out.contains("--gps-delay-ms"), "{out}");
+    for (args, says) in [
+        (
+            vec!["sim", "--scenario", "flight", "--gps-delay-ms", "1500"],
+            "the GPS delay must be from 0 to 1000 ms",
+        ),
+        (
+            vec!["fuse", "--gps-delay-ms", "500"],
+            "--gps-delay-ms must be from 0 to 400",
+        ),
+    ] {
+        let target = dir.path().join("never.mcap");
+        let mut cmd = common::bin();
+        cmd.args(&args);
+        if args[0] == "fuse" {
+            cmd.arg(&rec);
+        }
+        let run = cmd.arg("-o").arg(&target).output().unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(
+            !run.status.success() && stderr.contains(says),
+            "{args:?}: {stderr}"
+        );
+        assert!(!target.exists());
+    }
+}
