@@ -6,9 +6,9 @@
 //! interval *of the instants the fixes describe*. So the delay is the shift `d` that makes
 //! the gyro's integral over `[t_k − d, t_{k+1} − d]` best match the rotation between fixes
 //! `k` and `k + 1`: the GPS attitude rates matched against the gyro rates, as a
-//! cross-correlation would, but on the rotation itself. A constant gyro bias adds the same
-//! rotation to every shift and does not move the answer; the fixes' noise averages out over
-//! many intervals.
+//! cross-correlation would, but on the rotation itself. A constant gyro bias turns every
+//! interval by bias × its length, whatever the shift: it is fitted at each shift and taken
+//! out. The fixes' noise averages out over many intervals.
 
 use glass_core::Euler;
 use glass_format::{Decoded, Message, Messages, RecordError};
@@ -126,21 +126,37 @@ pub fn estimate(
         .collect();
     let cost = |d_ms: f64| -> (f64, usize) {
         let d = d_ms * 1e6;
-        let mut sum = 0.0;
-        let mut n = 0;
         // Every shift is scored on the same intervals: those the gyro covers at the
-        // largest shift and at none.
-        for (t0, t1, rv) in &pairs {
-            let covered = |s: f64| integral.at(t0 - s).is_some() && integral.at(t1 - s).is_some();
-            if !(covered(0.0) && covered(MAX_DELAY_MS * 1e6)) {
-                continue;
-            }
-            if let (Some(a), Some(b)) = (integral.at(t0 - d), integral.at(t1 - d)) {
-                sum += (rv - (b - a)).norm_squared();
-                n += 1;
-            }
-        }
-        (sum, n)
+        // largest shift and at none. Each leaves a mismatch and its length, s.
+        let mismatches: Vec<(Vector3<f64>, f64)> = pairs
+            .iter()
+            .filter(|(t0, t1, _)| {
+                let covered =
+                    |s: f64| integral.at(t0 - s).is_some() && integral.at(t1 - s).is_some();
+                covered(0.0) && covered(MAX_DELAY_MS * 1e6)
+            })
+            .filter_map(|(t0, t1, rv)| {
+                let (a, b) = (integral.at(t0 - d)?, integral.at(t1 - d)?);
+                Some((rv - (b - a), (t1 - t0) * 1e-9))
+            })
+            .collect();
+        // The gyro's bias turns every interval by bias × its length: fitted and taken out
+        // (a MEMS gyro's turn-on bias of 1 °/s would otherwise outweigh the delay's trace).
+        let (num, den) = mismatches
+            .iter()
+            .fold((Vector3::zeros(), 0.0), |(n, d), (m, dt)| {
+                (n + m * *dt, d + dt * dt)
+            });
+        let bias = if den > 0.0 {
+            num / den
+        } else {
+            Vector3::zeros()
+        };
+        let sum = mismatches
+            .iter()
+            .map(|(m, dt)| (m - bias * *dt).norm_squared())
+            .sum();
+        (sum, mismatches.len())
     };
     let (_, intervals) = cost(0.0);
     if intervals < 20 {

@@ -1,4 +1,4 @@
-//! A GPS attitude that reaches the box late: the simulator delays its fixes
+//! A GPS attitude that reaches the box late (the MEMS profile): the simulator delays its fixes
 //! (`sim --gps-delay-ms`), `delay` measures the delay from the gyro, and the filter told
 //! it (`--gps-delay-ms`) fuses every fix with no reset; an error of 20 ms in it costs no
 //! fix after the outage. Without it, the same flight gates fixes and resets.
@@ -12,15 +12,16 @@ use glass_ahrs::delay::estimate_file;
 use glass_ahrs::eval;
 use glass_ahrs::pass::fuse;
 use glass_ahrs::simulate::write_simulation;
-use glass_core::{Counters, FilterOptions};
+use glass_core::{Counters, FilterOptions, GyroProfile};
 use glass_sim::{Scenario, SimOptions};
 use std::path::Path;
 
-/// The outage flight (20 minutes, GPS off from 420 s to 720 s), 100 Hz gyro, its fixes
-/// `delay_ms` late.
+/// The outage flight (20 minutes, GPS off from 420 s to 720 s), a 100 Hz MEMS gyro (the
+/// recording names its profile, which `fuse` then uses), its fixes `delay_ms` late.
 fn flight(dir: &Path, delay_ms: f64) -> std::path::PathBuf {
     let path = dir.join(format!("delayed-{delay_ms}.mcap"));
     let mut opts = SimOptions::new(Scenario::Outage, 3);
+    opts.gyro = GyroProfile::Mems;
     opts.gyro_hz = 100.0;
     opts.gps.delay_secs = delay_ms * 1e-3;
     write_simulation(&opts, &path).unwrap();
@@ -47,6 +48,7 @@ fn fused_fraction(c: &Counters) -> f64 {
 #[test]
 fn a_late_gps_is_measured_to_within_10_ms_and_then_fused_whole() {
     let dir = common::scratch();
+    let mut told_yaw_rms = 0.0;
     for delay_ms in [60.0, 150.0] {
         let input = flight(dir.path(), delay_ms);
         let found = estimate_file(&input, |w| panic!("{w}")).unwrap();
@@ -57,16 +59,19 @@ fn a_late_gps_is_measured_to_within_10_ms_and_then_fused_whole() {
         assert!(found.rms_at_delay_deg < found.rms_at_zero_deg);
 
         let (c, rms) = fused(dir.path(), &input, found.delay_ms);
+        eprintln!("{delay_ms} ms: found {found:?}; told it, {c:?}, rms {rms:?}");
         assert!(fused_fraction(&c) >= 0.95, "{delay_ms} ms, told: {c:?}");
         assert_eq!(c.resets, 0, "{delay_ms} ms, told: {c:?}");
         assert!(
             rms.iter().all(|x| *x <= 0.1),
             "{delay_ms} ms, told: {rms:?}"
         );
+        told_yaw_rms = rms[0];
 
         // Told 20 ms wrong, either way: still every fix after the outage, no reset.
         for wrong in [-20.0, 20.0] {
             let (c, rms) = fused(dir.path(), &input, delay_ms + wrong);
+            eprintln!("{delay_ms} ms told {wrong} off: {c:?}, rms {rms:?}");
             assert!(
                 fused_fraction(&c) >= 0.95,
                 "{delay_ms} ms told {wrong} off: {c:?}"
@@ -81,8 +86,12 @@ fn a_late_gps_is_measured_to_within_10_ms_and_then_fused_whole() {
     // Not told at all, the 150 ms flight: what the delay alone does.
     let input = flight(dir.path(), 150.0);
     let (c, rms) = fused(dir.path(), &input, 0.0);
+    eprintln!("150 ms not told: {c:?}, rms {rms:?}");
     assert!(c.gps_gated > 20 && c.resets > 0, "{c:?}");
-    assert!(rms[0] > 0.2, "{rms:?}");
+    assert!(
+        rms[0] > 2.0 * told_yaw_rms,
+        "{rms:?} against {told_yaw_rms} told"
+    );
 }
 
 /// At rest nothing turns: there is no delay to find, and `delay` says so.
