@@ -195,7 +195,7 @@ fn the_bundled_gains_are_what_tune_makes() {
     let scratch = common::scratch();
     let tmp = |name: &str| scratch.path().join(name);
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    for (profile, bias) in [("horizon", "0.041667"), ("fog", "0.008333")] {
+    for (profile, bias) in [("horizon", "0.041667"), ("fog", "0.008333"), ("mems", "1")] {
         let rec = tmp(&format!("static-{profile}.mcap"));
         run_ok(
             bin()

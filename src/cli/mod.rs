@@ -139,7 +139,7 @@ pub struct SimArgs {
     /// Output recording.
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
-    /// Gyro error profile (`horizon`, `fog`).
+    /// Gyro error profile (`horizon`, `fog`, `mems`).
     #[arg(long, value_parser = parse_profile, default_value = "horizon")]
     pub gyro: GyroProfile,
     /// Gyro and accelerometer rate, Hz.
@@ -204,7 +204,7 @@ pub enum GpsSource {
 /// filter with the recording's own gyro profile.
 #[derive(Debug, Args, Clone, Default)]
 pub struct FilterArgs {
-    /// Gyro error model (`horizon`, `fog`); default: the one named in the recording, else
+    /// Gyro error model (`horizon`, `fog`, `mems`); default: the one named in the recording, else
     /// `horizon`.
     #[arg(long, value_parser = parse_profile)]
     pub profile: Option<GyroProfile>,

@@ -10,7 +10,7 @@
 use crate::NoiseModel;
 use crate::gains::Gains;
 
-/// Gyro error profiles of the paper's section II.
+/// Gyro error profiles: the paper's section II, and a MEMS gyro of today.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GyroProfile {
     /// Systron Donner Horizon (vibrating quartz): white noise plus a bias random walk.
@@ -18,11 +18,14 @@ pub enum GyroProfile {
     Horizon,
     /// Andrew Autogyro (fiber optic): white noise plus a random-constant bias (Fig. 4).
     Fog,
+    /// A MEMS gyro of today, after the Bosch BMI088's datasheet: white noise 0.014 °/s/√Hz,
+    /// bias stability 2 °/h, turn-on offset ±1 °/s (docs/tuning.md).
+    Mems,
 }
 
 impl GyroProfile {
     /// Every profile.
-    pub const ALL: [GyroProfile; 2] = [GyroProfile::Horizon, GyroProfile::Fog];
+    pub const ALL: [GyroProfile; 3] = [GyroProfile::Horizon, GyroProfile::Fog, GyroProfile::Mems];
 
     /// The name used on the command line and in recordings.
     #[must_use]
@@ -30,6 +33,7 @@ impl GyroProfile {
         match self {
             GyroProfile::Horizon => "horizon",
             GyroProfile::Fog => "fog",
+            GyroProfile::Mems => "mems",
         }
     }
 
@@ -50,6 +54,10 @@ impl GyroProfile {
             GyroProfile::Fog => (
                 include_str!("../../../assets/gains/fog.toml"),
                 "assets/gains/fog.toml",
+            ),
+            GyroProfile::Mems => (
+                include_str!("../../../assets/gains/mems.toml"),
+                "assets/gains/mems.toml",
             ),
         }
     }
@@ -81,6 +89,6 @@ mod tests {
             Gains::parse(text, name).unwrap();
             assert_eq!(GyroProfile::from_name(p.name()), Some(p));
         }
-        assert_eq!(GyroProfile::from_name("mems"), None);
+        assert_eq!(GyroProfile::from_name("tactical"), None);
     }
 }

@@ -1,4 +1,4 @@
-//! Sensor error models: rate gyros (Horizon, fiber-optic), GPS attitude, accelerometers.
+//! Sensor error models: rate gyros (Horizon, fiber-optic, MEMS), GPS attitude, accelerometers.
 //!
 //! The numbers behind each profile, and why, are in `docs/fusion.md` ("Sensor models").
 
@@ -33,6 +33,19 @@ pub fn gyro_params(profile: GyroProfile) -> GyroParams {
                 rrw_dps_per_sqrt_sec: 3f64.sqrt() * arw / 300.0,
                 // 150 °/h: unaided, the 1σ grows 2.5 °/min.
                 bias_initial_dps: 2.5 / 60.0,
+            }
+        }
+        // Bosch BMI088 (datasheet BST-BMI088-DS001): noise density 0.014 °/s/√Hz, bias
+        // stability 2 °/h, zero-rate offset ±1 °/s. The bias stability (a flicker floor)
+        // is modelled as the rate random walk whose Allan minimum is that floor's,
+        // 0.664 × 2 °/h, at τ = √3·N/K ≈ 2900 s; the offset is taken as the turn-on 1σ.
+        GyroProfile::Mems => {
+            let arw = 0.014;
+            let floor = 0.664 * 2.0 / 3600.0;
+            GyroParams {
+                arw_deg_per_sqrt_sec: arw,
+                rrw_dps_per_sqrt_sec: 3f64.sqrt() * floor * floor / (2.0 * arw),
+                bias_initial_dps: 1.0,
             }
         }
         GyroProfile::Fog => GyroParams {
