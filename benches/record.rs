@@ -152,7 +152,11 @@ fn long_seek_table(dir: &Path) {
     opts.duration_secs = Some(90_000.0);
     opts.accel = false;
     write_simulation(&opts, &raw).unwrap();
-    seek_table(&raw, 90_000.0, "Seeking in a 25-hour recording (ten times the flight)");
+    seek_table(
+        &raw,
+        90_000.0,
+        "Seeking in a 25-hour recording (ten times the flight)",
+    );
     let _ = std::fs::remove_file(&raw);
 }
 
