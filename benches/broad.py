@@ -1,0 +1,139 @@
+#!/usr/bin/env python3
+"""`python3 benches/broad.py [--outage]`: the two BROAD trials in shared/data/broad (real MEMS
+IMU, optical truth; Laidig et al., Data 6(7):72, 2021, CC BY 4.0) through `fuse` and `eval`,
+with every gyro profile. Prints Markdown for docs/fusion.md's table of real logs.
+
+Each trial becomes a recording (the official Python `mcap` writer, our schemas):
+`/imu/gyro` at the IMU's 285.7 Hz; `/truth/attitude` from the optical reference (rows where
+the cameras lost the markers left out); `/gps/attitude` at 2 Hz made from that reference
+plus the simulator's GPS noise (0.2 / 0.1 / 0.15° 1σ, seeded), as tests/real_data.rs does
+for the Xsens log. Frames (shared/data/broad/README.md): the body turned 180° about x
+(F = diag(1, −1, −1)), ENU to NED. `--outage` leaves the fixes out from 60 s to 90 s.
+
+Needs h5py (pip) and a release build.
+"""
+
+import argparse
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(os.environ.get("GLASS_AHRS_BIN", ROOT / "target" / "release" / "glass-ahrs"))
+DATA = ROOT.parent / "shared" / "data" / "broad"
+TRIALS = ["05_undisturbed_slow_rotation_with_breaks_B", "07_undisturbed_fast_rotation_B"]
+GPS_SIGMA_DEG = (0.2, 0.1, 0.15)
+
+
+def ned_frd(q):
+    """The rotation matrix NED ← FRD of BROAD's body-to-ENU quaternion (w, x, y, z)."""
+    w, x, y, z = q
+    r = [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+    # NED from ENU: N = y, E = x, D = -z; the body's F = diag(1, -1, -1) on the right.
+    ned = [r[1], r[0], [-v for v in r[2]]]
+    return [[row[0], -row[1], -row[2]] for row in ned]
+
+
+def euler_deg(m):
+    yaw = math.degrees(math.atan2(m[1][0], m[0][0])) % 360.0
+    pitch = math.degrees(-math.asin(max(-1.0, min(1.0, m[2][0]))))
+    roll = math.degrees(math.atan2(m[2][1], m[2][2]))
+    if yaw >= 360.0:
+        yaw = 0.0
+    if roll <= -180.0:
+        roll = 180.0
+    return yaw, pitch, roll
+
+
+def convert(trial, out, outage):
+    import h5py
+    from mcap.writer import CompressionType, Writer
+
+    schemas = ROOT / "crates" / "format" / "src" / "schemas"
+    rng = random.Random(1)
+    with h5py.File(DATA / f"{trial}.hdf5", "r") as h:
+        gyr = h["imu_gyr"][:]
+        quat = h["opt_quat"][:]
+        rate = float(h.attrs["sampling_rate"])
+    with open(out, "wb") as f:
+        w = Writer(f, compression=CompressionType.ZSTD)
+        w.start(profile="", library="glass-ahrs benches/broad.py")
+        ids = {}
+        for topic, name in [("/imu/gyro", "Gyro"), ("/gps/attitude", "GpsAttitude"),
+                            ("/truth/attitude", "Truth")]:
+            sid = w.register_schema(f"glass_ahrs.{name}", "jsonschema", (schemas / f"{name}.json").read_bytes())
+            ids[topic] = w.register_channel(topic, "json", sid)
+        next_gps = 0.5
+        seq = 0
+        for k in range(len(gyr)):
+            t_s = k / rate
+            t = int(round(t_s * 1e9)) + 1_000_000_000
+            seq += 1
+            p, q, r = (math.degrees(v) for v in (gyr[k][0], -gyr[k][1], -gyr[k][2]))
+            w.add_message(ids["/imu/gyro"], t, json.dumps({"p_dps": p, "q_dps": q, "r_dps": r}).encode(), t, seq)
+            good = all(math.isfinite(v) for v in quat[k])
+            if good and k % 3 == 0:
+                yaw, pitch, roll = euler_deg(ned_frd(quat[k]))
+                w.add_message(ids["/truth/attitude"], t, json.dumps(
+                    {"yaw_deg": yaw, "pitch_deg": pitch, "roll_deg": roll}).encode(), t, seq)
+            if t_s >= next_gps:
+                next_gps += 0.5
+                in_outage = outage and 60.0 <= t_s < 90.0
+                if good and not in_outage:
+                    yaw, pitch, roll = euler_deg(ned_frd(quat[k]))
+                    n = [rng.gauss(0.0, s) for s in GPS_SIGMA_DEG]
+                    pitch = max(-90.0, min(90.0, pitch + n[1]))
+                    body = {"yaw_deg": (yaw + n[0]) % 360.0, "pitch_deg": pitch,
+                            "roll_deg": ((roll + n[2] + 180.0) % 360.0) - 180.0, "valid": True}
+                    if body["roll_deg"] == -180.0:
+                        body["roll_deg"] = 180.0
+                    w.add_message(ids["/gps/attitude"], t, json.dumps(body).encode(), t, seq)
+        w.finish()
+    return len(gyr) / rate
+
+
+def run(*args):
+    out = subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True)
+    if out.returncode != 0:
+        raise SystemExit(f"{args}: {out.stderr}")
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--outage", action="store_true")
+    args = ap.parse_args()
+    work = Path(tempfile.mkdtemp(prefix="glass-broad-"))
+    print("| trial | profile | fixes fused | resets | modes (share of samples) | rotation rms / max ° | inside 1σ (yaw/pitch/roll) |")
+    print("|---|---|---|---|---|---|---|")
+    for trial in TRIALS:
+        raw = work / f"{trial}.mcap"
+        secs = convert(trial, raw, args.outage)
+        for profile in ["horizon", "fog", "mems"]:
+            fused = work / f"{trial}-{profile}.mcap"
+            summary = run("fuse", raw, "-o", fused, "--profile", profile).stderr.strip().splitlines()[-1]
+            gps = summary.split("GPS: ")[1]
+            accepted = int(gps.split(" fused")[0])
+            gated = int(gps.split(", ")[1].split(" gated")[0])
+            resets = int(summary.rsplit("; ", 1)[1].split(" resets")[0])
+            rep = json.loads(run("eval", fused, "--json").stdout)
+            total = sum(rep["modes"].values()) or 1
+            modes = ", ".join(f"{k} {100 * v / total:.0f} %" for k, v in
+                              sorted(rep["modes"].items(), key=lambda kv: -kv[1]))
+            after = rep["after_first_fix"]
+            inside = rep.get("within_1sigma") or {}
+            inside_txt = " / ".join(f"{100 * inside.get(a, float('nan')):.0f}" for a in ("yaw", "pitch", "roll")) \
+                if inside else "-"
+            print(f"| {trial[:2]} ({secs:.0f} s) | {profile} | {accepted} of {accepted + gated} | {resets} | "
+                  f"{modes} | {after['rotation_rms_deg']:.2f} / {after['rotation_max_deg']:.2f} | {inside_txt} % |")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
