@@ -376,6 +376,7 @@ fn snapshot_of_the_window_with_its_controls() {
         sigma_rad: [0.8f64.to_radians(); 3],
         coast_secs: 127.0,
         aided: [false; 3],
+        noise_scale: None,
     };
     let controls = Controls {
         snap: Snapshot {
@@ -494,6 +495,7 @@ fn snapshot_of_the_live_window_with_a_lost_source() {
             sigma_rad: [0.3f64.to_radians(); 3],
             coast_secs: 4.0,
             aided: [false; 3],
+            noise_scale: None,
         }),
         last_gyro_ns: Some(now - 10_000_000),
         now_ns: now,

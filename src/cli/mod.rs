@@ -203,6 +203,10 @@ pub enum GpsSource {
 /// Filter choices shared by `fuse`, `replay` and `live`; `Default` is the product's
 /// filter with the recording's own gyro profile.
 #[derive(Debug, Args, Clone, Default)]
+#[allow(
+    clippy::struct_excessive_bools,
+    reason = "independent switches of the command line, not a state machine"
+)]
 pub struct FilterArgs {
     /// Gyro error model (`horizon`, `fog`, `mems`); default: the one named in the recording, else
     /// `horizon`.
@@ -232,6 +236,12 @@ pub struct FilterArgs {
     /// against the attitude of that earlier instant. 0 to 400.
     #[arg(long, value_name = "MS", default_value_t = 0.0, value_parser = finite_f64)]
     pub gps_delay_ms: f64,
+    /// Adapt the gyro's noise to what the fixes say of it (the innovations' statistics
+    /// over about 20 fixes), instead of trusting the profile's numbers: for a gyro whose
+    /// noise in motion the profile does not know. The factor shows on `/ahrs/attitude`
+    /// (`noise_scale`) and in the display's status line.
+    #[arg(long)]
+    pub adaptive_noise: bool,
 }
 
 impl FilterArgs {
@@ -267,6 +277,7 @@ impl FilterArgs {
             noise,
             gyro_range_rad_per_sec: self.gyro_range_dps.map(f64::to_radians),
             gps_delay_secs: self.gps_delay_secs()?,
+            adaptive_noise: self.adaptive_noise,
         })
     }
 }

@@ -54,6 +54,13 @@ pub struct Config {
     /// receiver's latency): a fix stamped `t` is weighed against the attitude at
     /// `t − gps_delay_secs`, which the filter keeps in its recent history.
     pub gps_delay_secs: f64,
+    /// Adapt the gyro noise to the fixes (`--adaptive-noise`): when the innovations' test
+    /// ratio, averaged over about 20 fixes, says the filter is too sure of itself (mean
+    /// NIS over twice its 3), the gyro's noise density and random walk are scaled up, in
+    /// steps of √2 a fix, up to 10⁴ in variance; when it says too unsure (under half),
+    /// down to ¼. The gain is designed again for the scaled noise at each step. Off: the
+    /// profile's noise as designed.
+    pub adaptive_noise: bool,
 }
 
 impl Default for Config {
@@ -74,6 +81,7 @@ impl Default for Config {
             gyro_range_rad_per_sec: None,
             min_fix_interval_secs: 0.075,
             gps_delay_secs: 0.0,
+            adaptive_noise: false,
         }
     }
 }
@@ -96,6 +104,10 @@ impl Config {
 /// The filter a user chose (`--profile`, `--paper`, `--no-gating`, `--constant-gain`,
 /// `--gains`). `Default` is the product's filter with the recording's own gyro profile.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[allow(
+    clippy::struct_excessive_bools,
+    reason = "independent switches of the command line, not a state machine"
+)]
 pub struct FilterOptions {
     /// Gyro profile; `None`: the one the recording names, else Horizon.
     pub profile: Option<GyroProfile>,
@@ -111,6 +123,8 @@ pub struct FilterOptions {
     pub gyro_range_rad_per_sec: Option<f64>,
     /// The GPS fixes' latency, s (see [`Config::gps_delay_secs`]).
     pub gps_delay_secs: f64,
+    /// Adapt the gyro noise to the fixes (see [`Config::adaptive_noise`]).
+    pub adaptive_noise: bool,
 }
 
 impl FilterOptions {
@@ -138,6 +152,7 @@ impl FilterOptions {
         }
         cfg.gyro_range_rad_per_sec = self.gyro_range_rad_per_sec;
         cfg.gps_delay_secs = self.gps_delay_secs;
+        cfg.adaptive_noise = self.adaptive_noise;
         cfg
     }
 }

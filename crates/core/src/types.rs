@@ -205,4 +205,7 @@ pub struct Estimate {
     /// within the aiding timeout): all three with a full attitude source, yaw alone with a
     /// heading source. An axis not aided coasts on the gyros, its 1σ growing.
     pub aided: [bool; 3],
+    /// With `Config::adaptive_noise`, the factor the gyro noise's variance is scaled by
+    /// now (1: as the profile says); `None` without.
+    pub noise_scale: Option<f64>,
 }

@@ -307,6 +307,10 @@ pub struct AttitudeMsg {
     pub mode: Mode,
     /// The filter's 1σ `[yaw, pitch, roll]`, °.
     pub sigma_deg: [f64; 3],
+    /// With `--adaptive-noise`: the factor on the gyro noise's variance the filter runs
+    /// with now (1: the profile's); absent without.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_scale: Option<f64>,
 }
 
 impl AttitudeMsg {
@@ -324,6 +328,7 @@ impl AttitudeMsg {
             bias_r_dps: round_dp(est.bias_rad_per_sec[2].to_degrees(), 7),
             mode: est.mode,
             sigma_deg: est.sigma_rad.map(|s| round_dp(s.to_degrees(), 5)),
+            noise_scale: est.noise_scale.map(|k| round_dp(k, 5)),
         }
     }
 
@@ -353,7 +358,12 @@ impl AttitudeMsg {
             }
             push_fixed(&mut out, *s, 5);
         }
-        out.extend_from_slice(b"]}");
+        out.push(b']');
+        if let Some(k) = self.noise_scale {
+            out.extend_from_slice(b",\"noise_scale\":");
+            push_fixed(&mut out, k, 5);
+        }
+        out.push(b'}');
         out
     }
 }
@@ -726,9 +736,18 @@ mod tests {
             bias_r_dps: 0.5,
             mode: Mode::Coasting,
             sigma_deg: [0.1, 0.2, 0.3],
+            noise_scale: None,
         };
         let back: AttitudeMsg = serde_json::from_slice(&m.to_json()).unwrap();
         assert_eq!(back, m);
+        let adapted = AttitudeMsg {
+            noise_scale: Some(42.044_82),
+            ..m
+        };
+        let text = adapted.to_json();
+        assert!(text.ends_with(b",\"noise_scale\":42.04482}"));
+        let back: AttitudeMsg = serde_json::from_slice(&text).unwrap();
+        assert_eq!(back, adapted);
     }
 
     #[test]

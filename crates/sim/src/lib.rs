@@ -39,6 +39,10 @@ pub struct SimOptions {
     pub accel: bool,
     /// Initial heading, degrees; `None`: the scenario's own (a `static` bench faces east).
     pub heading_deg: Option<f64>,
+    /// The simulated gyro's noise (white noise and random walk) against its profile's, as
+    /// a factor on the densities: 5 makes a gyro five times noisier than the profile says
+    /// (a filter told the profile is then wrong about it). 1: the profile's own.
+    pub gyro_noise_factor: f64,
 }
 
 impl SimOptions {
@@ -55,6 +59,7 @@ impl SimOptions {
             duration_secs: None,
             accel: true,
             heading_deg: None,
+            gyro_noise_factor: 1.0,
         }
     }
 }
@@ -102,6 +107,9 @@ pub enum SimError {
         /// Its rate.
         hz: f64,
     },
+    /// The gyro noise factor is not a positive number.
+    #[error("the gyro noise factor must be a positive number, not {0}")]
+    BadNoiseFactor(f64),
     /// The GPS delay is negative, not finite or over a second.
     #[error("the GPS delay must be from 0 to 1000 ms, not {0} ms")]
     BadDelay(f64),
@@ -121,6 +129,9 @@ impl Simulator {
             if !(hz.is_finite() && hz > 0.0) {
                 return Err(SimError::BadRate(name));
             }
+        }
+        if !(opts.gyro_noise_factor.is_finite() && opts.gyro_noise_factor > 0.0) {
+            return Err(SimError::BadNoiseFactor(opts.gyro_noise_factor));
         }
         if !(0.0..=1.0).contains(&opts.gps.delay_secs) {
             return Err(SimError::BadDelay(opts.gps.delay_secs * 1e3));
@@ -172,7 +183,7 @@ impl Simulator {
             o.scenario.turbulence_dps(),
             root.fork(1),
         );
-        let mut gyro = sensors::Gyro::new(o.gyro, root.fork(2));
+        let mut gyro = sensors::Gyro::with_noise_factor(o.gyro, o.gyro_noise_factor, root.fork(2));
         let mut gps = sensors::Gps::new(o.gps, root.fork(3));
         let mut accel_rng = root.fork(4);
 

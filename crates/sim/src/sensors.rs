@@ -68,8 +68,17 @@ pub struct Gyro {
 impl Gyro {
     /// A gyro with a turn-on bias drawn from the profile.
     #[must_use]
-    pub fn new(profile: GyroProfile, mut rng: Rng) -> Self {
-        let params = gyro_params(profile);
+    pub fn new(profile: GyroProfile, rng: Rng) -> Self {
+        Self::with_noise_factor(profile, 1.0, rng)
+    }
+
+    /// [`Gyro::new`] with the white noise and random walk densities `factor` times the
+    /// profile's (the turn-on bias stays the profile's).
+    #[must_use]
+    pub fn with_noise_factor(profile: GyroProfile, factor: f64, mut rng: Rng) -> Self {
+        let mut params = gyro_params(profile);
+        params.arw_deg_per_sqrt_sec *= factor;
+        params.rrw_dps_per_sqrt_sec *= factor;
         let b0 = params.bias_initial_dps.to_radians();
         let bias = Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()) * b0;
         Self {

@@ -37,6 +37,21 @@ use crate::types::{
 };
 use history::{History, secs_between};
 
+/// Fixes the running mean of the NIS is taken over (about 10 s at 2 Hz).
+const NIS_WINDOW_FIXES: f64 = 20.0;
+
+/// Bounds of the adaptive noise scale (variance factor): a tenth to a hundred times the
+/// profile's noise density.
+const NOISE_SCALE_MIN: f64 = 0.01;
+const NOISE_SCALE_MAX: f64 = 1.0e4;
+
+/// The band of the NIS's running mean (per degree of freedom) inside which the noise is
+/// left as it is: about two standard deviations of a 20-fix mean either side of 1.
+const NIS_BAND: (f64, f64) = (0.7, 1.4);
+
+/// One step of the noise scale, a factor on the variance.
+const NOISE_STEP: f64 = 1.189_207_115_002_721; // 2^(1/4)
+
 /// Fixes accepted after a reset before the full `reset_after_rejections` applies again.
 const SETTLED_AFTER_FIXES: u64 = 3;
 
@@ -73,6 +88,12 @@ pub struct Ahrs {
     steady_prior_attitude: Matrix3<f64>,
     /// Rate random walk used in the covariance (design floor applied).
     rrw: Vector3<f64>,
+    /// The gyro noise in use: the configured one, its variances scaled by `noise_scale`.
+    noise: NoiseModel,
+    /// See [`Config::adaptive_noise`]: the variance factor, and the running mean of the
+    /// fixes' NIS over its 3 degrees of freedom.
+    noise_scale: f64,
+    nis_mean: f64,
     att: Attitude,
     bias: Vector3<f64>,
     cov: Covariance,
@@ -128,6 +149,9 @@ impl Ahrs {
             steady,
             steady_prior_attitude: steady.prior.fixed_view::<3, 3>(0, 0).into_owned(),
             rrw: cfg.noise.design_rrw(),
+            noise: cfg.noise,
+            noise_scale: 1.0,
+            nis_mean: 1.0,
             att,
             bias: Vector3::zeros(),
             cov: Covariance {
@@ -298,6 +322,9 @@ impl Ahrs {
             return Err(Rejection::Singular);
         };
         let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
+        if self.cfg.adaptive_noise {
+            self.adapt_noise(nis);
+        }
         // A NaN test ratio fails the gate too.
         let passes = nis <= self.cfg.gate_chi2;
         if self.cfg.gating && !passes {
@@ -458,6 +485,7 @@ impl Ahrs {
             sigma_rad,
             coast_secs,
             aided,
+            noise_scale: self.cfg.adaptive_noise.then_some(self.noise_scale),
         }
     }
 
@@ -696,11 +724,61 @@ impl Ahrs {
         }
         let noise = NoiseModel {
             gps_sigma_rad: sigma,
-            ..self.cfg.noise
+            ..self.noise
         };
         let posterior = gain::design(&noise, self.frame).ok()?.posterior;
         self.fix_steady = Some((sigma, posterior));
         Some(posterior)
+    }
+
+    /// [`Config::adaptive_noise`]: one fix's NIS into the running mean, and a step of the
+    /// noise scale when the mean is out of its band. The fix itself is then weighed as the
+    /// gain stood (the step acts from the next one on).
+    fn adapt_noise(&mut self, nis: f64) {
+        // One wild fix (a wrong integer, 5–10°) counts as 25, not as its thousands.
+        let ratio = if nis.is_finite() {
+            (nis / 3.0).min(25.0)
+        } else {
+            25.0
+        };
+        self.nis_mean += (ratio - self.nis_mean) / NIS_WINDOW_FIXES;
+        let step = if self.nis_mean > NIS_BAND.1 && self.noise_scale < NOISE_SCALE_MAX {
+            NOISE_STEP
+        } else if self.nis_mean < NIS_BAND.0 && self.noise_scale > NOISE_SCALE_MIN {
+            1.0 / NOISE_STEP
+        } else {
+            return;
+        };
+        let scale = (self.noise_scale * step).clamp(NOISE_SCALE_MIN, NOISE_SCALE_MAX);
+        let sd = scale.sqrt();
+        let noise = NoiseModel {
+            gyro_arw_rad_per_sqrt_sec: self.cfg.noise.gyro_arw_rad_per_sqrt_sec.map(|n| n * sd),
+            gyro_rrw_rad_per_sec_per_sqrt_sec: self
+                .cfg
+                .noise
+                .gyro_rrw_rad_per_sec_per_sqrt_sec
+                .map(|k| k * sd),
+            design_rrw_floor_rad_per_sec_per_sqrt_sec: self
+                .cfg
+                .noise
+                .design_rrw_floor_rad_per_sec_per_sqrt_sec
+                * sd,
+            ..self.cfg.noise
+        };
+        // A scale the design cannot take is not taken.
+        let Ok(steady) = gain::design(&noise, self.frame) else {
+            return;
+        };
+        self.noise_scale = scale;
+        self.noise = noise;
+        self.rrw = noise.design_rrw();
+        self.steady = steady;
+        self.steady_prior_attitude = steady.prior.fixed_view::<3, 3>(0, 0).into_owned();
+        self.fix_steady = None;
+        if self.cov.steady {
+            // The steady state was the old design's: propagate honestly from here.
+            self.cov.steady = false;
+        }
     }
 
     /// Attitude-error rate map at the current attitude.
@@ -719,7 +797,7 @@ impl Ahrs {
             return;
         }
         let m = self.rate_map();
-        let (mut phi, q) = discrete_model(&self.cfg.noise, &self.rrw, &m, dt);
+        let (mut phi, q) = discrete_model(&self.noise, &self.rrw, &m, dt);
         if self.frame == ErrorFrame::Body {
             // Body-frame error rotates with the body: Φ_aa = Rᵀ over the interval; the bias
             // column uses the mean of the start and end rotations.
@@ -749,7 +827,7 @@ impl Ahrs {
         let p_ab = p.fixed_view::<3, 3>(0, 3);
         let p_bb = p.fixed_view::<3, 3>(3, 3);
         let n2 = Matrix3::from_diagonal(
-            &Vector3::from(self.cfg.noise.gyro_arw_rad_per_sqrt_sec).map(|n| n * n),
+            &Vector3::from(self.noise.gyro_arw_rad_per_sqrt_sec).map(|n| n * n),
         );
         let k2 = Matrix3::from_diagonal(&self.rrw.map(|k| k * k));
         let mpab = p_ab * m.transpose();

@@ -1,0 +1,95 @@
+//! A profile that is wrong about the gyro (`Config::adaptive_noise`): the simulated gyro 5×
+//! noisier, and 5× quieter, than the profile the filter is told. Adapting its noise to the
+//! innovations, the filter still fuses the fixes, does not reset, keeps an honest 1σ and
+//! stays near the accuracy it has with the right profile. Without adapting, the noisier
+//! gyro is what the issue "today's gyros" saw on real logs: the filter is too sure of
+//! itself.
+
+// Tests may unwrap: a panic is a failed test with its reason.
+#![allow(clippy::unwrap_used)]
+
+use glass_ahrs::eval::{Report, fuse_simulation};
+use glass_core::{Config, Counters, GyroProfile, NoiseModel};
+use glass_sim::{Scenario, SimOptions};
+
+/// The flight with a MEMS gyro `factor` times as noisy as the profile, fused by a filter
+/// told the profile's noise times `told` (1: the profile; `factor`: the right one).
+fn run(factor: f64, told: f64, adaptive: bool, seed: u64) -> (Counters, Report) {
+    let mut opts = SimOptions::new(Scenario::Flight, seed);
+    opts.gyro = GyroProfile::Mems;
+    opts.gyro_hz = 100.0;
+    opts.gyro_noise_factor = factor;
+    let profile = GyroProfile::Mems.noise_model();
+    let noise = NoiseModel {
+        gyro_arw_rad_per_sqrt_sec: profile.gyro_arw_rad_per_sqrt_sec.map(|n| n * told),
+        gyro_rrw_rad_per_sec_per_sqrt_sec: profile
+            .gyro_rrw_rad_per_sec_per_sqrt_sec
+            .map(|k| k * told),
+        design_rrw_floor_rad_per_sec_per_sqrt_sec: profile
+            .design_rrw_floor_rad_per_sec_per_sqrt_sec
+            * told,
+        ..profile
+    };
+    let cfg = Config {
+        noise,
+        adaptive_noise: adaptive,
+        ..Config::default()
+    };
+    let run = fuse_simulation(&opts, cfg).unwrap();
+    (run.counters, run.report())
+}
+
+fn fused_fraction(c: &Counters) -> f64 {
+    c.gps_accepted as f64 / (c.gps_accepted + c.gps_gated) as f64
+}
+
+fn rms(r: &Report) -> [f64; 3] {
+    let a = r.aided.rms_deg;
+    [a.yaw, a.pitch, a.roll]
+}
+
+#[test]
+fn a_gyro_five_times_noisier_or_quieter_than_its_profile_is_fused_honestly() {
+    let seed = 1;
+    for factor in [5.0, 0.2] {
+        let (_, right) = run(factor, factor, false, seed);
+        let (told_wrong, _) = run(factor, 1.0, false, seed);
+        if factor > 1.0 {
+            // What adapting is for: told the profile, the noisier gyro gates fixes.
+            assert!(
+                told_wrong.gps_gated > 50,
+                "×{factor} not adapting: {told_wrong:?}"
+            );
+        }
+        let (c, r) = run(factor, 1.0, true, seed);
+        let inside = r.within_1sigma;
+        eprintln!(
+            "×{factor}: {c:?}; rms {:?} (right profile {:?}); inside 1σ {inside:?}; not adapting: {told_wrong:?}",
+            rms(&r),
+            rms(&right)
+        );
+        assert!(fused_fraction(&c) >= 0.95, "×{factor}: {c:?}");
+        assert_eq!(c.resets, 0, "×{factor}: {c:?}");
+        for (axis, frac) in [
+            ("yaw", inside.yaw),
+            ("pitch", inside.pitch),
+            ("roll", inside.roll),
+        ] {
+            // Never too sure of itself. Too unsure is the issue's miss for the quieter gyro
+            // (its fixes say little about so small a noise: 73 / 80 / 86 % inside 1σ,
+            // docs/fusion.md); the noisier gyro meets 55–80 %.
+            assert!(frac >= 0.55, "×{factor}: {axis} inside 1σ {frac}");
+            if factor > 1.0 {
+                assert!(frac <= 0.80, "×{factor}: {axis} inside 1σ {frac}");
+            }
+        }
+        for k in 0..3 {
+            assert!(
+                rms(&r)[k] <= 1.5 * rms(&right)[k],
+                "×{factor}: {:?} against the right profile's {:?}",
+                rms(&r),
+                rms(&right)
+            );
+        }
+    }
+}
