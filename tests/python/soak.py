@@ -355,35 +355,22 @@ class Soak:
         self.fault("garbage", 1.0, garbage, lambda: None,
                    lambda seen, d: True if not failed(seen) else "ATT FAIL on garbage")
 
-        def jump(deg):
-            def f():
-                g.gps_offset_deg = deg
-            return f
-        self.fault("gps-jump", 5.0, jump(10.0), jump(0.0),
+        def setting(name, value):
+            return lambda: setattr(g, name, value)
+
+        self.fault("gps-jump", 5.0, setting("gps_offset_deg", 10.0), setting("gps_offset_deg", 0.0),
                    lambda seen, d: True if d["gps_gated"] >= 3 and not failed(seen)
                    else f"gated {d['gps_gated']}, resets {d['resets']}, ATT FAIL {failed(seen)}")
 
-        def stuck(on):
-            def f():
-                g.stuck = on
-            return f
-        self.fault("saturation", 1.0, stuck(True), stuck(False),
+        self.fault("saturation", 1.0, setting("stuck", True), setting("stuck", False),
                    lambda seen, d: True if failed(seen) and d["gyro_saturated"] > 0 and warned(seen, "range limit")
                    else f"ATT FAIL {failed(seen)}, saturated {d['gyro_saturated']}")
 
-        def stalls(on):
-            def f():
-                g.stalls = on
-            return f
-        self.fault("stalls", 5.0, stalls(True), stalls(False),
+        self.fault("stalls", 5.0, setting("stalls", True), setting("stalls", False),
                    lambda seen, d: True if not failed(seen) and d["gyro_gaps"] == 0 and d["gyro_samples"] > 4500
                    else f"ATT FAIL {failed(seen)}, gaps {d['gyro_gaps']}, samples {d['gyro_samples']}")
 
-        def gps_hz(hz):
-            def f():
-                g.gps_hz = hz
-            return f
-        self.fault("gps-50hz", 5.0, gps_hz(50.0), gps_hz(2.0),
+        self.fault("gps-50hz", 5.0, setting("gps_hz", 50.0), setting("gps_hz", 2.0),
                    lambda seen, d: True if d["gps_too_frequent"] > 150 and not failed(seen)
                    and warned(seen, "faster than the filter fuses")
                    else f"too frequent {d['gps_too_frequent']}, ATT FAIL {failed(seen)}")
