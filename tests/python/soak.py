@@ -304,14 +304,23 @@ class Soak:
         during it satisfy `said` and that the box is aided again in time."""
         before = {k: self.counter(k) for k in ("gyro_saturated", "gps_gated", "gps_too_frequent", "resets",
                                                "gyro_samples", "gyro_gaps")}
+        latest = self.state.latest()
+        self.warnings_before = latest[4] if latest else ()
         t0 = time.monotonic()
         start()
         time.sleep(secs)
         end()
         recovered = self.wait_aided(RECOVERY_SECS[name])
-        seen = self.state.since(t0)
-        after = {k: self.counter(k) for k in before}
-        verdict = said(seen, {k: after[k] - before[k] for k in before})
+        # The box looks at its wall clock once a second (and libfaketime reads its file once
+        # a second): what it says may come a little after it is back.
+        deadline = time.monotonic() + 3.0
+        while True:
+            seen = self.state.since(t0)
+            after = {k: self.counter(k) for k in before}
+            verdict = said(seen, {k: after[k] - before[k] for k in before})
+            if verdict is True or time.monotonic() > deadline:
+                break
+            time.sleep(0.2)
         ok = verdict is True and recovered is not None
         self.results.append((name, ok, recovered, verdict if verdict is not True else "said"))
         if not ok:
@@ -326,7 +335,17 @@ class Soak:
         modes = lambda seen: {s[1] for s in seen}  # noqa: E731
         failed = lambda seen: any(s[2] for s in seen)  # noqa: E731
         down = lambda seen, port: any(any(d.endswith("/" + port) for d in s[5]) for s in seen)  # noqa: E731
-        warned = lambda seen, text: any(text in w for s in seen for w in s[4])  # noqa: E731
+        def warned(seen, text):
+            """A warning with `text` on the display (the box says each of these once a
+            session; the counters show each episode)."""
+            return any(text in w for s in seen for w in s[4])
+
+        def warned_now(seen, text):
+            """A warning with `text` that came during the fault (the list keeps the newest
+            16, so one said in an earlier cycle does not count)."""
+            old = sum(1 for w in self.warnings_before if text in w)
+            return any(sum(1 for w in s[4] if text in w) > old
+                       or (s[4] != self.warnings_before and s[4] and text in s[4][-1]) for s in seen)
 
         def pull(port):
             def start():
@@ -375,17 +394,18 @@ class Soak:
                    and warned(seen, "faster than the filter fuses")
                    else f"too frequent {d['gps_too_frequent']}, ATT FAIL {failed(seen)}")
         self.fault("clock-back", 2.0, lambda: self.step_clock(-2.0), lambda: None,
-                   lambda seen, d: True if warned(seen, "stepped back by 2.0 s") and not failed(seen)
+                   lambda seen, d: True if warned_now(seen, "stepped back by 2.0 s") and not failed(seen)
                    else "no clock-step warning, or ATT FAIL")
 
         def suspend():
             os.kill(self.box.pid, signal.SIGSTOP)
-            time.sleep(3.0)
             self.step_clock(30.0)
+            time.sleep(3.0)
             os.kill(self.box.pid, signal.SIGCONT)
         self.fault("suspend", 0.0, suspend, lambda: None,
-                   lambda seen, d: True if warned(seen, "stepped forward by") and failed(seen)
-                   else f"forward-step warning {warned(seen, 'stepped forward by')}, ATT FAIL {failed(seen)}")
+                   lambda seen, d: True if warned_now(seen, "stepped forward by 30.0 s") and failed(seen)
+                   else f"forward-step warning {warned_now(seen, 'stepped forward by 30.0 s')}, "
+                        f"ATT FAIL {failed(seen)}")
 
     def check_recording(self):
         from mcap.reader import make_reader
@@ -476,7 +496,7 @@ def chart(samples, path):
         d.line(pts, fill=color, width=1)
         for frac in (0, 0.5, 1):
             x = pad + (w - 20 - pad) * frac
-            d.text((x - 10, y0 + 4), f"{t_max * frac / 60:.0f} min", fill="black")
+            d.text((x - (40 if frac == 1 else 10), y0 + 4), f"{t_max * frac / 60:.0f} min", fill="black")
     img.save(path)
 
 
