@@ -525,3 +525,29 @@ fn snapshot_of_the_live_window_with_a_lost_source() {
         .unwrap();
     check_snapshot("live-source-lost", img, w, h).unwrap();
 }
+
+/// The status lines (replay and live windows, the page's replay) name the mode and, with
+/// adaptive noise, the factor on the gyro's noise when it is not 1.
+#[test]
+fn the_status_line_says_the_adapted_noise() {
+    use glass_core::{Estimate, Euler};
+    use glass_display::ui::mode_label;
+    let mut e = Estimate {
+        time_ns: Some(1),
+        attitude: Euler::from_degrees(10.0, 0.0, 0.0),
+        bias_rad_per_sec: [0.0; 3],
+        mode: Mode::Aided,
+        sigma_rad: [0.001; 3],
+        coast_secs: 0.0,
+        aided: [true; 3],
+        noise_scale: None,
+    };
+    assert_eq!(mode_label(&e), "AIDED");
+    e.noise_scale = Some(1.02);
+    assert_eq!(mode_label(&e), "AIDED");
+    e.noise_scale = Some(6.727);
+    assert_eq!(mode_label(&e), "AIDED  gyro noise ×6.7");
+    e.noise_scale = Some(0.25);
+    e.mode = Mode::Coasting;
+    assert_eq!(mode_label(&e), "COASTING  gyro noise ×0.2");
+}

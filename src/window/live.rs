@@ -48,7 +48,7 @@ pub fn live_ui(
                 let c = &snap.counters;
                 let (mode, bias) = match &snap.estimate {
                     Some(e) => (
-                        e.mode.as_str().to_uppercase(),
+                        glass_display::ui::mode_label(e),
                         e.bias_rad_per_sec.map(f64::to_degrees),
                     ),
                     None => ("NO GYRO".to_owned(), [0.0; 3]),

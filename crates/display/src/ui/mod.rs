@@ -411,6 +411,17 @@ fn flags(ui: &egui::Ui, d: &Display, adi: Rect) {
     }
 }
 
+/// The mode as a status line says it: `AIDED`, and with adaptive noise the factor the
+/// filter has put on the gyro's noise (`AIDED  gyro noise ×6.7`) when it is not 1.
+#[must_use]
+pub fn mode_label(est: &Estimate) -> String {
+    let mode = est.mode.as_str().to_uppercase();
+    match est.noise_scale {
+        Some(k) if (k - 1.0).abs() >= 0.05 => format!("{mode}  gyro noise ×{k:.1}"),
+        _ => mode,
+    }
+}
+
 /// Draws the cockpit screen into `ui`'s whole available rect: heading tape on top, the
 /// attitude director below, numbers and flags over them. A display with any non-finite
 /// value is drawn as ATT FAIL ([`Display::checked`]), whoever made it.

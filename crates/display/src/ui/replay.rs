@@ -110,7 +110,7 @@ fn status_ui(ui: &mut egui::Ui, v: &ReplayView) {
     let counters = &v.counters;
     let (mode, bias) = match &v.estimate {
         Some(e) => (
-            e.mode.as_str().to_uppercase(),
+            super::mode_label(e),
             e.bias_rad_per_sec.map(f64::to_degrees),
         ),
         None => ("NO DATA".to_owned(), [0.0; 3]),
