@@ -162,6 +162,11 @@ pub struct SimArgs {
     /// receiver's latency; the recording stamps fixes with their arrival).
     #[arg(long, default_value_t = 0.0, value_parser = finite_f64)]
     pub gps_delay_ms: f64,
+    /// A real MEMS gyro's errors too (after the BMI088's datasheet): scale factor and
+    /// cross-axis 1 % (1σ), g-sensitivity 0.1 °/s/g, range ±2000 °/s, and 1 °/s of engine
+    /// vibration at 80 Hz.
+    #[arg(long)]
+    pub realistic: bool,
     /// Probability that a GPS epoch is flagged `valid: false`.
     #[arg(long, default_value_t = 0.0, value_parser = finite_f64)]
     pub gps_invalid: f64,
@@ -758,6 +763,7 @@ fn sim(a: &SimArgs) -> Result<()> {
         duration_secs: a.duration,
         accel: !a.no_accel,
         heading_deg: a.heading_deg,
+        gyro_errors: a.realistic.then(glass_sim::GyroErrors::bmi088),
         ..SimOptions::new(a.scenario, a.seed)
     };
     Ok(write_simulation(&opts, &a.output)?)

@@ -10,7 +10,7 @@ pub mod sensors;
 pub mod trajectory;
 
 pub use glass_core::GyroProfile;
-pub use sensors::{CarrierPhaseModel, GpsEpoch, GpsModel, PhaseEpoch, gyro_params};
+pub use sensors::{CarrierPhaseModel, GpsEpoch, GpsModel, GyroErrors, PhaseEpoch, gyro_params};
 pub use trajectory::Scenario;
 
 use glass_core::attitude::Euler;
@@ -43,6 +43,10 @@ pub struct SimOptions {
     /// a factor on the densities: 5 makes a gyro five times noisier than the profile says
     /// (a filter told the profile is then wrong about it). 1: the profile's own.
     pub gyro_noise_factor: f64,
+    /// A real MEMS gyro's errors beyond noise and bias (scale factor, cross-axis,
+    /// g-sensitivity, range, vibration; `sim --realistic`); `None`: an ideal sensor apart
+    /// from its noise and bias.
+    pub gyro_errors: Option<sensors::GyroErrors>,
 }
 
 impl SimOptions {
@@ -60,6 +64,7 @@ impl SimOptions {
             accel: true,
             heading_deg: None,
             gyro_noise_factor: 1.0,
+            gyro_errors: None,
         }
     }
 }
@@ -184,6 +189,9 @@ impl Simulator {
             root.fork(1),
         );
         let mut gyro = sensors::Gyro::with_noise_factor(o.gyro, o.gyro_noise_factor, root.fork(2));
+        if let Some(e) = &o.gyro_errors {
+            gyro = gyro.with_errors(e, root.fork(5));
+        }
         let mut gps = sensors::Gps::new(o.gps, root.fork(3));
         let mut accel_rng = root.fork(4);
 
@@ -213,13 +221,16 @@ impl Simulator {
                     emit(due, SimEvent::Gps(epoch));
                 }
             }
-            emit(t_ns, SimEvent::Gyro(gyro.sample(&mean_rate, dt_secs)));
             let truth = Euler::from_quaternion(&state.attitude);
             let f = sensors::specific_force(
                 &truth,
                 &state.rate_rad_per_sec,
                 state.speed_mps,
                 state.accel_mps2,
+            );
+            emit(
+                t_ns,
+                SimEvent::Gyro(gyro.sample_at(&mean_rate, dt_secs, t_secs, &f)),
             );
             let noise = Vector3::new(
                 accel_rng.gaussian(),

@@ -57,12 +57,110 @@ pub fn gyro_params(profile: GyroProfile) -> GyroParams {
     }
 }
 
+/// What a real MEMS gyro adds to noise and bias (`sim --realistic`): each axis' scale
+/// factor, the axes' cross-coupling, a bias that follows the specific force, a measuring
+/// range, and the engine's vibration. `GyroErrors::bmi088` has the Bosch BMI088's
+/// datasheet figures (docs/tuning.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GyroErrors {
+    /// 1σ of each axis' scale-factor error, a fraction (0.01: 1 %).
+    pub scale_sigma: f64,
+    /// 1σ of each cross-axis coupling, a fraction of another axis' rate.
+    pub cross_axis_sigma: f64,
+    /// 1σ of each g-sensitivity coefficient, °/s per g of specific force.
+    pub g_sensitivity_dps_per_g: f64,
+    /// Measuring range, °/s: a rate beyond it reads as the limit.
+    pub range_dps: f64,
+    /// Engine vibration felt by the gyro: frequency, Hz.
+    pub vibration_hz: f64,
+    /// Its rate amplitude on each axis, °/s.
+    pub vibration_dps: f64,
+}
+
+impl GyroErrors {
+    /// The Bosch BMI088 (BST-BMI088-DS001): sensitivity tolerance ±1 %, cross-axis
+    /// sensitivity ±1 %, g-sensitivity 0.1 °/s/g, range ±2000 °/s; taken as 1σ. Vibration:
+    /// a four-cylinder engine at 2400 rpm fires 80 times a second; the gyro, on a
+    /// damped mount, feels 1 °/s of it.
+    #[must_use]
+    pub fn bmi088() -> Self {
+        Self {
+            scale_sigma: 0.01,
+            cross_axis_sigma: 0.01,
+            g_sensitivity_dps_per_g: 0.1,
+            range_dps: 2000.0,
+            vibration_hz: 80.0,
+            vibration_dps: 1.0,
+        }
+    }
+}
+
+/// One gyro's drawn [`GyroErrors`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DrawnErrors {
+    /// Measured rate = `rate_map · true rate` (diagonal: 1 + scale error; off-diagonal:
+    /// cross-coupling).
+    pub rate_map: nalgebra::Matrix3<f64>,
+    /// Bias added per unit of specific force, rad/s per m/s².
+    pub g_map: nalgebra::Matrix3<f64>,
+    /// Range, rad/s.
+    pub range_rad_per_sec: f64,
+    /// Vibration: angular frequency, rad/s; amplitude, rad/s; phase per axis, rad.
+    pub vibration: (f64, f64, [f64; 3]),
+}
+
+impl DrawnErrors {
+    /// Draws one gyro's errors from `e` with `rng`.
+    #[must_use]
+    pub fn draw(e: &GyroErrors, rng: &mut Rng) -> Self {
+        let mut rate_map = nalgebra::Matrix3::identity();
+        let mut g_map = nalgebra::Matrix3::zeros();
+        for i in 0..3 {
+            for j in 0..3 {
+                rate_map[(i, j)] += rng.gaussian()
+                    * if i == j {
+                        e.scale_sigma
+                    } else {
+                        e.cross_axis_sigma
+                    };
+                g_map[(i, j)] = rng.gaussian() * e.g_sensitivity_dps_per_g.to_radians() / G_MPS2;
+            }
+        }
+        let phase = [0, 1, 2].map(|_| rng.uniform() * std::f64::consts::TAU);
+        Self {
+            rate_map,
+            g_map,
+            range_rad_per_sec: e.range_dps.to_radians(),
+            vibration: (
+                e.vibration_hz * std::f64::consts::TAU,
+                e.vibration_dps.to_radians(),
+                phase,
+            ),
+        }
+    }
+
+    /// The vibration's mean rate over `(t − dt, t]`, s.
+    fn vibration_mean(&self, t_secs: f64, dt_secs: f64) -> Vector3<f64> {
+        let (w, a, phase) = self.vibration;
+        if a == 0.0 || w == 0.0 {
+            return Vector3::zeros();
+        }
+        Vector3::from(phase.map(|p| {
+            a * ((w * (t_secs - dt_secs) + p).cos() - (w * t_secs + p).cos()) / (w * dt_secs)
+        }))
+    }
+}
+
+/// Standard gravity, m/s².
+const G_MPS2: f64 = 9.806_65;
+
 /// A simulated three-axis gyro.
 #[derive(Clone, Debug)]
 pub struct Gyro {
     params: GyroParams,
     bias_rad_per_sec: Vector3<f64>,
     rng: Rng,
+    errors: Option<DrawnErrors>,
 }
 
 impl Gyro {
@@ -85,7 +183,22 @@ impl Gyro {
             params,
             bias_rad_per_sec: bias,
             rng,
+            errors: None,
         }
+    }
+
+    /// This gyro with `errors` too, drawn from `rng` (a stream of its own: the noise the
+    /// gyro makes without them stays the same).
+    #[must_use]
+    pub fn with_errors(mut self, errors: &GyroErrors, mut rng: Rng) -> Self {
+        self.errors = Some(DrawnErrors::draw(errors, &mut rng));
+        self
+    }
+
+    /// The errors this gyro was given, as drawn.
+    #[must_use]
+    pub fn errors(&self) -> Option<&DrawnErrors> {
+        self.errors.as_ref()
     }
 
     /// Current true bias `[p, q, r]`, rad/s.
@@ -103,6 +216,26 @@ impl Gyro {
         self.bias_rad_per_sec += Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()) * k;
         let white = Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()) * n;
         rate_rad_per_sec + self.bias_rad_per_sec + white
+    }
+
+    /// [`Gyro::sample`] of a gyro with [`GyroErrors`], for the interval ending at `t_secs`
+    /// with specific force `force_mps2` (body axes): the vibration added to the rate, the
+    /// rate through the scale and cross-axis map, the g-sensitive bias, then the noise,
+    /// and the reading clipped to the range. Without errors, [`Gyro::sample`].
+    pub fn sample_at(
+        &mut self,
+        rate_rad_per_sec: &Vector3<f64>,
+        dt_secs: f64,
+        t_secs: f64,
+        force_mps2: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let Some(e) = self.errors else {
+            return self.sample(rate_rad_per_sec, dt_secs);
+        };
+        let felt = rate_rad_per_sec + e.vibration_mean(t_secs, dt_secs);
+        let measured = e.rate_map * felt + e.g_map * force_mps2;
+        self.sample(&measured, dt_secs)
+            .map(|x| x.clamp(-e.range_rad_per_sec, e.range_rad_per_sec))
     }
 }
 
@@ -392,6 +525,65 @@ pub fn specific_force(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A gyro with the BMI088's errors and (almost) no noise: what it reads is the drawn
+    /// map of the rate, the g-sensitive bias and the vibration, clipped to its range.
+    #[test]
+    fn a_realistic_gyro_reads_its_errors_and_clips_at_its_range() {
+        let e = GyroErrors::bmi088();
+        let fresh = || {
+            Gyro::with_noise_factor(GyroProfile::Fog, 1e-9, Rng::new(1))
+                .with_errors(&e, Rng::new(2))
+        };
+        let mut g = fresh();
+        let d = *g.errors().unwrap();
+        // The drawn errors are of the sizes asked for (nine draws each: loose bounds).
+        for i in 0..3 {
+            assert!((d.rate_map[(i, i)] - 1.0).abs() < 0.05, "{:?}", d.rate_map);
+            for j in 0..3 {
+                if i != j {
+                    assert!(d.rate_map[(i, j)].abs() < 0.05, "{:?}", d.rate_map);
+                }
+            }
+        }
+        assert!(d.rate_map != nalgebra::Matrix3::identity());
+        let bias = g.bias();
+        let rate = Vector3::new(100f64.to_radians(), -20f64.to_radians(), 5f64.to_radians());
+        let force = Vector3::new(0.0, 0.0, -G_MPS2);
+        // Over a whole vibration period its mean is nought: the reading is map · rate +
+        // g-bias + bias.
+        let dt = 1.0 / e.vibration_hz;
+        let got = g.sample_at(&rate, dt, 10.0, &force);
+        let want = d.rate_map * rate + d.g_map * force + bias;
+        assert!((got - want).norm() < 1e-9, "{got:?} vs {want:?}");
+        // Over a quarter period the vibration shows, at most its amplitude.
+        let mut h = fresh();
+        let quarter = h.sample_at(&Vector3::zeros(), dt / 4.0, 10.0, &Vector3::zeros());
+        let vib = quarter - h.bias();
+        assert!(
+            vib.norm() > 1e-4 && vib.amax() <= e.vibration_dps.to_radians(),
+            "{vib:?}"
+        );
+        // Beyond the range: the limit.
+        let mut k = fresh();
+        let fast = k.sample_at(
+            &Vector3::new(3000f64.to_radians(), 0.0, 0.0),
+            dt,
+            10.0,
+            &force,
+        );
+        assert!(
+            (fast.x - e.range_dps.to_radians()).abs() < 1e-12,
+            "{fast:?}"
+        );
+        // Without errors, the gyro reads as it always did.
+        let mut plain = Gyro::new(GyroProfile::Horizon, Rng::new(3));
+        let mut same = Gyro::new(GyroProfile::Horizon, Rng::new(3));
+        assert_eq!(
+            plain.sample(&rate, 0.05),
+            same.sample_at(&rate, 0.05, 10.0, &force)
+        );
+    }
 
     #[test]
     fn coordinated_turn_has_no_side_force() {
