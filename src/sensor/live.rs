@@ -70,6 +70,10 @@ pub struct Session {
     warnings: Vec<String>,
     check: MountCheck,
     warned_once: BTreeSet<String>,
+    /// Host times of the latest saturated gyro sample and the latest fix too soon after
+    /// another: each episode (after a quiet second, or ten) is said anew.
+    last_saturated_ns: Option<u64>,
+    last_too_frequent_ns: Option<u64>,
     /// The page's commands, when the session has controls (`live --serve`).
     controls: Option<Inbox>,
     /// A level measurement under way.
@@ -139,6 +143,8 @@ impl Session {
             warnings: Vec::new(),
             check: MountCheck::default(),
             warned_once: BTreeSet::new(),
+            last_saturated_ns: None,
+            last_too_frequent_ns: None,
             controls: None,
             level_run: None,
         })
@@ -158,6 +164,25 @@ impl Session {
                 "text": text,
             });
             w.write_extra(t_ns, EVENT_TOPIC, EVENT_SCHEMA, body.to_string().as_bytes())?;
+        }
+        Ok(())
+    }
+
+    /// A warning said at the start of each episode of something that comes and goes: when
+    /// nothing of it was seen for `quiet_ns` before `host_ns` (`last` keeps the latest).
+    fn warn_episode(
+        &mut self,
+        host_ns: u64,
+        source: usize,
+        last: fn(&mut Self) -> &mut Option<u64>,
+        quiet_ns: u64,
+        text: String,
+    ) -> Result<(), RecordError> {
+        let new = last(self).is_none_or(|t| host_ns.saturating_sub(t) > quiet_ns);
+        *last(self) = Some(host_ns);
+        if new {
+            self.event(host_ns, source, "warning", &text)?;
+            self.note(text);
         }
         Ok(())
     }
@@ -420,7 +445,13 @@ impl Session {
                 "{}: the gyro reached its range limit; attitude unknown (ATT FAIL) until the next GPS attitude",
                 self.sources[source].status.port
             );
-            self.warn(host_ns, source, text)?;
+            self.warn_episode(
+                host_ns,
+                source,
+                |s| &mut s.last_saturated_ns,
+                1_000_000_000,
+                text,
+            )?;
         }
         let est = self.filter.estimate();
         self.check.gyro(t, &rate, &est.attitude);
@@ -494,7 +525,13 @@ impl Session {
                 self.sources[source].status.port,
                 self.filter.config().min_fix_interval_secs * 1e3
             );
-            self.warn(host_ns, source, text)?;
+            self.warn_episode(
+                host_ns,
+                source,
+                |s| &mut s.last_too_frequent_ns,
+                10_000_000_000,
+                text,
+            )?;
         }
         if valid {
             let warnings =

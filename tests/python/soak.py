@@ -335,11 +335,6 @@ class Soak:
         modes = lambda seen: {s[1] for s in seen}  # noqa: E731
         failed = lambda seen: any(s[2] for s in seen)  # noqa: E731
         down = lambda seen, port: any(any(d.endswith("/" + port) for d in s[5]) for s in seen)  # noqa: E731
-        def warned(seen, text):
-            """A warning with `text` on the display (the box says each of these once a
-            session; the counters show each episode)."""
-            return any(text in w for s in seen for w in s[4])
-
         def warned_now(seen, text):
             """A warning with `text` that came during the fault (the list keeps the newest
             16, so one said in an earlier cycle does not count)."""
@@ -382,7 +377,7 @@ class Soak:
                    else f"gated {d['gps_gated']}, resets {d['resets']}, ATT FAIL {failed(seen)}")
 
         self.fault("saturation", 1.0, setting("stuck", True), setting("stuck", False),
-                   lambda seen, d: True if failed(seen) and d["gyro_saturated"] > 0 and warned(seen, "range limit")
+                   lambda seen, d: True if failed(seen) and d["gyro_saturated"] > 0 and warned_now(seen, "range limit")
                    else f"ATT FAIL {failed(seen)}, saturated {d['gyro_saturated']}")
 
         self.fault("stalls", 5.0, setting("stalls", True), setting("stalls", False),
@@ -391,7 +386,7 @@ class Soak:
 
         self.fault("gps-50hz", 5.0, setting("gps_hz", 50.0), setting("gps_hz", 2.0),
                    lambda seen, d: True if d["gps_too_frequent"] > 150 and not failed(seen)
-                   and warned(seen, "faster than the filter fuses")
+                   and warned_now(seen, "faster than the filter fuses")
                    else f"too frequent {d['gps_too_frequent']}, ATT FAIL {failed(seen)}")
         self.fault("clock-back", 2.0, lambda: self.step_clock(-2.0), lambda: None,
                    lambda seen, d: True if warned_now(seen, "stepped back by 2.0 s") and not failed(seen)
