@@ -9,7 +9,7 @@
 #![allow(clippy::unwrap_used)]
 
 use glass_ahrs::eval::{Report, fuse_simulation};
-use glass_core::{Config, Counters, GyroProfile, NoiseModel};
+use glass_core::{Config, Counters, GyroProfile};
 use glass_sim::{Scenario, SimOptions};
 
 /// The flight with a MEMS gyro `factor` times as noisy as the profile, fused by a filter
@@ -19,17 +19,7 @@ fn run(factor: f64, told: f64, adaptive: bool, seed: u64) -> (Counters, Report) 
     opts.gyro = GyroProfile::Mems;
     opts.gyro_hz = 100.0;
     opts.gyro_noise_factor = factor;
-    let profile = GyroProfile::Mems.noise_model();
-    let noise = NoiseModel {
-        gyro_arw_rad_per_sqrt_sec: profile.gyro_arw_rad_per_sqrt_sec.map(|n| n * told),
-        gyro_rrw_rad_per_sec_per_sqrt_sec: profile
-            .gyro_rrw_rad_per_sec_per_sqrt_sec
-            .map(|k| k * told),
-        design_rrw_floor_rad_per_sec_per_sqrt_sec: profile
-            .design_rrw_floor_rad_per_sec_per_sqrt_sec
-            * told,
-        ..profile
-    };
+    let noise = GyroProfile::Mems.noise_model().with_gyro_scaled(told);
     let cfg = Config {
         noise,
         adaptive_noise: adaptive,

@@ -55,11 +55,11 @@ pub struct Config {
     /// `t − gps_delay_secs`, which the filter keeps in its recent history.
     pub gps_delay_secs: f64,
     /// Adapt the gyro noise to the fixes (`--adaptive-noise`): when the innovations' test
-    /// ratio, averaged over about 20 fixes, says the filter is too sure of itself (mean
-    /// NIS over twice its 3), the gyro's noise density and random walk are scaled up, in
-    /// steps of √2 a fix, up to 10⁴ in variance; when it says too unsure (under half),
-    /// down to ¼. The gain is designed again for the scaled noise at each step. Off: the
-    /// profile's noise as designed.
+    /// ratio per degree of freedom, averaged over about 20 fixes, says the filter is too
+    /// sure of itself (over 1.4), the gyro's noise density and random walk are scaled up,
+    /// a factor 2^¼ on the variance a fix, up to 10⁴; when it says too unsure (under 0.7),
+    /// down to 0.01. The gain is designed again for the scaled noise at each step. Off:
+    /// the profile's noise as designed.
     pub adaptive_noise: bool,
 }
 

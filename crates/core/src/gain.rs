@@ -44,6 +44,22 @@ impl NoiseModel {
         crate::GyroProfile::Horizon.noise_model()
     }
 
+    /// This model with the gyro's noise densities (white noise, rate random walk and its
+    /// design floor) `factor` times as large; the GPS's and the turn-on bias as they are.
+    #[must_use]
+    pub fn with_gyro_scaled(&self, factor: f64) -> Self {
+        Self {
+            gyro_arw_rad_per_sqrt_sec: self.gyro_arw_rad_per_sqrt_sec.map(|n| n * factor),
+            gyro_rrw_rad_per_sec_per_sqrt_sec: self
+                .gyro_rrw_rad_per_sec_per_sqrt_sec
+                .map(|k| k * factor),
+            design_rrw_floor_rad_per_sec_per_sqrt_sec: self
+                .design_rrw_floor_rad_per_sec_per_sqrt_sec
+                * factor,
+            ..*self
+        }
+    }
+
     /// Rate random walk as used in the design (floored).
     #[must_use]
     pub fn design_rrw(&self) -> Vector3<f64> {

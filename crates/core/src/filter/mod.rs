@@ -279,12 +279,12 @@ impl Ahrs {
         self.admit(t_ns, fix.valid, fix.attitude.is_finite() && sigma_ok)?;
         if let Some(prev) = self.last_fix_ns
             && t_ns > prev
-            && secs_between(t_ns, prev) < self.cfg.min_fix_interval_secs
         {
-            self.counters.gps_too_frequent += 1;
-            return Err(Rejection::TooFrequent {
-                since_secs: secs_between(t_ns, prev),
-            });
+            let since_secs = secs_between(t_ns, prev);
+            if since_secs < self.cfg.min_fix_interval_secs {
+                self.counters.gps_too_frequent += 1;
+                return Err(Rejection::TooFrequent { since_secs });
+            }
         }
         self.last_fix_ns = Some(t_ns);
         let design_r = self.cfg.noise.gps_covariance_euler();
@@ -750,21 +750,7 @@ impl Ahrs {
             return;
         };
         let scale = (self.noise_scale * step).clamp(NOISE_SCALE_MIN, NOISE_SCALE_MAX);
-        let sd = scale.sqrt();
-        let noise = NoiseModel {
-            gyro_arw_rad_per_sqrt_sec: self.cfg.noise.gyro_arw_rad_per_sqrt_sec.map(|n| n * sd),
-            gyro_rrw_rad_per_sec_per_sqrt_sec: self
-                .cfg
-                .noise
-                .gyro_rrw_rad_per_sec_per_sqrt_sec
-                .map(|k| k * sd),
-            design_rrw_floor_rad_per_sec_per_sqrt_sec: self
-                .cfg
-                .noise
-                .design_rrw_floor_rad_per_sec_per_sqrt_sec
-                * sd,
-            ..self.cfg.noise
-        };
+        let noise = self.cfg.noise.with_gyro_scaled(scale.sqrt());
         // A scale the design cannot take is not taken.
         let Ok(steady) = gain::design(&noise, self.frame) else {
             return;
@@ -775,10 +761,8 @@ impl Ahrs {
         self.steady = steady;
         self.steady_prior_attitude = steady.prior.fixed_view::<3, 3>(0, 0).into_owned();
         self.fix_steady = None;
-        if self.cov.steady {
-            // The steady state was the old design's: propagate honestly from here.
-            self.cov.steady = false;
-        }
+        // The steady state was the old design's: propagate honestly from here.
+        self.cov.steady = false;
     }
 
     /// Attitude-error rate map at the current attitude.
