@@ -70,10 +70,9 @@ pub struct Session {
     warnings: Vec<String>,
     check: MountCheck,
     warned_once: BTreeSet<String>,
-    /// Host times of the latest saturated gyro sample and the latest fix too soon after
-    /// another: each episode (after a quiet second, or ten) is said anew.
-    last_saturated_ns: Option<u64>,
-    last_too_frequent_ns: Option<u64>,
+    /// A saturated gyro and fixes too soon after another: each episode is said anew.
+    saturation: Episode,
+    too_frequent: Episode,
     /// The page's commands, when the session has controls (`live --serve`).
     controls: Option<Inbox>,
     /// A level measurement under way.
@@ -89,6 +88,32 @@ struct LevelRun {
 
 /// A `RELPOSNED` baseline this far from the configured length is not used (as in `ArduPilot`).
 const BASELINE_LENGTH_TOLERANCE: f64 = 0.2;
+
+/// Something that comes and goes (a saturated gyro, fixes too frequent), said once an
+/// episode: an episode starts when nothing of it was seen for the quiet time.
+#[derive(Clone, Copy, Debug)]
+struct Episode {
+    quiet_ns: u64,
+    last_ns: Option<u64>,
+}
+
+impl Episode {
+    const fn after_quiet(quiet_ns: u64) -> Self {
+        Self {
+            quiet_ns,
+            last_ns: None,
+        }
+    }
+
+    /// It was seen at `now_ns`: is that the start of an episode?
+    fn starts(&mut self, now_ns: u64) -> bool {
+        let new = self
+            .last_ns
+            .is_none_or(|t| now_ns.saturating_sub(t) > self.quiet_ns);
+        self.last_ns = Some(now_ns);
+        new
+    }
+}
 
 /// Warnings the display keeps, newest last.
 const MAX_WARNINGS: usize = 16;
@@ -143,8 +168,8 @@ impl Session {
             warnings: Vec::new(),
             check: MountCheck::default(),
             warned_once: BTreeSet::new(),
-            last_saturated_ns: None,
-            last_too_frequent_ns: None,
+            saturation: Episode::after_quiet(1_000_000_000),
+            too_frequent: Episode::after_quiet(10_000_000_000),
             controls: None,
             level_run: None,
         })
@@ -168,23 +193,25 @@ impl Session {
         Ok(())
     }
 
-    /// A warning said at the start of each episode of something that comes and goes: when
-    /// nothing of it was seen for `quiet_ns` before `host_ns` (`last` keeps the latest).
-    fn warn_episode(
-        &mut self,
-        host_ns: u64,
-        source: usize,
-        last: fn(&mut Self) -> &mut Option<u64>,
-        quiet_ns: u64,
-        text: String,
-    ) -> Result<(), RecordError> {
-        let new = last(self).is_none_or(|t| host_ns.saturating_sub(t) > quiet_ns);
-        *last(self) = Some(host_ns);
-        if new {
-            self.event(host_ns, source, "warning", &text)?;
-            self.note(text);
-        }
+    /// A warning said every time (the start of an episode): in the recording and on the
+    /// display.
+    fn warn_again(&mut self, t_ns: u64, source: usize, text: String) -> Result<(), RecordError> {
+        self.event(t_ns, source, "warning", &text)?;
+        self.note(text);
         Ok(())
+    }
+
+    /// A `/box/event` into the recording, if there is one.
+    fn box_event(&mut self, t_ns: u64, body: &serde_json::Value) -> Result<(), RecordError> {
+        match &mut self.recorder {
+            Some(w) => w.write_extra(
+                t_ns,
+                BOX_EVENT_TOPIC,
+                BOX_EVENT_SCHEMA,
+                body.to_string().as_bytes(),
+            ),
+            None => Ok(()),
+        }
     }
 
     fn warn(&mut self, t_ns: u64, source: usize, text: String) -> Result<(), RecordError> {
@@ -193,8 +220,7 @@ impl Session {
             self.warned_once.clear();
         }
         if self.warned_once.insert(text.clone()) {
-            self.event(t_ns, source, "warning", &text)?;
-            self.note(text);
+            self.warn_again(t_ns, source, text)?;
         }
         Ok(())
     }
@@ -219,16 +245,10 @@ impl Session {
             if step_secs < 0.0 { "back" } else { "forward" },
             step_secs.abs()
         );
-        if let Some(w) = &mut self.recorder {
-            let body =
-                serde_json::json!({ "event": "clock-step", "text": text, "step_s": step_secs });
-            w.write_extra(
-                host_ns,
-                BOX_EVENT_TOPIC,
-                BOX_EVENT_SCHEMA,
-                body.to_string().as_bytes(),
-            )?;
-        }
+        self.box_event(
+            host_ns,
+            &serde_json::json!({ "event": "clock-step", "text": text, "step_s": step_secs }),
+        )?;
         self.note(text);
         Ok(())
     }
@@ -440,18 +460,12 @@ impl Session {
         }
         let saturated = self.filter.counters().gyro_saturated;
         self.filter.propagate(t, &rate);
-        if self.filter.counters().gyro_saturated > saturated {
+        if self.filter.counters().gyro_saturated > saturated && self.saturation.starts(host_ns) {
             let text = format!(
                 "{}: the gyro reached its range limit; attitude unknown (ATT FAIL) until the next GPS attitude",
                 self.sources[source].status.port
             );
-            self.warn_episode(
-                host_ns,
-                source,
-                |s| &mut s.last_saturated_ns,
-                1_000_000_000,
-                text,
-            )?;
+            self.warn_again(host_ns, source, text)?;
         }
         let est = self.filter.estimate();
         self.check.gyro(t, &rate, &est.attitude);
@@ -519,19 +533,14 @@ impl Session {
                 slow_sigma_rad: None,
             },
         );
-        if matches!(fused, Err(Rejection::TooFrequent { .. })) {
+        if matches!(fused, Err(Rejection::TooFrequent { .. })) && self.too_frequent.starts(host_ns)
+        {
             let text = format!(
                 "{}: GPS attitudes come faster than the filter fuses them (one per {:.0} ms at most); the others are counted, not fused",
                 self.sources[source].status.port,
                 self.filter.config().min_fix_interval_secs * 1e3
             );
-            self.warn_episode(
-                host_ns,
-                source,
-                |s| &mut s.last_too_frequent_ns,
-                10_000_000_000,
-                text,
-            )?;
+            self.warn_again(host_ns, source, text)?;
         }
         if valid {
             let warnings =
@@ -722,19 +731,14 @@ impl Session {
             }
             Err(e) => ("level-failed", e.to_string()),
         };
-        if let Some(w) = &mut self.recorder {
-            let body = serde_json::json!({
+        self.box_event(
+            now_ns,
+            &serde_json::json!({
                 "event": event,
                 "text": text,
                 "offset_deg": self.aircraft.antenna.offset_deg,
-            });
-            w.write_extra(
-                now_ns,
-                BOX_EVENT_TOPIC,
-                BOX_EVENT_SCHEMA,
-                body.to_string().as_bytes(),
-            )?;
-        }
+            }),
+        )?;
         if let Some(c) = &self.controls {
             c.set_level(LevelState::Done(text));
         }
