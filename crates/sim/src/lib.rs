@@ -203,7 +203,9 @@ impl Simulator {
         let truth_every = (o.gyro_hz / o.truth_hz).round() as u64;
         let ticks = (pilot.duration_secs() / dt_secs).floor() as u64;
         let outage = o.scenario.gps_outage_secs();
-        // Fixes on their way to the host (`GpsModel::delay_secs`): arrival time, epoch.
+        // Fixes on their way to the host (`GpsModel::delay_secs`): arrival time, epoch. Each
+        // is given out before the first gyro sample at or after its arrival, the last thing
+        // of the tick before: with no delay, where it always came.
         let delay_ns = (o.gps.delay_secs * 1e9).round() as u64;
         let mut in_flight = std::collections::VecDeque::new();
 
@@ -253,12 +255,15 @@ impl Simulator {
                 let epoch = gps.epoch(t_secs, &truth, 1.0 / o.gps.rate_hz);
                 let in_outage = outage.is_some_and(|(a, b)| t_secs >= a && t_secs < b);
                 if let (Some(epoch), false) = (epoch, in_outage) {
-                    if delay_ns == 0 {
-                        emit(t_ns, SimEvent::Gps(epoch));
-                    } else {
-                        in_flight.push_back((t_ns + delay_ns, epoch));
-                    }
+                    in_flight.push_back((t_ns + delay_ns, epoch));
                 }
+            }
+        }
+        // What arrived by the end (with no delay, the last tick's fix).
+        let end_ns = ticks * period_ns;
+        for (due, epoch) in in_flight {
+            if due <= end_ns {
+                emit(due, SimEvent::Gps(epoch));
             }
         }
     }
