@@ -123,18 +123,19 @@ pub fn estimate(
                 (q0.inverse() * q1).scaled_axis(),
             )
         })
+        // Every shift is scored on the same intervals: those the gyro covers at the largest
+        // shift and at none (so at every shift between).
+        .filter(|(t0, t1, _)| {
+            let covered = |s: f64| integral.at(t0 - s).is_some() && integral.at(t1 - s).is_some();
+            covered(0.0) && covered(MAX_DELAY_MS * 1e6)
+        })
         .collect();
-    let cost = |d_ms: f64| -> (f64, usize) {
+    let intervals = pairs.len();
+    let cost = |d_ms: f64| -> f64 {
         let d = d_ms * 1e6;
-        // Every shift is scored on the same intervals: those the gyro covers at the
-        // largest shift and at none. Each leaves a mismatch and its length, s.
+        // Each interval leaves a mismatch and its length, s.
         let mismatches: Vec<(Vector3<f64>, f64)> = pairs
             .iter()
-            .filter(|(t0, t1, _)| {
-                let covered =
-                    |s: f64| integral.at(t0 - s).is_some() && integral.at(t1 - s).is_some();
-                covered(0.0) && covered(MAX_DELAY_MS * 1e6)
-            })
             .filter_map(|(t0, t1, rv)| {
                 let (a, b) = (integral.at(t0 - d)?, integral.at(t1 - d)?);
                 Some((rv - (b - a), (t1 - t0) * 1e-9))
@@ -152,13 +153,11 @@ pub fn estimate(
         } else {
             Vector3::zeros()
         };
-        let sum = mismatches
+        mismatches
             .iter()
             .map(|(m, dt)| (m - bias * *dt).norm_squared())
-            .sum();
-        (sum, mismatches.len())
+            .sum()
     };
-    let (_, intervals) = cost(0.0);
     if intervals < 20 {
         return Err(DelayError::NotEnough(format!(
             "only {intervals} intervals between consecutive valid fixes with gyro data around them; at least 20 are needed"
@@ -170,7 +169,7 @@ pub fn estimate(
         .to_degrees();
     // Every millisecond, then a parabola through the best and its neighbours.
     let grid: Vec<(f64, f64)> = (0..=MAX_DELAY_MS as u32)
-        .map(|ms| (f64::from(ms), cost(f64::from(ms)).0))
+        .map(|ms| (f64::from(ms), cost(f64::from(ms))))
         .collect();
     let best = grid
         .iter()
@@ -195,7 +194,7 @@ pub fn estimate(
     let rms = |c: f64| (c / intervals as f64).sqrt().to_degrees();
     Ok(DelayEstimate {
         delay_ms,
-        rms_at_delay_deg: rms(cost(delay_ms).0),
+        rms_at_delay_deg: rms(cost(delay_ms)),
         rms_at_zero_deg: rms(grid[0].1),
         intervals,
         motion_rms_deg,
