@@ -169,7 +169,8 @@ const CHECKPOINT_EVERY_NS: u64 = 10_000_000_000;
 
 /// The most checkpoints kept: when a long recording reaches it, every other one is dropped
 /// and the spacing doubles, so a replay's memory does not grow with the recording's length
-/// (a 25-hour flight keeps checkpoints 160 s apart; a seek then fuses at most that much).
+/// (a 25-hour flight keeps 44, about half an hour apart; a seek then fuses at most that
+/// much: 269 ms at worst, docs/recordings.md).
 const MAX_CHECKPOINTS: usize = 64;
 
 /// A recording opened for random access to its fused state.
@@ -276,7 +277,6 @@ impl<S: Source> Replay<S> {
                 feed(f, t, &msg);
             }
         }
-
         Ok(Self {
             source,
             config,
