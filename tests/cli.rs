@@ -21,6 +21,17 @@ fn topic_counts(path: &Path) -> BTreeMap<String, usize> {
     counts
 }
 
+/// What a failed start of [`windowed`] says.
+const XVFB: &str = "xvfb-run (Debian's xvfb; tests/run installs it)";
+
+/// The binary in a window on a fresh Xvfb screen of `size` (`WxH`), 24-bit.
+fn windowed(size: &str) -> Command {
+    let mut c = Command::new("xvfb-run");
+    c.args(["-a", "-s", &format!("-screen 0 {size}x24")])
+        .arg(env!("CARGO_BIN_EXE_glass-ahrs"));
+    c
+}
+
 #[test]
 fn sim_fuse_eval_round_trip() {
     let scratch = common::scratch();
@@ -287,15 +298,13 @@ fn the_window_shows_exactly_the_headless_frame() {
     let tmp = |name: &str| scratch.path().join(name);
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/demo.mcap");
     let shot = tmp("window.png");
-    let run = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x1024x24"])
-        .arg(env!("CARGO_BIN_EXE_glass-ahrs"))
+    let run = windowed("1280x1024")
         .arg("replay")
         .arg(&demo)
         .args(["--paused", "--start", "540", "--screenshot"])
         .arg(&shot)
         .output()
-        .expect("xvfb-run (Debian's xvfb; tests/run installs it)");
+        .expect(XVFB);
     ok(&run);
     let (w, h, window) = png_pixels(&shot);
     let headless = tmp("headless.png");
@@ -322,9 +331,7 @@ fn the_window_shows_exactly_the_headless_frame() {
 /// and keeps retrying), and closes cleanly after `--quit-after`.
 #[test]
 fn the_live_window_runs_with_a_missing_port() {
-    let out = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1024x700x24"])
-        .arg(env!("CARGO_BIN_EXE_glass-ahrs"))
+    let out = windowed("1024x700")
         .args([
             "live",
             "--port",
@@ -333,7 +340,7 @@ fn the_live_window_runs_with_a_missing_port() {
             "2",
         ])
         .output()
-        .expect("xvfb-run (Debian's xvfb; tests/run installs it)");
+        .expect(XVFB);
     ok(&out);
     assert!(
         String::from_utf8_lossy(&out.stderr).contains("/nonexistent/ttyUSB9"),
@@ -361,16 +368,14 @@ fn a_failed_replay_thread_shows_att_fail_and_fails_the_command() {
     let scratch = common::scratch();
     let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/demo.mcap");
     let shot = scratch.path().join("failed.png");
-    let run = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x1024x24"])
-        .arg(env!("CARGO_BIN_EXE_glass-ahrs"))
+    let run = windowed("1280x1024")
         .arg("replay")
         .arg(&demo)
         .args(["--start", "540", "--screenshot"])
         .arg(&shot)
         .env("GLASS_AHRS_FAIL_POINT", "player")
         .output()
-        .expect("xvfb-run (Debian's xvfb; tests/run installs it)");
+        .expect(XVFB);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(!run.status.success(), "{stderr}");
     assert!(
@@ -681,14 +686,12 @@ fn a_failed_port_reader_is_reported_as_a_lost_port_with_its_reason() {
 #[test]
 fn a_failed_live_thread_fails_the_command_with_its_message() {
     let scratch = common::scratch();
-    let run = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1024x700x24"])
-        .arg(env!("CARGO_BIN_EXE_glass-ahrs"))
+    let run = windowed("1024x700")
         .args(["live", "--quit-after", "3", "--port"])
         .arg(scratch.path().join("gps"))
         .env("GLASS_AHRS_FAIL_POINT", "live")
         .output()
-        .expect("xvfb-run (Debian's xvfb; tests/run installs it)");
+        .expect(XVFB);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(!run.status.success(), "{stderr}");
     assert!(

@@ -357,19 +357,26 @@ fn fog_coasts_five_times_slower_than_horizon() {
     assert!(f.outages[0].error_deg_at["300"].max() < 3.0 * fs.max());
 }
 
+/// `steps` gyro samples at rest, `step_ns` apart from time 0, with every `fix_every`-th a
+/// fix of `attitude` (each accepted); the time of the last.
+fn at_rest(f: &mut Ahrs, attitude: Euler, steps: u64, step_ns: u64, fix_every: u64) -> u64 {
+    let mut t = 0u64;
+    for k in 0..steps {
+        t += step_ns;
+        f.propagate(t, &Vector3::zeros());
+        if k % fix_every == fix_every - 1 {
+            f.correct(t, &fix(attitude)).unwrap();
+        }
+    }
+    t
+}
+
 #[test]
 fn bad_gyro_data_fails_loudly_and_recovers() {
     let mut f = Ahrs::new(Config::default()).unwrap();
     let level = Euler::from_degrees(90.0, 0.0, 0.0);
-    let mut t = 0u64;
     let step = 50_000_000u64;
-    for k in 0..400 {
-        t += step;
-        f.propagate(t, &Vector3::zeros());
-        if k % 10 == 9 {
-            f.correct(t, &fix(level)).unwrap();
-        }
-    }
+    let mut t = at_rest(&mut f, level, 400, step, 10);
     assert_ne!(f.mode(), Mode::Failed);
     // A NaN rate is dropped and flagged.
     t += step;
@@ -414,15 +421,8 @@ fn a_saturated_gyro_fails_until_a_fix_sets_the_attitude_again() {
     })
     .unwrap();
     let level = Euler::from_degrees(90.0, 0.0, 0.0);
-    let mut t = 0u64;
     let step = 10_000_000u64;
-    for k in 0..2000 {
-        t += step;
-        f.propagate(t, &Vector3::zeros());
-        if k % 50 == 49 {
-            f.correct(t, &fix(level)).unwrap();
-        }
-    }
+    let mut t = at_rest(&mut f, level, 2000, step, 50);
     assert_ne!(f.mode(), Mode::Failed);
     // Just inside the range: an ordinary (fast) rate.
     t += step;
@@ -491,15 +491,8 @@ fn fixes_at_fifty_hertz_are_thinned_to_the_designed_rate() {
 fn a_reset_onto_a_stale_fix_is_undone_by_three_that_agree() {
     let mut f = Ahrs::new(Config::default()).unwrap();
     let truth = Euler::from_degrees(75.0, 0.0, 0.0);
-    let mut t = 0u64;
     let step = 10_000_000u64;
-    for k in 0..30_000u64 {
-        t += step;
-        f.propagate(t, &Vector3::zeros());
-        if k % 50 == 49 {
-            f.correct(t, &fix(truth)).unwrap();
-        }
-    }
+    let mut t = at_rest(&mut f, truth, 30_000, step, 50);
     assert_eq!(f.mode(), Mode::Aided);
     // A 3 s stall: a gyro gap, `failed`; the first fix after it is 3 s old, 2.7° off.
     t += 3_000_000_000;
