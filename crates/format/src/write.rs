@@ -160,6 +160,8 @@ enum Job {
     Finish(SummaryData),
 }
 
+/// A chunk's entry in the summary, read back from the file's chunk record by
+/// [`ChunkScan`].
 struct ChunkIndex {
     start_ns: u64,
     end_ns: u64,
@@ -167,6 +169,109 @@ struct ChunkIndex {
     length: u64,
     compressed: u64,
     uncompressed: u64,
+}
+
+/// Reads the chunk indexes back from the data section at [`Writer::finish`], so the writer
+/// keeps none in memory: a live recording of any length holds the same memory (it held
+/// 48 bytes a chunk, about 0.6 MB an hour). The file's own chunk records are the index:
+/// each is read by its header (about 50 bytes) and skipped over.
+struct ChunkScan {
+    file: std::io::BufReader<File>,
+    at: u64,
+    end: u64,
+}
+
+impl ChunkScan {
+    fn new(file: File, end: u64) -> std::io::Result<Self> {
+        use std::io::Seek as _;
+        let mut file = std::io::BufReader::with_capacity(256, file);
+        let at = (mcap::MAGIC.len()) as u64;
+        file.seek(std::io::SeekFrom::Start(at))?;
+        Ok(Self { file, at, end })
+    }
+
+    fn u64(&mut self) -> std::io::Result<u64> {
+        use std::io::Read as _;
+        let mut b = [0; 8];
+        self.file.read_exact(&mut b)?;
+        Ok(u64::from_le_bytes(b))
+    }
+
+    fn changed() -> std::io::Error {
+        std::io::Error::other("the recording changed on disk while it was being written")
+    }
+
+    /// The next chunk's index, or `None` at the end of the data section.
+    fn next_chunk(&mut self) -> std::io::Result<Option<ChunkIndex>> {
+        use std::io::Read as _;
+        while self.at < self.end {
+            let mut opcode = [0; 1];
+            self.file.read_exact(&mut opcode)?;
+            let len = self.u64()?;
+            let length = len.checked_add(9).ok_or_else(Self::changed)?;
+            let offset = self.at;
+            self.at = offset.checked_add(length).ok_or_else(Self::changed)?;
+            if self.at > self.end {
+                return Err(Self::changed());
+            }
+            if opcode[0] != op::CHUNK {
+                self.file.seek_relative(i64::try_from(len).map_err(|_| Self::changed())?)?;
+                continue;
+            }
+            let start_ns = self.u64()?;
+            let end_ns = self.u64()?;
+            let uncompressed = self.u64()?;
+            let mut crc_and_name_len = [0; 8];
+            self.file.read_exact(&mut crc_and_name_len)?;
+            let name_len = u32::from_le_bytes([
+                crc_and_name_len[4],
+                crc_and_name_len[5],
+                crc_and_name_len[6],
+                crc_and_name_len[7],
+            ]);
+            let mut name = [0; 4];
+            if name_len != 4 {
+                return Err(Self::changed());
+            }
+            self.file.read_exact(&mut name)?;
+            let compressed = self.u64()?;
+            // Read so far: 8 × 3 + 8 + 4 + 8 = 44 bytes of the body.
+            let rest = len.checked_sub(44 + compressed).ok_or_else(Self::changed)?;
+            if &name != b"zstd" || rest != 0 {
+                return Err(Self::changed());
+            }
+            self.file
+                .seek_relative(i64::try_from(compressed).map_err(|_| Self::changed())?)?;
+            return Ok(Some(ChunkIndex {
+                start_ns,
+                end_ns,
+                offset,
+                length,
+                compressed,
+                uncompressed,
+            }));
+        }
+        Ok(None)
+    }
+}
+
+/// The summary on its way to the file: counts its bytes and keeps the CRC the footer needs.
+struct SummaryOut<'a> {
+    file: &'a mut BufWriter<File>,
+    crc: crc32fast::Hasher,
+    at: u64,
+    record: Vec<u8>,
+}
+
+impl SummaryOut<'_> {
+    fn put(&mut self, write: impl FnOnce(&mut Vec<u8>)) -> std::io::Result<()> {
+        self.record.clear();
+        write(&mut self.record);
+        self.file.write_all(&self.record)?;
+        self.crc.update(&self.record);
+        self.at += self.record.len() as u64;
+        Ok(())
+    }
 }
 
 /// The compressor thread's end: owns the file and the running data-section CRC.
@@ -178,7 +283,9 @@ struct Sink {
     sync: bool,
     offset: u64,
     crc: crc32fast::Hasher,
-    chunks: Vec<ChunkIndex>,
+    chunks: u64,
+    /// The same file opened for reading, for [`ChunkScan`].
+    reader: File,
 }
 
 impl Sink {
@@ -201,14 +308,7 @@ impl Sink {
             put_u64(b, compressed.len() as u64);
             b.extend_from_slice(&compressed);
         });
-        self.chunks.push(ChunkIndex {
-            start_ns: c.start_ns,
-            end_ns: c.end_ns,
-            offset: self.offset,
-            length: rec.len() as u64,
-            compressed: compressed.len() as u64,
-            uncompressed: c.records.len() as u64,
-        });
+        self.chunks += 1;
         self.put(&rec)
     }
 
@@ -224,38 +324,46 @@ impl Sink {
         let data_crc = self.crc.clone().finalize();
         let mut end = Vec::new();
         put_record(&mut end, op::DATA_END, |b| put_u32(b, data_crc));
+        let data_end = self.offset;
         self.file.write_all(&end)?;
+        self.file.flush()?;
         self.offset += end.len() as u64;
 
         // The summary, one group per record kind, then its offsets and the footer.
         let summary_start = self.offset;
-        let mut sum = Vec::new();
+        let reader = self.reader.try_clone()?;
+        let mut out = SummaryOut {
+            file: &mut self.file,
+            crc: crc32fast::Hasher::new(),
+            at: summary_start,
+            record: Vec::new(),
+        };
         let mut groups: Vec<(u8, u64, u64)> = Vec::new();
-        let mut group = |sum: &mut Vec<u8>, opcode: u8, write: &mut dyn FnMut(&mut Vec<u8>)| {
-            let at = sum.len();
-            write(sum);
-            if sum.len() > at {
-                groups.push((opcode, summary_start + at as u64, (sum.len() - at) as u64));
+        let mut group_from = |out: &SummaryOut<'_>, opcode: u8, at: u64| {
+            if out.at > at {
+                groups.push((opcode, at, out.at - at));
             }
         };
-        group(&mut sum, op::SCHEMA, &mut |b| {
-            for (id, k) in &s.schemas {
-                schema_record(b, *id, k);
-            }
-        });
-        group(&mut sum, op::CHANNEL, &mut |b| {
-            for (id, k) in &s.channels {
-                channel_record(b, *id, k);
-            }
-        });
-        group(&mut sum, op::STATISTICS, &mut |b| {
+        let at = out.at;
+        for (id, k) in &s.schemas {
+            out.put(|b| schema_record(b, *id, k))?;
+        }
+        group_from(&out, op::SCHEMA, at);
+        let at = out.at;
+        for (id, k) in &s.channels {
+            out.put(|b| channel_record(b, *id, k))?;
+        }
+        group_from(&out, op::CHANNEL, at);
+        let at = out.at;
+        let chunk_count = self.chunks;
+        out.put(|b| {
             put_record(b, op::STATISTICS, |b| {
                 put_u64(b, s.message_count);
                 put_u16(b, u16::try_from(s.schemas.len()).unwrap_or(u16::MAX));
                 put_u32(b, u32::try_from(s.channels.len()).unwrap_or(u32::MAX));
                 put_u32(b, 0); // attachments
                 put_u32(b, 0); // metadata
-                put_u32(b, u32::try_from(self.chunks.len()).unwrap_or(u32::MAX));
+                put_u32(b, u32::try_from(chunk_count).unwrap_or(u32::MAX));
                 put_u64(b, s.start_ns);
                 put_u64(b, s.end_ns);
                 put_len_prefixed(b, |b| {
@@ -265,10 +373,14 @@ impl Sink {
                     }
                 });
             });
-        });
-        let chunks = &self.chunks;
-        group(&mut sum, op::CHUNK_INDEX, &mut |b| {
-            for c in chunks {
+        })?;
+        group_from(&out, op::STATISTICS, at);
+        let at = out.at;
+        let mut scan = ChunkScan::new(reader, data_end)?;
+        let mut found = 0;
+        while let Some(c) = scan.next_chunk()? {
+            found += 1;
+            out.put(|b| {
                 put_record(b, op::CHUNK_INDEX, |b| {
                     put_u64(b, c.start_ns);
                     put_u64(b, c.end_ns);
@@ -280,15 +392,21 @@ impl Sink {
                     put_u64(b, c.compressed);
                     put_u64(b, c.uncompressed);
                 });
-            }
-        });
-        let summary_offset_start = summary_start + sum.len() as u64;
+            })?;
+        }
+        if found != chunk_count {
+            return Err(ChunkScan::changed());
+        }
+        group_from(&out, op::CHUNK_INDEX, at);
+        let summary_offset_start = out.at;
         for (opcode, start, len) in &groups {
-            put_record(&mut sum, op::SUMMARY_OFFSET, |b| {
-                b.push(*opcode);
-                put_u64(b, *start);
-                put_u64(b, *len);
-            });
+            out.put(|b| {
+                put_record(b, op::SUMMARY_OFFSET, |b| {
+                    b.push(*opcode);
+                    put_u64(b, *start);
+                    put_u64(b, *len);
+                });
+            })?;
         }
         // Footer; its CRC covers the summary through the footer's offset fields.
         let mut footer = Vec::new();
@@ -296,11 +414,9 @@ impl Sink {
         put_u64(&mut footer, 8 + 8 + 4);
         put_u64(&mut footer, summary_start);
         put_u64(&mut footer, summary_offset_start);
-        let mut h = crc32fast::Hasher::new();
-        h.update(&sum);
+        let mut h = out.crc;
         h.update(&footer);
         put_u32(&mut footer, h.finalize());
-        self.file.write_all(&sum)?;
         self.file.write_all(&footer)?;
         self.file.write_all(mcap::MAGIC)?;
         self.flush()?;
@@ -399,13 +515,16 @@ impl Writer {
             (Some(p), f)
         };
         let atomic = pending.is_some();
+        let written = pending.as_ref().map_or(path, |p| p.part());
+        let reader = File::open(written).map_err(io)?;
         let mut sink = Sink {
             file: BufWriter::with_capacity(1 << 16, file),
             atomic,
             sync: options.live_chunk_ns.is_some(),
             offset: 0,
             crc: crc32fast::Hasher::new(),
-            chunks: Vec::new(),
+            chunks: 0,
+            reader,
         };
         let mut head = mcap::MAGIC.to_vec();
         put_record(&mut head, op::HEADER, |b| {
