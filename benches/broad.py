@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""`python3 benches/broad.py [--outage] [--adaptive]`: the two BROAD trials in shared/data/broad (real MEMS
+"""`python3 benches/broad.py [--outage] [--adaptive] [--fuse-arg ARG ...]`: the two BROAD trials in shared/data/broad (real MEMS
 IMU, optical truth; Laidig et al., Data 6(7):72, 2021, CC BY 4.0) through `fuse` and `eval`,
 with every gyro profile. Prints Markdown for docs/fusion.md's table of real logs.
 
@@ -7,7 +7,8 @@ Each trial becomes a recording (the official Python `mcap` writer, our schemas):
 `/imu/gyro` at the IMU's 285.7 Hz; `/truth/attitude` from the optical reference (rows where
 the cameras lost the markers left out); `/gps/attitude` at 2 Hz made from that reference
 plus the simulator's GPS noise (0.2 / 0.1 / 0.15° 1σ, seeded), as tests/real_data.rs does
-for the Xsens log. `--adaptive` fuses with `--adaptive-noise`. Frames (shared/data/broad/README.md): the body turned 180° about x
+for the Xsens log. `--adaptive` fuses with `--adaptive-noise`; each `--fuse-arg` is passed
+to `fuse` too (`--fuse-arg=--scale-states`). Frames (shared/data/broad/README.md): the body turned 180° about x
 (F = diag(1, −1, −1)), ENU to NED. `--outage` leaves the fixes out from 60 s to 90 s.
 
 Needs h5py (pip) and a release build.
@@ -110,6 +111,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--outage", action="store_true")
     ap.add_argument("--adaptive", action="store_true", help="fuse with --adaptive-noise")
+    ap.add_argument("--fuse-arg", action="append", default=[], help="one more argument for fuse")
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="glass-broad-"))
     print("| trial | profile | fixes fused | resets | modes (share of samples) | rotation rms / max ° | inside 1σ (yaw/pitch/roll) |")
@@ -119,7 +121,7 @@ def main():
         secs = convert(trial, raw, args.outage)
         for profile in ["horizon", "fog", "mems"]:
             fused = work / f"{trial}-{profile}.mcap"
-            extra = ["--adaptive-noise"] if args.adaptive else []
+            extra = (["--adaptive-noise"] if args.adaptive else []) + args.fuse_arg
             summary = run("fuse", raw, "-o", fused, "--profile", profile, *extra).stderr.strip().splitlines()[-1]
             gps = summary.split("GPS: ")[1]
             accepted = int(gps.split(" fused")[0])

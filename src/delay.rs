@@ -15,8 +15,11 @@ use glass_format::{Decoded, Message, Messages, RecordError};
 use nalgebra::Vector3;
 use std::path::Path;
 
-/// The shifts tried, ms: 0 to this.
+/// The shifts tried, ms: from `-MAX_GYRO_LAG_MS` (the gyro later than the fixes: its
+/// digital filter's group delay, its transport) to this.
 pub const MAX_DELAY_MS: f64 = 400.0;
+/// See [`MAX_DELAY_MS`].
+pub const MAX_GYRO_LAG_MS: f64 = 100.0;
 
 /// Consecutive fixes further apart than this, s, make no interval (an outage between).
 const MAX_INTERVAL_SECS: f64 = 1.5;
@@ -123,11 +126,11 @@ pub fn estimate(
                 (q0.inverse() * q1).scaled_axis(),
             )
         })
-        // Every shift is scored on the same intervals: those the gyro covers at the largest
-        // shift and at none (so at every shift between).
+        // Every shift is scored on the same intervals: those the gyro covers at both ends of
+        // the shifts tried (so at every shift between).
         .filter(|(t0, t1, _)| {
             let covered = |s: f64| integral.at(t0 - s).is_some() && integral.at(t1 - s).is_some();
-            covered(0.0) && covered(MAX_DELAY_MS * 1e6)
+            covered(-MAX_GYRO_LAG_MS * 1e6) && covered(MAX_DELAY_MS * 1e6)
         })
         .collect();
     let intervals = pairs.len();
@@ -168,9 +171,10 @@ pub fn estimate(
         .sqrt()
         .to_degrees();
     // Every millisecond, then a parabola through the best and its neighbours.
-    let grid: Vec<(f64, f64)> = (0..=MAX_DELAY_MS as u32)
+    let grid: Vec<(f64, f64)> = (-(MAX_GYRO_LAG_MS as i32)..=MAX_DELAY_MS as i32)
         .map(|ms| (f64::from(ms), cost(f64::from(ms))))
         .collect();
+    let zero = grid.iter().position(|g| g.0 == 0.0).unwrap_or(0);
     let best = grid
         .iter()
         .enumerate()
@@ -195,7 +199,7 @@ pub fn estimate(
     Ok(DelayEstimate {
         delay_ms,
         rms_at_delay_deg: rms(cost(delay_ms)),
-        rms_at_zero_deg: rms(grid[0].1),
+        rms_at_zero_deg: rms(grid[zero].1),
         intervals,
         motion_rms_deg,
     })

@@ -94,6 +94,63 @@ fn a_late_gps_is_measured_to_within_10_ms_and_then_fused_whole() {
     );
 }
 
+/// A gyro later than the fixes (its digital filter's group delay, its transport; BROAD's
+/// IMU is about 2 ms behind its optical truth): the delay is negative. The aerobatic
+/// sequence's gyro samples stamped 30 ms late: `delay` finds −30 ms, and the filter told it
+/// fuses every fix, extrapolating the attitude to the instant each fix describes.
+#[test]
+fn a_gyro_later_than_the_fixes_is_a_negative_delay_and_fused_whole() {
+    use glass_core::{Ahrs, Config};
+    use glass_sim::{SimEvent, Simulator};
+    let mut opts = SimOptions::new(Scenario::Aerobatic, 5);
+    opts.gyro = GyroProfile::Mems;
+    opts.gyro_hz = 100.0;
+    let lag_ns = 30_000_000;
+    let mut events = Vec::new();
+    Simulator::new(opts).unwrap().run(|t, ev| match ev {
+        SimEvent::Gyro(rate) => events.push((t + lag_ns, Some(rate), None)),
+        SimEvent::Gps(epoch) if epoch.valid => {
+            events.push((t, None, Some(glass_ahrs::convert::sim_gps_fix(&epoch))));
+        }
+        _ => {}
+    });
+    // In order of arrival; at one instant the gyro sample first, as the simulator gives.
+    events.sort_by_key(|e| (e.0, e.1.is_none()));
+    let gyro: Vec<_> = events.iter().filter_map(|e| Some((e.0, e.1?))).collect();
+    let fixes: Vec<_> = events
+        .iter()
+        .filter_map(|e| Some((e.0, e.2?.attitude)))
+        .collect();
+    let found = glass_ahrs::delay::estimate(&gyro, &fixes).unwrap();
+    assert!((found.delay_ms + 30.0).abs() <= 10.0, "{found:?}");
+    for (told_ms, at_least) in [(found.delay_ms, 0.95), (0.0, 0.0)] {
+        let mut filter = Ahrs::new(Config {
+            noise: GyroProfile::Mems.noise_model(),
+            gps_delay_secs: told_ms * 1e-3,
+            ..Config::default()
+        })
+        .unwrap();
+        for (t, rate, fix) in &events {
+            match (rate, fix) {
+                (Some(rate), _) => filter.propagate(*t, rate),
+                (None, Some(fix)) => {
+                    let _ = filter.correct(*t, fix);
+                }
+                _ => {}
+            }
+        }
+        let c = *filter.counters();
+        eprintln!("gyro 30 ms late, told {told_ms:.1} ms: {c:?}");
+        assert!(fused_fraction(&c) >= at_least, "told {told_ms}: {c:?}");
+        if at_least > 0.0 {
+            assert_eq!(c.resets, 0, "told {told_ms}: {c:?}");
+        } else {
+            // Not told: what the lag alone does.
+            assert!(c.gps_gated > 20, "not told: {c:?}");
+        }
+    }
+}
+
 /// At rest nothing turns: there is no delay to find, and `delay` says so.
 #[test]
 fn a_recording_without_turns_gives_no_delay_but_a_reason() {
@@ -142,7 +199,11 @@ fn the_commands_measure_and_refuse_what_is_out_of_range() {
         ),
         (
             vec!["fuse", "--gps-delay-ms", "500"],
-            "--gps-delay-ms must be from 0 to 400",
+            "--gps-delay-ms must be from -100 to 400",
+        ),
+        (
+            vec!["fuse", "--gps-delay-ms", "-150"],
+            "--gps-delay-ms must be from -100 to 400",
         ),
     ] {
         let target = dir.path().join("never.mcap");

@@ -377,6 +377,8 @@ fn snapshot_of_the_window_with_its_controls() {
         coast_secs: 127.0,
         aided: [false; 3],
         noise_scale: None,
+        gyro_scale_error: None,
+        gyro_cross_axis: None,
     };
     let controls = Controls {
         snap: Snapshot {
@@ -496,6 +498,8 @@ fn snapshot_of_the_live_window_with_a_lost_source() {
             coast_secs: 4.0,
             aided: [false; 3],
             noise_scale: None,
+            gyro_scale_error: None,
+            gyro_cross_axis: None,
         }),
         last_gyro_ns: Some(now - 10_000_000),
         now_ns: now,
@@ -541,6 +545,8 @@ fn the_status_line_says_the_adapted_noise() {
         coast_secs: 0.0,
         aided: [true; 3],
         noise_scale: None,
+        gyro_scale_error: None,
+        gyro_cross_axis: None,
     };
     assert_eq!(mode_label(&e), "AIDED");
     e.noise_scale = Some(1.02);

@@ -167,6 +167,10 @@ pub struct SimArgs {
     /// vibration at 80 Hz.
     #[arg(long)]
     pub realistic: bool,
+    /// Only `--realistic`'s scale-factor errors, with this 1σ, %: each axis' scale factor
+    /// off by a draw of it (the same draws as `--realistic`'s at 1), nothing else.
+    #[arg(long, value_name = "PCT", value_parser = finite_f64, conflicts_with = "realistic")]
+    pub scale_error_pct: Option<f64>,
     /// Probability that a GPS epoch is flagged `valid: false`.
     #[arg(long, default_value_t = 0.0, value_parser = finite_f64)]
     pub gps_invalid: f64,
@@ -238,8 +242,15 @@ pub struct FilterArgs {
     pub gyro_range_dps: Option<f64>,
     /// How long after the instant it describes a GPS attitude reaches the box, ms (the
     /// receiver's latency; `glass-ahrs delay FILE` measures it): each fix is weighed
-    /// against the attitude of that earlier instant. 0 to 400.
-    #[arg(long, value_name = "MS", default_value_t = 0.0, value_parser = finite_f64)]
+    /// against the attitude of that earlier instant. −100 to 400: negative when the gyro
+    /// is the later one (its digital filter's group delay).
+    #[arg(
+        long,
+        value_name = "MS",
+        default_value_t = 0.0,
+        value_parser = finite_f64,
+        allow_negative_numbers = true
+    )]
     pub gps_delay_ms: f64,
     /// Adapt the gyro's noise to what the fixes say of it (the innovations' statistics
     /// over about 20 fixes), instead of trusting the profile's numbers: for a gyro whose
@@ -247,18 +258,28 @@ pub struct FilterArgs {
     /// (`noise_scale`) and in the display's status line.
     #[arg(long)]
     pub adaptive_noise: bool,
+    /// Estimate each gyro axis' scale-factor error (three more filter states, learnt while
+    /// the aircraft turns: aerobatics, a hand-held box), 1σ 1 % at the start. The
+    /// estimates show on `/ahrs/attitude` (`gyro_scale_error`). Not with `--paper`.
+    #[arg(long)]
+    pub scale_states: bool,
+    /// `--scale-states` and the six cross-axis couplings of the gyro triad too
+    /// (`gyro_cross_axis`): nine states.
+    #[arg(long)]
+    pub misalignment_states: bool,
 }
 
 impl FilterArgs {
     /// `--gps-delay-ms` in seconds.
     ///
     /// # Errors
-    /// A sentence naming the option when it is outside 0–400 ms (a fix older than the
-    /// filter's 400 ms limit is never fused).
+    /// A sentence naming the option when it is outside −100 to 400 ms (a fix older than
+    /// the filter's 400 ms limit is never fused; a gyro more than 100 ms late is no gyro
+    /// for an attitude display).
     pub fn gps_delay_secs(&self) -> Result<f64> {
-        if !(0.0..=400.0).contains(&self.gps_delay_ms) {
+        if !(-100.0..=400.0).contains(&self.gps_delay_ms) {
             bail!(
-                "--gps-delay-ms must be from 0 to 400, not {}",
+                "--gps-delay-ms must be from -100 to 400, not {}",
                 self.gps_delay_ms
             );
         }
@@ -274,6 +295,13 @@ impl FilterArgs {
             Some(path) => Some(load_gains(path)?.noise.to_model()),
             None => None,
         };
+        let rate_map_states = (self.scale_states || self.misalignment_states)
+            .then(|| glass_core::RateMapStates::mems(self.misalignment_states));
+        if rate_map_states.is_some() && self.paper {
+            bail!(
+                "--scale-states and --misalignment-states need the quaternion filter: the paper's (--paper) has no such states"
+            );
+        }
         Ok(FilterOptions {
             profile: self.profile,
             paper: self.paper,
@@ -283,6 +311,7 @@ impl FilterArgs {
             gyro_range_rad_per_sec: self.gyro_range_dps.map(f64::to_radians),
             gps_delay_secs: self.gps_delay_secs()?,
             adaptive_noise: self.adaptive_noise,
+            rate_map_states,
         })
     }
 }
@@ -763,7 +792,13 @@ fn sim(a: &SimArgs) -> Result<()> {
         duration_secs: a.duration,
         accel: !a.no_accel,
         heading_deg: a.heading_deg,
-        gyro_errors: a.realistic.then(glass_sim::GyroErrors::bmi088),
+        gyro_errors: match a.scale_error_pct {
+            Some(pct) if !(0.0..=10.0).contains(&pct) => {
+                bail!("--scale-error-pct must be from 0 to 10, not {pct}")
+            }
+            Some(pct) => Some(glass_sim::GyroErrors::scale_only(pct / 100.0)),
+            None => a.realistic.then(glass_sim::GyroErrors::bmi088),
+        },
         ..SimOptions::new(a.scenario, a.seed)
     };
     Ok(write_simulation(&opts, &a.output)?)

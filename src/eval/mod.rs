@@ -412,6 +412,8 @@ pub struct FusedRun {
     pub gps_valid_ns: Vec<u64>,
     /// The filter's counters at the end.
     pub counters: glass_core::Counters,
+    /// The filter's estimate at the end.
+    pub last: Option<glass_core::Estimate>,
 }
 
 impl FusedRun {
@@ -458,6 +460,7 @@ pub fn fuse_simulation(opts: &SimOptions, cfg: Config) -> Result<FusedRun, EvalE
         SimEvent::Accel(_) => {}
     });
     run.counters = *filter.counters();
+    run.last = Some(filter.estimate());
     Ok(run)
 }
 

@@ -61,6 +61,37 @@ pub struct Config {
     /// down to 0.01. The gain is designed again for the scaled noise at each step. Off:
     /// the profile's noise as designed.
     pub adaptive_noise: bool,
+    /// States for the gyro's scale-factor errors (and, with `misalignment`, its cross-axis
+    /// couplings), estimated from the fixes while the body turns (`--scale-states`,
+    /// `--misalignment-states`; `crate::filter` module `rate_map`). With them the fixes are
+    /// weighed by the Kalman gain always. Quaternion formulation only (the paper's filter
+    /// has none). `None`: the gyro's rate map is taken as exact.
+    pub rate_map_states: Option<RateMapStates>,
+}
+
+/// The rate-map states of [`Config::rate_map_states`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RateMapStates {
+    /// The six cross-axis couplings too, not only the three scale factors.
+    pub misalignment: bool,
+    /// 1σ of each term before any fix, a fraction.
+    pub initial_sigma: f64,
+    /// Each term's random walk, fraction per √s (a drift with temperature).
+    pub random_walk_per_sqrt_sec: f64,
+}
+
+impl RateMapStates {
+    /// Today's MEMS gyro: each term ±1 % (the BMI088's sensitivity tolerance and cross-axis
+    /// sensitivity, BST-BMI088-DS001, taken as 1σ), drifting 10⁻⁵ per √s (0.06 % in an
+    /// hour).
+    #[must_use]
+    pub fn mems(misalignment: bool) -> Self {
+        Self {
+            misalignment,
+            initial_sigma: 0.01,
+            random_walk_per_sqrt_sec: 1e-5,
+        }
+    }
 }
 
 impl Default for Config {
@@ -82,6 +113,7 @@ impl Default for Config {
             min_fix_interval_secs: 0.075,
             gps_delay_secs: 0.0,
             adaptive_noise: false,
+            rate_map_states: None,
         }
     }
 }
@@ -125,6 +157,8 @@ pub struct FilterOptions {
     pub gps_delay_secs: f64,
     /// Adapt the gyro noise to the fixes (see [`Config::adaptive_noise`]).
     pub adaptive_noise: bool,
+    /// Scale-factor (and misalignment) states (see [`Config::rate_map_states`]).
+    pub rate_map_states: Option<RateMapStates>,
 }
 
 impl FilterOptions {
@@ -153,6 +187,7 @@ impl FilterOptions {
         cfg.gyro_range_rad_per_sec = self.gyro_range_rad_per_sec;
         cfg.gps_delay_secs = self.gps_delay_secs;
         cfg.adaptive_noise = self.adaptive_noise;
+        cfg.rate_map_states = self.rate_map_states;
         cfg
     }
 }

@@ -208,4 +208,10 @@ pub struct Estimate {
     /// With `Config::adaptive_noise`, the factor the gyro noise's variance is scaled by
     /// now (1: as the profile says); `None` without.
     pub noise_scale: Option<f64>,
+    /// With `Config::rate_map_states`, the estimated scale-factor error of each gyro axis
+    /// `[p, q, r]`, a fraction (measured rate = (1 + it) × true rate); `None` without.
+    pub gyro_scale_error: Option<[f64; 3]>,
+    /// With misalignment states, the estimated cross-axis couplings `[xy, xz, yx, yz, zx,
+    /// zy]`: axis x reads `xy` of the y rate, and so on; `None` without.
+    pub gyro_cross_axis: Option<[f64; 6]>,
 }

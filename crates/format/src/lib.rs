@@ -311,6 +311,14 @@ pub struct AttitudeMsg {
     /// with now (1: the profile's); absent without.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise_scale: Option<f64>,
+    /// With `--scale-states`: each gyro axis' estimated scale-factor error `[p, q, r]`, a
+    /// fraction; absent without.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gyro_scale_error: Option<[f64; 3]>,
+    /// With `--misalignment-states`: the estimated cross-axis couplings `[xy, xz, yx, yz,
+    /// zx, zy]`, fractions; absent without.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gyro_cross_axis: Option<[f64; 6]>,
 }
 
 impl AttitudeMsg {
@@ -329,6 +337,8 @@ impl AttitudeMsg {
             mode: est.mode,
             sigma_deg: est.sigma_rad.map(|s| round_dp(s.to_degrees(), 5)),
             noise_scale: est.noise_scale.map(|k| round_dp(k, 5)),
+            gyro_scale_error: est.gyro_scale_error.map(|e| e.map(|x| round_dp(x, 7))),
+            gyro_cross_axis: est.gyro_cross_axis.map(|e| e.map(|x| round_dp(x, 7))),
         }
     }
 
@@ -363,9 +373,41 @@ impl AttitudeMsg {
             out.extend_from_slice(b",\"noise_scale\":");
             push_fixed(&mut out, k, 5);
         }
+        push_array(
+            &mut out,
+            b",\"gyro_scale_error\":[",
+            self.gyro_scale_error.as_ref(),
+            7,
+        );
+        push_array(
+            &mut out,
+            b",\"gyro_cross_axis\":[",
+            self.gyro_cross_axis.as_ref(),
+            7,
+        );
         out.push(b'}');
         out
     }
+}
+
+/// Appends `key` (`,"name":[`), the numbers and `]`, if there are numbers.
+fn push_array<const N: usize>(
+    out: &mut Vec<u8>,
+    key: &[u8],
+    values: Option<&[f64; N]>,
+    decimals: u32,
+) {
+    let Some(values) = values else {
+        return;
+    };
+    out.extend_from_slice(key);
+    for (i, x) in values.iter().enumerate() {
+        if i > 0 {
+            out.push(b',');
+        }
+        push_fixed(out, *x, decimals);
+    }
+    out.push(b']');
 }
 
 /// Appends `x` rounded to `decimals` places as a JSON number in fixed point. A non-finite
@@ -737,6 +779,8 @@ mod tests {
             mode: Mode::Coasting,
             sigma_deg: [0.1, 0.2, 0.3],
             noise_scale: None,
+            gyro_scale_error: None,
+            gyro_cross_axis: None,
         };
         let back: AttitudeMsg = serde_json::from_slice(&m.to_json()).unwrap();
         assert_eq!(back, m);
@@ -748,6 +792,17 @@ mod tests {
         assert!(text.ends_with(b",\"noise_scale\":42.04482}"));
         let back: AttitudeMsg = serde_json::from_slice(&text).unwrap();
         assert_eq!(back, adapted);
+        let mapped = AttitudeMsg {
+            gyro_scale_error: Some([0.01, -0.002_5, 0.0]),
+            gyro_cross_axis: Some([0.001, 0.0, 0.0, -0.004, 0.0, 0.000_000_1]),
+            ..m
+        };
+        let text = mapped.to_json();
+        assert!(text.ends_with(
+            b",\"gyro_scale_error\":[0.0100000,-0.0025000,0.0000000],\"gyro_cross_axis\":[0.0010000,0.0000000,0.0000000,-0.0040000,0.0000000,0.0000001]}"
+        ));
+        let back: AttitudeMsg = serde_json::from_slice(&text).unwrap();
+        assert_eq!(back, mapped);
     }
 
     #[test]

@@ -215,7 +215,8 @@ impl ChunkScan {
                 return Err(Self::changed());
             }
             if opcode[0] != op::CHUNK {
-                self.file.seek_relative(i64::try_from(len).map_err(|_| Self::changed())?)?;
+                self.file
+                    .seek_relative(i64::try_from(len).map_err(|_| Self::changed())?)?;
                 continue;
             }
             let start_ns = self.u64()?;

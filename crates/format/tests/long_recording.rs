@@ -44,12 +44,18 @@ fn a_long_recording_is_written_in_the_memory_of_a_short_one_and_indexed_whole() 
     let long = NOW.load(Ordering::Relaxed);
     let grown = long.saturating_sub(short);
     // 198 000 more chunks: 9.5 MB of index at 48 bytes each, had the writer kept it.
-    assert!(grown < 256 << 10, "memory grew by {grown} bytes over 198 000 chunks");
+    assert!(
+        grown < 256 << 10,
+        "memory grew by {grown} bytes over 198 000 chunks"
+    );
 
     PEAK.store(long, Ordering::Relaxed);
     w.finish().unwrap();
     let finish_peak = PEAK.load(Ordering::Relaxed).saturating_sub(long);
-    assert!(finish_peak < 1 << 20, "finish took {finish_peak} bytes more");
+    assert!(
+        finish_peak < 1 << 20,
+        "finish took {finish_peak} bytes more"
+    );
 
     let bytes = std::fs::read(&path).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();

@@ -10,7 +10,9 @@ pub mod sensors;
 pub mod trajectory;
 
 pub use glass_core::GyroProfile;
-pub use sensors::{CarrierPhaseModel, GpsEpoch, GpsModel, GyroErrors, PhaseEpoch, gyro_params};
+pub use sensors::{
+    CarrierPhaseModel, DrawnErrors, GpsEpoch, GpsModel, GyroErrors, PhaseEpoch, gyro_params,
+};
 pub use trajectory::Scenario;
 
 use glass_core::attitude::Euler;
@@ -176,22 +178,38 @@ impl Simulator {
         self.segments().iter().map(|s| s.secs).sum()
     }
 
+    /// The gyro errors [`Simulator::run`] draws for this run's [`SimOptions::gyro_errors`]
+    /// (the truth a filter estimating them is judged against); `None` without.
+    #[must_use]
+    pub fn drawn_gyro_errors(&self) -> Option<DrawnErrors> {
+        self.first_streams().2.errors().copied()
+    }
+
+    /// The root stream after the trajectory's, the gyro's and the gyro errors' forks, the
+    /// trajectory's stream, and the gyro.
+    fn first_streams(&self) -> (Rng, Rng, sensors::Gyro) {
+        let o = self.opts;
+        let mut root = Rng::new(o.seed);
+        let pilot = root.fork(1);
+        let mut gyro = sensors::Gyro::with_noise_factor(o.gyro, o.gyro_noise_factor, root.fork(2));
+        if let Some(e) = &o.gyro_errors {
+            gyro = gyro.with_errors(e, root.fork(5));
+        }
+        (root, pilot, gyro)
+    }
+
     /// Emits every event in time order, each with its time in ns. At one instant the gyro
     /// sample comes first, so a filter has propagated to the fix's time when it arrives.
     pub fn run(&self, mut emit: impl FnMut(u64, SimEvent)) {
         let o = self.opts;
-        let mut root = Rng::new(o.seed);
+        let (mut root, pilot_rng, mut gyro) = self.first_streams();
         let mut pilot = trajectory::Pilot::new(
             self.segments(),
             o.heading_deg
                 .unwrap_or_else(|| o.scenario.initial_heading_deg()),
             o.scenario.turbulence_dps(),
-            root.fork(1),
+            pilot_rng,
         );
-        let mut gyro = sensors::Gyro::with_noise_factor(o.gyro, o.gyro_noise_factor, root.fork(2));
-        if let Some(e) = &o.gyro_errors {
-            gyro = gyro.with_errors(e, root.fork(5));
-        }
         let mut gps = sensors::Gps::new(o.gps, root.fork(3));
         let mut accel_rng = root.fork(4);
 

@@ -95,6 +95,23 @@ impl GyroErrors {
     }
 }
 
+impl GyroErrors {
+    /// Scale-factor errors of 1σ `sigma` (a fraction) and nothing else: no cross-axis,
+    /// g-sensitivity, range or vibration. The draws are [`GyroErrors::bmi088`]'s (the same
+    /// random stream), scaled.
+    #[must_use]
+    pub fn scale_only(sigma: f64) -> Self {
+        Self {
+            scale_sigma: sigma,
+            cross_axis_sigma: 0.0,
+            g_sensitivity_dps_per_g: 0.0,
+            range_dps: f64::INFINITY,
+            vibration_hz: 0.0,
+            vibration_dps: 0.0,
+        }
+    }
+}
+
 /// One gyro's drawn [`GyroErrors`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DrawnErrors {

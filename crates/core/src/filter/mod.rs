@@ -21,6 +21,7 @@
 
 mod history;
 mod partial;
+mod rate_map;
 
 use super::attitude::{
     Euler, euler_rate_matrix, quat_exp, rotate_by, rotation_vector, wrap_pi, wrap_two_pi,
@@ -36,6 +37,7 @@ use crate::types::{
     BaselineFix, Correction, Counters, Estimate, Formulation, GpsAttitude, Mode, Rejection,
 };
 use history::{History, secs_between};
+use rate_map::RateMap;
 
 /// Fixes the running mean of the NIS is taken over (about 10 s at 2 Hz).
 const NIS_WINDOW_FIXES: f64 = 20.0;
@@ -122,6 +124,8 @@ pub struct Ahrs {
     /// through the filter unaveraged and is added to the reported 1σ.
     slow_var: [f64; 3],
     failed: bool,
+    /// [`Config::rate_map_states`]: the states and the whole covariance with them.
+    gyro_map: Option<RateMap>,
     next_sigma_check_ns: u64,
     /// [`Config::aiding_timeout_secs`] in ns, for the per-sample check.
     aiding_timeout_ns: u64,
@@ -173,6 +177,10 @@ impl Ahrs {
             fix_steady: None,
             slow_var: [0.0; 3],
             failed: false,
+            gyro_map: cfg
+                .rate_map_states
+                .filter(|_| cfg.formulation == Formulation::Quaternion)
+                .map(RateMap::new),
             next_sigma_check_ns: 0,
             aiding_timeout_ns: (cfg.aiding_timeout_secs.max(0.0) * 1e9) as u64,
             counters: Counters::default(),
@@ -209,7 +217,7 @@ impl Ahrs {
         }
         let Some(prev_ns) = self.t_ns else {
             self.t_ns = Some(t_ns);
-            self.rate = rate_rad_per_sec - self.bias;
+            self.rate = self.corrected_rate(rate_rad_per_sec);
             self.cov.t_ns = t_ns;
             return;
         };
@@ -220,7 +228,7 @@ impl Ahrs {
         let dt_secs = (t_ns - prev_ns) as f64 * 1e-9;
         self.t_ns = Some(t_ns);
         self.counters.gyro_samples += 1;
-        let omega = rate_rad_per_sec - self.bias;
+        let omega = self.corrected_rate(rate_rad_per_sec);
         self.rate = omega;
         if let Some(range) = self.cfg.gyro_range_rad_per_sec
             && rate_rad_per_sec.amax() >= SATURATED * range
@@ -253,6 +261,9 @@ impl Ahrs {
                 let next = rotate_by(q, &(omega * dt_secs));
                 *q = next;
                 self.history.push((t_ns, next));
+                if let Some(rm) = &mut self.gyro_map {
+                    rm.accumulate(&next, &(rate_rad_per_sec - self.bias), dt_secs);
+                }
             }
         }
         if self.initialized {
@@ -300,7 +311,7 @@ impl Ahrs {
         let innovation = self.innovation(t_ns, &fix.attitude);
 
         // Prior covariance at the fix: the steady state when on schedule, else propagated.
-        let on_schedule = self.cov.steady && {
+        let on_schedule = self.cov.steady && self.gyro_map.is_none() && {
             let since = secs_between(t_ns, self.cov.t_ns);
             let t = self.steady.interval_secs;
             (since - t).abs() <= 0.25 * t
@@ -343,6 +354,10 @@ impl Ahrs {
             self.counters.gps_accepted += 1;
             return Ok(Correction::Constant { nis });
         }
+        if self.gyro_map.is_some() {
+            self.correct_with_rate_map(&innovation, &s_inv, &r);
+            return Ok(self.accepted(t_ns, fix, &r_euler, Correction::Kalman { nis }));
+        }
         let prior = self.cov.p;
         let (k, correction): (Matrix6x3, Correction) = if self.cfg.time_varying_gain {
             (
@@ -357,6 +372,72 @@ impl Ahrs {
         let ikh = Matrix6::identity() - k * gain::measurement_matrix();
         let post = ikh * prior * ikh.transpose() + k * r * k.transpose();
         self.cov.p = (post + post.transpose()) * 0.5;
+        Ok(self.accepted(t_ns, fix, &r_euler, correction))
+    }
+
+    /// The Kalman update of the whole state with the rate-map states.
+    fn correct_with_rate_map(
+        &mut self,
+        innovation: &Vector3<f64>,
+        s_inv: &Matrix3<f64>,
+        r: &Matrix3<f64>,
+    ) {
+        let p = self.whole_covariance();
+        let mut h = nalgebra::DMatrix::zeros(3, p.nrows());
+        h.view_mut((0, 0), (3, 3)).fill_with_identity();
+        self.update_whole(
+            &p,
+            &h,
+            &nalgebra::DVector::from_column_slice(innovation.as_slice()),
+            &nalgebra::DMatrix::from_column_slice(3, 3, r.as_slice()),
+            &nalgebra::DMatrix::from_column_slice(3, 3, s_inv.as_slice()),
+        );
+    }
+
+    /// The whole state's covariance: `[attitude; bias]`, and the rate-map states' with them.
+    fn whole_covariance(&self) -> nalgebra::DMatrix<f64> {
+        match &self.gyro_map {
+            Some(rm) => rm.p().clone(),
+            None => nalgebra::DMatrix::from_column_slice(6, 6, self.cov.p.as_slice()),
+        }
+    }
+
+    /// The Kalman update of the whole state (prior covariance `p`) by a measurement `h` of
+    /// it with innovation `z`, noise covariance `r` and inverse innovation covariance
+    /// `s_inv`; the posterior in the Joseph form.
+    fn update_whole(
+        &mut self,
+        p: &nalgebra::DMatrix<f64>,
+        h: &nalgebra::DMatrix<f64>,
+        z: &nalgebra::DVector<f64>,
+        r: &nalgebra::DMatrix<f64>,
+        s_inv: &nalgebra::DMatrix<f64>,
+    ) {
+        let n = p.nrows();
+        let k = p * h.transpose() * s_inv;
+        let dx = &k * z;
+        let ikh = nalgebra::DMatrix::<f64>::identity(n, n) - &k * h;
+        let post = &ikh * p * ikh.transpose() + &k * r * k.transpose();
+        self.apply(&Vector6::from_iterator(dx.rows(0, 6).iter().copied()));
+        if let Some(rm) = &mut self.gyro_map {
+            rm.apply(&dx);
+            self.cov.p = rm.set_p(&post);
+        } else {
+            let post = (&post + post.transpose()) * 0.5;
+            self.cov.p = Matrix6::from_iterator(post.iter().copied());
+        }
+    }
+
+    /// After a fix's update: the covariance's time, convergence, the axes aided, counts.
+    fn accepted(
+        &mut self,
+        t_ns: u64,
+        fix: &GpsAttitude,
+        r_euler: &Matrix3<f64>,
+        correction: Correction,
+    ) -> Correction {
+        let design_r = self.cfg.noise.gps_covariance_euler();
+        let r_euler = *r_euler;
         self.cov.t_ns = t_ns;
         self.cov.q_at_t = self.quaternion();
         // Converged once the covariance is near the steady state of the fixes' own noise:
@@ -369,8 +450,12 @@ impl Ahrs {
         if design_fix {
             if self.near_steady_state(&self.steady.posterior) {
                 self.converged = true;
-                self.cov.steady = true;
-                self.cov.p = self.steady.posterior;
+                // The designed steady state has no rate-map states: with them, the Kalman
+                // gain goes on.
+                if self.gyro_map.is_none() {
+                    self.cov.steady = true;
+                    self.cov.p = self.steady.posterior;
+                }
             }
         } else if let Some(target) = fix.sigma_rad.and_then(|s| self.steady_posterior_for(s))
             && self.near_steady_state(&target)
@@ -380,12 +465,28 @@ impl Ahrs {
         self.aided_ns = [Some(t_ns); 3];
         self.slow_var = fix.slow_sigma_rad.map_or([0.0; 3], |s| s.map(|x| x * x));
         self.counters.gps_accepted += 1;
-        Ok(correction)
+        correction
     }
 
-    /// The instant a fix stamped `t_ns` describes ([`Config::gps_delay_secs`] earlier).
+    /// A gyro sample's rate less the bias estimate (and the rate-map estimate, with its
+    /// states).
+    fn corrected_rate(&self, rate: &Vector3<f64>) -> Vector3<f64> {
+        let r = rate - self.bias;
+        match &self.gyro_map {
+            Some(rm) => rm.corrected(&r),
+            None => r,
+        }
+    }
+
+    /// The instant a fix stamped `t_ns` describes ([`Config::gps_delay_secs`] earlier; a
+    /// negative delay, a gyro later than the fixes, later).
     pub(crate) fn described_ns(&self, t_ns: u64) -> u64 {
-        t_ns.saturating_sub((self.cfg.gps_delay_secs * 1e9).round() as u64)
+        let d = (self.cfg.gps_delay_secs * 1e9).round();
+        if d >= 0.0 {
+            t_ns.saturating_sub(d as u64)
+        } else {
+            t_ns.saturating_add((-d) as u64)
+        }
     }
 
     /// The checks every fix passes first: the receiver's flag, finite values, a gyro time
@@ -486,6 +587,8 @@ impl Ahrs {
             coast_secs,
             aided,
             noise_scale: self.cfg.adaptive_noise.then_some(self.noise_scale),
+            gyro_scale_error: self.gyro_map.as_ref().map(RateMap::scale),
+            gyro_cross_axis: self.gyro_map.as_ref().and_then(RateMap::cross_axis),
         }
     }
 
@@ -688,6 +791,9 @@ impl Ahrs {
         for i in 0..3 {
             p[(3 + i, 3 + i)] = bias_var[i];
         }
+        if let Some(rm) = &mut self.gyro_map {
+            rm.reset(&p, first);
+        }
         self.cov = Covariance {
             p,
             t_ns,
@@ -709,9 +815,18 @@ impl Ahrs {
         }
     }
 
+    /// Every attitude and bias variance within `converged_factor`² of `posterior`'s. With
+    /// rate-map states, the variances given the rate map (the designed steady state knows
+    /// none: while the aircraft flies straight a scale error cannot be told from a bias, and
+    /// the bias's own 1σ stays wider than the design's until it turns enough).
     fn near_steady_state(&self, posterior: &Matrix6<f64>) -> bool {
         let f2 = self.cfg.converged_factor * self.cfg.converged_factor;
-        (0..6).all(|i| self.cov.p[(i, i)] <= f2 * posterior[(i, i)])
+        let p = self
+            .gyro_map
+            .as_ref()
+            .and_then(RateMap::given_rate_map)
+            .unwrap_or(self.cov.p);
+        (0..6).all(|i| p[(i, i)] <= f2 * posterior[(i, i)])
     }
 
     /// The steady-state posterior for fixes of 1σ `sigma` (`[yaw, pitch, roll]`, rad),
@@ -782,10 +897,10 @@ impl Ahrs {
         }
         let m = self.rate_map();
         let (mut phi, q) = discrete_model(&self.noise, &self.rrw, &m, dt);
+        let now = self.quaternion();
         if self.frame == ErrorFrame::Body {
             // Body-frame error rotates with the body: Φ_aa = Rᵀ over the interval; the bias
             // column uses the mean of the start and end rotations.
-            let now = self.quaternion();
             let rot_t = (self.cov.q_at_t.inverse() * now)
                 .to_rotation_matrix()
                 .matrix()
@@ -795,8 +910,12 @@ impl Ahrs {
             phi.fixed_view_mut::<3, 3>(0, 3).copy_from(&mean);
             self.cov.q_at_t = now;
         }
-        let p = phi * self.cov.p * phi.transpose() + q;
-        self.cov.p = (p + p.transpose()) * 0.5;
+        if let Some(rm) = &mut self.gyro_map {
+            self.cov.p = rm.fold(&phi, &q, &now, dt);
+        } else {
+            let p = phi * self.cov.p * phi.transpose() + q;
+            self.cov.p = (p + p.transpose()) * 0.5;
+        }
         self.cov.t_ns = t_ns;
         self.cov.steady = false;
     }

@@ -1,9 +1,7 @@
 //! Partial GPS fixes: the direction of one antenna baseline, or a heading alone. They aid
 //! only the axes they observe; see [`Ahrs::correct_baseline`].
 
-use super::{
-    Ahrs, Attitude, BaselineFix, Correction, Matrix6, Rejection, Vector3, Vector6, wrap_pi,
-};
+use super::{Ahrs, Attitude, BaselineFix, Correction, Rejection, Vector3, wrap_pi};
 
 /// 99.9 % points of the chi-square distribution with 1 and 2 degrees of freedom: the gates of
 /// heading-only and baseline fixes (the full fix's 3-dof point is [`Config::gate_chi2`]).
@@ -93,8 +91,9 @@ impl Ahrs {
         };
         let m = z.len();
         self.fold_covariance(t_ns);
-        let p = nalgebra::DMatrix::from_column_slice(6, 6, self.cov.p.as_slice());
-        let mut h6 = nalgebra::DMatrix::zeros(m, 6);
+        let p = self.whole_covariance();
+        let n = p.nrows();
+        let mut h6 = nalgebra::DMatrix::zeros(m, n);
         h6.view_mut((0, 0), (m, 3)).copy_from(&h);
         let rm = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(r));
         let s = &h6 * &p * h6.transpose() + &rm;
@@ -112,13 +111,7 @@ impl Ahrs {
             self.counters.gps_gated += 1;
             return Err(Rejection::Gated { nis });
         }
-        let k = &p * h6.transpose() * &s_inv;
-        let dx = &k * &z;
-        self.apply(&Vector6::from_iterator(dx.iter().copied()));
-        let ikh = nalgebra::DMatrix::<f64>::identity(6, 6) - &k * &h6;
-        let post = &ikh * &p * ikh.transpose() + &k * &rm * k.transpose();
-        let post = (&post + post.transpose()) * 0.5;
-        self.cov.p = Matrix6::from_iterator(post.iter().copied());
+        self.update_whole(&p, &h6, &z, &rm, &s_inv);
         self.cov.t_ns = t_ns;
         self.cov.q_at_t = self.quaternion();
         self.cov.steady = false;
