@@ -4,6 +4,8 @@
 //! resets and is too sure of itself; with them it learns each axis' scale factor, fuses
 //! the fixes and stays honest. With the cross-axis states too (`--misalignment-states`) it
 //! does as well on the same gyro (its couplings are 0, and the filter finds them near 0).
+//! Without states, the motion noise (`Config::motion_noise`, the `mems` profile's 1 % of
+//! the rotation) keeps the filter honest through the same errors.
 
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
@@ -21,9 +23,14 @@ fn options(seed: u64) -> SimOptions {
 }
 
 fn run(seed: u64, states: Option<RateMapStates>) -> FusedRun {
+    run_with(seed, states, 0.0)
+}
+
+fn run_with(seed: u64, states: Option<RateMapStates>, motion_noise: f64) -> FusedRun {
     let cfg = Config {
         noise: GyroProfile::Mems.noise_model(),
         rate_map_states: states,
+        motion_noise,
         ..Config::default()
     };
     fuse_simulation(&options(seed), cfg).unwrap()
@@ -96,4 +103,40 @@ fn scale_states_learn_a_one_percent_scale_error_in_aerobatics() {
         let cross = full.last.unwrap().gyro_cross_axis.unwrap();
         assert!(cross.iter().all(|c| c.abs() <= 0.002), "cross {cross:?}");
     }
+}
+
+/// Honest over the gyros a 1 % model stands for: eight gyros (seeds), each axis' scale
+/// error a draw of 1σ 1 %. A draw beyond 1σ is covered less (seed 2's yaw axis reads 1.6 %
+/// off: 44 % inside), which is what a 1σ model means; the mean over the eight is what must
+/// lie in 55–80 %, and no gyro may be far too sure of itself (under 40 %).
+#[test]
+fn motion_noise_keeps_the_filter_honest_through_scale_errors() {
+    const SEEDS: u64 = 8;
+    let mut sum = [0.0; 3];
+    for seed in 1..=SEEDS {
+        let without = run(seed, None);
+        let r = run_with(seed, None, GyroProfile::Mems.motion_noise());
+        let report = r.report();
+        let inside = report.within_1sigma;
+        eprintln!(
+            "seed {seed}: {:?} rms {:?} 1σ {inside:?}; without: gated {} resets {}",
+            r.counters, report.aided.rms_deg, without.counters.gps_gated, without.counters.resets
+        );
+        assert!(without.counters.gps_gated >= 30, "{:?}", without.counters);
+        assert!(fused_fraction(&r) >= 0.95, "{:?}", r.counters);
+        assert_eq!(r.counters.resets, 0, "{:?}", r.counters);
+        for (k, frac) in [inside.yaw, inside.pitch, inside.roll]
+            .into_iter()
+            .enumerate()
+        {
+            assert!(frac >= 0.40, "seed {seed}: inside 1σ {inside:?}");
+            sum[k] += frac;
+        }
+    }
+    let mean = sum.map(|s| s / SEEDS as f64);
+    eprintln!("mean inside 1σ {mean:?}");
+    assert!(
+        mean.iter().all(|m| (0.55..=0.80).contains(m)),
+        "mean inside 1σ {mean:?}"
+    );
 }

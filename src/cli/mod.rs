@@ -267,6 +267,11 @@ pub struct FilterArgs {
     /// (`gyro_cross_axis`): nine states.
     #[arg(long)]
     pub misalignment_states: bool,
+    /// The gyro's error in motion the filter does not estimate, 1σ in % of the rotation
+    /// (scale factor and cross-axis coupling: a datasheet's sensitivity tolerance): the
+    /// attitude's 1σ grows by this share of each turn. 0 to 20.
+    #[arg(long, value_name = "PCT", value_parser = finite_f64)]
+    pub motion_noise: Option<f64>,
 }
 
 impl FilterArgs {
@@ -297,6 +302,11 @@ impl FilterArgs {
         };
         let rate_map_states = (self.scale_states || self.misalignment_states)
             .then(|| glass_core::RateMapStates::mems(self.misalignment_states));
+        if let Some(pct) = self.motion_noise
+            && !(0.0..=20.0).contains(&pct)
+        {
+            bail!("--motion-noise must be from 0 to 20 %, not {pct}");
+        }
         if rate_map_states.is_some() && self.paper {
             bail!(
                 "--scale-states and --misalignment-states need the quaternion filter: the paper's (--paper) has no such states"
@@ -312,6 +322,7 @@ impl FilterArgs {
             gps_delay_secs: self.gps_delay_secs()?,
             adaptive_noise: self.adaptive_noise,
             rate_map_states,
+            motion_noise: self.motion_noise.map(|pct| pct / 100.0),
         })
     }
 }

@@ -67,6 +67,14 @@ pub struct Config {
     /// weighed by the Kalman gain always. Quaternion formulation only (the paper's filter
     /// has none). `None`: the gyro's rate map is taken as exact.
     pub rate_map_states: Option<RateMapStates>,
+    /// The gyro's rate-map error the filter does not estimate (scale factor and cross-axis
+    /// coupling, and the timing and coning errors that also grow with the rate), as 1σ of
+    /// a fraction of the rotation: the attitude's covariance grows by `(σ·|Δθ|)²` on each
+    /// axis over an interval in which the body turned by `Δθ` (`--motion-noise`). A gyro's
+    /// noise density is its error at rest; this is its error in motion. What rate-map
+    /// states estimate is left out of it (the scale factors with `--scale-states`, all of
+    /// it with `--misalignment-states`). Quaternion formulation only. 0: none.
+    pub motion_noise: f64,
 }
 
 /// The rate-map states of [`Config::rate_map_states`].
@@ -114,6 +122,7 @@ impl Default for Config {
             gps_delay_secs: 0.0,
             adaptive_noise: false,
             rate_map_states: None,
+            motion_noise: 0.0,
         }
     }
 }
@@ -159,6 +168,8 @@ pub struct FilterOptions {
     pub adaptive_noise: bool,
     /// Scale-factor (and misalignment) states (see [`Config::rate_map_states`]).
     pub rate_map_states: Option<RateMapStates>,
+    /// See [`Config::motion_noise`]; `None`: the profile's ([`GyroProfile::motion_noise`]).
+    pub motion_noise: Option<f64>,
 }
 
 impl FilterOptions {
@@ -188,6 +199,7 @@ impl FilterOptions {
         cfg.gps_delay_secs = self.gps_delay_secs;
         cfg.adaptive_noise = self.adaptive_noise;
         cfg.rate_map_states = self.rate_map_states;
+        cfg.motion_noise = self.motion_noise.unwrap_or_else(|| profile.motion_noise());
         cfg
     }
 }

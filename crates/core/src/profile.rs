@@ -76,6 +76,18 @@ impl GyroProfile {
             Err(e) => panic!("the bundled gains file is broken: {e}"),
         }
     }
+
+    /// The filter's default [`crate::Config::motion_noise`] for this gyro: the MEMS gyro's
+    /// sensitivity tolerance and cross-axis sensitivity, ±1 % each (BMI088,
+    /// BST-BMI088-DS001), as 1 % of the rotation; none for the paper's gyros (their scale
+    /// factors are calibrated, and the paper's results are kept).
+    #[must_use]
+    pub fn motion_noise(self) -> f64 {
+        match self {
+            GyroProfile::Horizon | GyroProfile::Fog => 0.0,
+            GyroProfile::Mems => 0.01,
+        }
+    }
 }
 
 #[cfg(test)]

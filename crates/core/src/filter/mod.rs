@@ -311,7 +311,7 @@ impl Ahrs {
         let innovation = self.innovation(t_ns, &fix.attitude);
 
         // Prior covariance at the fix: the steady state when on schedule, else propagated.
-        let on_schedule = self.cov.steady && self.gyro_map.is_none() && {
+        let on_schedule = self.cov.steady && self.gyro_map.is_none() && !self.turned_much() && {
             let since = secs_between(t_ns, self.cov.t_ns);
             let t = self.steady.interval_secs;
             (since - t).abs() <= 0.25 * t
@@ -448,7 +448,7 @@ impl Ahrs {
             .sigma_rad
             .is_none_or(|_| (r_euler - design_r).norm() <= 0.1 * design_r.norm());
         if design_fix {
-            if self.near_steady_state(&self.steady.posterior) {
+            if self.near_steady_state(&self.steady.posterior, 0) {
                 self.converged = true;
                 // The designed steady state has no rate-map states: with them, the Kalman
                 // gain goes on.
@@ -456,9 +456,15 @@ impl Ahrs {
                     self.cov.steady = true;
                     self.cov.p = self.steady.posterior;
                 }
+            } else if self.cfg.motion_noise > 0.0
+                && self.near_steady_state(&self.steady.posterior, 3)
+            {
+                // In motion the attitude's own variance is the motion noise's, which the
+                // design knows nothing of: converged once the biases are.
+                self.converged = true;
             }
         } else if let Some(target) = fix.sigma_rad.and_then(|s| self.steady_posterior_for(s))
-            && self.near_steady_state(&target)
+            && self.near_steady_state(&target, 0)
         {
             self.converged = true;
         }
@@ -815,18 +821,19 @@ impl Ahrs {
         }
     }
 
-    /// Every attitude and bias variance within `converged_factor`² of `posterior`'s. With
+    /// Every attitude and bias variance (from index `from`: 3 for the biases alone) within
+    /// `converged_factor`² of `posterior`'s. With
     /// rate-map states, the variances given the rate map (the designed steady state knows
     /// none: while the aircraft flies straight a scale error cannot be told from a bias, and
     /// the bias's own 1σ stays wider than the design's until it turns enough).
-    fn near_steady_state(&self, posterior: &Matrix6<f64>) -> bool {
+    fn near_steady_state(&self, posterior: &Matrix6<f64>, from: usize) -> bool {
         let f2 = self.cfg.converged_factor * self.cfg.converged_factor;
         let p = self
             .gyro_map
             .as_ref()
             .and_then(RateMap::given_rate_map)
             .unwrap_or(self.cov.p);
-        (0..6).all(|i| p[(i, i)] <= f2 * posterior[(i, i)])
+        (from..6).all(|i| p[(i, i)] <= f2 * posterior[(i, i)])
     }
 
     /// The steady-state posterior for fixes of 1σ `sigma` (`[yaw, pitch, roll]`, rad),
@@ -896,8 +903,12 @@ impl Ahrs {
             return;
         }
         let m = self.rate_map();
-        let (mut phi, q) = discrete_model(&self.noise, &self.rrw, &m, dt);
+        let (mut phi, mut q) = discrete_model(&self.noise, &self.rrw, &m, dt);
         let now = self.quaternion();
+        if let Some(qm) = self.motion_covariance(&now) {
+            let mut q_aa = q.fixed_view_mut::<3, 3>(0, 0);
+            q_aa += qm;
+        }
         if self.frame == ErrorFrame::Body {
             // Body-frame error rotates with the body: Φ_aa = Rᵀ over the interval; the bias
             // column uses the mean of the start and end rotations.
@@ -920,6 +931,36 @@ impl Ahrs {
         self.cov.steady = false;
     }
 
+    /// [`Config::motion_noise`]: the attitude covariance the rotation from the
+    /// covariance's time to `now` adds (body axes); `None` when it adds none.
+    fn motion_covariance(&self, now: &UnitQuaternion<f64>) -> Option<Matrix3<f64>> {
+        if self.cfg.motion_noise <= 0.0 || self.frame != ErrorFrame::Body {
+            return None;
+        }
+        let turned = rotation_vector(&(self.cov.q_at_t.inverse() * now));
+        let sq = turned.map(|x| x * x);
+        let total = sq.sum();
+        // Axis i errs by Σ_j E_ij Δθ_j: the terms rate-map states estimate are left out.
+        let per_axis = match self.gyro_map.as_ref().map(RateMap::misalignment) {
+            None => Vector3::repeat(total),
+            Some(false) => Vector3::repeat(total) - sq,
+            Some(true) => return None,
+        };
+        let var = self.cfg.motion_noise * self.cfg.motion_noise;
+        Some(Matrix3::from_diagonal(&(per_axis * var)))
+    }
+
+    /// Turned so much since the covariance's time that the motion noise is more than a
+    /// tenth of the designed prior's: the steady state no longer holds.
+    fn turned_much(&self) -> bool {
+        self.motion_covariance(&self.quaternion())
+            .is_some_and(|qm| {
+                let prior = self.steady_prior_attitude;
+                let least = prior[(0, 0)].min(prior[(1, 1)]).min(prior[(2, 2)]);
+                qm.max() > 0.1 * least
+            })
+    }
+
     /// 1σ `[yaw, pitch, roll]` at the latest gyro time, without touching the state.
     fn sigma_euler(&self, e: &Euler) -> [f64; 3] {
         let now_ns = self.t_ns.unwrap_or(self.cov.t_ns);
@@ -936,7 +977,10 @@ impl Ahrs {
         let mpab = p_ab * m.transpose();
         let a = p_aa - (mpab + mpab.transpose()) * tau
             + m * p_bb * m.transpose() * (tau * tau)
-            + m * (n2 * tau + k2 * (tau * tau * tau / 3.0)) * m.transpose();
+            + m * (n2 * tau + k2 * (tau * tau * tau / 3.0)) * m.transpose()
+            + self
+                .motion_covariance(&self.quaternion())
+                .unwrap_or_else(Matrix3::zeros);
         let cov_euler = match self.frame {
             ErrorFrame::Euler => a,
             ErrorFrame::Body => {

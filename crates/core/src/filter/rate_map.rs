@@ -155,6 +155,11 @@ impl RateMap {
         }
     }
 
+    /// The cross-axis couplings are states too.
+    pub(super) fn misalignment(&self) -> bool {
+        self.terms.len() == 9
+    }
+
     /// The estimated scale-factor errors `[p, q, r]` (fractions).
     pub(super) fn scale(&self) -> [f64; 3] {
         [self.e[(0, 0)], self.e[(1, 1)], self.e[(2, 2)]]
