@@ -57,6 +57,9 @@ const NOISE_STEP: f64 = 1.189_207_115_002_721; // 2^(1/4)
 /// Fixes accepted after a reset before the full `reset_after_rejections` applies again.
 const SETTLED_AFTER_FIXES: u64 = 3;
 
+/// See `Ahrs::biases_known`, s.
+const KNOWN_BIAS_COAST_SECS: f64 = 10.0;
+
 /// A gyro sample this close to the range (a fraction of it) is saturated.
 const SATURATED: f64 = 0.995;
 
@@ -456,9 +459,7 @@ impl Ahrs {
                     self.cov.steady = true;
                     self.cov.p = self.steady.posterior;
                 }
-            } else if self.cfg.motion_noise > 0.0
-                && self.near_steady_state(&self.steady.posterior, 3)
-            {
+            } else if self.cfg.motion_noise > 0.0 && self.biases_known() {
                 // In motion the attitude's own variance is the motion noise's, which the
                 // design knows nothing of: converged once the biases are.
                 self.converged = true;
@@ -834,6 +835,25 @@ impl Ahrs {
             .and_then(RateMap::given_rate_map)
             .unwrap_or(self.cov.p);
         (from..6).all(|i| p[(i, i)] <= f2 * posterior[(i, i)])
+    }
+
+    /// With [`Config::motion_noise`]: every bias 1σ within `converged_factor` of the
+    /// designed steady state's, or small enough that [`KNOWN_BIAS_COAST_SECS`] without
+    /// fixes would turn the attitude by less than its designed steady 1σ (a gyro whose
+    /// random walk is tiny has a steady bias 1σ that takes many minutes of motion to
+    /// reach, long after the attitude is as good as it gets).
+    fn biases_known(&self) -> bool {
+        let p = self
+            .gyro_map
+            .as_ref()
+            .and_then(RateMap::given_rate_map)
+            .unwrap_or(self.cov.p);
+        let f2 = self.cfg.converged_factor * self.cfg.converged_factor;
+        let post = &self.steady.posterior;
+        (0..3).all(|i| {
+            let enough = post[(i, i)] / (KNOWN_BIAS_COAST_SECS * KNOWN_BIAS_COAST_SECS);
+            p[(3 + i, 3 + i)] <= (f2 * post[(3 + i, 3 + i)]).max(enough)
+        })
     }
 
     /// The steady-state posterior for fixes of 1σ `sigma` (`[yaw, pitch, roll]`, rad),

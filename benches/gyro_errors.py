@@ -1,0 +1,60 @@
+#!/usr/bin/env python3
+"""`python3 benches/gyro_errors.py`: what the filter's answers to a real MEMS gyro's errors
+buy on the simulator. The aerobatic sequence and the 20-minute flight with a 100 Hz MEMS
+gyro (seed 1): ideal (noise and bias only), `--scale-error-pct 1` (each axis' scale factor
+off by a draw of 1σ 1 %) and `--realistic` (scale factor, cross-axis, g-sensitivity,
+range, vibration), each fused with `--profile mems` as it is (its motion noise, 1 %), with
+`--motion-noise 0`, `--scale-states` and `--misalignment-states`. Prints Markdown for
+docs/fusion.md. Needs a release build.
+"""
+
+import json
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(os.environ.get("GLASS_AHRS_BIN", ROOT / "target" / "release" / "glass-ahrs"))
+
+
+def run(*args):
+    out = subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True)
+    if out.returncode != 0:
+        raise SystemExit(f"{args}: {out.stderr}")
+    return out
+
+
+def main():
+    work = Path(tempfile.mkdtemp(prefix="glass-gyro-errors-"))
+    print("| scenario | gyro | filter | fixes fused | resets | aligned at, s | rms after the first fix ° (yaw / pitch / roll) | truth inside 1σ (yaw / pitch / roll) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for scenario in ["aerobatic", "flight"]:
+        for gyro, extra in [("ideal", []), ("scale 1 %", ["--scale-error-pct", "1"]),
+                            ("realistic", ["--realistic"])]:
+            rec = work / f"{scenario}-{len(extra)}.mcap"
+            run("sim", "--scenario", scenario, "--gyro", "mems", "--gyro-hz", "100",
+                "--seed", "1", *extra, "-o", rec)
+            for name, opts in [("no motion noise", ["--motion-noise", "0"]),
+                               ("`mems` (motion noise 1 %)", []),
+                               ("+ `--scale-states`", ["--scale-states"]),
+                               ("+ `--misalignment-states`", ["--misalignment-states"])]:
+                fused = work / "fused.mcap"
+                summary = run("fuse", rec, "-o", fused, "--profile", "mems", *opts).stderr.strip().splitlines()[-1]
+                gps = summary.split("GPS: ")[1]
+                accepted = int(gps.split(" fused")[0])
+                gated = int(gps.split(", ")[1].split(" gated")[0])
+                resets = int(summary.rsplit("; ", 1)[1].split(" resets")[0])
+                rep = json.loads(run("eval", fused, "--json").stdout)
+                rms = rep["after_first_fix"]["rms_deg"]
+                inside = rep["within_1sigma"]
+                aligned = rep["aligned_at_s"]
+                axes = ("yaw", "pitch", "roll")
+                print(f"| {scenario} | {gyro} | {name} | {accepted} of {accepted + gated} | {resets} | "
+                      f"{'never' if aligned is None else f'{aligned:.0f}'} | "
+                      f"{' / '.join(f'{rms[a]:.3f}' for a in axes)} | "
+                      f"{' / '.join(f'{100 * inside[a]:.0f}' for a in axes)} % |")
+
+
+if __name__ == "__main__":
+    main()
