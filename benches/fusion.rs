@@ -49,11 +49,11 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// ns per gyro sample over the part of the flight after `skip_secs` (steady state), GPS
 /// updates included, `estimate()` per sample when `with_output`.
-fn time_filter(evs: &[Ev], cfg: Config, skip_secs: f64, with_output: bool) -> f64 {
+fn time_filter(evs: &[Ev], cfg: &Config, skip_secs: f64, with_output: bool) -> f64 {
     let skip_ns = (skip_secs * 1e9) as u64;
     let mut per_sample = Vec::new();
     for _ in 0..15 {
-        let mut f = Ahrs::new(cfg).unwrap();
+        let mut f = Ahrs::new(*cfg).unwrap();
         let split = evs
             .iter()
             .position(|e| matches!(e, Ev::Gyro(t, _) if *t >= skip_ns))
@@ -146,13 +146,13 @@ fn row(name: &str, r: &Report) -> String {
     )
 }
 
-fn runs(scenario: Scenario, cfg: Config, gyro: GyroProfile, wrong_fix: f64) -> Vec<FusedRun> {
+fn runs(scenario: Scenario, cfg: &Config, gyro: GyroProfile, wrong_fix: f64) -> Vec<FusedRun> {
     (1..=5)
         .map(|seed| {
             let mut o = SimOptions::new(scenario, seed);
             o.gyro = gyro;
             o.gps.wrong_fix_probability = wrong_fix;
-            fuse_simulation(&o, cfg).unwrap()
+            fuse_simulation(&o, *cfg).unwrap()
         })
         .collect()
 }
@@ -197,8 +197,8 @@ fn timing_table(flight: &[Ev]) {
     ] {
         println!(
             "| {name} | {:.1} | {:.1} |",
-            time_filter(flight, cfg, 300.0, false),
-            time_filter(flight, cfg, 300.0, true)
+            time_filter(flight, &cfg, 300.0, false),
+            time_filter(flight, &cfg, 300.0, true)
         );
     }
     let (mad, mah, euler) = time_peers(flight);
@@ -246,13 +246,13 @@ fn accuracy_table() {
             0.02,
         ),
     ] {
-        summary(name, &runs(scenario, cfg, GyroProfile::Horizon, wrong));
+        summary(name, &runs(scenario, &cfg, GyroProfile::Horizon, wrong));
     }
     println!("\n## Aerobatic: largest rotation error after 150 s, any mode (°)\n");
     println!("| filter | seed 1 | seed 2 | seed 3 | seed 4 | seed 5 |");
     println!("|---|---|---|---|---|---|");
     for (name, cfg) in [("ours", product), ("paper", paper)] {
-        let cells: Vec<String> = runs(Scenario::Aerobatic, cfg, GyroProfile::Horizon, 0.0)
+        let cells: Vec<String> = runs(Scenario::Aerobatic, &cfg, GyroProfile::Horizon, 0.0)
             .iter()
             .map(|r| format!("{:.2}", max_rotation_after(r, 150.0)))
             .collect();
@@ -278,7 +278,7 @@ fn coasting_table() {
             ),
             ("paper", Config::paper(gyro.noise_model())),
         ] {
-            let reports: Vec<Report> = runs(Scenario::Outage, cfg, gyro, 0.0)
+            let reports: Vec<Report> = runs(Scenario::Outage, &cfg, gyro, 0.0)
                 .iter()
                 .map(FusedRun::report)
                 .collect();

@@ -4,7 +4,8 @@
 
 use glass_core::GpsAttitude;
 use glass_format::{
-    AccelMsg, GnssPhaseMsg, GpsAttitudeMsg, GyroMsg, Message, SatellitePhase, TruthMsg, round_dp,
+    AccelMsg, GnssPhaseMsg, GpsAttitudeMsg, GyroMsg, Message, SatellitePhase, TemperatureMsg,
+    TruthMsg, round_dp,
 };
 use glass_gnss::{Array, Sight};
 use glass_sim::{GpsEpoch, PhaseEpoch, SimEvent};
@@ -74,6 +75,12 @@ pub fn sim_messages(ev: &SimEvent) -> [Option<Message>; 2] {
                 x_mps2: round_dp(f.x, 3),
                 y_mps2: round_dp(f.y, 3),
                 z_mps2: round_dp(f.z, 3),
+            })),
+            None,
+        ],
+        SimEvent::Temperature(c) => [
+            Some(Message::Temperature(TemperatureMsg {
+                temp_c: round_dp(*c, 3),
             })),
             None,
         ],

@@ -72,7 +72,7 @@ fn fly(real: &str, told: &str) -> Outcome {
                     worst = worst.max(q.angle().to_degrees());
                 }
             }
-            SimEvent::Accel(_) => {}
+            SimEvent::Accel(_) | SimEvent::Temperature(_) => {}
         }
     });
     let snap = session.snapshot(700_000_000_000);
@@ -263,4 +263,78 @@ fn recordings_start_and_stop_on_command_and_read_back_closed() {
     // Nothing more is written to it after the stop, and nothing else was made.
     let files: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
     assert_eq!(files.len(), 2, "{files:?}");
+}
+
+/// A gyro line with its temperature (`$GYRO,t_us,p,q,r,temp_c`): the session hands the
+/// temperature to the filter, whose gains' `[temperature]` fit then takes the bias it
+/// gives out of each sample, and records `/imu/temperature` once a second.
+#[test]
+fn a_gyro_temperature_corrects_the_bias_and_is_recorded_once_a_second() {
+    use glass_core::TemperatureModel;
+    use glass_format::{Message, Messages, Writer, WriterOptions};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("warm.mcap");
+    // 0.01 °/s per °C on the roll axis about 30 °C; the box warms from 30 to 35 °C in 5 s.
+    let k_dps = 0.01;
+    let model = TemperatureModel {
+        reference_c: 30.0,
+        bias_rad_per_sec_per_c: [f64::to_radians(k_dps), 0.0, 0.0],
+    };
+    let run = |model: Option<TemperatureModel>, record: bool| {
+        let writer = record.then(|| {
+            Writer::create_with(
+                &path,
+                &std::collections::BTreeMap::default(),
+                WriterOptions::live(),
+            )
+            .unwrap()
+        });
+        let config = Config {
+            temperature: model,
+            ..Config::default()
+        };
+        let mut s = Session::new(
+            Aircraft::default(),
+            config,
+            &["/dev/fake".to_owned()],
+            writer,
+        )
+        .unwrap();
+        s.on_connected(0, 0).unwrap();
+        for k in 0..500u64 {
+            let t = k * 10_000_000;
+            let temp = 30.0 + k as f64 / 100.0;
+            let p = k_dps * (temp - 30.0);
+            let line = nmea_line(&format!("GYRO,{},{p:.5},0.0,0.0,{temp:.2}", t / 1000));
+            s.on_bytes(0, t, line.as_bytes()).unwrap();
+            if k.is_multiple_of(10) {
+                let att = nmea_line(
+                    "PASHR,120000.000,123.000,T,+0.000,+0.000,+0.00,0.050,0.050,0.100,1,1",
+                );
+                s.on_bytes(0, t, att.as_bytes()).unwrap();
+            }
+        }
+        let est = s.snapshot(5_000_000_000).estimate.unwrap();
+        s.finish().unwrap();
+        est
+    };
+    let told = run(Some(model), true);
+    let bias_p = told.bias_rad_per_sec[0].to_degrees();
+    // The fit's part at 34.99 °C is 0.0499 °/s; the bias states have learnt little in 5 s.
+    assert!((bias_p - 0.05).abs() < 0.005, "{bias_p} °/s");
+    assert!(told.attitude.roll_rad.to_degrees().abs() < 0.05, "{told:?}");
+    let not_told = run(None, false);
+    assert!(
+        not_told.bias_rad_per_sec[0].to_degrees().abs() < 0.04,
+        "{not_told:?}"
+    );
+    // Once a second: 30.00, 31.00, …, 34.00 °C.
+    let temps: Vec<f64> = Messages::open(&path, |w| panic!("{w}"))
+        .unwrap()
+        .filter_map(|m| match m.unwrap().message {
+            Some(Message::Temperature(t)) => Some(t.temp_c),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(temps, vec![30.0, 31.0, 32.0, 33.0, 34.0], "{temps:?}");
 }

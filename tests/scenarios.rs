@@ -12,8 +12,8 @@ use glass_core::{
 use glass_sim::{GpsModel, Scenario, SimEvent, SimOptions, Simulator};
 use nalgebra::{Matrix3, Vector3, Vector6};
 
-fn run(scenario: Scenario, seed: u64, cfg: Config) -> FusedRun {
-    fuse_simulation(&SimOptions::new(scenario, seed), cfg).unwrap()
+fn run(scenario: Scenario, seed: u64, cfg: &Config) -> FusedRun {
+    fuse_simulation(&SimOptions::new(scenario, seed), *cfg).unwrap()
 }
 
 fn paper() -> Config {
@@ -31,7 +31,7 @@ fn fix(e: Euler) -> GpsAttitude {
 
 #[test]
 fn flight_meets_accuracy_and_reports_honest_sigma() {
-    let r = run(Scenario::Flight, 1, Config::default()).report();
+    let r = run(Scenario::Flight, 1, &Config::default()).report();
     // Target of the fusion issue: ≤ 0.1° rms per axis while aided.
     assert!(r.aided.rms_deg.max() <= 0.1, "{:?}", r.aided.rms_deg);
     // The truth should sit inside the reported 1σ about 68 % of the time.
@@ -62,8 +62,8 @@ fn flight_meets_accuracy_and_reports_honest_sigma() {
 #[test]
 fn biases_converge_well_before_the_papers_four_minutes() {
     for seed in 1..=3 {
-        let ours = run(Scenario::Flight, seed, Config::default()).report();
-        let theirs = run(Scenario::Flight, seed, paper()).report();
+        let ours = run(Scenario::Flight, seed, &Config::default()).report();
+        let theirs = run(Scenario::Flight, seed, &paper()).report();
         let t_ours = ours.bias_convergence_s.expect("our biases converge");
         let t_paper = theirs
             .bias_convergence_s
@@ -81,7 +81,7 @@ fn biases_converge_well_before_the_papers_four_minutes() {
 #[test]
 fn outage_coasts_within_the_papers_bounds_and_its_own_sigma() {
     for seed in 1..=3 {
-        let r = run(Scenario::Outage, seed, Config::default()).report();
+        let r = run(Scenario::Outage, seed, &Config::default()).report();
         assert_eq!(r.outages.len(), 1, "seed {seed}");
         let o = &r.outages[0];
         assert!((o.duration_s - 300.0).abs() < 1.0);
@@ -101,7 +101,7 @@ fn outage_coasts_within_the_papers_bounds_and_its_own_sigma() {
 
 #[test]
 fn coasting_sigma_grows_and_the_mode_says_so() {
-    let r = run(Scenario::Outage, 2, Config::default());
+    let r = run(Scenario::Outage, 2, &Config::default());
     let (start, end) = Scenario::Outage.gps_outage_secs().unwrap();
     let inside: Vec<_> = r
         .fused
@@ -128,7 +128,7 @@ fn coasting_sigma_grows_and_the_mode_says_so() {
 
 #[test]
 fn yaw_crosses_north_without_a_jump() {
-    let r = run(Scenario::Flight, 1, Config::default());
+    let r = run(Scenario::Flight, 1, &Config::default());
     let aided: Vec<_> = r.fused.iter().filter(|f| f.mode == Mode::Aided).collect();
     assert!(aided.iter().any(|f| f.attitude_deg[0] > 355.0));
     assert!(aided.iter().any(|f| f.attitude_deg[0] < 5.0));
@@ -149,11 +149,11 @@ fn yaw_crosses_north_without_a_jump() {
 /// Drives a filter over a simulation, letting `fix_hook` replace each GPS epoch.
 fn drive(
     opts: &SimOptions,
-    cfg: Config,
+    cfg: &Config,
     mut fix_hook: impl FnMut(f64, GpsAttitude) -> GpsAttitude,
     mut on_result: impl FnMut(f64, Result<glass_core::Correction, Rejection>, &Ahrs),
 ) -> Ahrs {
-    let mut f = Ahrs::new(cfg).unwrap();
+    let mut f = Ahrs::new(*cfg).unwrap();
     Simulator::new(*opts).unwrap().run(|t, ev| match ev {
         SimEvent::Gyro(rate) => f.propagate(t, &rate),
         SimEvent::Gps(e) => {
@@ -181,7 +181,7 @@ fn a_ten_degree_gps_jump_is_rejected() {
     let mut worst_during = 0.0f64;
     let f = drive(
         &opts,
-        Config::default(),
+        &Config::default(),
         |t, mut g| {
             if (200.0..201.6).contains(&t) {
                 g.attitude.yaw_rad += 10f64.to_radians();
@@ -212,7 +212,7 @@ fn a_ten_degree_gps_jump_is_rejected() {
         let mut yaw = 0.0;
         drive(
             &opts,
-            Config {
+            &Config {
                 gating,
                 ..Config::default()
             },
@@ -241,7 +241,7 @@ fn a_persistent_gps_offset_is_believed_after_the_reset_limit() {
     let mut after = None;
     let f = drive(
         &opts,
-        Config::default(),
+        &Config::default(),
         |t, mut g| {
             if t >= 200.0 {
                 g.attitude.yaw_rad += 10f64.to_radians();
@@ -302,7 +302,7 @@ fn wrong_integer_fixes_are_gated_out() {
 
 #[test]
 fn the_loop_and_the_vertical_stay_finite_and_accurate() {
-    let r = run(Scenario::Aerobatic, 1, Config::default());
+    let r = run(Scenario::Aerobatic, 1, &Config::default());
     for f in &r.fused {
         assert!(
             f.attitude_deg
@@ -323,7 +323,7 @@ fn the_loop_and_the_vertical_stay_finite_and_accurate() {
     assert!(r.truth.iter().any(|t| t.attitude_deg[1] > 89.99));
     assert!(r.truth.iter().any(|t| t.attitude_deg[1] < -89.99));
     // The paper's Euler form cannot follow it (equation 5 divides by cos θ).
-    let p = run(Scenario::Aerobatic, 1, paper());
+    let p = run(Scenario::Aerobatic, 1, &paper());
     let worst = p
         .truth
         .iter()

@@ -171,6 +171,12 @@ pub struct SimArgs {
     /// off by a draw of it (the same draws as `--realistic`'s at 1), nothing else.
     #[arg(long, value_name = "PCT", value_parser = finite_f64, conflicts_with = "realistic")]
     pub scale_error_pct: Option<f64>,
+    /// The box warms up after switch-on: the gyro's temperature rises from 20 °C towards
+    /// 45 °C (10-minute time constant) and its bias follows at a coefficient drawn per axis
+    /// (1σ 0.015 °/s/°C, the BMI088's); the temperature goes on `/imu/temperature` once a
+    /// second.
+    #[arg(long)]
+    pub warm_up: bool,
     /// Probability that a GPS epoch is flagged `valid: false`.
     #[arg(long, default_value_t = 0.0, value_parser = finite_f64)]
     pub gps_invalid: f64,
@@ -231,7 +237,8 @@ pub struct FilterArgs {
     #[arg(long)]
     pub constant_gain: bool,
     /// A gains file (`glass-ahrs tune`): the filter is designed from its noise model
-    /// instead of the profile's.
+    /// instead of the profile's, and corrects the gyro's bias against temperature by its
+    /// `[temperature]` fit, if it has one.
     #[arg(long, value_name = "FILE.toml")]
     pub gains: Option<PathBuf>,
     /// The gyro's measuring range, °/s (its datasheet's full scale, e.g. 2000 for an
@@ -296,10 +303,12 @@ impl FilterArgs {
     /// # Errors
     /// The gains file's error, naming it.
     pub fn options(&self) -> Result<FilterOptions> {
-        let noise = match &self.gains {
-            Some(path) => Some(load_gains(path)?.noise.to_model()),
-            None => None,
-        };
+        let gains = self.gains.as_deref().map(load_gains).transpose()?;
+        let noise = gains.as_ref().map(|g| g.noise.to_model());
+        let temperature = gains
+            .as_ref()
+            .and_then(|g| g.temperature.as_ref())
+            .map(glass_core::gains::TemperatureSection::to_model);
         let rate_map_states = (self.scale_states || self.misalignment_states)
             .then(|| glass_core::RateMapStates::mems(self.misalignment_states));
         if let Some(pct) = self.motion_noise
@@ -323,6 +332,7 @@ impl FilterArgs {
             adaptive_noise: self.adaptive_noise,
             rate_map_states,
             motion_noise: self.motion_noise.map(|pct| pct / 100.0),
+            temperature,
         })
     }
 }
@@ -810,6 +820,7 @@ fn sim(a: &SimArgs) -> Result<()> {
             Some(pct) => Some(glass_sim::GyroErrors::scale_only(pct / 100.0)),
             None => a.realistic.then(glass_sim::GyroErrors::bmi088),
         },
+        warm_up: a.warm_up.then(glass_sim::WarmUp::bmi088),
         ..SimOptions::new(a.scenario, a.seed)
     };
     Ok(write_simulation(&opts, &a.output)?)

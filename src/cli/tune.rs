@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use glass_core::gains::{Gains, NoiseSection};
+use glass_core::gains::{Gains, NoiseSection, TemperatureSection};
 use glass_format::{Decoded, Message, Messages};
 use std::path::{Path, PathBuf};
 
@@ -30,9 +30,62 @@ pub struct TuneArgs {
     /// three times the largest mean rate of the bench record, at least 0.01 °/s.
     #[arg(long, value_parser = super::finite_f64)]
     pub bias_initial_dps: Option<f64>,
+    /// A recording at rest through a warm-up (`/imu/gyro` and `/imu/temperature`): the
+    /// gyro's bias against its temperature is fitted from it and written as
+    /// `[temperature]`, which the filter applies.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub warm_up: Option<PathBuf>,
     /// The gains file to write (TOML).
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
+}
+
+/// The least temperature range a warm-up fit needs, °C.
+const MIN_WARM_UP_RANGE_C: f64 = 3.0;
+
+/// Fits each gyro axis' rate at rest against the latest temperature: `r = a + k·(T − T̄)`
+/// by least squares over every sample (the box must not turn).
+fn temperature_fit(path: &Path) -> Result<TemperatureSection> {
+    let mut temp = None;
+    let (mut n, mut st, mut stt) = (0.0, 0.0, 0.0);
+    let (mut sr, mut str_) = ([0.0; 3], [0.0; 3]);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for item in Messages::open(path, super::warn)? {
+        match item?.message {
+            Some(Message::Temperature(t)) => {
+                temp = Some(t.temp_c);
+                lo = lo.min(t.temp_c);
+                hi = hi.max(t.temp_c);
+            }
+            Some(Message::Gyro(g)) => {
+                let Some(t) = temp else { continue };
+                n += 1.0;
+                st += t;
+                stt += t * t;
+                for (i, r) in [g.p_dps, g.q_dps, g.r_dps].into_iter().enumerate() {
+                    sr[i] += r;
+                    str_[i] += t * r;
+                }
+            }
+            _ => {}
+        }
+    }
+    if n < 100.0 || hi - lo < MIN_WARM_UP_RANGE_C || hi.is_nan() || lo.is_nan() {
+        bail!(
+            "{}: a warm-up fit needs /imu/temperature over at least {MIN_WARM_UP_RANGE_C} °C with the gyro at rest (found {:.0} gyro samples after a temperature, over {:.1} °C)",
+            path.display(),
+            n,
+            if hi >= lo { hi - lo } else { 0.0 }
+        );
+    }
+    let mean_t = st / n;
+    let var_t = stt / n - mean_t * mean_t;
+    let k = [0, 1, 2].map(|i| (str_[i] / n - mean_t * sr[i] / n) / var_t);
+    Ok(TemperatureSection {
+        reference_c: glass_format::round_dp(mean_t, 3),
+        bias_dps_per_c: k.map(|x| glass_format::round_dp(x, 7)),
+        range_c: [lo, hi],
+    })
 }
 
 /// 1σ per axis `[yaw, pitch, roll]` (°) and the median interval (s) of the valid GPS
@@ -157,13 +210,20 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
         gps_interval_s: interval,
         design_rrw_floor_dps_per_sqrt_s: 1e-6f64.to_degrees(),
     };
-    let made_by = format!(
-        "glass-ahrs tune {} {gps_from} --bias-initial-dps {bias}",
-        a.allan_json
-            .file_name()
+    let name = |p: &Path| {
+        p.file_name()
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+    };
+    let warm = a.warm_up.as_deref().map(temperature_fit).transpose()?;
+    let made_by = format!(
+        "glass-ahrs tune {} {gps_from} --bias-initial-dps {bias}{}",
+        name(&a.allan_json),
+        a.warm_up
+            .as_deref()
+            .map_or_else(String::new, |p| format!(" --warm-up {}", name(p)))
     );
-    let gains = Gains::design(noise, made_by).context("the noise model admits no gain")?;
+    let mut gains = Gains::design(noise, made_by).context("the noise model admits no gain")?;
+    gains.temperature = warm;
     super::save(
         &a.output,
         gains.to_text(&a.output.display().to_string())?.as_bytes(),
@@ -178,6 +238,17 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
             p.coast_5min_sigma_deg[0],
             p.coast_5min_sigma_deg[1],
             p.coast_5min_sigma_deg[2]
+        );
+    }
+    if let Some(t) = &gains.temperature {
+        eprintln!(
+            "bias against temperature: {:.5} / {:.5} / {:.5} °/s per °C (p/q/r) about {:.2} °C, fitted over {:.1}–{:.1} °C",
+            t.bias_dps_per_c[0],
+            t.bias_dps_per_c[1],
+            t.bias_dps_per_c[2],
+            t.reference_c,
+            t.range_c[0],
+            t.range_c[1]
         );
     }
     Ok(())

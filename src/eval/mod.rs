@@ -457,6 +457,7 @@ pub fn fuse_simulation(opts: &SimOptions, cfg: Config) -> Result<FusedRun, EvalE
             attitude_deg: attitude.to_degrees_normalized(),
             bias_dps: Some(bias_rad_per_sec.map(f64::to_degrees).into()),
         }),
+        SimEvent::Temperature(c) => filter.set_temperature(c),
         SimEvent::Accel(_) => {}
     });
     run.counters = *filter.counters();

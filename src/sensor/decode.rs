@@ -45,6 +45,9 @@ pub enum Reading {
         /// The sensor's own time stamp, µs (`$GYRO`). ESF-RAW's sensor time tag has no
         /// documented unit: those samples are stamped at arrival.
         device_time_us: Option<u64>,
+        /// The gyro's temperature, °C, when the message gives it (`$GYRO`'s optional fifth
+        /// value, ESF-RAW's data type 12).
+        temp_c: Option<f64>,
     },
 }
 
@@ -211,14 +214,15 @@ fn decode_pashr_hpr(f: &[&str]) -> Result<Reading, DecodeError> {
     })
 }
 
-/// `$GYRO,t_us,p,q,r*hh`: the simple line protocol for hobby IMUs (docs/sensors.md):
-/// microseconds of the sensor's clock, then the rates about its x, y, z axes in °/s.
+/// `$GYRO,t_us,p,q,r[,temp_c]*hh`: the simple line protocol for hobby IMUs
+/// (docs/sensors.md): microseconds of the sensor's clock, the rates about its x, y, z axes
+/// in °/s, and optionally the gyro's temperature in °C.
 fn decode_gyro_line(f: &[&str]) -> Result<Reading, DecodeError> {
     const KIND: &str = "GYRO";
-    if f.len() != 5 {
+    if f.len() != 5 && f.len() != 6 {
         return Err(malformed(
             KIND,
-            format!("{} fields, expected t_us,p,q,r", f.len() - 1),
+            format!("{} fields, expected t_us,p,q,r[,temp_c]", f.len() - 1),
         ));
     }
     let t_us: u64 = field(f, 1).trim().parse().map_err(|_| {
@@ -230,9 +234,23 @@ fn decode_gyro_line(f: &[&str]) -> Result<Reading, DecodeError> {
     let p = num(KIND, f, 2, "p")?;
     let q = num(KIND, f, 3, "q")?;
     let r = num(KIND, f, 4, "r")?;
+    let temp_c = match f.len() {
+        6 => {
+            let t = num(KIND, f, 5, "temp_c")?;
+            if !(-100.0..=200.0).contains(&t) {
+                return Err(malformed(
+                    KIND,
+                    format!("temperature {t} °C is outside -100 to 200"),
+                ));
+            }
+            Some(t)
+        }
+        _ => None,
+    };
     Ok(Reading::Gyro {
         rate_rad_per_sec: [p.to_radians(), q.to_radians(), r.to_radians()],
         device_time_us: Some(t_us),
+        temp_c,
     })
 }
 
@@ -241,6 +259,8 @@ fn decode_gyro_line(f: &[&str]) -> Result<Reading, DecodeError> {
 const ESF_GYRO_X: u8 = 14;
 const ESF_GYRO_Y: u8 = 13;
 const ESF_GYRO_Z: u8 = 5;
+/// ESF-RAW's gyro temperature: data type 12, signed 24-bit, 10⁻² °C.
+const ESF_GYRO_TEMP: u8 = 12;
 
 fn decode_ubx(class: u8, id: u8, payload: &[u8]) -> Result<Vec<Reading>, DecodeError> {
     use ublox::UbxProtocol;
@@ -330,9 +350,15 @@ fn decode_ubx(class: u8, id: u8, payload: &[u8]) -> Result<Vec<Reading>, DecodeE
 fn esf_gyro(blocks: impl Iterator<Item = (u8, u32, u32)>) -> Result<Vec<Reading>, DecodeError> {
     let mut rate = [None; 3];
     let mut out = Vec::new();
+    let mut temp_c = None;
     for (data_type, field, _time_tag) in blocks {
+        let signed = f64::from((field << 8).cast_signed() >> 8);
+        if data_type == ESF_GYRO_TEMP {
+            temp_c = Some(signed * 0.01);
+            continue;
+        }
         // Signed 24-bit field, 2⁻¹² °/s.
-        let v = f64::from((field << 8).cast_signed() >> 8) / 4096.0;
+        let v = signed / 4096.0;
         let axis = match data_type {
             ESF_GYRO_X => 0,
             ESF_GYRO_Y => 1,
@@ -358,6 +384,14 @@ fn esf_gyro(blocks: impl Iterator<Item = (u8, u32, u32)>) -> Result<Vec<Reading>
             "UBX ESF-RAW without gyro data".to_owned(),
         ));
     }
+    // The message's temperature goes with each of its samples.
+    if let Some(t) = temp_c.filter(|t| (-100.0..=200.0).contains(t)) {
+        for r in &mut out {
+            if let Reading::Gyro { temp_c, .. } = r {
+                *temp_c = Some(t);
+            }
+        }
+    }
     Ok(out)
 }
 
@@ -365,6 +399,7 @@ fn gyro(x: f64, y: f64, z: f64) -> Reading {
     Reading::Gyro {
         rate_rad_per_sec: [x.to_radians(), y.to_radians(), z.to_radians()],
         device_time_us: None,
+        temp_c: None,
     }
 }
 
@@ -385,14 +420,23 @@ mod tests {
         let Reading::Gyro {
             rate_rad_per_sec,
             device_time_us,
+            temp_c: None,
         } = r[0]
         else {
             panic!("{r:?}");
         };
         assert_eq!(device_time_us, Some(1_234_567));
         assert!((rate_rad_per_sec[2] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        let r = one(nmea_line("GYRO,1234567,1.5,-2.25,90,36.25").as_bytes()).unwrap();
+        assert!(
+            matches!(r[0], Reading::Gyro { temp_c: Some(t), .. } if (t - 36.25).abs() < 1e-12),
+            "{r:?}"
+        );
         for (bad, what) in [
             ("GYRO,1,2,3", "fields"),
+            ("GYRO,1,2,3,4,5,6", "fields"),
+            ("GYRO,5,1,2,3,warm", "temp_c"),
+            ("GYRO,5,1,2,3,900", "outside"),
             ("GYRO,-5,1,2,3", "microseconds"),
             ("GYRO,5,1,x,3", "not a number"),
             ("GYRO,5,1,inf,3", "not finite"),
@@ -499,17 +543,21 @@ mod tests {
         ));
         // ESF-RAW: 24-bit signed fields, 2^-12 °/s.
         let mut e = vec![0u8; 4];
-        for (t, v) in [(14u32, -4096i32), (13, 8192), (5, -1)] {
+        // With the gyro temperature (type 12, 10^-2 °C): -5.5 °C.
+        for (t, v) in [(12u32, -550i32), (14, -4096), (13, 8192), (5, -1)] {
             e.extend_from_slice(&((t << 24) | (v.cast_unsigned() & 0xFF_FFFF)).to_le_bytes());
             e.extend_from_slice(&7u32.to_le_bytes());
         }
         let g = one(&ubx_frame(0x10, 0x03, &e)).unwrap();
         let Reading::Gyro {
-            rate_rad_per_sec, ..
+            rate_rad_per_sec,
+            temp_c: Some(temp),
+            ..
         } = g[0]
         else {
             panic!("{g:?}")
         };
+        assert!((temp + 5.5).abs() < 1e-12, "{temp}");
         let dps = rate_rad_per_sec.map(f64::to_degrees);
         assert!(
             (dps[0] + 1.0).abs() < 1e-12

@@ -67,6 +67,8 @@ pub struct Session {
     recorder: Option<Writer>,
     gyro_source: Option<usize>,
     last_gyro_ns: Option<u64>,
+    /// When `/imu/temperature` was last recorded.
+    last_temperature_ns: Option<u64>,
     warnings: Vec<String>,
     check: MountCheck,
     warned_once: BTreeSet<String>,
@@ -165,6 +167,7 @@ impl Session {
             recorder,
             gyro_source: None,
             last_gyro_ns: None,
+            last_temperature_ns: None,
             warnings: Vec::new(),
             check: MountCheck::default(),
             warned_once: BTreeSet::new(),
@@ -372,7 +375,13 @@ impl Session {
             Reading::Gyro {
                 rate_rad_per_sec,
                 device_time_us,
-            } => self.gyro(source, t_arrival, host_ns, rate_rad_per_sec, device_time_us),
+                temp_c,
+            } => {
+                if let Some(c) = temp_c {
+                    self.temperature(t_arrival, c)?;
+                }
+                self.gyro(source, t_arrival, host_ns, rate_rad_per_sec, device_time_us)
+            }
             Reading::Attitude {
                 euler_rad,
                 sigma_rad,
@@ -481,6 +490,26 @@ impl Session {
                 }),
             )?;
             w.write(t, &Message::Attitude(AttitudeMsg::from_estimate(&est)))?;
+        }
+        Ok(())
+    }
+
+    /// The gyro's temperature: to the filter at once, to the recording at most once a
+    /// second (it changes slowly; every sample would double the recording).
+    fn temperature(&mut self, t: u64, temp_c: f64) -> Result<(), RecordError> {
+        self.filter.set_temperature(temp_c);
+        if self
+            .last_temperature_ns
+            .is_some_and(|last| t.saturating_sub(last) < 1_000_000_000)
+        {
+            return Ok(());
+        }
+        self.last_temperature_ns = Some(t);
+        if let Some(w) = &mut self.recorder {
+            w.write(
+                t,
+                &Message::Temperature(glass_format::TemperatureMsg { temp_c }),
+            )?;
         }
         Ok(())
     }

@@ -75,6 +75,28 @@ pub struct Config {
     /// states estimate is left out of it (the scale factors with `--scale-states`, all of
     /// it with `--misalignment-states`). Quaternion formulation only. 0: none.
     pub motion_noise: f64,
+    /// The gyro's bias against its temperature, as `tune --warm-up` fits it: each sample is
+    /// corrected by it at the latest [`crate::Ahrs::set_temperature`], so the bias states
+    /// carry only what the fit does not. `None`: no correction.
+    pub temperature: Option<TemperatureModel>,
+}
+
+/// A gyro bias that follows the temperature: `b(T) = b + k·(T − reference)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TemperatureModel {
+    /// The temperature at which the fit's correction is zero, °C.
+    pub reference_c: f64,
+    /// `k` per axis `[p, q, r]`, rad/s per °C.
+    pub bias_rad_per_sec_per_c: [f64; 3],
+}
+
+impl TemperatureModel {
+    /// The bias the fit gives at `temp_c` less that at the reference, rad/s.
+    #[must_use]
+    pub fn bias_at(&self, temp_c: f64) -> [f64; 3] {
+        self.bias_rad_per_sec_per_c
+            .map(|k| k * (temp_c - self.reference_c))
+    }
 }
 
 /// The rate-map states of [`Config::rate_map_states`].
@@ -123,6 +145,7 @@ impl Default for Config {
             adaptive_noise: false,
             rate_map_states: None,
             motion_noise: 0.0,
+            temperature: None,
         }
     }
 }
@@ -170,6 +193,9 @@ pub struct FilterOptions {
     pub rate_map_states: Option<RateMapStates>,
     /// See [`Config::motion_noise`]; `None`: the profile's ([`GyroProfile::motion_noise`]).
     pub motion_noise: Option<f64>,
+    /// The gyro's bias against temperature (see [`Config::temperature`]; from a gains
+    /// file's `[temperature]`).
+    pub temperature: Option<TemperatureModel>,
 }
 
 impl FilterOptions {
@@ -200,6 +226,7 @@ impl FilterOptions {
         cfg.adaptive_noise = self.adaptive_noise;
         cfg.rate_map_states = self.rate_map_states;
         cfg.motion_noise = self.motion_noise.unwrap_or_else(|| profile.motion_noise());
+        cfg.temperature = self.temperature;
         cfg
     }
 }

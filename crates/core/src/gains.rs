@@ -59,6 +59,30 @@ pub struct Predicted {
     pub coast_growth_deg_per_min: [f64; 3],
 }
 
+/// `[temperature]`: the gyro's bias against its temperature, fitted by `tune --warm-up`
+/// on a static warm-up recording (`b(T) = b + k·(T − reference)`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TemperatureSection {
+    /// The temperature at which the correction is zero, °C.
+    pub reference_c: f64,
+    /// `k` per gyro axis `[p, q, r]`, °/s per °C.
+    pub bias_dps_per_c: [f64; 3],
+    /// The temperatures the fit saw, °C: it is not to be trusted beyond them.
+    pub range_c: [f64; 2],
+}
+
+impl TemperatureSection {
+    /// The filter's model (radians).
+    #[must_use]
+    pub fn to_model(&self) -> crate::TemperatureModel {
+        crate::TemperatureModel {
+            reference_c: self.reference_c,
+            bias_rad_per_sec_per_c: self.bias_dps_per_c.map(f64::to_radians),
+        }
+    }
+}
+
 /// A gains file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -74,6 +98,9 @@ pub struct Gains {
     /// Predictions (written by `tune`; optional when reading).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub predicted: Option<Predicted>,
+    /// The bias against temperature (written by `tune --warm-up`; optional).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub temperature: Option<TemperatureSection>,
 }
 
 /// A bad gains file.
@@ -149,6 +176,7 @@ impl Gains {
                 coast_5min_sigma_deg: five,
                 coast_growth_deg_per_min: growth,
             }),
+            temperature: None,
         })
     }
 

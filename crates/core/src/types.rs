@@ -192,7 +192,8 @@ pub struct Estimate {
     pub time_ns: Option<u64>,
     /// Attitude, normalised (yaw [0, 2π), pitch [−π/2, π/2], roll (−π, π]).
     pub attitude: Euler,
-    /// Estimated gyro biases `[p, q, r]` (measured minus true rate), rad/s.
+    /// Estimated gyro biases `[p, q, r]` (measured minus true rate), rad/s: the bias
+    /// states plus, with `Config::temperature`, the fit's part at the latest temperature.
     pub bias_rad_per_sec: [f64; 3],
     /// Mode.
     pub mode: Mode,

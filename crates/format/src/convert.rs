@@ -52,6 +52,10 @@ pub fn feed(filter: &mut Ahrs, t_ns: u64, msg: &Message) -> bool {
             let _ = filter.correct_baseline(t_ns, &baseline_fix(b));
             false
         }
+        Message::Temperature(t) => {
+            filter.set_temperature(t.temp_c);
+            false
+        }
         _ => false,
     }
 }

@@ -125,11 +125,13 @@ pub enum Topic {
     GpsBaseline,
     /// `/gnss/phase`: raw single-difference carrier phases (extension, docs/gnss.md).
     GnssPhase,
+    /// `/imu/temperature`: the gyro's temperature (extension, docs/recordings.md).
+    Temperature,
 }
 
 impl Topic {
     /// Every topic, in a fixed order.
-    pub const ALL: [Topic; 7] = [
+    pub const ALL: [Topic; 8] = [
         Topic::Gyro,
         Topic::Accel,
         Topic::GpsAttitude,
@@ -137,6 +139,7 @@ impl Topic {
         Topic::Truth,
         Topic::GpsBaseline,
         Topic::GnssPhase,
+        Topic::Temperature,
     ];
 
     /// MCAP topic name.
@@ -150,6 +153,7 @@ impl Topic {
             Topic::Truth => "/truth/attitude",
             Topic::GpsBaseline => "/gps/baseline",
             Topic::GnssPhase => "/gnss/phase",
+            Topic::Temperature => "/imu/temperature",
         }
     }
 
@@ -164,6 +168,7 @@ impl Topic {
             Topic::Truth => "glass_ahrs.Truth",
             Topic::GpsBaseline => "glass_ahrs.GpsBaseline",
             Topic::GnssPhase => "glass_ahrs.GnssPhase",
+            Topic::Temperature => "glass_ahrs.Temperature",
         }
     }
 
@@ -178,6 +183,7 @@ impl Topic {
             Topic::Truth => include_str!("schemas/Truth.json"),
             Topic::GpsBaseline => include_str!("schemas/GpsBaseline.json"),
             Topic::GnssPhase => include_str!("schemas/GnssPhase.json"),
+            Topic::Temperature => include_str!("schemas/Temperature.json"),
         }
     }
 
@@ -197,6 +203,13 @@ pub struct GyroMsg {
     pub q_dps: f64,
     /// Yaw-axis rate, °/s.
     pub r_dps: f64,
+}
+
+/// `/imu/temperature` body: the gyro's own temperature sensor.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TemperatureMsg {
+    /// °C.
+    pub temp_c: f64,
 }
 
 /// `/imu/accel` body.
@@ -481,6 +494,8 @@ pub enum Message {
     GpsBaseline(GpsBaselineMsg),
     /// `/gnss/phase`
     GnssPhase(GnssPhaseMsg),
+    /// `/imu/temperature`
+    Temperature(TemperatureMsg),
 }
 
 impl Message {
@@ -495,6 +510,7 @@ impl Message {
             Message::Truth(_) => Topic::Truth,
             Message::GpsBaseline(_) => Topic::GpsBaseline,
             Message::GnssPhase(_) => Topic::GnssPhase,
+            Message::Temperature(_) => Topic::Temperature,
         }
     }
 
@@ -511,6 +527,7 @@ impl Message {
             Message::Truth(m) => serde_json::to_vec(m),
             Message::GpsBaseline(m) => serde_json::to_vec(m),
             Message::GnssPhase(m) => serde_json::to_vec(m),
+            Message::Temperature(m) => serde_json::to_vec(m),
         }
     }
 
@@ -530,6 +547,7 @@ impl Message {
             Topic::Truth => Message::Truth(parse(data)?),
             Topic::GpsBaseline => Message::GpsBaseline(parse(data)?),
             Topic::GnssPhase => Message::GnssPhase(parse(data)?),
+            Topic::Temperature => Message::Temperature(parse(data)?),
         };
         msg.check().map_err(BodyError::Invalid)?;
         Ok(msg)
@@ -543,6 +561,14 @@ impl Message {
                 finite("p_dps", m.p_dps)?;
                 finite("q_dps", m.q_dps)?;
                 finite("r_dps", m.r_dps)
+            }
+            Message::Temperature(m) => {
+                finite("temp_c", m.temp_c)?;
+                if (-100.0..=200.0).contains(&m.temp_c) {
+                    Ok(())
+                } else {
+                    Err(format!("`temp_c` {} is outside -100 to 200 °C", m.temp_c))
+                }
             }
             Message::Accel(m) => {
                 finite("x_mps2", m.x_mps2)?;

@@ -49,6 +49,45 @@ pub struct SimOptions {
     /// g-sensitivity, range, vibration; `sim --realistic`); `None`: an ideal sensor apart
     /// from its noise and bias.
     pub gyro_errors: Option<sensors::GyroErrors>,
+    /// The box warming up after switch-on (`sim --warm-up`): the gyro's temperature and a
+    /// bias that follows it; `None`: a constant temperature, not recorded.
+    pub warm_up: Option<WarmUp>,
+}
+
+/// A warm-up after switch-on: the temperature rises from `start_c` towards `end_c` with
+/// time constant `tau_secs`, and each gyro axis' bias changes by its coefficient (drawn with
+/// 1σ `bias_dps_per_c_sigma`) times the rise.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WarmUp {
+    /// Temperature at switch-on, °C.
+    pub start_c: f64,
+    /// Temperature it settles at, °C.
+    pub end_c: f64,
+    /// Time constant, s.
+    pub tau_secs: f64,
+    /// 1σ of each axis' bias coefficient, °/s per °C.
+    pub bias_dps_per_c_sigma: f64,
+}
+
+impl WarmUp {
+    /// A box in a cockpit at 20 °C that settles at 45 °C with a 10-minute time constant;
+    /// the BMI088's zero-rate offset change over temperature, ±0.015 °/s/K
+    /// (BST-BMI088-DS001), taken as 1σ.
+    #[must_use]
+    pub fn bmi088() -> Self {
+        Self {
+            start_c: 20.0,
+            end_c: 45.0,
+            tau_secs: 600.0,
+            bias_dps_per_c_sigma: 0.015,
+        }
+    }
+
+    /// The temperature `t_secs` after switch-on, °C.
+    #[must_use]
+    pub fn temperature_at(&self, t_secs: f64) -> f64 {
+        self.end_c - (self.end_c - self.start_c) * (-t_secs / self.tau_secs).exp()
+    }
 }
 
 impl SimOptions {
@@ -67,6 +106,7 @@ impl SimOptions {
             heading_deg: None,
             gyro_noise_factor: 1.0,
             gyro_errors: None,
+            warm_up: None,
         }
     }
 }
@@ -80,6 +120,8 @@ pub enum SimEvent {
     Accel(Vector3<f64>),
     /// A GPS attitude epoch.
     Gps(GpsEpoch),
+    /// The gyro's temperature, °C (with [`SimOptions::warm_up`], once a second).
+    Temperature(f64),
     /// True attitude and true gyro biases (rad/s).
     Truth {
         /// True attitude.
@@ -198,6 +240,20 @@ impl Simulator {
         (root, pilot, gyro)
     }
 
+    /// Each axis' bias coefficient against temperature this run's [`SimOptions::warm_up`]
+    /// draws, rad/s per °C (the truth `tune --warm-up` is judged against); `None` without.
+    #[must_use]
+    pub fn warm_up_coefficients(&self) -> Option<Vector3<f64>> {
+        let w = self.opts.warm_up?;
+        let (mut root, _, _) = self.first_streams();
+        // After the GPS's and the accelerometer's streams, so they stay as without it.
+        let _ = root.fork(3);
+        let _ = root.fork(4);
+        let mut rng = root.fork(6);
+        let sigma = w.bias_dps_per_c_sigma.to_radians();
+        Some(Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()) * sigma)
+    }
+
     /// Emits every event in time order, each with its time in ns. At one instant the gyro
     /// sample comes first, so a filter has propagated to the fix's time when it arrives.
     pub fn run(&self, mut emit: impl FnMut(u64, SimEvent)) {
@@ -212,6 +268,7 @@ impl Simulator {
         );
         let mut gps = sensors::Gps::new(o.gps, root.fork(3));
         let mut accel_rng = root.fork(4);
+        let thermal = self.warm_up_coefficients().zip(o.warm_up);
 
         let period_ns = (1e9 / o.gyro_hz).round() as u64;
         let dt_secs = period_ns as f64 * 1e-9;
@@ -248,9 +305,18 @@ impl Simulator {
                 state.speed_mps,
                 state.accel_mps2,
             );
+            // The warm-up's bias (its part since switch-on), and its temperature once a
+            // second, before the sample.
+            let thermal_bias = thermal.map_or_else(Vector3::zeros, |(coef, w)| {
+                let second = t_ns / 1_000_000_000;
+                if k == 1 || second != (t_ns - period_ns) / 1_000_000_000 {
+                    emit(t_ns, SimEvent::Temperature(w.temperature_at(t_secs)));
+                }
+                coef * (w.temperature_at(t_secs) - w.start_c)
+            });
             emit(
                 t_ns,
-                SimEvent::Gyro(gyro.sample_at(&mean_rate, dt_secs, t_secs, &f)),
+                SimEvent::Gyro(gyro.sample_at(&mean_rate, dt_secs, t_secs, &f) + thermal_bias),
             );
             let noise = Vector3::new(
                 accel_rng.gaussian(),
@@ -265,7 +331,7 @@ impl Simulator {
                     t_ns,
                     SimEvent::Truth {
                         attitude: truth,
-                        bias_rad_per_sec: gyro.bias(),
+                        bias_rad_per_sec: gyro.bias() + thermal_bias,
                     },
                 );
             }

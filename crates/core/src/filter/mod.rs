@@ -129,6 +129,8 @@ pub struct Ahrs {
     failed: bool,
     /// [`Config::rate_map_states`]: the states and the whole covariance with them.
     gyro_map: Option<RateMap>,
+    /// [`Config::temperature`]'s correction at the latest temperature, rad/s.
+    thermal_bias: Vector3<f64>,
     next_sigma_check_ns: u64,
     /// [`Config::aiding_timeout_secs`] in ns, for the per-sample check.
     aiding_timeout_ns: u64,
@@ -184,6 +186,7 @@ impl Ahrs {
                 .rate_map_states
                 .filter(|_| cfg.formulation == Formulation::Quaternion)
                 .map(RateMap::new),
+            thermal_bias: Vector3::zeros(),
             next_sigma_check_ns: 0,
             aiding_timeout_ns: (cfg.aiding_timeout_secs.max(0.0) * 1e9) as u64,
             counters: Counters::default(),
@@ -265,7 +268,11 @@ impl Ahrs {
                 *q = next;
                 self.history.push((t_ns, next));
                 if let Some(rm) = &mut self.gyro_map {
-                    rm.accumulate(&next, &(rate_rad_per_sec - self.bias), dt_secs);
+                    rm.accumulate(
+                        &next,
+                        &(rate_rad_per_sec - self.bias - self.thermal_bias),
+                        dt_secs,
+                    );
                 }
             }
         }
@@ -475,10 +482,21 @@ impl Ahrs {
         correction
     }
 
-    /// A gyro sample's rate less the bias estimate (and the rate-map estimate, with its
-    /// states).
+    /// The gyro's temperature now, °C: with [`Config::temperature`], the samples from here
+    /// on are corrected by the fit's bias at it. A temperature that is not a finite number
+    /// is ignored (the last good one stands).
+    pub fn set_temperature(&mut self, temp_c: f64) {
+        if let Some(model) = self.cfg.temperature
+            && temp_c.is_finite()
+        {
+            self.thermal_bias = Vector3::from(model.bias_at(temp_c));
+        }
+    }
+
+    /// A gyro sample's rate less the bias estimate (with the temperature's part), and the
+    /// rate-map estimate with its states.
     fn corrected_rate(&self, rate: &Vector3<f64>) -> Vector3<f64> {
-        let r = rate - self.bias;
+        let r = rate - self.bias - self.thermal_bias;
         match &self.gyro_map {
             Some(rm) => rm.corrected(&r),
             None => r,
@@ -588,7 +606,7 @@ impl Ahrs {
         Estimate {
             time_ns: self.t_ns,
             attitude,
-            bias_rad_per_sec: self.bias.into(),
+            bias_rad_per_sec: (self.bias + self.thermal_bias).into(),
             mode,
             sigma_rad,
             coast_secs,

@@ -1,0 +1,120 @@
+//! A box that warms up after switch-on (`sim --warm-up`: 20 → 45 °C, 10-minute time
+//! constant, each gyro axis' bias following at a coefficient drawn with 1σ 0.015 °/s/°C,
+//! the BMI088's). `tune --warm-up` fits the coefficients from a static warm-up recording's
+//! `/imu/temperature` and `/imu/gyro`; the filter told the fit (`[temperature]` of the
+//! gains file) corrects every sample, and coasts through a 5-minute outage in the middle of
+//! the warm-up. Not told, the same flight gates fixes, resets, and drifts tens of degrees
+//! in yaw while coasting.
+
+// Tests may unwrap: a panic is a failed test with its reason.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use glass_ahrs::eval::fuse_simulation;
+use glass_core::gains::Gains;
+use glass_core::{Config, GyroProfile, TemperatureModel};
+use glass_sim::{Scenario, SimOptions, Simulator, WarmUp};
+
+fn options(scenario: Scenario, seed: u64) -> SimOptions {
+    let mut opts = SimOptions::new(scenario, seed);
+    opts.gyro = GyroProfile::Mems;
+    opts.gyro_hz = 100.0;
+    opts.warm_up = Some(WarmUp::bmi088());
+    opts
+}
+
+#[test]
+fn a_warm_up_is_fitted_by_tune_and_the_fit_carries_the_filter_through_an_outage() {
+    let dir = common::scratch();
+    let bench = dir.path().join("warm.mcap");
+    let allan = dir.path().join("warm.json");
+    let gains = dir.path().join("warm.toml");
+    let seed = 1;
+    common::ok(
+        &common::bin()
+            .args([
+                "sim",
+                "--scenario",
+                "static",
+                "--gyro",
+                "mems",
+                "--gyro-hz",
+                "100",
+            ])
+            .args(["--duration", "3600", "--warm-up", "--seed", "1", "-o"])
+            .arg(&bench)
+            .output()
+            .unwrap(),
+    );
+    let json = common::ok(
+        &common::bin()
+            .args(["allan", "--json", "--no-chart"])
+            .arg(&bench)
+            .output()
+            .unwrap(),
+    );
+    std::fs::write(&allan, json).unwrap();
+    common::ok(
+        &common::bin()
+            .arg("tune")
+            .arg(&allan)
+            .arg("--gps-static")
+            .arg(&bench)
+            .arg("--warm-up")
+            .arg(&bench)
+            .arg("-o")
+            .arg(&gains)
+            .output()
+            .unwrap(),
+    );
+    let text = std::fs::read_to_string(&gains).unwrap();
+    let fit = Gains::parse(&text, "warm.toml")
+        .unwrap()
+        .temperature
+        .unwrap();
+    let mut static_opts = options(Scenario::Static, seed);
+    static_opts.duration_secs = Some(3600.0);
+    let truth = Simulator::new(static_opts)
+        .unwrap()
+        .warm_up_coefficients()
+        .unwrap()
+        .map(f64::to_degrees);
+    eprintln!("fit {fit:?}, truth {truth:?} °/s/°C");
+    for i in 0..3 {
+        assert!(
+            (fit.bias_dps_per_c[i] - truth[i]).abs() <= 0.001,
+            "axis {i}: fit {fit:?}, truth {truth:?}"
+        );
+    }
+    assert!(fit.range_c[0] <= 20.5 && fit.range_c[1] >= 44.0, "{fit:?}");
+
+    // The outage flight (GPS off from 420 to 720 s: 33 → 38 °C), the same gyro.
+    let run = |temperature: Option<TemperatureModel>| {
+        let cfg = Config {
+            noise: GyroProfile::Mems.noise_model(),
+            motion_noise: GyroProfile::Mems.motion_noise(),
+            temperature,
+            ..Config::default()
+        };
+        fuse_simulation(&options(Scenario::Outage, seed), cfg).unwrap()
+    };
+    for (told, r) in [(true, run(Some(fit.to_model()))), (false, run(None))] {
+        let report = r.report();
+        let outage = &report.outages[0];
+        let worst = outage.max_error_deg;
+        let worst = worst.yaw.max(worst.pitch).max(worst.roll);
+        eprintln!(
+            "told the fit: {told}: {:?}; worst coasting error {worst:.2}°; inside 1σ {:?}",
+            r.counters, report.within_1sigma
+        );
+        let c = r.counters;
+        let fused = c.gps_accepted as f64 / (c.gps_accepted + c.gps_gated) as f64;
+        if told {
+            assert!(fused >= 0.95 && c.resets == 0, "{c:?}");
+            assert!(worst <= 1.0, "worst coasting error {worst}°");
+        } else {
+            assert!(c.resets > 0 && worst > 10.0, "{c:?}, {worst}°");
+        }
+    }
+}
