@@ -20,4 +20,5 @@ pub mod replay;
 pub mod sensor;
 pub mod serve;
 pub mod simulate;
+pub mod thermal;
 pub mod window;

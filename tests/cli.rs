@@ -438,7 +438,7 @@ fn a_failed_compressor_thread_is_reported_with_its_message() {
 
 /// The failing runs of each command that writes: what fails, the arguments (`OUT` for the
 /// output, `GOOD` a good recording, `MISSING` a file that is not there), a fail point.
-const FAILING_RUNS: [(&str, &str, Option<&str>); 9] = [
+const FAILING_RUNS: [(&str, &str, Option<&str>); 10] = [
     (
         "sim, its writer failing",
         "sim --scenario static --duration 30 -o OUT",
@@ -468,6 +468,11 @@ const FAILING_RUNS: [(&str, &str, Option<&str>); 9] = [
     ),
     ("render past the end", "render GOOD --at 1e6 -o OUT", None),
     ("allan of a missing file", "allan MISSING --chart OUT", None),
+    (
+        "characterize thermal of a recording without temperatures",
+        "characterize thermal GOOD --chart OUT",
+        None,
+    ),
 ];
 
 /// Every command that writes a file writes it atomically: a failing run, against an

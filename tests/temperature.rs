@@ -89,6 +89,8 @@ fn a_warm_up_is_fitted_by_tune_and_the_fit_carries_the_filter_through_an_outage(
     }
     assert!(fit.range_c[0] <= 20.5 && fit.range_c[1] >= 44.0, "{fit:?}");
 
+    characterize(dir.path(), &bench, &truth);
+
     // The outage flight (GPS off from 420 to 720 s: 33 → 38 °C), the same gyro.
     let run = |temperature: Option<TemperatureModel>| {
         let cfg = Config {
@@ -117,4 +119,42 @@ fn a_warm_up_is_fitted_by_tune_and_the_fit_carries_the_filter_through_an_outage(
             assert!(c.resets > 0 && worst > 10.0, "{c:?}, {worst}°");
         }
     }
+}
+
+/// `characterize thermal`: the same fit as `tune`'s, its numbers and its chart.
+fn characterize(dir: &std::path::Path, bench: &std::path::Path, truth: &nalgebra::Vector3<f64>) {
+    let chart = dir.join("thermal.png");
+    let json = common::ok(
+        &common::bin()
+            .args(["characterize", "thermal", "--json", "--chart"])
+            .arg(&chart)
+            .arg(bench)
+            .output()
+            .unwrap(),
+    );
+    let doc: serde_json::Value = serde_json::from_str(&json).unwrap();
+    for (i, axis) in ["p", "q", "r"].into_iter().enumerate() {
+        let k = doc["axes"][axis]["bias_dps_per_c"].as_f64().unwrap();
+        assert!(
+            (k - truth[i]).abs() <= 0.001,
+            "{axis}: {k} against {}",
+            truth[i]
+        );
+        // About the fit, what is left is the gyro's white noise over a second: 0.014 °/s.
+        let rms = doc["axes"][axis]["residual_rms_dps"].as_f64().unwrap();
+        assert!(rms < 0.02, "{axis}: residual {rms}");
+    }
+    let decoder = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(&chart).unwrap(),
+    ));
+    let mut reader = decoder.read_info().unwrap();
+    let mut pixels = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut pixels).unwrap();
+    assert_eq!((info.width, info.height), (1100, 720));
+    // The r axis' points and line (red) are drawn.
+    let red = pixels
+        .chunks(info.line_size / info.width as usize)
+        .filter(|p| p[0] > 180 && p[1] < 90 && p[2] < 90)
+        .count();
+    assert!(red > 500, "{red} red pixels");
 }

@@ -4,6 +4,7 @@
 //! `main.rs` only parses and reports errors. See [`run`].
 
 pub mod allan;
+pub mod characterize;
 pub mod gnss;
 pub mod live;
 pub mod tune;
@@ -53,6 +54,9 @@ pub enum Command {
     Allan(allan::AllanArgs),
     /// A gains file from an `allan --json` result and the GPS attitude noise.
     Tune(tune::TuneArgs),
+    /// Lab characterization beyond Allan, over a bench test's recording, with a chart:
+    /// `thermal` (the bias against temperature through a warm-up).
+    Characterize(characterize::CharacterizeArgs),
     /// Carrier-phase GPS attitude tools.
     Gnss(gnss::GnssArgs),
     /// On level ground at rest: measure the antenna array's offset and save it to the
@@ -478,6 +482,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Live(a)) => live::live(&a),
         Some(Command::Allan(a)) => allan::allan(&a),
         Some(Command::Tune(a)) => tune::tune(&a),
+        Some(Command::Characterize(a)) => characterize::characterize(&a),
         Some(Command::Gnss(a)) => gnss::gnss(&a),
         Some(Command::Level(a)) => live::level(&a),
         Some(Command::Delay(a)) => delay(&a),

@@ -4,6 +4,23 @@
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use glass_core::gains::{Gains, NoiseSection, TemperatureSection};
+
+fn say_temperature(t: &TemperatureSection) {
+    eprintln!(
+        "bias against temperature: {:.5} / {:.5} / {:.5} °/s per °C (p/q/r) about {:.2} °C, fitted over {:.1}–{:.1} °C",
+        t.bias_dps_per_c[0],
+        t.bias_dps_per_c[1],
+        t.bias_dps_per_c[2],
+        t.reference_c,
+        t.range_c[0],
+        t.range_c[1]
+    );
+}
+
+/// [`crate::thermal::fit`]'s section.
+fn warm_up_fit(path: &Path) -> Result<TemperatureSection> {
+    Ok(crate::thermal::fit(path, super::warn)?.section)
+}
 use glass_format::{Decoded, Message, Messages};
 use std::path::{Path, PathBuf};
 
@@ -38,54 +55,6 @@ pub struct TuneArgs {
     /// The gains file to write (TOML).
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
-}
-
-/// The least temperature range a warm-up fit needs, °C.
-const MIN_WARM_UP_RANGE_C: f64 = 3.0;
-
-/// Fits each gyro axis' rate at rest against the latest temperature: `r = a + k·(T − T̄)`
-/// by least squares over every sample (the box must not turn).
-fn temperature_fit(path: &Path) -> Result<TemperatureSection> {
-    let mut temp = None;
-    let (mut n, mut st, mut stt) = (0.0, 0.0, 0.0);
-    let (mut sr, mut str_) = ([0.0; 3], [0.0; 3]);
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for item in Messages::open(path, super::warn)? {
-        match item?.message {
-            Some(Message::Temperature(t)) => {
-                temp = Some(t.temp_c);
-                lo = lo.min(t.temp_c);
-                hi = hi.max(t.temp_c);
-            }
-            Some(Message::Gyro(g)) => {
-                let Some(t) = temp else { continue };
-                n += 1.0;
-                st += t;
-                stt += t * t;
-                for (i, r) in [g.p_dps, g.q_dps, g.r_dps].into_iter().enumerate() {
-                    sr[i] += r;
-                    str_[i] += t * r;
-                }
-            }
-            _ => {}
-        }
-    }
-    if n < 100.0 || hi - lo < MIN_WARM_UP_RANGE_C || hi.is_nan() || lo.is_nan() {
-        bail!(
-            "{}: a warm-up fit needs /imu/temperature over at least {MIN_WARM_UP_RANGE_C} °C with the gyro at rest (found {:.0} gyro samples after a temperature, over {:.1} °C)",
-            path.display(),
-            n,
-            if hi >= lo { hi - lo } else { 0.0 }
-        );
-    }
-    let mean_t = st / n;
-    let var_t = stt / n - mean_t * mean_t;
-    let k = [0, 1, 2].map(|i| (str_[i] / n - mean_t * sr[i] / n) / var_t);
-    Ok(TemperatureSection {
-        reference_c: glass_format::round_dp(mean_t, 3),
-        bias_dps_per_c: k.map(|x| glass_format::round_dp(x, 7)),
-        range_c: [lo, hi],
-    })
 }
 
 /// 1σ per axis `[yaw, pitch, roll]` (°) and the median interval (s) of the valid GPS
@@ -214,7 +183,7 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
         p.file_name()
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
     };
-    let warm = a.warm_up.as_deref().map(temperature_fit).transpose()?;
+    let warm = a.warm_up.as_deref().map(warm_up_fit).transpose()?;
     let made_by = format!(
         "glass-ahrs tune {} {gps_from} --bias-initial-dps {bias}{}",
         name(&a.allan_json),
@@ -241,15 +210,7 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
         );
     }
     if let Some(t) = &gains.temperature {
-        eprintln!(
-            "bias against temperature: {:.5} / {:.5} / {:.5} °/s per °C (p/q/r) about {:.2} °C, fitted over {:.1}–{:.1} °C",
-            t.bias_dps_per_c[0],
-            t.bias_dps_per_c[1],
-            t.bias_dps_per_c[2],
-            t.reference_c,
-            t.range_c[0],
-            t.range_c[1]
-        );
+        say_temperature(t);
     }
     Ok(())
 }

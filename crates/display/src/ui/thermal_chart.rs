@@ -1,0 +1,136 @@
+//! The chart of `glass-ahrs characterize thermal` (like the paper's Fig. 3): each gyro
+//! axis' bias against its temperature through a warm-up, the mean rate of each second as
+//! dots and the fitted line, linear axes.
+
+use egui::{Align2, Color32, FontFamily, FontId, Pos2, Rect, Shape, Stroke, Vec2};
+
+/// One axis of the chart.
+pub struct Axis<'a> {
+    /// Legend name (`p`, `q`, `r`).
+    pub name: &'a str,
+    /// `(temperature °C, bias °/s)` points, the bias less the fit's intercept.
+    pub points: &'a [(f64, f64)],
+    /// The fit's slope, °/s per °C, about `reference_c`.
+    pub slope_dps_per_c: f64,
+}
+
+const COLORS: [Color32; 3] = [
+    Color32::from_rgb(31, 119, 180),
+    Color32::from_rgb(44, 160, 44),
+    Color32::from_rgb(214, 39, 40),
+];
+
+/// Ticks at a round step covering `[lo, hi]`: the step, the first and the last.
+fn ticks(lo: f64, hi: f64) -> (f64, f64, f64) {
+    let span = (hi - lo).max(1e-12);
+    let raw = span / 5.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * mag);
+    ((lo / step).floor() * step, (hi / step).ceil() * step, step)
+}
+
+/// Draws the chart into `ui`'s whole rectangle; `reference_c` is where the fit is zero.
+#[allow(clippy::too_many_lines, reason = "one drawing, read top to bottom")]
+pub fn chart_ui(ui: &egui::Ui, title: &str, reference_c: f64, axes: &[Axis<'_>]) {
+    let full = ui.max_rect();
+    let painter = ui.painter();
+    painter.rect_filled(full, 0.0, Color32::WHITE);
+    let plot = Rect::from_min_max(
+        full.min + Vec2::new(96.0, 56.0),
+        full.max - Vec2::new(32.0, 72.0),
+    );
+    let text = Color32::from_gray(30);
+    let font = FontId::new(14.0, FontFamily::Proportional);
+    painter.text(
+        Pos2::new(full.center().x, full.min.y + 26.0),
+        Align2::CENTER_CENTER,
+        title,
+        FontId::new(20.0, FontFamily::Proportional),
+        text,
+    );
+    let all = axes.iter().flat_map(|a| a.points.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for (t, b) in all {
+        x0 = x0.min(*t);
+        x1 = x1.max(*t);
+        y0 = y0.min(*b);
+        y1 = y1.max(*b);
+    }
+    if !(x0.is_finite() && x1.is_finite() && y0.is_finite() && y1.is_finite()) {
+        return;
+    }
+    let (x0, x1, xs) = ticks(x0, x1);
+    let (y0, y1, ys) = ticks(y0, y1);
+    let x_of = |v: f64| plot.min.x + ((v - x0) / (x1 - x0)) as f32 * plot.width();
+    let y_of = |v: f64| plot.max.y - ((v - y0) / (y1 - y0)) as f32 * plot.height();
+    let grid = Stroke::new(1.0, Color32::from_gray(225));
+    let mut v = x0;
+    while v <= x1 + xs * 0.01 {
+        let x = x_of(v);
+        painter.line_segment([Pos2::new(x, plot.min.y), Pos2::new(x, plot.max.y)], grid);
+        painter.text(
+            Pos2::new(x, plot.max.y + 6.0),
+            Align2::CENTER_TOP,
+            format!("{v:.0}"),
+            font.clone(),
+            text,
+        );
+        v += xs;
+    }
+    let mut v = y0;
+    let decimals = (-ys.log10().floor()).max(0.0) as usize;
+    while v <= y1 + ys * 0.01 {
+        let y = y_of(v);
+        painter.line_segment([Pos2::new(plot.min.x, y), Pos2::new(plot.max.x, y)], grid);
+        painter.text(
+            Pos2::new(plot.min.x - 6.0, y),
+            Align2::RIGHT_CENTER,
+            format!("{v:.decimals$}"),
+            font.clone(),
+            text,
+        );
+        v += ys;
+    }
+    painter.rect_stroke(plot, 0.0, Stroke::new(1.5, text), egui::StrokeKind::Middle);
+    painter.text(
+        Pos2::new(plot.center().x, full.max.y - 22.0),
+        Align2::CENTER_CENTER,
+        "gyro temperature (°C)",
+        FontId::new(16.0, FontFamily::Proportional),
+        text,
+    );
+    painter.text(
+        Pos2::new(full.min.x + 8.0, plot.min.y - 18.0),
+        Align2::LEFT_CENTER,
+        "bias change (°/s)",
+        FontId::new(16.0, FontFamily::Proportional),
+        text,
+    );
+    let clip = painter.with_clip_rect(plot);
+    for (i, a) in axes.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        for (t, b) in a.points {
+            clip.circle_filled(Pos2::new(x_of(*t), y_of(*b)), 1.5, color);
+        }
+        let line =
+            [x0, x1].map(|t| Pos2::new(x_of(t), y_of(a.slope_dps_per_c * (t - reference_c))));
+        clip.extend(Shape::dashed_line(
+            &line,
+            Stroke::new(2.0, Color32::from_gray(40)),
+            8.0,
+            5.0,
+        ));
+        clip.add(Shape::line(line.to_vec(), Stroke::new(1.0, color)));
+        painter.text(
+            Pos2::new(plot.min.x + 12.0, plot.min.y + 12.0 + 20.0 * i as f32),
+            Align2::LEFT_TOP,
+            format!("{}: {:+.5} °/s per °C", a.name, a.slope_dps_per_c),
+            font.clone(),
+            color,
+        );
+    }
+}
