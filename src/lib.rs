@@ -16,6 +16,7 @@ pub mod convert;
 pub mod delay;
 pub mod eval;
 pub mod pass;
+pub mod rate_table;
 pub mod replay;
 pub mod sensor;
 pub mod serve;

@@ -123,7 +123,14 @@ fn crates_depend_only_on_the_layers_below() {
 /// its own).
 const APP_LAYERS: [&[&str]; 4] = [
     &["convert", "pass", "replay", "sensor"],
-    &["carrier", "delay", "eval", "simulate"],
+    &[
+        "carrier",
+        "delay",
+        "eval",
+        "rate_table",
+        "simulate",
+        "thermal",
+    ],
     &["window", "serve"],
     &["cli"],
 ];

@@ -1,12 +1,13 @@
 //! `glass-ahrs characterize`: lab characterization of the gyros beyond Allan (the paper's
-//! §II), each over a recording of a standard bench test, with a chart. Today: `thermal`,
-//! the bias against temperature through a warm-up.
+//! §II), each over a recording of a standard bench test, with a chart: `thermal`, the
+//! bias against temperature through a warm-up; `rate-table`, the scale factors, their
+//! linearity and the cross-axis couplings from steps of known rate.
 
 use anyhow::Result;
 use clap::{Args, Subcommand};
+use glass_display::ui::fit_chart::{Axis, Labels, chart_ui};
 use glass_display::ui::headless::Headless;
-use glass_display::ui::thermal_chart::{Axis, chart_ui};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// `characterize` arguments.
 #[derive(Debug, Args)]
@@ -22,6 +23,29 @@ pub enum Test {
     /// The bias against temperature: a recording at rest through a warm-up
     /// (`/imu/gyro`, `/imu/temperature`; `sim --scenario static --warm-up` makes one).
     Thermal(ThermalArgs),
+    /// Scale factor, linearity and cross-axis coupling: a recording on a rate table that
+    /// steps through known rates about one axis at a time, with rests between
+    /// (`sim --scenario rate-table` makes one).
+    RateTable(RateTableArgs),
+}
+
+/// `characterize rate-table` arguments.
+#[derive(Debug, Args)]
+pub struct RateTableArgs {
+    /// The rate-table recording.
+    pub input: PathBuf,
+    /// The table's rates, °/s (each may be run both ways).
+    #[arg(long, value_delimiter = ',', default_value = "10,30,100,300")]
+    pub rates: Vec<f64>,
+    /// Where the chart goes; default: next to the input, `NAME-rate-table.png`.
+    #[arg(long, value_name = "FILE.png")]
+    pub chart: Option<PathBuf>,
+    /// No chart (no GPU adapter needed).
+    #[arg(long, conflicts_with = "chart")]
+    pub no_chart: bool,
+    /// The numbers as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `characterize thermal` arguments.
@@ -47,7 +71,123 @@ pub struct ThermalArgs {
 pub fn characterize(a: &CharacterizeArgs) -> Result<()> {
     match &a.test {
         Test::Thermal(t) => thermal(t),
+        Test::RateTable(t) => rate_table(t),
     }
+}
+
+/// Renders a chart of `axes` to `chart` (default: beside `input`, `NAME-SUFFIX.png`).
+fn save_chart(
+    input: &Path,
+    chart: Option<&Path>,
+    suffix: &str,
+    labels: &Labels<'_>,
+    axes: &[Axis<'_>],
+) -> Result<()> {
+    let path = chart.map_or_else(
+        || {
+            let stem = input
+                .file_stem()
+                .map_or_else(|| suffix.into(), |s| s.to_string_lossy().into_owned());
+            input.with_file_name(format!("{stem}-{suffix}.png"))
+        },
+        Path::to_path_buf,
+    );
+    let png = Headless::new()
+        .and_then(|mut h| h.render_png(1100, 720, |ui| chart_ui(ui, labels, axes)))
+        .map_err(|e| anyhow::anyhow!("characterize: {e}; use --no-chart for the numbers alone"))?;
+    super::save(&path, &png)?;
+    eprintln!("chart: {}", path.display());
+    Ok(())
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+}
+
+fn rate_table(a: &RateTableArgs) -> Result<()> {
+    let r = crate::rate_table::characterize(&a.input, &a.rates, super::warn)?;
+    let names = ["p", "q", "r"];
+    if a.json {
+        let axes: serde_json::Map<String, serde_json::Value> = names
+            .iter()
+            .zip(&r.axes)
+            .filter_map(|(n, f)| {
+                let f = f.as_ref()?;
+                Some((
+                    (*n).to_string(),
+                    serde_json::json!({
+                        "scale_error": f.scale_error,
+                        "bias_dps": f.bias_dps,
+                        "nonlinearity_pct_fs": f.nonlinearity_pct_fs,
+                        "coupling": f.coupling,
+                        "plateaus": f.plateaus,
+                    }),
+                ))
+            })
+            .collect();
+        let doc = serde_json::json!({
+            "input": a.input.display().to_string(),
+            "plateaus": r.plateaus.len(),
+            "axes": axes,
+        });
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        println!(
+            "{} plateaus; per axis on the table (the couplings: what the other axes read of its rate):",
+            r.plateaus.len()
+        );
+        println!("axis  scale error %   bias °/s    nonlinearity % FS   coupling p / q / r %");
+        for (n, f) in names.iter().zip(&r.axes) {
+            match f {
+                Some(f) => println!(
+                    "{n}     {:+.4}         {:+.4}     {:.4}              {:+.3} / {:+.3} / {:+.3}",
+                    100.0 * f.scale_error,
+                    f.bias_dps,
+                    f.nonlinearity_pct_fs,
+                    100.0 * f.coupling[0],
+                    100.0 * f.coupling[1],
+                    100.0 * f.coupling[2]
+                ),
+                None => println!("{n}     not on the table at two rates"),
+            }
+        }
+    }
+    if a.no_chart {
+        return Ok(());
+    }
+    // Each axis: the error (measured less the table's rate) against the table's rate.
+    let points: Vec<Vec<(f64, f64)>> = (0..3)
+        .map(|i| {
+            r.plateaus
+                .iter()
+                .filter(|p| p.axis.is_none_or(|x| x == i))
+                .map(|p| (p.table_dps, p.measured_dps[i] - p.table_dps))
+                .collect()
+        })
+        .collect();
+    let axes: Vec<Axis<'_>> = (0..3)
+        .filter_map(|i| {
+            let f = r.axes[i].as_ref()?;
+            Some(Axis {
+                legend: format!("{}: scale error {:+.4} %", names[i], 100.0 * f.scale_error),
+                points: &points[i],
+                slope: f.scale_error,
+                x_at: 0.0,
+                y_at: f.bias_dps,
+            })
+        })
+        .collect();
+    let title = format!(
+        "Gyro error against the table's rate — {}",
+        file_name(&a.input)
+    );
+    let labels = Labels {
+        title: &title,
+        x: "table rate (°/s)",
+        y: "measured less table (°/s)",
+    };
+    save_chart(&a.input, a.chart.as_deref(), "rate-table", &labels, &axes)
 }
 
 fn thermal(a: &ThermalArgs) -> Result<()> {
@@ -93,43 +233,31 @@ fn thermal(a: &ThermalArgs) -> Result<()> {
             );
         }
     }
-    if !a.no_chart {
-        let path = a.chart.clone().unwrap_or_else(|| {
-            let stem = a
-                .input
-                .file_stem()
-                .map_or_else(|| "thermal".into(), |s| s.to_string_lossy().into_owned());
-            a.input.with_file_name(format!("{stem}-thermal.png"))
-        });
-        let points: Vec<Vec<(f64, f64)>> = (0..3)
-            .map(|i| {
-                fit.bins
-                    .iter()
-                    .map(|(t, r)| (*t, r[i] - fit.intercept_dps[i]))
-                    .collect()
-            })
-            .collect();
-        let axes: Vec<Axis<'_>> = (0..3)
-            .map(|i| Axis {
-                name: names[i],
-                points: &points[i],
-                slope_dps_per_c: s.bias_dps_per_c[i],
-            })
-            .collect();
-        let name = a
-            .input
-            .file_name()
-            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-        let title = format!("Gyro bias against temperature — {name}");
-        let png = Headless::new()
-            .and_then(|mut h| {
-                h.render_png(1100, 720, |ui| chart_ui(ui, &title, s.reference_c, &axes))
-            })
-            .map_err(|e| {
-                anyhow::anyhow!("characterize: {e}; use --no-chart for the numbers alone")
-            })?;
-        super::save(&path, &png)?;
-        eprintln!("chart: {}", path.display());
+    if a.no_chart {
+        return Ok(());
     }
-    Ok(())
+    let points: Vec<Vec<(f64, f64)>> = (0..3)
+        .map(|i| {
+            fit.bins
+                .iter()
+                .map(|(t, r)| (*t, r[i] - fit.intercept_dps[i]))
+                .collect()
+        })
+        .collect();
+    let axes: Vec<Axis<'_>> = (0..3)
+        .map(|i| Axis {
+            legend: format!("{}: {:+.5} °/s per °C", names[i], s.bias_dps_per_c[i]),
+            points: &points[i],
+            slope: s.bias_dps_per_c[i],
+            x_at: s.reference_c,
+            y_at: 0.0,
+        })
+        .collect();
+    let title = format!("Gyro bias against temperature — {}", file_name(&a.input));
+    let labels = Labels {
+        title: &title,
+        x: "gyro temperature (°C)",
+        y: "bias change (°/s)",
+    };
+    save_chart(&a.input, a.chart.as_deref(), "thermal", &labels, &axes)
 }

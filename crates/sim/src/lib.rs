@@ -13,7 +13,7 @@ pub use glass_core::GyroProfile;
 pub use sensors::{
     CarrierPhaseModel, DrawnErrors, GpsEpoch, GpsModel, GyroErrors, PhaseEpoch, gyro_params,
 };
-pub use trajectory::Scenario;
+pub use trajectory::{RATE_TABLE_STEPS_DPS, Scenario};
 
 use glass_core::attitude::Euler;
 use nalgebra::Vector3;

@@ -23,6 +23,9 @@ pub enum Scenario {
     Outage,
     /// Loop, aileron roll and a vertical up-line through ±90° pitch.
     Aerobatic,
+    /// On a rate table, for `characterize rate-table`: about each gyro axis in turn, steps
+    /// of ±10, ±30, ±100 and ±300 °/s, 20 s each, with 10 s at rest before each.
+    RateTable,
 }
 
 impl Scenario {
@@ -35,6 +38,7 @@ impl Scenario {
             Scenario::Flight => "flight",
             Scenario::Outage => "outage",
             Scenario::Aerobatic => "aerobatic",
+            Scenario::RateTable => "rate-table",
         }
     }
 
@@ -42,7 +46,7 @@ impl Scenario {
     #[must_use]
     pub fn initial_heading_deg(self) -> f64 {
         match self {
-            Scenario::Static => 90.0,
+            Scenario::Static | Scenario::RateTable => 90.0,
             _ => 340.0,
         }
     }
@@ -110,7 +114,7 @@ impl Scenario {
                 "the {} scenario lasts at least {base:.0} s; --duration {want} is shorter",
                 self.name()
             )),
-            Scenario::Taxi | Scenario::Aerobatic => Err(format!(
+            Scenario::Taxi | Scenario::Aerobatic | Scenario::RateTable => Err(format!(
                 "the {} scenario has a fixed length ({base:.0} s): --duration applies to static, flight and outage",
                 self.name()
             )),
@@ -175,6 +179,21 @@ impl Scenario {
                 ]);
                 s
             }
+            Scenario::RateTable => {
+                let mut s = Vec::new();
+                for axis in 0..3 {
+                    for rate in RATE_TABLE_STEPS_DPS {
+                        for sign in [1.0, -1.0] {
+                            let mut r = [0.0; 3];
+                            r[axis] = sign * rate;
+                            s.push(ground(10.0, 0.0, 0.0));
+                            s.push(body(20.0, r[0], r[1], r[2]));
+                        }
+                    }
+                }
+                s.push(ground(10.0, 0.0, 0.0));
+                s
+            }
             Scenario::Aerobatic => vec![
                 fly(60.0, 0.0, 0.0, 70.0),
                 fly(60.0, 30.0, 0.0, 70.0),
@@ -197,6 +216,9 @@ impl Scenario {
         }
     }
 }
+
+/// The rates of [`Scenario::RateTable`], °/s (each both ways).
+pub const RATE_TABLE_STEPS_DPS: [f64; 4] = [10.0, 30.0, 100.0, 300.0];
 
 /// What the pilot does for one segment.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -7,10 +7,10 @@
 
 pub mod allan_chart;
 pub mod dop_chart;
+pub mod fit_chart;
 pub mod headless;
 pub mod plot;
 pub mod replay;
-pub mod thermal_chart;
 
 use crate::render::{self, Frame, Pipelines};
 use egui::{Align2, Color32, FontFamily, FontId, Pos2, Rect, Shape, Stroke, Vec2};

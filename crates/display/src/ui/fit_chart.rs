@@ -1,17 +1,31 @@
-//! The chart of `glass-ahrs characterize thermal` (like the paper's Fig. 3): each gyro
-//! axis' bias against its temperature through a warm-up, the mean rate of each second as
-//! dots and the fitted line, linear axes.
+//! The charts of `glass-ahrs characterize` (like the paper's Figs. 2 and 3): per gyro axis,
+//! measured points as dots and the fitted line, linear axes. `thermal`: the bias against
+//! the temperature through a warm-up; `rate-table`: the error against the table's rate.
 
 use egui::{Align2, Color32, FontFamily, FontId, Pos2, Rect, Shape, Stroke, Vec2};
 
 /// One axis of the chart.
 pub struct Axis<'a> {
-    /// Legend name (`p`, `q`, `r`).
-    pub name: &'a str,
-    /// `(temperature °C, bias °/s)` points, the bias less the fit's intercept.
+    /// Its legend (`p: +0.00325 °/s per °C`).
+    pub legend: String,
+    /// `(x, y)` points.
     pub points: &'a [(f64, f64)],
-    /// The fit's slope, °/s per °C, about `reference_c`.
-    pub slope_dps_per_c: f64,
+    /// The fitted line: `y = slope·(x − x_at) + y_at`.
+    pub slope: f64,
+    /// See `slope`.
+    pub x_at: f64,
+    /// See `slope`.
+    pub y_at: f64,
+}
+
+/// The chart's words.
+pub struct Labels<'a> {
+    /// Title.
+    pub title: &'a str,
+    /// The x axis' label.
+    pub x: &'a str,
+    /// The y axis' label.
+    pub y: &'a str,
 }
 
 const COLORS: [Color32; 3] = [
@@ -33,9 +47,9 @@ fn ticks(lo: f64, hi: f64) -> (f64, f64, f64) {
     ((lo / step).floor() * step, (hi / step).ceil() * step, step)
 }
 
-/// Draws the chart into `ui`'s whole rectangle; `reference_c` is where the fit is zero.
+/// Draws the chart into `ui`'s whole rectangle.
 #[allow(clippy::too_many_lines, reason = "one drawing, read top to bottom")]
-pub fn chart_ui(ui: &egui::Ui, title: &str, reference_c: f64, axes: &[Axis<'_>]) {
+pub fn chart_ui(ui: &egui::Ui, labels: &Labels<'_>, axes: &[Axis<'_>]) {
     let full = ui.max_rect();
     let painter = ui.painter();
     painter.rect_filled(full, 0.0, Color32::WHITE);
@@ -48,7 +62,7 @@ pub fn chart_ui(ui: &egui::Ui, title: &str, reference_c: f64, axes: &[Axis<'_>])
     painter.text(
         Pos2::new(full.center().x, full.min.y + 26.0),
         Align2::CENTER_CENTER,
-        title,
+        labels.title,
         FontId::new(20.0, FontFamily::Proportional),
         text,
     );
@@ -99,25 +113,26 @@ pub fn chart_ui(ui: &egui::Ui, title: &str, reference_c: f64, axes: &[Axis<'_>])
     painter.text(
         Pos2::new(plot.center().x, full.max.y - 22.0),
         Align2::CENTER_CENTER,
-        "gyro temperature (°C)",
+        labels.x,
         FontId::new(16.0, FontFamily::Proportional),
         text,
     );
     painter.text(
         Pos2::new(full.min.x + 8.0, plot.min.y - 18.0),
         Align2::LEFT_CENTER,
-        "bias change (°/s)",
+        labels.y,
         FontId::new(16.0, FontFamily::Proportional),
         text,
     );
     let clip = painter.with_clip_rect(plot);
     for (i, a) in axes.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
+        // Few points (a rate table's plateaus) large; many (a warm-up's seconds) small.
+        let radius = if a.points.len() < 200 { 4.0 } else { 1.5 };
         for (t, b) in a.points {
-            clip.circle_filled(Pos2::new(x_of(*t), y_of(*b)), 1.5, color);
+            clip.circle_filled(Pos2::new(x_of(*t), y_of(*b)), radius, color);
         }
-        let line =
-            [x0, x1].map(|t| Pos2::new(x_of(t), y_of(a.slope_dps_per_c * (t - reference_c))));
+        let line = [x0, x1].map(|t| Pos2::new(x_of(t), y_of(a.slope * (t - a.x_at) + a.y_at)));
         clip.extend(Shape::dashed_line(
             &line,
             Stroke::new(2.0, Color32::from_gray(40)),
@@ -128,7 +143,7 @@ pub fn chart_ui(ui: &egui::Ui, title: &str, reference_c: f64, axes: &[Axis<'_>])
         painter.text(
             Pos2::new(plot.min.x + 12.0, plot.min.y + 12.0 + 20.0 * i as f32),
             Align2::LEFT_TOP,
-            format!("{}: {:+.5} °/s per °C", a.name, a.slope_dps_per_c),
+            a.legend.clone(),
             font.clone(),
             color,
         );

@@ -1,0 +1,250 @@
+//! `characterize rate-table`: each gyro axis' scale factor, its linearity and the
+//! cross-axis couplings, from a recording on a rate table that steps through known rates
+//! about one axis at a time, with rests between (`sim --scenario rate-table` makes one).
+//!
+//! The gyro is averaged over each second; runs of seconds that agree with each other
+//! within the noise are the table's plateaus (the first and last second of each, the
+//! table's ramps, are left out). A plateau's largest axis is the one on the table; its
+//! rate is matched to the nearest of the rates the table was told (`--rates`), signed; a
+//! plateau at rest is rate 0 on every axis. Per axis, the measured rate against the
+//! table's is fitted with a line: its slope less 1 is the scale-factor error, its
+//! intercept the bias, the largest distance from it the nonlinearity; the other axes'
+//! rates on the same plateaus give the couplings.
+
+use glass_format::{Message, Messages, RecordError};
+use std::path::Path;
+
+/// One plateau: the axis on the table (`None` at rest), its rate, the gyro's mean.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plateau {
+    /// The axis turning (0 p, 1 q, 2 r), or `None` at rest.
+    pub axis: Option<usize>,
+    /// The table's rate, °/s (0 at rest).
+    pub table_dps: f64,
+    /// The gyro's mean rate `[p, q, r]`, °/s.
+    pub measured_dps: [f64; 3],
+    /// Seconds averaged.
+    pub seconds: usize,
+}
+
+/// One axis' answer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AxisFit {
+    /// Slope less 1: the gyro reads `(1 + it)` × the table's rate.
+    pub scale_error: f64,
+    /// Intercept, °/s.
+    pub bias_dps: f64,
+    /// The largest distance of a plateau from the line, % of the largest rate.
+    pub nonlinearity_pct_fs: f64,
+    /// How much of this axis' table rate the other axes read `[p, q, r]` (this axis' own
+    /// entry 0): the cross-axis couplings, fractions.
+    pub coupling: [f64; 3],
+    /// Plateaus with this axis on the table.
+    pub plateaus: usize,
+}
+
+/// The whole answer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RateTable {
+    /// Every plateau found, in order.
+    pub plateaus: Vec<Plateau>,
+    /// Per axis, when it was on the table at two rates at least.
+    pub axes: [Option<AxisFit>; 3],
+}
+
+/// Why there is no answer.
+#[derive(Debug, thiserror::Error)]
+pub enum RateTableError {
+    /// Reading failed.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// The recording is not what the command needs.
+    #[error("{path}: {reason}")]
+    Unusable {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// One-second means of `/imu/gyro`, °/s; a second without samples is NaN (a gap ends a
+/// plateau).
+fn seconds(path: &Path, warn: impl FnMut(String)) -> Result<Vec<[f64; 3]>, RecordError> {
+    let mut out: Vec<[f64; 3]> = Vec::new();
+    let (mut start, mut current, mut sum, mut n) = (None, 0u64, [0.0; 3], 0u32);
+    let flush = |out: &mut Vec<[f64; 3]>, current: u64, sum: [f64; 3], n: u32| {
+        while (out.len() as u64) < current {
+            out.push([f64::NAN; 3]);
+        }
+        out.push(if n > 0 {
+            sum.map(|s| s / f64::from(n))
+        } else {
+            [f64::NAN; 3]
+        });
+    };
+    for item in Messages::open(path, warn)? {
+        let item = item?;
+        let Some(Message::Gyro(g)) = item.message else {
+            continue;
+        };
+        let t = item.record.log_time_ns();
+        let t0 = *start.get_or_insert(t);
+        let index = t.saturating_sub(t0) / 1_000_000_000;
+        if index > current {
+            flush(&mut out, current, sum, n);
+            (current, sum, n) = (index, [0.0; 3], 0);
+        }
+        for (s, r) in sum.iter_mut().zip([g.p_dps, g.q_dps, g.r_dps]) {
+            *s += r;
+        }
+        n += 1;
+    }
+    if n > 0 {
+        flush(&mut out, current, sum, n);
+    }
+    Ok(out)
+}
+
+/// Two one-second means that belong to one plateau: every axis within 0.2 °/s plus 1 % of
+/// the rate.
+fn same(a: &[f64; 3], b: &[f64; 3]) -> bool {
+    a.iter()
+        .zip(b)
+        .all(|(x, y)| (x - y).abs() <= 0.2 + 0.01 * x.abs().max(y.abs()))
+}
+
+/// Finds the plateaus and fits each axis.
+///
+/// # Errors
+/// [`RateTableError`] naming the file when it has no usable plateaus, or a plateau matches
+/// none of `rates_dps`.
+pub fn characterize(
+    path: &Path,
+    rates_dps: &[f64],
+    warn: impl FnMut(String),
+) -> Result<RateTable, RateTableError> {
+    let unusable = |reason: String| RateTableError::Unusable {
+        path: path.display().to_string(),
+        reason,
+    };
+    if rates_dps.is_empty() || !rates_dps.iter().all(|r| r.is_finite() && *r > 0.0) {
+        return Err(unusable("--rates must be positive numbers of °/s".into()));
+    }
+    let secs = seconds(path, warn)?;
+    let least = rates_dps.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut plateaus = Vec::new();
+    let mut i = 0;
+    while i < secs.len() {
+        let mut j = i + 1;
+        while j < secs.len() && secs[j][0].is_finite() && same(&secs[j], &secs[j - 1]) {
+            j += 1;
+        }
+        // Seconds i..j agree; the first and the last are the table's ramps.
+        if secs[i][0].is_finite() && j - i >= 5 {
+            let inner = &secs[i + 1..j - 1];
+            let mean =
+                [0, 1, 2].map(|k| inner.iter().map(|s| s[k]).sum::<f64>() / inner.len() as f64);
+            let axis = (0..3)
+                .max_by(|a, b| mean[*a].abs().total_cmp(&mean[*b].abs()))
+                .unwrap_or(0);
+            let plateau = if mean[axis].abs() < 0.5 * least {
+                Plateau {
+                    axis: None,
+                    table_dps: 0.0,
+                    measured_dps: mean,
+                    seconds: inner.len(),
+                }
+            } else {
+                let m = mean[axis].abs();
+                let nearest = rates_dps
+                    .iter()
+                    .copied()
+                    .min_by(|a, b| (a - m).abs().total_cmp(&(b - m).abs()))
+                    .unwrap_or(m);
+                if (m - nearest).abs() > 0.2 * nearest {
+                    return Err(unusable(format!(
+                        "a plateau of {:.2} °/s about {} at {} s matches none of the table's rates ({rates_dps:?} °/s)",
+                        mean[axis],
+                        ["p", "q", "r"][axis],
+                        i
+                    )));
+                }
+                Plateau {
+                    axis: Some(axis),
+                    table_dps: nearest.copysign(mean[axis]),
+                    measured_dps: mean,
+                    seconds: inner.len(),
+                }
+            };
+            plateaus.push(plateau);
+        }
+        i = j;
+    }
+    let axes = [0, 1, 2].map(|a| fit_axis(&plateaus, a));
+    if axes.iter().all(Option::is_none) {
+        return Err(unusable(format!(
+            "no axis turned on the table at two rates or more ({} plateaus found); is this a rate-table recording?",
+            plateaus.len()
+        )));
+    }
+    Ok(RateTable { plateaus, axes })
+}
+
+/// Least-squares line through `(x, y)`: slope and intercept.
+fn line(points: &[(f64, f64)]) -> (f64, f64) {
+    let n = points.len() as f64;
+    let (sx, sy) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
+    let (mx, my) = (sx / n, sy / n);
+    let (sxy, sxx) = points.iter().fold((0.0, 0.0), |(a, b), (x, y)| {
+        (a + (x - mx) * (y - my), b + (x - mx) * (x - mx))
+    });
+    let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    (slope, my - slope * mx)
+}
+
+fn fit_axis(plateaus: &[Plateau], a: usize) -> Option<AxisFit> {
+    let on: Vec<&Plateau> = plateaus
+        .iter()
+        .filter(|p| p.axis.is_none_or(|x| x == a))
+        .collect();
+    let turning = on.iter().filter(|p| p.axis == Some(a)).count();
+    let distinct: std::collections::BTreeSet<i64> = on
+        .iter()
+        .filter(|p| p.axis == Some(a))
+        .map(|p| (p.table_dps * 1000.0).round() as i64)
+        .collect();
+    if distinct.len() < 2 {
+        return None;
+    }
+    let pts: Vec<(f64, f64)> = on
+        .iter()
+        .map(|p| (p.table_dps, p.measured_dps[a]))
+        .collect();
+    let (slope, bias) = line(&pts);
+    let fs = pts.iter().map(|p| p.0.abs()).fold(0.0, f64::max);
+    let worst = pts
+        .iter()
+        .map(|(x, y)| (y - (slope * x + bias)).abs())
+        .fold(0.0, f64::max);
+    let coupling = [0, 1, 2].map(|b| {
+        if b == a {
+            0.0
+        } else {
+            let pts: Vec<(f64, f64)> = on
+                .iter()
+                .map(|p| (p.table_dps, p.measured_dps[b]))
+                .collect();
+            line(&pts).0
+        }
+    });
+    Some(AxisFit {
+        scale_error: slope - 1.0,
+        bias_dps: bias,
+        nonlinearity_pct_fs: 100.0 * worst / fs,
+        coupling,
+        plateaus: turning,
+    })
+}
