@@ -22,4 +22,5 @@ pub mod sensor;
 pub mod serve;
 pub mod simulate;
 pub mod thermal;
+pub mod tumble;
 pub mod window;

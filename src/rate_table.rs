@@ -68,42 +68,61 @@ pub enum RateTableError {
     },
 }
 
-/// One-second means of `/imu/gyro`, °/s; a second without samples is NaN (a gap ends a
-/// plateau).
-fn seconds(path: &Path, warn: impl FnMut(String)) -> Result<Vec<[f64; 3]>, RecordError> {
-    let mut out: Vec<[f64; 3]> = Vec::new();
-    let (mut start, mut current, mut sum, mut n) = (None, 0u64, [0.0; 3], 0u32);
-    let flush = |out: &mut Vec<[f64; 3]>, current: u64, sum: [f64; 3], n: u32| {
-        while (out.len() as u64) < current {
-            out.push([f64::NAN; 3]);
+/// One second's mean gyro rate (°/s) and specific force (m/s²).
+pub(crate) type Second = ([f64; 3], [f64; 3]);
+
+/// One-second means of `/imu/gyro` (°/s) and `/imu/accel` (m/s²), from the first gyro
+/// sample on; a second without samples of a topic is NaN there (a gap ends a plateau).
+pub(crate) fn second_means(
+    path: &Path,
+    warn: impl FnMut(String),
+) -> Result<Vec<Second>, RecordError> {
+    // Per second: the sums and counts of each topic.
+    let mut bins: Vec<([f64; 3], u32, [f64; 3], u32)> = Vec::new();
+    let mut start = None;
+    for item in Messages::open(path, warn)? {
+        let item = item?;
+        let (values, gyro) = match item.message {
+            Some(Message::Gyro(g)) => ([g.p_dps, g.q_dps, g.r_dps], true),
+            Some(Message::Accel(a)) => ([a.x_mps2, a.y_mps2, a.z_mps2], false),
+            _ => continue,
+        };
+        let t = item.record.log_time_ns();
+        let t0 = match start {
+            Some(t0) => t0,
+            None if gyro => *start.insert(t),
+            None => continue,
+        };
+        let index = usize::try_from(t.saturating_sub(t0) / 1_000_000_000).unwrap_or(usize::MAX);
+        if index >= bins.len() {
+            // A recording's seconds, not a corrupt time's (a day of gyro at most).
+            if index > 86_400 * 7 {
+                continue;
+            }
+            bins.resize(index + 1, ([0.0; 3], 0, [0.0; 3], 0));
         }
-        out.push(if n > 0 {
+        let bin = &mut bins[index];
+        let (sum, n) = if gyro {
+            (&mut bin.0, &mut bin.1)
+        } else {
+            (&mut bin.2, &mut bin.3)
+        };
+        for (s, v) in sum.iter_mut().zip(values) {
+            *s += v;
+        }
+        *n += 1;
+    }
+    let mean = |sum: [f64; 3], n: u32| {
+        if n > 0 {
             sum.map(|s| s / f64::from(n))
         } else {
             [f64::NAN; 3]
-        });
+        }
     };
-    for item in Messages::open(path, warn)? {
-        let item = item?;
-        let Some(Message::Gyro(g)) = item.message else {
-            continue;
-        };
-        let t = item.record.log_time_ns();
-        let t0 = *start.get_or_insert(t);
-        let index = t.saturating_sub(t0) / 1_000_000_000;
-        if index > current {
-            flush(&mut out, current, sum, n);
-            (current, sum, n) = (index, [0.0; 3], 0);
-        }
-        for (s, r) in sum.iter_mut().zip([g.p_dps, g.q_dps, g.r_dps]) {
-            *s += r;
-        }
-        n += 1;
-    }
-    if n > 0 {
-        flush(&mut out, current, sum, n);
-    }
-    Ok(out)
+    Ok(bins
+        .into_iter()
+        .map(|(g, ng, a, na)| (mean(g, ng), mean(a, na)))
+        .collect())
 }
 
 /// Two one-second means that belong to one plateau: every axis within 0.2 °/s plus 1 % of
@@ -131,7 +150,10 @@ pub fn characterize(
     if rates_dps.is_empty() || !rates_dps.iter().all(|r| r.is_finite() && *r > 0.0) {
         return Err(unusable("--rates must be positive numbers of °/s".into()));
     }
-    let secs = seconds(path, warn)?;
+    let secs: Vec<[f64; 3]> = second_means(path, warn)?
+        .into_iter()
+        .map(|(g, _)| g)
+        .collect();
     let least = rates_dps.iter().copied().fold(f64::INFINITY, f64::min);
     let mut plateaus = Vec::new();
     let mut i = 0;

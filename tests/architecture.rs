@@ -130,6 +130,7 @@ const APP_LAYERS: [&[&str]; 4] = [
         "rate_table",
         "simulate",
         "thermal",
+        "tumble",
     ],
     &["window", "serve"],
     &["cli"],

@@ -1,7 +1,8 @@
 //! `glass-ahrs characterize`: lab characterization of the gyros beyond Allan (the paper's
 //! §II), each over a recording of a standard bench test, with a chart: `thermal`, the
 //! bias against temperature through a warm-up; `rate-table`, the scale factors, their
-//! linearity and the cross-axis couplings from steps of known rate.
+//! linearity and the cross-axis couplings from steps of known rate; `tumble`, the
+//! g-sensitivity from a multi-position static test.
 
 use anyhow::Result;
 use clap::{Args, Subcommand};
@@ -27,6 +28,25 @@ pub enum Test {
     /// steps through known rates about one axis at a time, with rests between
     /// (`sim --scenario rate-table` makes one).
     RateTable(RateTableArgs),
+    /// G-sensitivity: a recording at rest in several orientations, a minute or more each
+    /// (`/imu/gyro`, `/imu/accel`; `sim --scenario tumble` makes one).
+    Tumble(TumbleArgs),
+}
+
+/// `characterize tumble` arguments.
+#[derive(Debug, Args)]
+pub struct TumbleArgs {
+    /// The tumble recording.
+    pub input: PathBuf,
+    /// Where the chart goes; default: next to the input, `NAME-tumble.png`.
+    #[arg(long, value_name = "FILE.png")]
+    pub chart: Option<PathBuf>,
+    /// No chart (no GPU adapter needed).
+    #[arg(long, conflicts_with = "chart")]
+    pub no_chart: bool,
+    /// The numbers as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `characterize rate-table` arguments.
@@ -72,7 +92,70 @@ pub fn characterize(a: &CharacterizeArgs) -> Result<()> {
     match &a.test {
         Test::Thermal(t) => thermal(t),
         Test::RateTable(t) => rate_table(t),
+        Test::Tumble(t) => tumble(t),
     }
+}
+
+fn tumble(a: &TumbleArgs) -> Result<()> {
+    let t = crate::tumble::characterize(&a.input, super::warn)?;
+    let names = ["p", "q", "r"];
+    let g = &t.g_sensitivity_dps_per_g;
+    if a.json {
+        let doc = serde_json::json!({
+            "input": a.input.display().to_string(),
+            "positions": t.positions.len(),
+            "g_sensitivity_dps_per_g": g,
+            "bias_dps": t.bias_dps,
+            "residual_rms_dps": t.residual_rms_dps,
+        });
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        println!(
+            "{} positions at rest; g-sensitivity, °/s per g of specific force along x / y / z:",
+            t.positions.len()
+        );
+        println!("axis  x          y          z          bias °/s   residual rms °/s");
+        for (k, n) in names.iter().enumerate() {
+            println!(
+                "{n}     {:+.5}   {:+.5}   {:+.5}   {:+.4}    {:.5}",
+                g[k][0], g[k][1], g[k][2], t.bias_dps[k], t.residual_rms_dps[k]
+            );
+        }
+    }
+    if a.no_chart {
+        return Ok(());
+    }
+    // Each axis: the rate measured in each position against the fit's, both less the bias.
+    let points: Vec<Vec<(f64, f64)>> = (0..3)
+        .map(|k| {
+            t.positions
+                .iter()
+                .map(|p| {
+                    let fitted: f64 = (0..3).map(|j| g[k][j] * p.force_g[j]).sum();
+                    (fitted, p.rate_dps[k] - t.bias_dps[k])
+                })
+                .collect()
+        })
+        .collect();
+    let axes: Vec<Axis<'_>> = (0..3)
+        .map(|k| Axis {
+            legend: format!(
+                "{}: {:+.4} / {:+.4} / {:+.4} °/s per g (x / y / z)",
+                names[k], g[k][0], g[k][1], g[k][2]
+            ),
+            points: &points[k],
+            slope: 1.0,
+            x_at: 0.0,
+            y_at: 0.0,
+        })
+        .collect();
+    let title = format!("Gyro g-sensitivity — {}", file_name(&a.input));
+    let labels = Labels {
+        title: &title,
+        x: "fitted G·f (°/s)",
+        y: "measured less bias (°/s)",
+    };
+    save_chart(&a.input, a.chart.as_deref(), "tumble", &labels, &axes)
 }
 
 /// Renders a chart of `axes` to `chart` (default: beside `input`, `NAME-SUFFIX.png`).

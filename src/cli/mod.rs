@@ -55,7 +55,7 @@ pub enum Command {
     /// A gains file from an `allan --json` result and the GPS attitude noise.
     Tune(tune::TuneArgs),
     /// Lab characterization beyond Allan, over a bench test's recording, with a chart:
-    /// `thermal` (the bias against temperature through a warm-up).
+    /// `thermal`, `rate-table`, `tumble`.
     Characterize(characterize::CharacterizeArgs),
     /// Carrier-phase GPS attitude tools.
     Gnss(gnss::GnssArgs),

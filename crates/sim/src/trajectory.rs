@@ -26,6 +26,9 @@ pub enum Scenario {
     /// On a rate table, for `characterize rate-table`: about each gyro axis in turn, steps
     /// of ±10, ±30, ±100 and ±300 °/s, 20 s each, with 10 s at rest before each.
     RateTable,
+    /// On the bench turned through six positions, each body axis up and then down, 120 s
+    /// at rest in each (for `characterize tumble`: the g-sensitivity).
+    Tumble,
 }
 
 impl Scenario {
@@ -39,6 +42,7 @@ impl Scenario {
             Scenario::Outage => "outage",
             Scenario::Aerobatic => "aerobatic",
             Scenario::RateTable => "rate-table",
+            Scenario::Tumble => "tumble",
         }
     }
 
@@ -46,7 +50,7 @@ impl Scenario {
     #[must_use]
     pub fn initial_heading_deg(self) -> f64 {
         match self {
-            Scenario::Static | Scenario::RateTable => 90.0,
+            Scenario::Static | Scenario::RateTable | Scenario::Tumble => 90.0,
             _ => 340.0,
         }
     }
@@ -114,10 +118,12 @@ impl Scenario {
                 "the {} scenario lasts at least {base:.0} s; --duration {want} is shorter",
                 self.name()
             )),
-            Scenario::Taxi | Scenario::Aerobatic | Scenario::RateTable => Err(format!(
-                "the {} scenario has a fixed length ({base:.0} s): --duration applies to static, flight and outage",
-                self.name()
-            )),
+            Scenario::Taxi | Scenario::Aerobatic | Scenario::RateTable | Scenario::Tumble => {
+                Err(format!(
+                    "the {} scenario has a fixed length ({base:.0} s): --duration applies to static, flight and outage",
+                    self.name()
+                ))
+            }
         }
     }
 
@@ -179,21 +185,8 @@ impl Scenario {
                 ]);
                 s
             }
-            Scenario::RateTable => {
-                let mut s = Vec::new();
-                for axis in 0..3 {
-                    for rate in RATE_TABLE_STEPS_DPS {
-                        for sign in [1.0, -1.0] {
-                            let mut r = [0.0; 3];
-                            r[axis] = sign * rate;
-                            s.push(ground(10.0, 0.0, 0.0));
-                            s.push(body(20.0, r[0], r[1], r[2]));
-                        }
-                    }
-                }
-                s.push(ground(10.0, 0.0, 0.0));
-                s
-            }
+            Scenario::RateTable => rate_table_segments(),
+            Scenario::Tumble => tumble_segments(),
             Scenario::Aerobatic => vec![
                 fly(60.0, 0.0, 0.0, 70.0),
                 fly(60.0, 30.0, 0.0, 70.0),
@@ -215,6 +208,58 @@ impl Scenario {
             ],
         }
     }
+}
+
+/// At rest on the bench for `secs`.
+fn rest(secs: f64) -> Segment {
+    Segment {
+        secs,
+        manoeuvre: Manoeuvre::Ground {
+            yaw_rate_dps: 0.0,
+            speed_mps: 0.0,
+        },
+    }
+}
+
+/// Turning at body rates `rate_dps` for `secs`.
+fn turn(secs: f64, rate_dps: [f64; 3]) -> Segment {
+    Segment {
+        secs,
+        manoeuvre: Manoeuvre::Body { rate_dps },
+    }
+}
+
+/// [`Scenario::RateTable`]'s steps.
+fn rate_table_segments() -> Vec<Segment> {
+    let mut s = Vec::new();
+    for axis in 0..3 {
+        for rate in RATE_TABLE_STEPS_DPS {
+            for sign in [1.0, -1.0] {
+                let mut r = [0.0; 3];
+                r[axis] = sign * rate;
+                s.push(rest(10.0));
+                s.push(turn(20.0, r));
+            }
+        }
+    }
+    s.push(rest(10.0));
+    s
+}
+
+/// [`Scenario::Tumble`]'s positions.
+fn tumble_segments() -> Vec<Segment> {
+    let hold = || turn(120.0, [0.0; 3]);
+    let mut s = vec![rest(120.0)];
+    // Rolled 90°, 180° (upside down) and 270°, then level again.
+    for _ in 0..3 {
+        s.extend([turn(3.0, [30.0, 0.0, 0.0]), hold()]);
+    }
+    s.push(turn(3.0, [30.0, 0.0, 0.0]));
+    // Nose up, then nose down, then level.
+    s.extend([turn(3.0, [0.0, 30.0, 0.0]), hold()]);
+    s.extend([turn(6.0, [0.0, -30.0, 0.0]), hold()]);
+    s.extend([turn(3.0, [0.0, 30.0, 0.0]), turn(30.0, [0.0; 3])]);
+    s
 }
 
 /// The rates of [`Scenario::RateTable`], °/s (each both ways).

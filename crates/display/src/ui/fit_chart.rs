@@ -82,6 +82,12 @@ pub fn chart_ui(ui: &egui::Ui, labels: &Labels<'_>, axes: &[Axis<'_>]) {
     let x_of = |v: f64| plot.min.x + ((v - x0) / (x1 - x0)) as f32 * plot.width();
     let y_of = |v: f64| plot.max.y - ((v - y0) / (y1 - y0)) as f32 * plot.height();
     let grid = Stroke::new(1.0, Color32::from_gray(225));
+    // Ticks to the step's decimals; a tick at −0 reads 0.
+    let label = |v: f64, step: f64| {
+        let decimals = (-step.log10().floor()).max(0.0) as usize;
+        let v = if v.abs() < step * 1e-6 { 0.0 } else { v };
+        format!("{v:.decimals$}")
+    };
     let mut v = x0;
     while v <= x1 + xs * 0.01 {
         let x = x_of(v);
@@ -89,21 +95,20 @@ pub fn chart_ui(ui: &egui::Ui, labels: &Labels<'_>, axes: &[Axis<'_>]) {
         painter.text(
             Pos2::new(x, plot.max.y + 6.0),
             Align2::CENTER_TOP,
-            format!("{v:.0}"),
+            label(v, xs),
             font.clone(),
             text,
         );
         v += xs;
     }
     let mut v = y0;
-    let decimals = (-ys.log10().floor()).max(0.0) as usize;
     while v <= y1 + ys * 0.01 {
         let y = y_of(v);
         painter.line_segment([Pos2::new(plot.min.x, y), Pos2::new(plot.max.x, y)], grid);
         painter.text(
             Pos2::new(plot.min.x - 6.0, y),
             Align2::RIGHT_CENTER,
-            format!("{v:.decimals$}"),
+            label(v, ys),
             font.clone(),
             text,
         );
