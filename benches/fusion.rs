@@ -194,6 +194,27 @@ fn timing_table(flight: &[Ev]) {
             Config::default(),
         ),
         ("paper (Euler, constant gain)", Config::paper(horizon)),
+        (
+            "quaternion, `mems` motion noise 1 % (the MEMS profile's filter)",
+            Config {
+                motion_noise: 0.01,
+                ..Config::default()
+            },
+        ),
+        (
+            "quaternion, scale-factor states",
+            Config {
+                rate_map_states: Some(glass_core::RateMapStates::mems(false)),
+                ..Config::default()
+            },
+        ),
+        (
+            "quaternion, scale-factor and cross-axis states",
+            Config {
+                rate_map_states: Some(glass_core::RateMapStates::mems(true)),
+                ..Config::default()
+            },
+        ),
     ] {
         println!(
             "| {name} | {:.1} | {:.1} |",
