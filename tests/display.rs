@@ -556,4 +556,21 @@ fn the_status_line_says_the_adapted_noise() {
     e.noise_scale = Some(0.25);
     e.mode = Mode::Coasting;
     assert_eq!(mode_label(&e), "COASTING  gyro noise ×0.2");
+    // The page's live view: the factor travels in the box's state and is said the same way.
+    let state = glass_display::wire::State::of_estimate(Some(&e), 0.01, None);
+    let text = serde_json::to_string(&state).unwrap();
+    assert!(text.contains("\"noise_scale\":0.25"), "{text}");
+    let back: glass_display::wire::State = serde_json::from_str(&text).unwrap();
+    assert_eq!(
+        glass_display::ui::noise_note(back.noise_scale).as_deref(),
+        Some("gyro noise ×0.2")
+    );
+    e.noise_scale = None;
+    let text = serde_json::to_string(&glass_display::wire::State::of_estimate(
+        Some(&e),
+        0.01,
+        None,
+    ))
+    .unwrap();
+    assert!(!text.contains("noise_scale"), "{text}");
 }

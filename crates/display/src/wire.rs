@@ -65,6 +65,10 @@ pub struct State {
     /// samples, fixes fused, gated, too frequent, resets). Optional like `controls`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub counters: Option<Counters>,
+    /// With `--adaptive-noise`, the factor the filter has put on the gyro noise's variance
+    /// (`glass_core::Estimate::noise_scale`). Optional like `controls`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_scale: Option<f64>,
 }
 
 /// The controls that change a live box (`level`, recording): where they stand. Changing
@@ -144,6 +148,7 @@ impl State {
             controls: None,
             warnings: Vec::new(),
             counters: None,
+            noise_scale: None,
         }
     }
 
@@ -162,6 +167,7 @@ impl State {
             Self::of_display(&d, [0.0; 3])
         };
         state.estimate_age_ms = age_secs.is_finite().then_some(age_secs * 1e3);
+        state.noise_scale = est.and_then(|e| e.noise_scale).filter(|k| k.is_finite());
         state
     }
 

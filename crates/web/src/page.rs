@@ -389,6 +389,16 @@ impl Page {
             (false, _) => ("● NO LINK", egui::Color32::from_rgb(235, 20, 20)),
         };
         let r = ui.max_rect();
+        // With adaptive noise, what the filter has made of the gyro, before the link.
+        let note = self
+            .state
+            .as_ref()
+            .filter(|_| !stale)
+            .and_then(|(s, _)| glass_display::ui::noise_note(s.noise_scale));
+        let text = match note {
+            Some(n) => format!("{n}   {text}"),
+            None => text.to_owned(),
+        };
         ui.painter().text(
             r.right_bottom() + egui::vec2(-12.0, -10.0),
             egui::Align2::RIGHT_BOTTOM,

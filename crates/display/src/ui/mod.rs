@@ -417,9 +417,19 @@ fn flags(ui: &egui::Ui, d: &Display, adi: Rect) {
 #[must_use]
 pub fn mode_label(est: &Estimate) -> String {
     let mode = est.mode.as_str().to_uppercase();
-    match est.noise_scale {
-        Some(k) if (k - 1.0).abs() >= 0.05 => format!("{mode}  gyro noise ×{k:.1}"),
-        _ => mode,
+    match noise_note(est.noise_scale) {
+        Some(note) => format!("{mode}  {note}"),
+        None => mode,
+    }
+}
+
+/// `gyro noise ×6.7` for an adaptive noise factor that is not 1 (within 5 %); `None`
+/// otherwise. The status lines of the windows and of the page say it.
+#[must_use]
+pub fn noise_note(noise_scale: Option<f64>) -> Option<String> {
+    match noise_scale {
+        Some(k) if k.is_finite() && (k - 1.0).abs() >= 0.05 => Some(format!("gyro noise ×{k:.1}")),
+        _ => None,
     }
 }
 
