@@ -704,3 +704,29 @@ fn a_failed_live_thread_fails_the_command_with_its_message() {
         "{stderr}"
     );
 }
+
+/// A reader that closes the pipe early (`glass-ahrs allan f.mcap | head -1`): the command
+/// ends quietly with status 141, as a tool killed by SIGPIPE does, and no panic message.
+#[test]
+fn a_reader_that_closes_the_pipe_early_ends_the_command_quietly() {
+    let scratch = common::scratch();
+    let rec = scratch.path().join("bench.mcap");
+    ok(&bin()
+        .args(["sim", "--scenario", "static", "--duration", "60", "-o"])
+        .arg(&rec)
+        .output()
+        .unwrap());
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let child = bin()
+        .args(["allan", "--no-chart"])
+        .arg(&rec)
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(141), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
