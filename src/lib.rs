@@ -15,6 +15,7 @@ pub mod cli;
 pub mod convert;
 pub mod delay;
 pub mod eval;
+pub mod gdl90;
 pub mod pass;
 pub mod rate_table;
 pub mod replay;
