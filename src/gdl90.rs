@@ -1,7 +1,8 @@
 //! GDL90 for EFB apps (the FAA's GDL 90 Data Interface Specification, 560-1058-00 Rev A,
 //! §2.2): the frame and its check, and the messages. The first part of the issue "GPS fix
-//! and GDL90": framing, the FCS and the Heartbeat, each checked against the ICD's own
-//! example; the other messages and the UDP sender are still to come (docs/gdl90.md).
+//! and GDL90": framing, the FCS (checked against the ICD's own example), the Heartbeat,
+//! ForeFlight's ID and AHRS messages and the Stratux/Levil AHRS; Ownship, Geometric
+//! Altitude and the UDP sender are still to come (docs/gdl90.md).
 //!
 //! A frame is `0x7E`, the message, its FCS (LSB first), `0x7E`; inside, every `0x7D` and
 //! `0x7E` (the FCS's bytes too) is sent as `0x7D` then the byte XOR `0x20`. The FCS is the
@@ -130,6 +131,110 @@ pub fn heartbeat(gps_valid: bool, utc_seconds_of_day: Option<u32>) -> [u8; 7] {
     [0x00, status1, status2, lo, hi, 0x00, 0x00]
 }
 
+/// What the AHRS messages carry; `None` goes out as the message's "invalid" value.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AhrsValues {
+    /// Roll, ° (positive right wing down).
+    pub roll_deg: Option<f64>,
+    /// Pitch, ° (positive nose up).
+    pub pitch_deg: Option<f64>,
+    /// True heading, [0, 360) °.
+    pub heading_true_deg: Option<f64>,
+    /// The ball's deflection, ° (positive: the ball to the right, lateral specific force).
+    pub slip_deg: Option<f64>,
+    /// Turn rate, °/s (positive right).
+    pub turn_rate_dps: Option<f64>,
+    /// Normal load factor, g.
+    pub load_g: Option<f64>,
+}
+
+/// The "invalid" value of the AHRS messages' signed fields.
+pub const INVALID_I16: u16 = 0x7FFF;
+
+/// `x` in tenths, big-endian, or [`INVALID_I16`] when `x` is missing, not finite or
+/// outside `±limit`.
+fn tenths(x: Option<f64>, limit: f64) -> [u8; 2] {
+    match x {
+        Some(v) if v.is_finite() && v.abs() <= limit => ((v * 10.0).round() as i16).to_be_bytes(),
+        _ => INVALID_I16.to_be_bytes(),
+    }
+}
+
+/// The heading in tenths of a degree, `0..=3599`, or `0xFFFF` (ForeFlight's invalid): bit 15
+/// is 0, a true heading.
+fn heading_tenths(h: Option<f64>) -> [u8; 2] {
+    match h {
+        Some(v) if v.is_finite() => {
+            let t = (v.rem_euclid(360.0) * 10.0).round() as u16 % 3600;
+            t.to_be_bytes()
+        }
+        _ => [0xFF, 0xFF],
+    }
+}
+
+/// ForeFlight's AHRS message (ID 0x65, sub-ID 1; ForeFlight's GDL 90 Extended
+/// Specification), 12 bytes: roll and pitch in 0.1° (0x7FFF invalid), the true heading in
+/// 0.1° with bit 15 clear (0xFFFF invalid), and no air data: IAS and TAS 0xFFFF.
+#[must_use]
+pub fn foreflight_ahrs(a: &AhrsValues) -> [u8; 12] {
+    let mut m = [0u8; 12];
+    m[0] = 0x65;
+    m[1] = 0x01;
+    m[2..4].copy_from_slice(&tenths(a.roll_deg, 180.0));
+    m[4..6].copy_from_slice(&tenths(a.pitch_deg, 90.0));
+    m[6..8].copy_from_slice(&heading_tenths(a.heading_true_deg));
+    m[8..12].copy_from_slice(&[0xFF; 4]);
+    m
+}
+
+/// The Stratux/Levil AHRS message (0x4C 0x45 0x01 0x01, what Garmin Pilot and AvareX
+/// read), 24 bytes, big-endian signed tenths: roll, pitch, heading, slip, turn rate, load
+/// factor; then indicated airspeed, pressure altitude and vertical speed, which the box
+/// has no air data for, and a reserved word: all 0x7FFF.
+#[must_use]
+pub fn stratux_ahrs(a: &AhrsValues) -> [u8; 24] {
+    let mut m = [0u8; 24];
+    m[..4].copy_from_slice(&[0x4C, 0x45, 0x01, 0x01]);
+    m[4..6].copy_from_slice(&tenths(a.roll_deg, 180.0));
+    m[6..8].copy_from_slice(&tenths(a.pitch_deg, 90.0));
+    let heading = match a.heading_true_deg {
+        Some(h) if h.is_finite() => (h.rem_euclid(360.0) * 10.0).round() as i16 % 3600,
+        _ => 0x7FFF,
+    };
+    m[8..10].copy_from_slice(&heading.to_be_bytes());
+    m[10..12].copy_from_slice(&tenths(a.slip_deg, 90.0));
+    m[12..14].copy_from_slice(&tenths(a.turn_rate_dps, 3000.0));
+    m[14..16].copy_from_slice(&tenths(a.load_g, 30.0));
+    for field in m[16..24].chunks_mut(2) {
+        field.copy_from_slice(&INVALID_I16.to_be_bytes());
+    }
+    m
+}
+
+/// ForeFlight's ID message (ID 0x65, sub-ID 0), 39 bytes: version 1, no serial number
+/// (all ones), the device's name (8 bytes) and long name (16 bytes), NUL-padded and cut at a
+/// character boundary, and its capabilities (bit 0: geometric altitude is above MSL, 1; or
+/// the WGS-84 ellipsoid, 0).
+#[must_use]
+pub fn foreflight_id(name: &str, long_name: &str, altitude_msl: bool) -> [u8; 39] {
+    let mut m = [0u8; 39];
+    m[0] = 0x65;
+    m[1] = 0x00;
+    m[2] = 0x01;
+    m[3..11].copy_from_slice(&[0xFF; 8]);
+    let put = |dst: &mut [u8], text: &str| {
+        let mut end = text.len().min(dst.len());
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        dst[..end].copy_from_slice(&text.as_bytes()[..end]);
+    };
+    put(&mut m[11..19], name);
+    put(&mut m[19..35], long_name);
+    m[35..39].copy_from_slice(&u32::from(altitude_msl).to_be_bytes());
+    m
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -170,6 +275,67 @@ mod tests {
         assert_eq!(unframe(&f[..f.len() - 1]), Err(FrameError::Flags));
         assert_eq!(unframe(&[FLAG, ESCAPE, FLAG]), Err(FrameError::Escape(1)));
         assert_eq!(unframe(&[FLAG, 0x00, FLAG]), Err(FrameError::Short(1)));
+    }
+
+    #[test]
+    fn the_ahrs_messages_carry_tenths_and_say_invalid() {
+        let a = AhrsValues {
+            roll_deg: Some(-30.04),
+            pitch_deg: Some(5.56),
+            heading_true_deg: Some(359.97),
+            slip_deg: Some(1.5),
+            turn_rate_dps: Some(-3.0),
+            load_g: Some(1.15),
+        };
+        let ff = foreflight_ahrs(&a);
+        assert_eq!(&ff[..2], &[0x65, 0x01]);
+        assert_eq!(i16::from_be_bytes([ff[2], ff[3]]), -300);
+        assert_eq!(i16::from_be_bytes([ff[4], ff[5]]), 56);
+        // 359.97° rounds to 360.0: north is 0 on the wire, bit 15 (magnetic) clear.
+        assert_eq!(u16::from_be_bytes([ff[6], ff[7]]), 0);
+        assert_eq!(&ff[8..], &[0xFF; 4]);
+        let st = stratux_ahrs(&a);
+        assert_eq!(&st[..4], &[0x4C, 0x45, 0x01, 0x01]);
+        let field = |i: usize| i16::from_be_bytes([st[i], st[i + 1]]);
+        assert_eq!(
+            [
+                field(4),
+                field(6),
+                field(8),
+                field(10),
+                field(12),
+                field(14)
+            ],
+            [-300, 56, 0, 15, -30, 12]
+        );
+        assert!((16..24).step_by(2).all(|i| field(i) == 0x7FFF));
+        // Nothing known: every field invalid, never a zero that looks like level flight.
+        let none = AhrsValues::default();
+        let ff = foreflight_ahrs(&none);
+        assert_eq!(&ff[2..8], &[0x7F, 0xFF, 0x7F, 0xFF, 0xFF, 0xFF]);
+        let st = stratux_ahrs(&none);
+        assert!((4..24).step_by(2).all(|i| st[i..i + 2] == [0x7F, 0xFF]));
+        // Not finite or out of range: invalid too.
+        let bad = AhrsValues {
+            roll_deg: Some(f64::NAN),
+            pitch_deg: Some(120.0),
+            ..AhrsValues::default()
+        };
+        assert_eq!(&foreflight_ahrs(&bad)[2..6], &[0x7F, 0xFF, 0x7F, 0xFF]);
+    }
+
+    #[test]
+    fn the_foreflight_id_names_the_box() {
+        let m = foreflight_id("glass", "glass-ahrs GPS/inertial AHRS", true);
+        assert_eq!(m.len(), 39);
+        assert_eq!(&m[..3], &[0x65, 0x00, 0x01]);
+        assert_eq!(&m[3..11], &[0xFF; 8]);
+        assert_eq!(&m[11..19], b"glass\0\0\0");
+        assert_eq!(&m[19..35], b"glass-ahrs GPS/i");
+        assert_eq!(&m[35..39], &[0, 0, 0, 1]);
+        // A name cut inside a character is cut before it.
+        let m = foreflight_id("glassé°", "", false);
+        assert_eq!(&m[11..19], b"glass\xC3\xA9\0");
     }
 
     #[test]
