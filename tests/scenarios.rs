@@ -529,17 +529,38 @@ fn a_reset_onto_a_stale_fix_is_undone_by_three_that_agree() {
 #[test]
 fn nothing_non_finite_comes_out_of_hostile_input() {
     let mut rng = glass_sim::rng::Rng::new(99);
-    for formulation in [Formulation::Quaternion, Formulation::Paper] {
-        let cfg = Config {
-            formulation,
-            ..Config::default()
-        };
+    // Both forms; the quaternion form also with the motion noise, the rate-map states and a
+    // temperature fit.
+    let mems = Config {
+        motion_noise: 0.01,
+        temperature: Some(glass_core::TemperatureModel {
+            reference_c: 30.0,
+            bias_rad_per_sec_per_c: [1e-3, -1e-3, 5e-4],
+        }),
+        ..Config::default()
+    };
+    for (formulation, cfg) in [
+        (Formulation::Quaternion, Config::default()),
+        (Formulation::Paper, Config::default()),
+        (Formulation::Quaternion, mems),
+        (
+            Formulation::Quaternion,
+            Config {
+                rate_map_states: Some(glass_core::RateMapStates::mems(true)),
+                ..mems
+            },
+        ),
+    ] {
+        let cfg = Config { formulation, ..cfg };
         let mut f = Ahrs::new(cfg).unwrap();
         let mut t = 0u64;
         for k in 0..20_000 {
             t += (rng.uniform() * 1.2e8) as u64;
             let scale = [1e-3, 1.0, 50.0, 1e6][k % 4];
             let rate = Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()) * scale;
+            if k % 50 == 0 {
+                f.set_temperature(rng.gaussian() * 1e3);
+            }
             f.propagate(t, &rate);
             if k % 7 == 0 {
                 let e = Euler {
@@ -555,7 +576,10 @@ fn nothing_non_finite_comes_out_of_hostile_input() {
                 est.sigma_rad
                     .iter()
                     .chain(&est.bias_rad_per_sec)
-                    .all(|x| x.is_finite())
+                    .chain(est.gyro_scale_error.iter().flatten())
+                    .chain(est.gyro_cross_axis.iter().flatten())
+                    .all(|x| x.is_finite()),
+                "{formulation:?} step {k}: {est:?}"
             );
         }
     }
