@@ -279,8 +279,10 @@ pub fn live(a: &LiveArgs) -> Result<()> {
         },
         _ => BoxAccess::Replay,
     };
-    let server = super::start_server_with(&a.serve, source, access)?;
-    if a.headless || (server.is_some() && !super::have_display()) {
+    let server = super::start_server_with(&a.serve, Arc::clone(&source), access)?;
+    let gdl90 = super::start_gdl90(&a.serve, source)?;
+    let outputs = server.is_some() || gdl90.is_some();
+    if a.headless || (outputs && !super::have_display()) {
         let s2 = Arc::clone(&stop);
         // Ctrl-C or SIGTERM: stop and finish the recording. A second handler cannot be set
         // in one process (tests call this twice): then only end of stream stops it.
@@ -289,7 +291,7 @@ pub fn live(a: &LiveArgs) -> Result<()> {
             stop_after(&stop, secs)?;
         }
         // The page reads the session's snapshots; without one nobody does.
-        let publish = server.is_some().then_some(&*shared);
+        let publish = outputs.then_some(&*shared);
         let result = drive(&mut session, &ports, &stop, a.exit_when_idle, publish, warn);
         ports.close();
         let snap = session.snapshot(0);

@@ -419,6 +419,10 @@ pub struct ServeArgs {
     /// States per second on the WebSocket (1 to 60).
     #[arg(long, default_value_t = 20.0, value_name = "HZ", value_parser = finite_f64)]
     pub serve_hz: f64,
+    /// Send the attitude over GDL90 (UDP) to an EFB app at HOST:PORT (ForeFlight, Garmin
+    /// Pilot and AvareX listen on port 4000); repeatable. Docs: docs/gdl90.md.
+    #[arg(long, value_name = "HOST:PORT")]
+    pub gdl90: Vec<String>,
 }
 
 /// Window options shared by `replay` and the default demo.
@@ -549,6 +553,32 @@ pub(crate) fn start_server_with(
     Ok(Some(server))
 }
 
+/// Starts the GDL90 sender when `--gdl90` names targets.
+///
+/// # Errors
+/// A sentence naming a target that is not `HOST:PORT`, or the socket's error.
+pub(crate) fn start_gdl90(
+    serve: &ServeArgs,
+    source: StateSource,
+) -> Result<Option<crate::serve::gdl90::Sender>> {
+    if serve.gdl90.is_empty() {
+        return Ok(None);
+    }
+    let mut targets = Vec::new();
+    for t in &serve.gdl90 {
+        let addr = std::net::ToSocketAddrs::to_socket_addrs(t)
+            .ok()
+            .and_then(|mut a| a.next())
+            .with_context(|| format!("--gdl90 {t}: not a HOST:PORT to send to"))?;
+        targets.push(addr);
+    }
+    let sender = crate::serve::gdl90::Sender::start(targets.clone(), source)
+        .context("--gdl90: cannot open a UDP socket")?;
+    let names: Vec<String> = targets.iter().map(ToString::to_string).collect();
+    eprintln!("GDL90 to {}", names.join(", "));
+    Ok(Some(sender))
+}
+
 /// Waits for Ctrl-C (or SIGTERM) or `--quit-after`; stops with the error `failed` gives
 /// once a worker has failed.
 fn run_headless(quit_after: Option<f64>, failed: impl Fn() -> Option<String>) -> Result<()> {
@@ -591,10 +621,15 @@ fn window(
         || input.display().to_string(),
         |n| n.to_string_lossy().into_owned(),
     );
-    let server = start_server(serve, replay_source(player.reader(), name.clone()))?;
-    if headless || (server.is_some() && !have_display()) {
-        if server.is_none() {
-            bail!("replay --headless plays for --serve (or --gdl90): give --serve ADDR");
+    let source = replay_source(player.reader(), name.clone());
+    let server = start_server(serve, std::sync::Arc::clone(&source))?;
+    let gdl90 = start_gdl90(serve, source)?;
+    let outputs = server.is_some() || gdl90.is_some();
+    if headless || (outputs && !have_display()) {
+        if !outputs {
+            bail!(
+                "replay --headless plays for --serve or --gdl90: give --serve ADDR or --gdl90 HOST:PORT"
+            );
         }
         let reader = player.reader();
         return run_headless(w.quit_after, move || reader.get().failed);

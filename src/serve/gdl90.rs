@@ -1,0 +1,121 @@
+//! The GDL90 sender (`--gdl90 HOST:PORT`, repeatable, on `replay` and `live`): the box's
+//! attitude to EFB apps over UDP, from the same states the page gets
+//! ([`super::StateSource`]). Every 50 ms one datagram to each target with the messages due:
+//! the Stratux/Levil AHRS at 20 Hz, ForeFlight's AHRS at 5 Hz, the Heartbeat and
+//! ForeFlight's ID at 1 Hz (`crate::gdl90`). A state that says `failed`, or that is older
+//! than half a second, sends the AHRS fields as invalid, never the last good value.
+
+use super::StateSource;
+use crate::gdl90::{self, AhrsValues};
+use glass_core::Mode;
+use glass_display::wire::State;
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// The sender's tick, and the Stratux AHRS's rate with it.
+const TICK: Duration = Duration::from_millis(50);
+/// A state older than this sends invalid AHRS fields, ms.
+const STALE_MS: f64 = 500.0;
+
+/// A running sender; dropping it stops the thread.
+pub struct Sender {
+    stop: Arc<AtomicBool>,
+    sent: Arc<AtomicU64>,
+    thread: Option<JoinHandle<()>>,
+}
+
+/// What the AHRS messages say for `state`: nothing while it is failed or stale.
+#[must_use]
+pub fn ahrs_values(state: &State) -> AhrsValues {
+    let fresh = state.estimate_age_ms.is_some_and(|a| a <= STALE_MS);
+    if state.failed || state.mode == Mode::Failed || !fresh {
+        return AhrsValues::default();
+    }
+    AhrsValues {
+        roll_deg: Some(f64::from(state.roll_deg)),
+        pitch_deg: Some(f64::from(state.pitch_deg)),
+        heading_true_deg: Some(f64::from(state.yaw_deg)),
+        slip_deg: state.slip.map(|s| f64::from(s).atan().to_degrees()),
+        turn_rate_dps: None,
+        load_g: None,
+    }
+}
+
+/// The datagram of tick `k` (20 a second) for `state`: its frames, back to back.
+#[must_use]
+pub fn datagram(k: u64, state: &State, utc_seconds_of_day: Option<u32>) -> Vec<u8> {
+    let a = ahrs_values(state);
+    let mut out = Vec::with_capacity(160);
+    if k.is_multiple_of(20) {
+        gdl90::frame_into(&mut out, &gdl90::heartbeat(false, utc_seconds_of_day));
+        gdl90::frame_into(
+            &mut out,
+            &gdl90::foreflight_id("glass", "glass-ahrs GPS/inertial AHRS", false),
+        );
+    }
+    if k.is_multiple_of(4) {
+        gdl90::frame_into(&mut out, &gdl90::foreflight_ahrs(&a));
+    }
+    gdl90::frame_into(&mut out, &gdl90::stratux_ahrs(&a));
+    out
+}
+
+impl Sender {
+    /// Starts sending `source`'s states to `targets`.
+    ///
+    /// # Errors
+    /// The OS's error when no UDP socket can be opened.
+    pub fn start(targets: Vec<SocketAddr>, source: StateSource) -> std::io::Result<Self> {
+        let any_v6 = targets.iter().all(SocketAddr::is_ipv6);
+        let socket = UdpSocket::bind(if any_v6 { "[::]:0" } else { "0.0.0.0:0" })?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let sent = Arc::new(AtomicU64::new(0));
+        let (stop2, sent2) = (Arc::clone(&stop), Arc::clone(&sent));
+        let thread = std::thread::Builder::new()
+            .name("gdl90".to_owned())
+            .spawn(move || {
+                let start = Instant::now();
+                let mut k = 0u64;
+                while !stop2.load(Ordering::Relaxed) {
+                    let state = source();
+                    let utc = SystemTime::now()
+                        .duration_since(UNIX_EPOCH)
+                        .ok()
+                        .map(|d| u32::try_from(d.as_secs() % 86_400).unwrap_or(0));
+                    let bytes = datagram(k, &state, utc);
+                    for t in &targets {
+                        // A target that is not there (no app listening) is no fault.
+                        if socket.send_to(&bytes, t).is_ok() {
+                            sent2.fetch_add(1, Ordering::Relaxed);
+                        }
+                    }
+                    k += 1;
+                    let next = start + TICK * u32::try_from(k).unwrap_or(u32::MAX);
+                    std::thread::sleep(next.saturating_duration_since(Instant::now()));
+                }
+            })?;
+        Ok(Self {
+            stop,
+            sent,
+            thread: Some(thread),
+        })
+    }
+
+    /// Datagrams sent so far.
+    #[must_use]
+    pub fn sent(&self) -> u64 {
+        self.sent.load(Ordering::Relaxed)
+    }
+}
+
+impl Drop for Sender {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
