@@ -108,7 +108,8 @@ fn a_replay_sends_gdl90_frames_at_their_rates_over_loopback() {
     assert_eq!(i16::from_be_bytes([st[6], st[7]]), pitch);
 }
 
-/// A target that is not an address is refused with the option named.
+/// A target that is not an address is refused with the option named; a headless replay
+/// with neither output is refused too.
 #[test]
 fn a_bad_gdl90_target_is_refused() {
     let demo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/demo.mcap");
@@ -127,6 +128,17 @@ fn a_bad_gdl90_target_is_refused() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success() && err.contains("--gdl90 no-port-here"),
+        "{err}"
+    );
+    // Headless with nothing to send to says what it needs.
+    let out = common::bin()
+        .args(["replay", "--headless", "--quit-after", "1"])
+        .arg(&demo)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--serve ADDR or --gdl90 HOST:PORT"),
         "{err}"
     );
 }
