@@ -52,9 +52,9 @@ pub struct RateTable {
     pub axes: [Option<AxisFit>; 3],
 }
 
-/// Why there is no answer.
+/// Why a bench test (`rate-table`, `tumble`) gives no answer.
 #[derive(Debug, thiserror::Error)]
-pub enum RateTableError {
+pub enum BenchError {
     /// Reading failed.
     #[error(transparent)]
     Record(#[from] RecordError),
@@ -136,14 +136,14 @@ fn same(a: &[f64; 3], b: &[f64; 3]) -> bool {
 /// Finds the plateaus and fits each axis.
 ///
 /// # Errors
-/// [`RateTableError`] naming the file when it has no usable plateaus, or a plateau matches
+/// [`BenchError`] naming the file when it has no usable plateaus, or a plateau matches
 /// none of `rates_dps`.
 pub fn characterize(
     path: &Path,
     rates_dps: &[f64],
     warn: impl FnMut(String),
-) -> Result<RateTable, RateTableError> {
-    let unusable = |reason: String| RateTableError::Unusable {
+) -> Result<RateTable, BenchError> {
+    let unusable = |reason: String| BenchError::Unusable {
         path: path.display().to_string(),
         reason,
     };

@@ -8,8 +8,7 @@
 //! axis, a least-squares fit over the positions of `r = b + G·f`, `f` the specific force
 //! in g: `b` is the bias, `G`'s row the g-sensitivity, °/s per g.
 
-use crate::rate_table::{Second, second_means};
-use glass_format::RecordError;
+use crate::rate_table::{BenchError, Second, second_means};
 use nalgebra::{Matrix4, Vector3, Vector4};
 use std::path::Path;
 
@@ -40,22 +39,6 @@ pub struct Tumble {
     pub residual_rms_dps: [f64; 3],
 }
 
-/// Why there is no answer.
-#[derive(Debug, thiserror::Error)]
-pub enum TumbleError {
-    /// Reading failed.
-    #[error(transparent)]
-    Record(#[from] RecordError),
-    /// Not a tumble test.
-    #[error("{path}: {reason}")]
-    Unusable {
-        /// The file.
-        path: String,
-        /// What is wrong.
-        reason: String,
-    },
-}
-
 /// Two seconds of one position: the gyro within 0.1 °/s and the accelerometer within
 /// 0.02 g on every axis.
 fn still(a: &Second, b: &Second) -> bool {
@@ -67,10 +50,10 @@ fn still(a: &Second, b: &Second) -> bool {
 /// Finds the positions and fits `r = b + G·f` per gyro axis.
 ///
 /// # Errors
-/// [`TumbleError`] naming the file when it has no accelerometer, or too few positions
+/// [`BenchError`] naming the file when it has no accelerometer, or too few positions
 /// turned enough ways to tell `G` apart.
-pub fn characterize(path: &Path, warn: impl FnMut(String)) -> Result<Tumble, TumbleError> {
-    let unusable = |reason: String| TumbleError::Unusable {
+pub fn characterize(path: &Path, warn: impl FnMut(String)) -> Result<Tumble, BenchError> {
+    let unusable = |reason: String| BenchError::Unusable {
         path: path.display().to_string(),
         reason,
     };

@@ -11,39 +11,66 @@
 mod common;
 
 use glass_core::GyroProfile;
-use glass_sim::{GyroErrors, Scenario, SimOptions, Simulator};
+use glass_sim::{DrawnErrors, GyroErrors, Scenario, SimOptions, Simulator};
 
-#[test]
-fn the_rate_table_gives_back_the_drawn_scale_factors_and_couplings() {
+/// `sim --scenario SCENARIO` of a 100 Hz realistic MEMS gyro (`seed`) through
+/// `characterize TEST --json --chart`: the JSON, and the gyro's drawn errors. The chart must
+/// have been written.
+fn bench(scenario: Scenario, test: &str, seed: u64) -> (serde_json::Value, DrawnErrors) {
     let dir = common::scratch();
-    let rec = dir.path().join("table.mcap");
-    let chart = dir.path().join("table.png");
+    let rec = dir.path().join("bench.mcap");
+    let chart = dir.path().join("bench.png");
     common::ok(
         &common::bin()
-            .args(["sim", "--scenario", "rate-table", "--gyro", "mems"])
-            .args(["--gyro-hz", "100", "--realistic", "--seed", "3", "-o"])
+            .args(["sim", "--scenario", scenario.name(), "--gyro", "mems"])
+            .args(["--gyro-hz", "100", "--realistic", "--seed"])
+            .arg(seed.to_string())
+            .arg("-o")
             .arg(&rec)
             .output()
             .unwrap(),
     );
     let json = common::ok(
         &common::bin()
-            .args(["characterize", "rate-table", "--json", "--chart"])
+            .args(["characterize", test, "--json", "--chart"])
             .arg(&chart)
             .arg(&rec)
             .output()
             .unwrap(),
     );
-    let doc: serde_json::Value = serde_json::from_str(&json).unwrap();
-    let mut opts = SimOptions::new(Scenario::RateTable, 3);
+    assert!(std::fs::metadata(&chart).unwrap().len() > 10_000);
+    let mut opts = SimOptions::new(scenario, seed);
     opts.gyro = GyroProfile::Mems;
     opts.gyro_hz = 100.0;
     opts.gyro_errors = Some(GyroErrors::bmi088());
-    let truth = Simulator::new(opts)
-        .unwrap()
-        .drawn_gyro_errors()
-        .unwrap()
-        .rate_map;
+    let truth = Simulator::new(opts).unwrap().drawn_gyro_errors().unwrap();
+    (serde_json::from_str(&json).unwrap(), truth)
+}
+
+/// `characterize TEST` of a bench recording at rest in one position fails saying `says`.
+fn refuses_a_static_bench(test: &str, says: &str) {
+    let dir = common::scratch();
+    let bench = dir.path().join("bench.mcap");
+    common::ok(
+        &common::bin()
+            .args(["sim", "--scenario", "static", "--duration", "60", "-o"])
+            .arg(&bench)
+            .output()
+            .unwrap(),
+    );
+    let out = common::bin()
+        .args(["characterize", test, "--no-chart"])
+        .arg(&bench)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains(says), "{err}");
+}
+
+#[test]
+fn the_rate_table_gives_back_the_drawn_scale_factors_and_couplings() {
+    let (doc, drawn) = bench(Scenario::RateTable, "rate-table", 3);
+    let truth = drawn.rate_map;
     // 24 steps and 25 rests.
     assert!(doc["plateaus"].as_u64().unwrap() >= 48, "{doc}");
     for (a, name) in ["p", "q", "r"].into_iter().enumerate() {
@@ -73,62 +100,15 @@ fn the_rate_table_gives_back_the_drawn_scale_factors_and_couplings() {
             "{name}: {f}"
         );
     }
-    assert!(std::fs::metadata(&chart).unwrap().len() > 10_000);
-
     // A recording without a rate table says so.
-    let bench = dir.path().join("bench.mcap");
-    common::ok(
-        &common::bin()
-            .args(["sim", "--scenario", "static", "--duration", "60", "-o"])
-            .arg(&bench)
-            .output()
-            .unwrap(),
-    );
-    let out = common::bin()
-        .args(["characterize", "rate-table", "--no-chart"])
-        .arg(&bench)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && err.contains("no axis turned"),
-        "{err}"
-    );
+    refuses_a_static_bench("rate-table", "no axis turned");
 }
 
 #[test]
 fn the_tumble_test_gives_back_the_drawn_g_sensitivity() {
-    let dir = common::scratch();
-    let rec = dir.path().join("tumble.mcap");
-    let chart = dir.path().join("tumble.png");
-    common::ok(
-        &common::bin()
-            .args(["sim", "--scenario", "tumble", "--gyro", "mems"])
-            .args(["--gyro-hz", "100", "--realistic", "--seed", "4", "-o"])
-            .arg(&rec)
-            .output()
-            .unwrap(),
-    );
-    let json = common::ok(
-        &common::bin()
-            .args(["characterize", "tumble", "--json", "--chart"])
-            .arg(&chart)
-            .arg(&rec)
-            .output()
-            .unwrap(),
-    );
-    let doc: serde_json::Value = serde_json::from_str(&json).unwrap();
-    let mut opts = SimOptions::new(Scenario::Tumble, 4);
-    opts.gyro = GyroProfile::Mems;
-    opts.gyro_hz = 100.0;
-    opts.gyro_errors = Some(GyroErrors::bmi088());
+    let (doc, drawn) = bench(Scenario::Tumble, "tumble", 4);
     // rad/s per m/s² → °/s per g.
-    let truth = Simulator::new(opts)
-        .unwrap()
-        .drawn_gyro_errors()
-        .unwrap()
-        .g_map
-        * (9.806_65_f64 * 180.0 / std::f64::consts::PI);
+    let truth = drawn.g_map * (9.806_65_f64 * 180.0 / std::f64::consts::PI);
     // Six positions and the return to level.
     assert!(doc["positions"].as_u64().unwrap() >= 6, "{doc}");
     for k in 0..3 {
@@ -142,25 +122,6 @@ fn the_tumble_test_gives_back_the_drawn_g_sensitivity() {
             );
         }
     }
-    assert!(std::fs::metadata(&chart).unwrap().len() > 10_000);
-
     // A bench recording in one position says so.
-    let bench = dir.path().join("bench.mcap");
-    common::ok(
-        &common::bin()
-            .args(["sim", "--scenario", "static", "--duration", "60", "-o"])
-            .arg(&bench)
-            .output()
-            .unwrap(),
-    );
-    let out = common::bin()
-        .args(["characterize", "tumble", "--no-chart"])
-        .arg(&bench)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && err.contains("positions at rest"),
-        "{err}"
-    );
+    refuses_a_static_bench("tumble", "positions at rest");
 }

@@ -23,22 +23,22 @@ pub struct CharacterizeArgs {
 pub enum Test {
     /// The bias against temperature: a recording at rest through a warm-up
     /// (`/imu/gyro`, `/imu/temperature`; `sim --scenario static --warm-up` makes one).
-    Thermal(ThermalArgs),
+    Thermal(BenchArgs),
     /// Scale factor, linearity and cross-axis coupling: a recording on a rate table that
     /// steps through known rates about one axis at a time, with rests between
     /// (`sim --scenario rate-table` makes one).
     RateTable(RateTableArgs),
     /// G-sensitivity: a recording at rest in several orientations, a minute or more each
     /// (`/imu/gyro`, `/imu/accel`; `sim --scenario tumble` makes one).
-    Tumble(TumbleArgs),
+    Tumble(BenchArgs),
 }
 
-/// `characterize tumble` arguments.
+/// What every bench test takes: its recording, the chart, `--json`.
 #[derive(Debug, Args)]
-pub struct TumbleArgs {
-    /// The tumble recording.
+pub struct BenchArgs {
+    /// The bench test's recording.
     pub input: PathBuf,
-    /// Where the chart goes; default: next to the input, `NAME-tumble.png`.
+    /// Where the chart goes; default: next to the input, `NAME-TEST.png`.
     #[arg(long, value_name = "FILE.png")]
     pub chart: Option<PathBuf>,
     /// No chart (no GPU adapter needed).
@@ -52,36 +52,12 @@ pub struct TumbleArgs {
 /// `characterize rate-table` arguments.
 #[derive(Debug, Args)]
 pub struct RateTableArgs {
-    /// The rate-table recording.
-    pub input: PathBuf,
+    /// The recording and its outputs.
+    #[command(flatten)]
+    pub bench: BenchArgs,
     /// The table's rates, °/s (each may be run both ways).
     #[arg(long, value_delimiter = ',', default_value = "10,30,100,300")]
     pub rates: Vec<f64>,
-    /// Where the chart goes; default: next to the input, `NAME-rate-table.png`.
-    #[arg(long, value_name = "FILE.png")]
-    pub chart: Option<PathBuf>,
-    /// No chart (no GPU adapter needed).
-    #[arg(long, conflicts_with = "chart")]
-    pub no_chart: bool,
-    /// The numbers as JSON on stdout.
-    #[arg(long)]
-    pub json: bool,
-}
-
-/// `characterize thermal` arguments.
-#[derive(Debug, Args)]
-pub struct ThermalArgs {
-    /// The warm-up recording.
-    pub input: PathBuf,
-    /// Where the chart goes; default: next to the input, `NAME-thermal.png`.
-    #[arg(long, value_name = "FILE.png")]
-    pub chart: Option<PathBuf>,
-    /// No chart (no GPU adapter needed).
-    #[arg(long, conflicts_with = "chart")]
-    pub no_chart: bool,
-    /// The numbers as JSON on stdout.
-    #[arg(long)]
-    pub json: bool,
 }
 
 /// `glass-ahrs characterize`.
@@ -96,7 +72,7 @@ pub fn characterize(a: &CharacterizeArgs) -> Result<()> {
     }
 }
 
-fn tumble(a: &TumbleArgs) -> Result<()> {
+fn tumble(a: &BenchArgs) -> Result<()> {
     let t = crate::tumble::characterize(&a.input, super::warn)?;
     let names = ["p", "q", "r"];
     let g = &t.g_sensitivity_dps_per_g;
@@ -122,9 +98,6 @@ fn tumble(a: &TumbleArgs) -> Result<()> {
             );
         }
     }
-    if a.no_chart {
-        return Ok(());
-    }
     // Each axis: the rate measured in each position against the fit's, both less the bias.
     let points: Vec<Vec<(f64, f64)>> = (0..3)
         .map(|k| {
@@ -149,34 +122,39 @@ fn tumble(a: &TumbleArgs) -> Result<()> {
             y_at: 0.0,
         })
         .collect();
-    let title = format!("Gyro g-sensitivity — {}", file_name(&a.input));
-    let labels = Labels {
-        title: &title,
-        x: "fitted G·f (°/s)",
-        y: "measured less bias (°/s)",
-    };
-    save_chart(&a.input, a.chart.as_deref(), "tumble", &labels, &axes)
+    save_chart(
+        a,
+        "tumble",
+        "Gyro g-sensitivity",
+        ("fitted G·f (°/s)", "measured less bias (°/s)"),
+        &axes,
+    )
 }
 
-/// Renders a chart of `axes` to `chart` (default: beside `input`, `NAME-SUFFIX.png`).
+/// Renders a chart of `axes` titled `title — NAME` to `--chart` (default: beside the
+/// input, `NAME-TEST.png`), unless `--no-chart`.
 fn save_chart(
-    input: &Path,
-    chart: Option<&Path>,
-    suffix: &str,
-    labels: &Labels<'_>,
+    a: &BenchArgs,
+    test: &str,
+    title: &str,
+    (x, y): (&str, &str),
     axes: &[Axis<'_>],
 ) -> Result<()> {
-    let path = chart.map_or_else(
-        || {
-            let stem = input
-                .file_stem()
-                .map_or_else(|| suffix.into(), |s| s.to_string_lossy().into_owned());
-            input.with_file_name(format!("{stem}-{suffix}.png"))
-        },
-        Path::to_path_buf,
-    );
+    let path = a.chart.clone().unwrap_or_else(|| {
+        let stem = a
+            .input
+            .file_stem()
+            .map_or_else(|| test.into(), |s| s.to_string_lossy().into_owned());
+        a.input.with_file_name(format!("{stem}-{test}.png"))
+    });
+    let title = format!("{title} — {}", file_name(&a.input));
+    let labels = Labels {
+        title: &title,
+        x,
+        y,
+    };
     let png = Headless::new()
-        .and_then(|mut h| h.render_png(1100, 720, |ui| chart_ui(ui, labels, axes)))
+        .and_then(|mut h| h.render_png(1100, 720, |ui| chart_ui(ui, &labels, axes)))
         .map_err(|e| anyhow::anyhow!("characterize: {e}; use --no-chart for the numbers alone"))?;
     super::save(&path, &png)?;
     eprintln!("chart: {}", path.display());
@@ -188,8 +166,9 @@ fn file_name(p: &Path) -> String {
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
 }
 
-fn rate_table(a: &RateTableArgs) -> Result<()> {
-    let r = crate::rate_table::characterize(&a.input, &a.rates, super::warn)?;
+fn rate_table(t: &RateTableArgs) -> Result<()> {
+    let a = &t.bench;
+    let r = crate::rate_table::characterize(&a.input, &t.rates, super::warn)?;
     let names = ["p", "q", "r"];
     if a.json {
         let axes: serde_json::Map<String, serde_json::Value> = names
@@ -236,9 +215,6 @@ fn rate_table(a: &RateTableArgs) -> Result<()> {
             }
         }
     }
-    if a.no_chart {
-        return Ok(());
-    }
     // Each axis: the error (measured less the table's rate) against the table's rate.
     let points: Vec<Vec<(f64, f64)>> = (0..3)
         .map(|i| {
@@ -261,19 +237,16 @@ fn rate_table(a: &RateTableArgs) -> Result<()> {
             })
         })
         .collect();
-    let title = format!(
-        "Gyro error against the table's rate — {}",
-        file_name(&a.input)
-    );
-    let labels = Labels {
-        title: &title,
-        x: "table rate (°/s)",
-        y: "measured less table (°/s)",
-    };
-    save_chart(&a.input, a.chart.as_deref(), "rate-table", &labels, &axes)
+    save_chart(
+        a,
+        "rate-table",
+        "Gyro error against the table's rate",
+        ("table rate (°/s)", "measured less table (°/s)"),
+        &axes,
+    )
 }
 
-fn thermal(a: &ThermalArgs) -> Result<()> {
+fn thermal(a: &BenchArgs) -> Result<()> {
     let fit = crate::thermal::fit(&a.input, super::warn)?;
     let s = &fit.section;
     let names = ["p", "q", "r"];
@@ -316,9 +289,6 @@ fn thermal(a: &ThermalArgs) -> Result<()> {
             );
         }
     }
-    if a.no_chart {
-        return Ok(());
-    }
     let points: Vec<Vec<(f64, f64)>> = (0..3)
         .map(|i| {
             fit.bins
@@ -336,11 +306,11 @@ fn thermal(a: &ThermalArgs) -> Result<()> {
             y_at: 0.0,
         })
         .collect();
-    let title = format!("Gyro bias against temperature — {}", file_name(&a.input));
-    let labels = Labels {
-        title: &title,
-        x: "gyro temperature (°C)",
-        y: "bias change (°/s)",
-    };
-    save_chart(&a.input, a.chart.as_deref(), "thermal", &labels, &axes)
+    save_chart(
+        a,
+        "thermal",
+        "Gyro bias against temperature",
+        ("gyro temperature (°C)", "bias change (°/s)"),
+        &axes,
+    )
 }
