@@ -160,16 +160,11 @@ fn tenths(x: Option<f64>, limit: f64) -> [u8; 2] {
     }
 }
 
-/// The heading in tenths of a degree, `0..=3599`, or `0xFFFF` (ForeFlight's invalid): bit 15
-/// is 0, a true heading.
-fn heading_tenths(h: Option<f64>) -> [u8; 2] {
-    match h {
-        Some(v) if v.is_finite() => {
-            let t = (v.rem_euclid(360.0) * 10.0).round() as u16 % 3600;
-            t.to_be_bytes()
-        }
-        _ => [0xFF, 0xFF],
-    }
+/// The heading in tenths of a degree, `0..=3599` (north is 0); `None` when it is not a
+/// number.
+fn heading_tenths(h: Option<f64>) -> Option<u16> {
+    h.filter(|v| v.is_finite())
+        .map(|v| (v.rem_euclid(360.0) * 10.0).round() as u16 % 3600)
 }
 
 /// ForeFlight's AHRS message (ID 0x65, sub-ID 1; ForeFlight's GDL 90 Extended
@@ -182,7 +177,12 @@ pub fn foreflight_ahrs(a: &AhrsValues) -> [u8; 12] {
     m[1] = 0x01;
     m[2..4].copy_from_slice(&tenths(a.roll_deg, 180.0));
     m[4..6].copy_from_slice(&tenths(a.pitch_deg, 90.0));
-    m[6..8].copy_from_slice(&heading_tenths(a.heading_true_deg));
+    // Bit 15 clear: a true heading; 0xFFFF, ForeFlight's invalid.
+    m[6..8].copy_from_slice(
+        &heading_tenths(a.heading_true_deg)
+            .unwrap_or(0xFFFF)
+            .to_be_bytes(),
+    );
     m[8..12].copy_from_slice(&[0xFF; 4]);
     m
 }
@@ -197,10 +197,7 @@ pub fn stratux_ahrs(a: &AhrsValues) -> [u8; 24] {
     m[..4].copy_from_slice(&[0x4C, 0x45, 0x01, 0x01]);
     m[4..6].copy_from_slice(&tenths(a.roll_deg, 180.0));
     m[6..8].copy_from_slice(&tenths(a.pitch_deg, 90.0));
-    let heading = match a.heading_true_deg {
-        Some(h) if h.is_finite() => (h.rem_euclid(360.0) * 10.0).round() as i16 % 3600,
-        _ => 0x7FFF,
-    };
+    let heading = heading_tenths(a.heading_true_deg).unwrap_or(INVALID_I16);
     m[8..10].copy_from_slice(&heading.to_be_bytes());
     m[10..12].copy_from_slice(&tenths(a.slip_deg, 90.0));
     m[12..14].copy_from_slice(&tenths(a.turn_rate_dps, 3000.0));

@@ -11,7 +11,7 @@ use glass_core::Mode;
 use glass_display::wire::State;
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -23,7 +23,6 @@ const STALE_MS: f64 = 500.0;
 /// A running sender; dropping it stops the thread.
 pub struct Sender {
     stop: Arc<AtomicBool>,
-    sent: Arc<AtomicU64>,
     thread: Option<JoinHandle<()>>,
 }
 
@@ -69,11 +68,10 @@ impl Sender {
     /// # Errors
     /// The OS's error when no UDP socket can be opened.
     pub fn start(targets: Vec<SocketAddr>, source: StateSource) -> std::io::Result<Self> {
-        let any_v6 = targets.iter().all(SocketAddr::is_ipv6);
-        let socket = UdpSocket::bind(if any_v6 { "[::]:0" } else { "0.0.0.0:0" })?;
+        let all_v6 = targets.iter().all(SocketAddr::is_ipv6);
+        let socket = UdpSocket::bind(if all_v6 { "[::]:0" } else { "0.0.0.0:0" })?;
         let stop = Arc::new(AtomicBool::new(false));
-        let sent = Arc::new(AtomicU64::new(0));
-        let (stop2, sent2) = (Arc::clone(&stop), Arc::clone(&sent));
+        let stop2 = Arc::clone(&stop);
         let thread = std::thread::Builder::new()
             .name("gdl90".to_owned())
             .spawn(move || {
@@ -88,9 +86,7 @@ impl Sender {
                     let bytes = datagram(k, &state, utc);
                     for t in &targets {
                         // A target that is not there (no app listening) is no fault.
-                        if socket.send_to(&bytes, t).is_ok() {
-                            sent2.fetch_add(1, Ordering::Relaxed);
-                        }
+                        let _ = socket.send_to(&bytes, t);
                     }
                     k += 1;
                     let next = start + TICK * u32::try_from(k).unwrap_or(u32::MAX);
@@ -99,15 +95,8 @@ impl Sender {
             })?;
         Ok(Self {
             stop,
-            sent,
             thread: Some(thread),
         })
-    }
-
-    /// Datagrams sent so far.
-    #[must_use]
-    pub fn sent(&self) -> u64 {
-        self.sent.load(Ordering::Relaxed)
     }
 }
 

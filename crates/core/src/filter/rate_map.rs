@@ -168,7 +168,7 @@ impl RateMap {
     /// The estimated cross-axis couplings `[xy, xz, yx, yz, zx, zy]` (row axis reads that
     /// fraction of the column axis' rate), with misalignment states.
     pub(super) fn cross_axis(&self) -> Option<[f64; 6]> {
-        (self.terms.len() == 9).then(|| {
+        self.misalignment().then(|| {
             let e = &self.e;
             [
                 e[(0, 1)],
