@@ -5,7 +5,7 @@
 use super::headless::Headless;
 use super::plot::LogAxes;
 use crate::render::offscreen::GpuError;
-use egui::{Align2, Color32, FontFamily, FontId, Pos2, Rect, Shape, Stroke, Vec2};
+use egui::{Align2, Color32, FontFamily, FontId, Pos2, Shape, Stroke, Vec2};
 use glass_core::allan::{Fit, Point, model_adev};
 
 /// One curve of the chart.
@@ -29,19 +29,14 @@ const COLORS: [Color32; 3] = [
 pub fn chart_ui(ui: &egui::Ui, title: &str, unit: &str, curves: &[Curve<'_>]) {
     let full = ui.max_rect();
     let painter = ui.painter();
-    painter.rect_filled(full, 0.0, Color32::WHITE);
-    let plot = Rect::from_min_max(
-        full.min + Vec2::new(96.0, 56.0),
-        full.max - Vec2::new(32.0, 72.0),
+    let plot = super::plot::page(
+        painter,
+        full,
+        (title, 20.0),
+        Vec2::new(96.0, 56.0),
+        Vec2::new(32.0, 72.0),
     );
-    let text = Color32::from_gray(30);
-    painter.text(
-        Pos2::new(full.center().x, full.min.y + 26.0),
-        Align2::CENTER_CENTER,
-        title,
-        FontId::new(20.0, FontFamily::Proportional),
-        text,
-    );
+    let text = super::plot::TEXT;
     let all = curves.iter().flat_map(|c| c.points.iter());
     let (mut t0, mut t1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for p in all {

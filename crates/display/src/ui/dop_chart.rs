@@ -1,7 +1,7 @@
 //! The chart of the carrier-phase accuracy study (`glass-ahrs gnss dop`, like the paper's
 //! Fig. 5): attitude 1σ against baseline length, log-log.
 
-use egui::{Align2, Color32, FontFamily, FontId, Pos2, Rect, Shape, Stroke, Vec2};
+use egui::{Align2, Color32, FontFamily, FontId, Pos2, Shape, Stroke, Vec2};
 
 /// One baseline length of the study, degrees.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -19,20 +19,18 @@ pub struct DopRow {
 pub fn chart_ui(ui: &egui::Ui, rows: &[DopRow]) {
     let full = ui.max_rect();
     let painter = ui.painter();
-    painter.rect_filled(full, 0.0, Color32::WHITE);
-    let plot = Rect::from_min_max(
-        full.min + Vec2::new(90.0, 56.0),
-        full.max - Vec2::new(30.0, 70.0),
+    let plot = super::plot::page(
+        painter,
+        full,
+        (
+            "Attitude 1σ against baseline length (5 mm phase noise, 6 satellites)",
+            19.0,
+        ),
+        Vec2::new(90.0, 56.0),
+        Vec2::new(30.0, 70.0),
     );
-    let text = Color32::from_gray(30);
+    let text = super::plot::TEXT;
     let font = FontId::new(14.0, FontFamily::Proportional);
-    painter.text(
-        Pos2::new(full.center().x, full.min.y + 26.0),
-        Align2::CENTER_CENTER,
-        "Attitude 1σ against baseline length (5 mm phase noise, 6 satellites)",
-        FontId::new(19.0, FontFamily::Proportional),
-        text,
-    );
     let axes = super::plot::LogAxes {
         plot,
         x: (-1, 1),

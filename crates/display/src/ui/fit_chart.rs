@@ -2,7 +2,7 @@
 //! measured points as dots and the fitted line, linear axes. `thermal`: the bias against
 //! the temperature through a warm-up; `rate-table`: the error against the table's rate.
 
-use egui::{Align2, Color32, FontFamily, FontId, Pos2, Rect, Shape, Stroke, Vec2};
+use egui::{Align2, Color32, FontFamily, FontId, Pos2, Shape, Stroke, Vec2};
 
 /// One axis of the chart.
 pub struct Axis<'a> {
@@ -52,20 +52,15 @@ fn ticks(lo: f64, hi: f64) -> (f64, f64, f64) {
 pub fn chart_ui(ui: &egui::Ui, labels: &Labels<'_>, axes: &[Axis<'_>]) {
     let full = ui.max_rect();
     let painter = ui.painter();
-    painter.rect_filled(full, 0.0, Color32::WHITE);
-    let plot = Rect::from_min_max(
-        full.min + Vec2::new(96.0, 56.0),
-        full.max - Vec2::new(32.0, 72.0),
+    let plot = super::plot::page(
+        painter,
+        full,
+        (labels.title, 20.0),
+        Vec2::new(96.0, 56.0),
+        Vec2::new(32.0, 72.0),
     );
-    let text = Color32::from_gray(30);
+    let text = super::plot::TEXT;
     let font = FontId::new(14.0, FontFamily::Proportional);
-    painter.text(
-        Pos2::new(full.center().x, full.min.y + 26.0),
-        Align2::CENTER_CENTER,
-        labels.title,
-        FontId::new(20.0, FontFamily::Proportional),
-        text,
-    );
     let all = axes.iter().flat_map(|a| a.points.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for (t, b) in all {

@@ -1,7 +1,33 @@
-//! Log-log axes for the charts (`allan`, `gnss dop`): decades and their 2…9 subdivisions,
-//! decade labels and the frame, drawn with egui's painter.
+//! What the charts (`allan`, `gnss dop`, `characterize`) share: the page with its title,
+//! and log-log axes (decades and their 2…9 subdivisions, decade labels and the frame),
+//! drawn with egui's painter.
 
-use egui::{Align2, Color32, FontId, Pos2, Rect, Stroke};
+use egui::{Align2, Color32, FontFamily, FontId, Pos2, Rect, Stroke, Vec2};
+
+/// The charts' text and frame colour.
+pub const TEXT: Color32 = Color32::from_gray(30);
+
+/// A chart's page over `full`: white, `title` centred at the top in `title_size` points.
+/// The plot rectangle, `near` (left, top) and `far` (right, bottom) points in from the
+/// page's edges.
+#[must_use]
+pub fn page(
+    painter: &egui::Painter,
+    full: Rect,
+    (title, title_size): (&str, f32),
+    near: Vec2,
+    far: Vec2,
+) -> Rect {
+    painter.rect_filled(full, 0.0, Color32::WHITE);
+    painter.text(
+        Pos2::new(full.center().x, full.min.y + 26.0),
+        Align2::CENTER_CENTER,
+        title,
+        FontId::new(title_size, FontFamily::Proportional),
+        TEXT,
+    );
+    Rect::from_min_max(full.min + near, full.max - far)
+}
 
 /// A plot rectangle spanning decades `x.0..=x.1` and `y.0..=y.1` (powers of ten).
 #[derive(Clone, Copy, Debug)]
