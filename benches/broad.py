@@ -107,6 +107,17 @@ def run(*args):
     return out
 
 
+def fuse(raw, fused, *args):
+    """`fuse RAW -o FUSED ARGS…`: the fixes fused, gated out and the resets, from its
+    summary line."""
+    summary = run("fuse", raw, "-o", fused, *args).stderr.strip().splitlines()[-1]
+    gps = summary.split("GPS: ")[1]
+    accepted = int(gps.split(" fused")[0])
+    gated = int(gps.split(", ")[1].split(" gated")[0])
+    resets = int(summary.rsplit("; ", 1)[1].split(" resets")[0])
+    return accepted, gated, resets
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--outage", action="store_true")
@@ -122,11 +133,7 @@ def main():
         for profile in ["horizon", "fog", "mems"]:
             fused = work / f"{trial}-{profile}.mcap"
             extra = (["--adaptive-noise"] if args.adaptive else []) + args.fuse_arg
-            summary = run("fuse", raw, "-o", fused, "--profile", profile, *extra).stderr.strip().splitlines()[-1]
-            gps = summary.split("GPS: ")[1]
-            accepted = int(gps.split(" fused")[0])
-            gated = int(gps.split(", ")[1].split(" gated")[0])
-            resets = int(summary.rsplit("; ", 1)[1].split(" resets")[0])
+            accepted, gated, resets = fuse(raw, fused, "--profile", profile, *extra)
             rep = json.loads(run("eval", fused, "--json").stdout)
             total = sum(rep["modes"].values()) or 1
             modes = ", ".join(f"{k} {100 * v / total:.0f} %" for k, v in

@@ -9,20 +9,11 @@ docs/fusion.md. Needs a release build.
 """
 
 import json
-import os
-import subprocess
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-BIN = Path(os.environ.get("GLASS_AHRS_BIN", ROOT / "target" / "release" / "glass-ahrs"))
-
-
-def run(*args):
-    out = subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True)
-    if out.returncode != 0:
-        raise SystemExit(f"{args}: {out.stderr}")
-    return out
+# The binary, `run` and `fuse` as the BROAD bench has them.
+from broad import fuse, run
 
 
 def main():
@@ -40,11 +31,7 @@ def main():
                                ("+ `--scale-states`", ["--scale-states"]),
                                ("+ `--misalignment-states`", ["--misalignment-states"])]:
                 fused = work / "fused.mcap"
-                summary = run("fuse", rec, "-o", fused, "--profile", "mems", *opts).stderr.strip().splitlines()[-1]
-                gps = summary.split("GPS: ")[1]
-                accepted = int(gps.split(" fused")[0])
-                gated = int(gps.split(", ")[1].split(" gated")[0])
-                resets = int(summary.rsplit("; ", 1)[1].split(" resets")[0])
+                accepted, gated, resets = fuse(rec, fused, "--profile", "mems", *opts)
                 rep = json.loads(run("eval", fused, "--json").stdout)
                 rms = rep["after_first_fix"]["rms_deg"]
                 inside = rep["within_1sigma"]
