@@ -458,7 +458,7 @@ impl Ahrs {
             .sigma_rad
             .is_none_or(|_| (r_euler - design_r).norm() <= 0.1 * design_r.norm());
         if design_fix {
-            if self.near_steady_state(&self.steady.posterior, 0) {
+            if self.near_steady_state(&self.steady.posterior) {
                 self.converged = true;
                 // The designed steady state has no rate-map states: with them, the Kalman
                 // gain goes on.
@@ -472,7 +472,7 @@ impl Ahrs {
                 self.converged = true;
             }
         } else if let Some(target) = fix.sigma_rad.and_then(|s| self.steady_posterior_for(s))
-            && self.near_steady_state(&target, 0)
+            && self.near_steady_state(&target)
         {
             self.converged = true;
         }
@@ -840,19 +840,23 @@ impl Ahrs {
         }
     }
 
-    /// Every attitude and bias variance (from index `from`: 3 for the biases alone) within
-    /// `converged_factor`² of `posterior`'s. With
-    /// rate-map states, the variances given the rate map (the designed steady state knows
-    /// none: while the aircraft flies straight a scale error cannot be told from a bias, and
-    /// the bias's own 1σ stays wider than the design's until it turns enough).
-    fn near_steady_state(&self, posterior: &Matrix6<f64>, from: usize) -> bool {
-        let f2 = self.cfg.converged_factor * self.cfg.converged_factor;
-        let p = self
-            .gyro_map
+    /// The covariance of `[attitude; bias]` convergence is judged by: with rate-map states,
+    /// given the rate map (the designed steady state knows none: while the aircraft flies
+    /// straight a scale error cannot be told from a bias, and the bias's own 1σ stays wider
+    /// than the design's until it turns enough).
+    fn judged_covariance(&self) -> Matrix6<f64> {
+        self.gyro_map
             .as_ref()
             .and_then(RateMap::given_rate_map)
-            .unwrap_or(self.cov.p);
-        (from..6).all(|i| p[(i, i)] <= f2 * posterior[(i, i)])
+            .unwrap_or(self.cov.p)
+    }
+
+    /// Every attitude and bias variance within `converged_factor`² of `posterior`'s
+    /// ([`Ahrs::judged_covariance`]).
+    fn near_steady_state(&self, posterior: &Matrix6<f64>) -> bool {
+        let f2 = self.cfg.converged_factor * self.cfg.converged_factor;
+        let p = self.judged_covariance();
+        (0..6).all(|i| p[(i, i)] <= f2 * posterior[(i, i)])
     }
 
     /// With [`Config::motion_noise`]: every bias 1σ within `converged_factor` of the
@@ -861,11 +865,7 @@ impl Ahrs {
     /// random walk is tiny has a steady bias 1σ that takes many minutes of motion to
     /// reach, long after the attitude is as good as it gets).
     fn biases_known(&self) -> bool {
-        let p = self
-            .gyro_map
-            .as_ref()
-            .and_then(RateMap::given_rate_map)
-            .unwrap_or(self.cov.p);
+        let p = self.judged_covariance();
         let f2 = self.cfg.converged_factor * self.cfg.converged_factor;
         let post = &self.steady.posterior;
         (0..3).all(|i| {
