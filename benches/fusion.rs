@@ -23,22 +23,24 @@ enum Ev {
 }
 
 fn events(scenario: Scenario, seed: u64) -> Vec<Ev> {
+    events_at(&SimOptions::new(scenario, seed))
+}
+
+fn events_at(options: &SimOptions) -> Vec<Ev> {
     let mut out = Vec::new();
-    Simulator::new(SimOptions::new(scenario, seed))
-        .unwrap()
-        .run(|t, ev| match ev {
-            SimEvent::Gyro(r) => out.push(Ev::Gyro(t, r)),
-            SimEvent::Gps(g) => out.push(Ev::Gps(
-                t,
-                GpsAttitude {
-                    attitude: g.attitude,
-                    valid: g.valid,
-                    sigma_rad: None,
-                    slow_sigma_rad: None,
-                },
-            )),
-            _ => {}
-        });
+    Simulator::new(*options).unwrap().run(|t, ev| match ev {
+        SimEvent::Gyro(r) => out.push(Ev::Gyro(t, r)),
+        SimEvent::Gps(g) => out.push(Ev::Gps(
+            t,
+            GpsAttitude {
+                attitude: g.attitude,
+                valid: g.valid,
+                sigma_rad: None,
+                slow_sigma_rad: None,
+            },
+        )),
+        _ => {}
+    });
     out
 }
 
@@ -183,9 +185,11 @@ fn max_rotation_after(run: &FusedRun, after_secs: f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn timing_table(flight: &[Ev]) {
+fn timing_table(flight: &[Ev], gyro_hz: f64) {
     let horizon = GyroProfile::Horizon.noise_model();
-    println!("## Cost per gyro sample (ns, median of 15 passes, flight after 300 s)\n");
+    println!(
+        "## Cost per gyro sample (ns, median of 15 passes, flight after 300 s, gyro {gyro_hz} Hz)\n"
+    );
     println!("| filter | propagate + correct | with estimate() per sample |");
     println!("|---|---|---|");
     for (name, cfg) in [
@@ -332,7 +336,15 @@ fn peers_table() {
 }
 
 fn main() {
-    timing_table(&events(Scenario::Flight, 1));
+    timing_table(&events(Scenario::Flight, 1), 20.0);
+    // Today's MEMS gyros run at hundreds of Hz: each fix's work spreads over 100 samples.
+    let mut mems_rate = SimOptions::new(Scenario::Flight, 1);
+    mems_rate.gyro_hz = 200.0;
+    timing_table(&events_at(&mems_rate), 200.0);
+    // `cargo bench --bench fusion -- timing`: the cost table alone.
+    if std::env::args().any(|a| a == "timing") {
+        return;
+    }
     accuracy_table();
     coasting_table();
     peers_table();

@@ -6,7 +6,7 @@
 //! equation (5).
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// 3-2-1 Euler angles in radians.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,27 +74,36 @@ impl Euler {
     /// Well defined (finite) at ±90° pitch, where yaw and roll are split arbitrarily.
     #[must_use]
     pub fn from_quaternion(q: &UnitQuaternion<f64>) -> Self {
+        Self::from_rotation_matrix(q.to_rotation_matrix().matrix())
+    }
+
+    /// Angles of a rotation matrix `nav_from_body`, already in range (yaw in [0, 2π),
+    /// pitch in [−π/2, π/2], roll in (−π, π]).
+    #[must_use]
+    #[inline]
+    pub fn from_rotation_matrix(m: &Matrix3<f64>) -> Self {
         // Not nalgebra's `euler_angles`: its `asin` pitch and yaw/roll ratios turn to noise
         // within a few ulps of ±90° (seen: a 3° error on an exactly vertical up-line).
-        let r = q.to_rotation_matrix();
-        let m = r.matrix();
-        let cos_pitch = m[(0, 0)].hypot(m[(1, 0)]);
-        let pitch = (-m[(2, 0)]).atan2(cos_pitch);
+        // The entries are at most 1: no `hypot` is needed against overflow.
+        let cos_pitch = (m[(0, 0)] * m[(0, 0)] + m[(1, 0)] * m[(1, 0)]).sqrt();
+        let pitch = atan2(-m[(2, 0)], cos_pitch);
         let (yaw, roll) = if cos_pitch > 1e-7 {
-            (m[(1, 0)].atan2(m[(0, 0)]), m[(2, 1)].atan2(m[(2, 2)]))
+            (atan2(m[(1, 0)], m[(0, 0)]), atan2(m[(2, 1)], m[(2, 2)]))
         } else if m[(2, 0)] < 0.0 {
             // Nose straight up: only φ − ψ is defined; report it all as roll.
-            (0.0, m[(0, 1)].atan2(m[(0, 2)]))
+            (0.0, atan2(m[(0, 1)], m[(0, 2)]))
         } else {
             // Nose straight down: only φ + ψ is defined.
-            (0.0, (-m[(0, 1)]).atan2(-m[(0, 2)]))
+            (0.0, atan2(-m[(0, 1)], -m[(0, 2)]))
         };
+        // atan2 gives (−π, π] (−π for a −0 numerator); pitch, from a non-negative
+        // denominator, is already within ±π/2: only the signs need a turn, not a `fmod`.
+        let yaw = if yaw < 0.0 { yaw + TAU } else { yaw };
         Self {
-            yaw_rad: yaw,
+            yaw_rad: if yaw >= TAU { 0.0 } else { yaw },
             pitch_rad: pitch,
-            roll_rad: roll,
+            roll_rad: if roll <= -PI { roll + TAU } else { roll },
         }
-        .normalized()
     }
 
     /// `true` when all three angles are finite numbers.
@@ -102,6 +111,65 @@ impl Euler {
     pub fn is_finite(&self) -> bool {
         self.yaw_rad.is_finite() && self.pitch_rad.is_finite() && self.roll_rad.is_finite()
     }
+}
+
+/// `atan2` in about half the time of the platform's (the estimate needs three per gyro
+/// sample): fdlibm's `atan` of `min/max` of the magnitudes, then the octant. Within 2 ulp
+/// of `f64::atan2` (the test checks it); zeros, infinities and NaN go to the platform's.
+/// The polynomial and its split constants are fdlibm's `s_atan.c` (notice below).
+#[must_use]
+#[inline]
+pub fn atan2(y: f64, x: f64) -> f64 {
+    // From fdlibm's s_atan.c: "Copyright (C) 1993 by Sun Microsystems, Inc. All rights
+    // reserved. Developed at SunPro, a Sun Microsystems, Inc. business. Permission to use,
+    // copy, modify, and distribute this software is freely granted, provided that this
+    // notice is preserved."
+    const ATAN_HI: [f64; 2] = [4.636_476_090_008_061e-1, std::f64::consts::FRAC_PI_4];
+    const ATAN_LO: [f64; 2] = [2.269_877_745_296_168_7e-17, 3.061_616_997_868_383e-17];
+    const AT: [f64; 11] = [
+        3.333_333_333_333_293e-1,
+        -1.999_999_999_987_648_3e-1,
+        1.428_571_427_250_346_6e-1,
+        -1.111_111_040_546_235_6e-1,
+        9.090_887_133_436_507e-2,
+        -7.691_876_205_044_83e-2,
+        6.661_073_137_387_531e-2,
+        -5.833_570_133_790_573_5e-2,
+        4.976_877_994_615_932_4e-2,
+        -3.653_157_274_421_691_6e-2,
+        1.628_582_011_536_578_2e-2,
+    ];
+    let (ay, ax) = (y.abs(), x.abs());
+    let steep = ay > ax;
+    let (lo, hi) = if steep { (ax, ay) } else { (ay, ax) };
+    let t = lo / hi;
+    if hi == 0.0 || !t.is_finite() {
+        // Both zero (the signs pick 0 or π), NaN, or infinite: as the platform does.
+        return y.atan2(x);
+    }
+    // atan(t), t in [0, 1]: reduced about 1/2 or 1 from 7/16 up, then the polynomial.
+    let (k, u) = if t < 0.4375 {
+        (None, t)
+    } else if t < 0.6875 {
+        (Some(0), (2.0 * t - 1.0) / (2.0 + t))
+    } else {
+        (Some(1), (t - 1.0) / (t + 1.0))
+    };
+    let z = u * u;
+    let w = z * z;
+    let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
+    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
+    let mut a = match k {
+        None => u - u * (s1 + s2),
+        Some(k) => ATAN_HI[k] - ((u * (s1 + s2) - ATAN_LO[k]) - u),
+    };
+    if steep {
+        a = FRAC_PI_2 - a;
+    }
+    if x.is_sign_negative() {
+        a = PI - a;
+    }
+    if y.is_sign_negative() { -a } else { a }
 }
 
 /// Wraps an angle to (−π, π]; used for every yaw or roll difference.
@@ -146,6 +214,7 @@ pub fn body_from_euler_rates(pitch_rad: f64, roll_rad: f64) -> Matrix3<f64> {
 /// `exp` of a body-frame rotation vector, with a series for the small angles of one gyro step
 /// (no `sqrt`, `sin` or `cos` below 0.2 rad; error below 1e-9 there).
 #[must_use]
+#[inline]
 pub fn quat_exp(rotation_rad: &Vector3<f64>) -> UnitQuaternion<f64> {
     let theta_sq = rotation_rad.norm_squared();
     if theta_sq < 0.04 {
@@ -167,20 +236,44 @@ pub fn quat_exp(rotation_rad: &Vector3<f64>) -> UnitQuaternion<f64> {
 /// compiles to straight-line arithmetic.
 #[must_use]
 pub fn rotate_by(q: &UnitQuaternion<f64>, rotation_rad: &Vector3<f64>) -> UnitQuaternion<f64> {
+    renormalized(&step_unrenormalized(q, rotation_rad))
+}
+
+/// `q ⊗ exp(rotation)` with the step's own quaternion brought to unit length (it does not
+/// depend on `q`, so this stays off the chain of arithmetic from one step to the next) and
+/// the product left as it comes: its norm moves by rounding alone, about 1e-16 a step. The
+/// filter's gyro step: [`renormalized`] every so many steps keeps the norm at 1.
+#[must_use]
+#[inline]
+pub fn step_unrenormalized(
+    q: &UnitQuaternion<f64>,
+    rotation_rad: &Vector3<f64>,
+) -> UnitQuaternion<f64> {
     let b = quat_exp(rotation_rad);
-    let (a, b) = (q.quaternion(), b.quaternion());
+    let b = b.quaternion();
+    // The series' norm is within 1e-9 of 1: (3 − n²)/2 brings it back without a square root.
+    let s = 0.5 * (3.0 - b.norm_squared());
+    let (a, b) = (q.quaternion(), b * s);
     let w = a.w * b.w - a.i * b.i - a.j * b.j - a.k * b.k;
     let i = a.w * b.i + a.i * b.w + a.j * b.k - a.k * b.j;
     let j = a.w * b.j - a.i * b.k + a.j * b.w + a.k * b.i;
     let k = a.w * b.k + a.i * b.j - a.j * b.i + a.k * b.w;
-    // |q|² is within 1e-15 of 1 here; (3 − n²)/2 brings it back without a square root.
-    let s = 0.5 * (3.0 - (w * w + i * i + j * j + k * k));
-    UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(w * s, i * s, j * s, k * s))
+    UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(w, i, j, k))
+}
+
+/// `q` brought back to unit length from within 1e-6 of it ((3 − n²)/2, no square root).
+#[must_use]
+#[inline]
+pub fn renormalized(q: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    let q = q.quaternion();
+    let s = 0.5 * (3.0 - q.norm_squared());
+    UnitQuaternion::new_unchecked(q * s)
 }
 
 /// The rotation vector of a unit quaternion (`log`, doubled): a series below 0.1 rad, where
 /// the innovations of an aligned filter live; exact above.
 #[must_use]
+#[inline]
 pub fn rotation_vector(q: &UnitQuaternion<f64>) -> Vector3<f64> {
     let qq = q.quaternion();
     // Shortest rotation: the sign of w.
@@ -280,6 +373,44 @@ mod tests {
     }
 
     #[test]
+    fn atan2_is_within_two_ulp_of_the_platform() {
+        let mut state = 0x1234_5678_9abc_def0_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut worst_ulps: f64 = 0.0;
+        for k in 0..300_000 {
+            let (y, x) = match k % 3 {
+                0 => (next(), next()),
+                1 => (next() * 1e-8, next()),
+                _ => (next(), next() * 1e-9),
+            };
+            let (ours, theirs) = (atan2(y, x), y.atan2(x));
+            let ulp = theirs.abs().next_up() - theirs.abs();
+            worst_ulps = worst_ulps.max((ours - theirs).abs() / ulp.max(f64::MIN_POSITIVE));
+        }
+        assert!(worst_ulps <= 2.0, "{worst_ulps} ulp");
+        for (y, x) in [
+            (0.0, 0.0),
+            (-0.0, 0.0),
+            (0.0, -0.0),
+            (-0.0, -0.0),
+            (0.0, -1.0),
+            (-0.0, -1.0),
+            (1.0, 0.0),
+            (-1.0, -0.0),
+            (-1.0, -1.0),
+            (0.5, f64::INFINITY),
+        ] {
+            assert_eq!(atan2(y, x).to_bits(), y.atan2(x).to_bits(), "{y} {x}");
+        }
+        assert!(atan2(f64::NAN, 1.0).is_nan() && atan2(1.0, f64::NAN).is_nan());
+    }
+
+    #[test]
     fn written_out_step_and_log_match_nalgebra() {
         let q = Euler::from_degrees(123.0, -40.0, 170.0).to_quaternion();
         for v in [
@@ -290,6 +421,9 @@ mod tests {
             let theirs = q * UnitQuaternion::from_scaled_axis(v);
             assert!(ours.angle_to(&theirs) < 1e-9);
             assert!((ours.norm() - 1.0).abs() < 1e-12);
+            let raw = step_unrenormalized(&q, &v);
+            assert!(raw.angle_to(&theirs) < 1e-9);
+            assert!((raw.norm() - 1.0).abs() < 1e-12);
         }
         for v in [
             Vector3::new(1e-9, 0.0, 0.0),

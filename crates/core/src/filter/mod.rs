@@ -24,7 +24,8 @@ mod partial;
 mod rate_map;
 
 use super::attitude::{
-    Euler, euler_rate_matrix, quat_exp, rotate_by, rotation_vector, wrap_pi, wrap_two_pi,
+    Euler, euler_rate_matrix, quat_exp, renormalized, rotate_by, rotation_vector,
+    step_unrenormalized, wrap_pi, wrap_two_pi,
 };
 use super::gain::{
     self, ErrorFrame, GainError, Matrix6x3, NoiseModel, SteadyState, discrete_model,
@@ -62,6 +63,10 @@ const KNOWN_BIAS_COAST_SECS: f64 = 10.0;
 
 /// A gyro sample this close to the range (a fraction of it) is saturated.
 const SATURATED: f64 = 0.995;
+
+/// The quaternion's gyro steps between renormalisations (rounding moves its norm by about
+/// 1e-16 a step: 64 steps stay within 1e-14 of 1).
+const RENORMALIZE_EVERY: u64 = 64;
 
 #[derive(Clone, Copy, Debug)]
 enum Attitude {
@@ -264,7 +269,14 @@ impl Ahrs {
                 }
             }
             Attitude::Quat(q) => {
-                let next = rotate_by(q, &(omega * dt_secs));
+                // Renormalising only every 64 steps keeps the step's dependent arithmetic
+                // short; the norm moves by about 1e-16 a step in between.
+                let step = step_unrenormalized(q, &(omega * dt_secs));
+                let next = if self.counters.gyro_samples.is_multiple_of(RENORMALIZE_EVERY) {
+                    renormalized(&step)
+                } else {
+                    step
+                };
                 *q = next;
                 self.history.push((t_ns, next));
                 if let Some(rm) = &mut self.gyro_map {
@@ -585,11 +597,16 @@ impl Ahrs {
     /// The current attitude, biases, mode and 1σ.
     #[must_use]
     pub fn estimate(&self) -> Estimate {
-        let attitude = self.euler();
+        let (attitude, s) = self.euler_and_sigma();
         let mode = self.mode();
+        // Written out, not `[0, 1, 2].map(…)`: this runs once per gyro sample.
         let sigma_rad = if self.initialized {
-            let s = self.sigma_euler(&attitude);
-            [0, 1, 2].map(|i| (s[i] * s[i] + self.slow_var[i]).sqrt())
+            let v = &self.slow_var;
+            [
+                (s[0] * s[0] + v[0]).sqrt(),
+                (s[1] * s[1] + v[1]).sqrt(),
+                (s[2] * s[2] + v[2]).sqrt(),
+            ]
         } else {
             [PI, FRAC_PI_2, PI]
         };
@@ -598,9 +615,13 @@ impl Ahrs {
             _ => 0.0,
         };
         let aided = match self.t_ns {
-            Some(now) if self.initialized && !self.failed => self
-                .aided_ns
-                .map(|t| t.is_some_and(|t| secs_between(now, t) <= self.cfg.aiding_timeout_secs)),
+            Some(now) if self.initialized && !self.failed => {
+                let recent = |t: Option<u64>| {
+                    t.is_some_and(|t| secs_between(now, t) <= self.cfg.aiding_timeout_secs)
+                };
+                let [a, b, c] = self.aided_ns;
+                [recent(a), recent(b), recent(c)]
+            }
             _ => [false; 3],
         };
         Estimate {
@@ -666,23 +687,10 @@ impl Ahrs {
         // The 1σ grows smoothly: look at it once a second of coasting.
         if now_ns >= self.next_sigma_check_ns {
             self.next_sigma_check_ns = now_ns + 1_000_000_000;
-            let sigma = self.sigma_euler(&self.euler());
+            let (_, sigma) = self.euler_and_sigma();
             if sigma.iter().any(|s| *s > self.cfg.max_sigma_rad) {
                 self.failed = true;
             }
-        }
-    }
-
-    /// Attitude of the state, normalised.
-    fn euler(&self) -> Euler {
-        match &self.att {
-            Attitude::Euler(e) => Euler {
-                yaw_rad: e[0],
-                pitch_rad: e[1],
-                roll_rad: e[2],
-            }
-            .normalized(),
-            Attitude::Quat(q) => Euler::from_quaternion(q),
         }
     }
 
@@ -999,43 +1007,106 @@ impl Ahrs {
             })
     }
 
-    /// 1σ `[yaw, pitch, roll]` at the latest gyro time, without touching the state.
-    fn sigma_euler(&self, e: &Euler) -> [f64; 3] {
+    /// The attitude and its 1σ `[yaw, pitch, roll]` at the latest gyro time, without
+    /// touching the state. The quaternion's angles and Euler-rate map come from one
+    /// rotation matrix, with no trigonometry beyond the angles' own `atan2`s.
+    #[inline]
+    fn euler_and_sigma(&self) -> (Euler, [f64; 3]) {
+        match &self.att {
+            Attitude::Euler(e) => {
+                let f = euler_rate_matrix(e[1], e[2]);
+                let a = self.attitude_covariance_now(&f, None);
+                let euler = Euler {
+                    yaw_rad: e[0],
+                    pitch_rad: e[1],
+                    roll_rad: e[2],
+                }
+                .normalized();
+                (euler, sigma_of([a[(0, 0)], a[(1, 1)], a[(2, 2)]]))
+            }
+            Attitude::Quat(q) => {
+                let rot = q.to_rotation_matrix();
+                let m = rot.matrix();
+                // Body-frame error: its Euler-angle variances are the diagonal of F·A·Fᵀ.
+                let a = self.attitude_covariance_now(&Matrix3::identity(), Some(q));
+                let euler = Euler::from_rotation_matrix(m);
+                // Within 1e-7 of straight up or down the entries no longer tell the roll:
+                // the angles' trigonometry keeps the pitch row finite there.
+                let (cs, cc, ms) = (m[(2, 1)], m[(2, 2)], m[(2, 0)]);
+                let c2 = cs * cs + cc * cc;
+                let var = if c2 > 1e-14 {
+                    euler_variances(&a, cs, cc, ms, c2)
+                } else {
+                    let f = euler_rate_matrix(euler.pitch_rad, euler.roll_rad);
+                    let var = |i: usize| {
+                        let row = f.row(i);
+                        (row * a * row.transpose())[(0, 0)]
+                    };
+                    [var(0), var(1), var(2)]
+                };
+                (euler, sigma_of(var))
+            }
+        }
+    }
+
+    /// The attitude error's covariance at the latest gyro time, in the error frame: the
+    /// folded covariance carried over the time since it in closed form. `m` is the
+    /// attitude-error rate map ([`Ahrs::rate_map`]; the identity in the body frame), `q`
+    /// the attitude for the motion noise (body frame only).
+    #[inline]
+    fn attitude_covariance_now(
+        &self,
+        m: &Matrix3<f64>,
+        q: Option<&UnitQuaternion<f64>>,
+    ) -> Matrix3<f64> {
         let now_ns = self.t_ns.unwrap_or(self.cov.t_ns);
         let tau = secs_between(now_ns, self.cov.t_ns).max(0.0);
         let p = &self.cov.p;
-        let m = self.rate_map();
         let p_aa = p.fixed_view::<3, 3>(0, 0);
         let p_ab = p.fixed_view::<3, 3>(0, 3);
         let p_bb = p.fixed_view::<3, 3>(3, 3);
-        let n2 = Matrix3::from_diagonal(
-            &Vector3::from(self.noise.gyro_arw_rad_per_sqrt_sec).map(|n| n * n),
-        );
-        let k2 = Matrix3::from_diagonal(&self.rrw.map(|k| k * k));
-        let mpab = p_ab * m.transpose();
-        let a = p_aa - (mpab + mpab.transpose()) * tau
-            + m * p_bb * m.transpose() * (tau * tau)
-            + m * (n2 * tau + k2 * (tau * tau * tau / 3.0)) * m.transpose()
-            + self
-                .motion_covariance(&self.quaternion())
-                .unwrap_or_else(Matrix3::zeros);
-        let cov_euler = match self.frame {
-            ErrorFrame::Euler => a,
-            ErrorFrame::Body => {
-                let f = euler_rate_matrix(e.pitch_rad, e.roll_rad);
-                f * a * f.transpose()
-            }
+        let growth = Matrix3::from_diagonal(&Vector3::from_fn(|i, _| {
+            let n = self.noise.gyro_arw_rad_per_sqrt_sec[i];
+            let k = self.rrw[i];
+            n * n * tau + k * k * (tau * tau * tau / 3.0)
+        }));
+        let mut a = if q.is_some() {
+            // m = I: no products.
+            p_aa - (p_ab + p_ab.transpose()) * tau + p_bb * (tau * tau) + growth
+        } else {
+            let mpab = p_ab * m.transpose();
+            p_aa - (mpab + mpab.transpose()) * tau
+                + m * p_bb * m.transpose() * (tau * tau)
+                + m * growth * m.transpose()
         };
-        let limit = [PI, FRAC_PI_2, PI];
-        let mut out = [0.0; 3];
-        for i in 0..3 {
-            let v = cov_euler[(i, i)];
-            out[i] = if v.is_finite() {
-                v.max(0.0).sqrt().min(limit[i])
-            } else {
-                limit[i]
-            };
+        if let Some(qm) = q.and_then(|q| self.motion_covariance(q)) {
+            a += qm;
         }
-        out
+        a
     }
+}
+
+/// The diagonal of `F·A·Fᵀ` (the Euler angles' variances for a body-frame error covariance
+/// `A`, `F` = [`euler_rate_matrix`]) from the rotation matrix's last row, `−sin θ` (`ms`),
+/// `cos θ sin φ` (`cs`), `cos θ cos φ` (`cc`), with `c2` = cos² θ: `F`'s rows are
+/// `(0, cs, cc)/c2`, `(0, cc, −cs)/√c2` and `(1, 0, 0) − ms·(0, cs, cc)/c2`.
+fn euler_variances(a: &Matrix3<f64>, cs: f64, cc: f64, ms: f64, c2: f64) -> [f64; 3] {
+    let inv = 1.0 / c2;
+    let (f1, f2) = (cs * inv, cc * inv);
+    let yaw = f1 * f1 * a[(1, 1)] + 2.0 * f1 * f2 * a[(1, 2)] + f2 * f2 * a[(2, 2)];
+    let pitch = (cc * cc * a[(1, 1)] - 2.0 * cs * cc * a[(1, 2)] + cs * cs * a[(2, 2)]) * inv;
+    let roll = a[(0, 0)] - 2.0 * ms * (f1 * a[(0, 1)] + f2 * a[(0, 2)]) + ms * ms * yaw;
+    [yaw, pitch, roll]
+}
+
+/// 1σ from variances, each held within its angle's range (and there when not finite).
+fn sigma_of(var: [f64; 3]) -> [f64; 3] {
+    let one = |v: f64, limit: f64| {
+        if v.is_finite() {
+            v.max(0.0).sqrt().min(limit)
+        } else {
+            limit
+        }
+    };
+    [one(var[0], PI), one(var[1], FRAC_PI_2), one(var[2], PI)]
 }
