@@ -479,12 +479,14 @@ fn snapshot_of_the_live_window_with_a_lost_source() {
             malformed: 0,
             readings: 12_000,
             lost: 1,
+            unpaired: 0,
         },
         last_byte_ns: Some(last),
         sends: sends.iter().copied().collect(),
     };
     let snap = LiveSnapshot {
         failed: None,
+        fix: None,
         estimate: Some(Estimate {
             time_ns: Some(now),
             attitude: Euler::from_degrees(75.0, 3.0, -12.0),

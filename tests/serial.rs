@@ -79,6 +79,9 @@ struct Recorded {
     raw: Vec<u8>,
     /// `(log time, event, log time of the latest raw bytes before it)`.
     events: Vec<(u64, String, u64)>,
+    fixes: Vec<glass_format::GpsFixMsg>,
+    /// `/gps/location` bodies (Foxglove's `LocationFix`).
+    locations: Vec<Value>,
 }
 
 fn read_recording(path: &Path) -> Recorded {
@@ -87,6 +90,8 @@ fn read_recording(path: &Path) -> Recorded {
     let mut base = Vec::new();
     let mut raw = Vec::new();
     let mut events = Vec::new();
+    let mut fixes = Vec::new();
+    let mut locations = Vec::new();
     let mut last_raw_ns = 0;
     for rec in Reader::open(path).unwrap() {
         let rec = rec.unwrap();
@@ -95,7 +100,11 @@ fn read_recording(path: &Path) -> Recorded {
             Some(Message::Gyro(g)) => gyro.push(g),
             Some(Message::GpsAttitude(a)) => att.push(a),
             Some(Message::GpsBaseline(b)) => base.push(b),
+            Some(Message::GpsFix(f)) => fixes.push(f),
             Some(_) => {}
+            None if rec.topic_name() == "/gps/location" => {
+                locations.push(serde_json::from_slice(&rec.raw.data).unwrap());
+            }
             None if rec.topic_name() == "/raw/gps" => {
                 let v: Value = serde_json::from_slice(&rec.raw.data).unwrap();
                 raw.extend(BASE64.decode(v["data_base64"].as_str().unwrap()).unwrap());
@@ -115,7 +124,67 @@ fn read_recording(path: &Path) -> Recorded {
         base,
         raw,
         events,
+        fixes,
+        locations,
     }
+}
+
+/// Every `/gps/fix` against what pynmea2 and pyubx2 read back from the bytes they made:
+/// values to the recorded digits (1e-7°, 1 mm, 1 mm/s, 1e-4° of track), and a Foxglove
+/// location beside each fix that has a position.
+fn check_fixes(fixes: &[glass_format::GpsFixMsg], locations: &[Value], want: &[Value]) {
+    assert_eq!(fixes.len(), want.len(), "fixes");
+    let kinds: std::collections::BTreeSet<String> =
+        want.iter().map(|w| w["fix"].to_string()).collect();
+    assert!(
+        want.len() >= 20 && kinds.len() == 4,
+        "the generator sends fixes of every kind: {kinds:?}"
+    );
+    let mut with_position = 0;
+    for (i, (f, w)) in fixes.iter().zip(want).enumerate() {
+        let kind = serde_json::to_value(f.fix).unwrap();
+        assert_eq!(kind, w["fix"], "fix {i}: {f:?} vs {w}");
+        if w["fix"] == "none" {
+            continue;
+        }
+        for (got, key, tol) in [
+            (f.lat_deg, "lat_deg", 0.6e-7),
+            (f.lon_deg, "lon_deg", 0.6e-7),
+            (f.alt_msl_m, "alt_msl_m", 0.6e-3),
+            (f.ground_speed_mps, "ground_speed_mps", 0.6e-3),
+            (f.track_deg, "track_deg", 0.6e-4),
+            (f.vertical_speed_mps, "vertical_speed_mps", 0.6e-3),
+        ] {
+            let x = w[key].as_f64().unwrap();
+            assert!(close(got, x, tol), "fix {i} {key}: {got} vs {x}");
+        }
+        assert_eq!(
+            u64::from(f.num_sv),
+            w["num_sv"].as_u64().unwrap(),
+            "fix {i}"
+        );
+        for (got, key) in [(f.h_acc_m, "h_acc_m"), (f.v_acc_m, "v_acc_m")] {
+            match (got, w.get(key).and_then(Value::as_f64)) {
+                (Some(g), Some(x)) => assert!(close(g, x, 0.6e-3), "fix {i} {key}"),
+                (None, None) => {}
+                other => panic!("fix {i} {key}: {other:?}"),
+            }
+        }
+        let loc = &locations[with_position];
+        assert!(close(loc["latitude"].as_f64().unwrap(), f.lat_deg, 1e-12));
+        assert!(close(loc["longitude"].as_f64().unwrap(), f.lon_deg, 1e-12));
+        let kind = if f.h_acc_m.is_some() { 2 } else { 0 };
+        assert_eq!(
+            loc["position_covariance_type"], kind,
+            "location {with_position}"
+        );
+        with_position += 1;
+    }
+    assert_eq!(
+        locations.len(),
+        with_position,
+        "one location per fix with a position"
+    );
 }
 
 fn check_attitudes(att: &[glass_format::GpsAttitudeMsg], want: &[Value]) {
@@ -216,6 +285,8 @@ fn every_value_decoded_from_real_ptys_matches_the_generator() {
         base,
         raw,
         events,
+        fixes,
+        locations,
     } = read_recording(&dir.join("live.mcap"));
 
     // Gyro: every $GYRO line and ESF-RAW triple, in order, to the digit.
@@ -231,6 +302,7 @@ fn every_value_decoded_from_real_ptys_matches_the_generator() {
     }
     check_attitudes(&att, expect["/gps/attitude"].as_array().unwrap());
     check_baselines(&base, expect["/gps/baseline"].as_array().unwrap());
+    check_fixes(&fixes, &locations, expect["/gps/fix"].as_array().unwrap());
 
     // The raw topic holds every byte the generator wrote, on both connections, so the flight
     // can be decoded again: and decoding it again gives the same number of readings.
@@ -244,7 +316,11 @@ fn every_value_decoded_from_real_ptys_matches_the_generator() {
     while let Some(f) = framer.next_frame() {
         again += decode(&f).map_or(0, |r| r.len());
     }
-    assert_eq!(again, gyro.len() + att.len() + base.len());
+    let gps_readings = expect["gps_readings"].as_u64().unwrap();
+    assert_eq!(
+        again as u64,
+        (gyro.len() + att.len() + base.len()) as u64 + gps_readings
+    );
 
     // The pulled port: reported lost within 300 ms of its last bytes, then connected again.
     let kinds: Vec<&str> = events.iter().map(|e| e.1.as_str()).collect();

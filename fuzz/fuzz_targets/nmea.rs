@@ -1,5 +1,5 @@
 //! Any printable sentence body with a correct checksum reaches the NMEA decoders
-//! (HDT, both PASHR layouts, $GYRO): they never panic.
+//! (HDT, both PASHR layouts, $GYRO, GGA, RMC, VTG of several talkers): they never panic.
 #![no_main]
 
 mod sensor;
@@ -7,7 +7,19 @@ mod sensor;
 use libfuzzer_sys::fuzz_target;
 use sensor::framing::{Frame, nmea_checksum};
 
-const HEADS: [&str; 5] = ["$GPHDT,", "$HEHDT,", "$PASHR,", "$PASHR,HPR,", "$GYRO,"];
+const HEADS: [&str; 11] = [
+    "$GPHDT,",
+    "$HEHDT,",
+    "$PASHR,",
+    "$PASHR,HPR,",
+    "$GYRO,",
+    "$GPGGA,",
+    "$GNGGA,",
+    "$GPRMC,",
+    "$GARMC,",
+    "$GPVTG,",
+    "$GLVTG,",
+];
 
 fuzz_target!(|data: &[u8]| {
     let Some((&pick, rest)) = data.split_first() else {

@@ -6,3 +6,7 @@ pub mod framing;
 #[allow(dead_code)]
 #[path = "../../src/sensor/decode.rs"]
 pub mod decode;
+
+#[allow(dead_code)]
+#[path = "../../src/sensor/fix.rs"]
+pub mod fix;

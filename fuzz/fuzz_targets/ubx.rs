@@ -1,4 +1,4 @@
-//! Any payload of the UBX messages decoded (NAV-ATT, NAV-RELPOSNED, ESF-RAW) or of any other
+//! Any payload of the UBX messages decoded (NAV-ATT, NAV-RELPOSNED, ESF-RAW, NAV-PVT) or of any other
 //! class and id: the decoder, and the `ublox` crate under it, never panic.
 #![no_main]
 
@@ -7,7 +7,7 @@ mod sensor;
 use libfuzzer_sys::fuzz_target;
 use sensor::framing::Frame;
 
-const KNOWN: [(u8, u8); 3] = [(0x01, 0x05), (0x01, 0x3C), (0x10, 0x03)];
+const KNOWN: [(u8, u8); 4] = [(0x01, 0x05), (0x01, 0x3C), (0x10, 0x03), (0x01, 0x07)];
 
 fuzz_target!(|data: &[u8]| {
     let Some((&pick, rest)) = data.split_first() else {

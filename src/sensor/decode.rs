@@ -1,13 +1,18 @@
-//! What a frame says: GPS attitude (full, heading, one baseline) and gyro rates, in the
-//! sensor's own axes, before mounting.
+//! What a frame says: GPS attitude (full, heading, one baseline), the GPS position and
+//! velocity, and gyro rates, in the sensor's own axes, before mounting.
 //!
 //! - `$--HDT` with the `nmea` crate.
+//! - `$--GGA`, `$--RMC` and `$--VTG` (any talker) by hand: the `nmea` crate (0.8) holds
+//!   altitude, speed and course in `f32`, which loses digits a sentence carries.
 //! - `$PASHR` (both layouts) and the `$GYRO` line by hand: no maintained crate decodes them
 //!   (the `nmea` crate has no Ashtech proprietary sentences).
 //! - UBX NAV-ATT, NAV-RELPOSNED (the 64-byte moving-base form) and ESF-RAW with the `ublox`
-//!   crate (protocol 27), after the flags it would panic on are checked here.
+//!   crate (protocol 27), after the flags it would panic on are checked here; NAV-PVT by
+//!   hand at its documented offsets (92 bytes, every field read).
 
+use super::fix::Position;
 use super::framing::Frame;
+use glass_core::{FixKind, GpsFix};
 
 /// One decoded measurement, in the source's axes and units (SI).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -48,6 +53,24 @@ pub enum Reading {
         /// The gyro's temperature, °C, when the message gives it (`$GYRO`'s optional fifth
         /// value, ESF-RAW's data type 12).
         temp_c: Option<f64>,
+    },
+    /// A position without velocity (NMEA GGA).
+    Position(Position),
+    /// The velocity over the ground (NMEA RMC or VTG).
+    Velocity {
+        /// Ground speed, m/s.
+        ground_speed_mps: f64,
+        /// Track, ° true; `None` when the sentence leaves it empty (standing still).
+        track_deg: Option<f64>,
+        /// The receiver's verdict (RMC's status `A`, a mode indicator other than `N`).
+        valid: bool,
+    },
+    /// A whole fix in one message (UBX NAV-PVT).
+    Fix {
+        /// Position and velocity.
+        fix: GpsFix,
+        /// Receiver time of week, ms.
+        itow_ms: u32,
     },
 }
 
@@ -115,6 +138,14 @@ fn decode_nmea(body: &str, line: &str) -> Result<Reading, DecodeError> {
     if head.len() == 6 && head.ends_with("HDT") {
         return decode_hdt(line);
     }
+    if head.len() == 6 {
+        match &head[3..] {
+            "GGA" => return decode_gga(&fields),
+            "RMC" => return decode_rmc(&fields),
+            "VTG" => return decode_vtg(&fields),
+            _ => {}
+        }
+    }
     match head {
         "$PASHR" if field(&fields, 1) == "HPR" => decode_pashr_hpr(&fields),
         "$PASHR" => decode_pashr_rt300(&fields),
@@ -156,6 +187,174 @@ fn decode_hdt(line: &str) -> Result<Reading, DecodeError> {
         Ok(_) => Err(malformed(KIND, "not an HDT sentence")),
         Err(e) => Err(malformed(KIND, e.to_string())),
     }
+}
+
+/// Metres per second in a knot.
+const MPS_PER_KNOT: f64 = 1852.0 / 3600.0;
+
+/// An NMEA `ddmm.mmmm` (latitude, 2 degree digits) or `dddmm.mmmm` (longitude, 3) with its
+/// hemisphere letter, in signed degrees: the degrees and minutes split on the text, as
+/// pynmea2 does.
+fn nmea_angle(
+    kind: &'static str,
+    value: &str,
+    hemisphere: &str,
+    what: &str,
+) -> Result<f64, DecodeError> {
+    let value = value.trim();
+    let digits = value.find('.').unwrap_or(value.len());
+    let bad = || malformed(kind, format!("{what} {value:?} is not (d)ddmm.mmmm"));
+    if digits < 3 || !value.is_char_boundary(digits - 2) {
+        return Err(bad());
+    }
+    let (deg, min) = value.split_at(digits - 2);
+    let deg: u32 = deg.parse().map_err(|_| bad())?;
+    let min: f64 = min.parse().map_err(|_| bad())?;
+    if !(0.0..60.0).contains(&min) {
+        return Err(bad());
+    }
+    let angle = f64::from(deg) + min / 60.0;
+    let (limit, negative) = match (what, hemisphere.trim()) {
+        ("latitude", "N") => (90.0, false),
+        ("latitude", "S") => (90.0, true),
+        ("longitude", "E") => (180.0, false),
+        ("longitude", "W") => (180.0, true),
+        (_, h) => return Err(malformed(kind, format!("{what} hemisphere is {h:?}"))),
+    };
+    if angle > limit {
+        return Err(malformed(
+            kind,
+            format!("{what} {angle}° is beyond {limit}°"),
+        ));
+    }
+    Ok(if negative { -angle } else { angle })
+}
+
+/// An NMEA `hhmmss[.sss]` in ms since midnight; `None` when empty or not a time.
+fn nmea_utc_ms(s: &str) -> Option<u32> {
+    let s = s.trim();
+    if s.len() < 6 || !s.is_char_boundary(6) {
+        return None;
+    }
+    let (hms, frac) = s.split_at(6);
+    let n: u32 = hms.parse().ok()?;
+    let (h, m, sec) = (n / 10_000, n / 100 % 100, n % 100);
+    if h > 23 || m > 59 || sec > 60 {
+        return None;
+    }
+    let ms = if frac.is_empty() {
+        0
+    } else {
+        let f: f64 = frac.parse().ok()?;
+        if !(0.0..1.0).contains(&f) {
+            return None;
+        }
+        (f * 1000.0).round() as u32
+    };
+    Some(((h * 60 + m) * 60 + sec) * 1000 + ms)
+}
+
+/// `$--GGA,hhmmss.ss,llll.ll,a,yyyyy.yy,a,q,nn,hdop,alt,M,sep,M,age,stn*hh` (any talker):
+/// position, altitude above mean sea level, fix quality and satellites. Quality 0 (or 6,
+/// dead reckoning, 7 manual, 8 simulator) is no fix; 4 and 5 are RTK fixed and float.
+fn decode_gga(f: &[&str]) -> Result<Reading, DecodeError> {
+    const KIND: &str = "GGA";
+    let quality: u8 = match field(f, 6).trim() {
+        "" => 0,
+        q => q
+            .parse()
+            .map_err(|_| malformed(KIND, format!("fix quality {q:?} is not a number")))?,
+    };
+    let fix = match quality {
+        1..=3 => FixKind::ThreeD,
+        4 | 5 => FixKind::Rtk,
+        _ => FixKind::None,
+    };
+    let num_sv = match field(f, 7).trim() {
+        "" => 0,
+        n => n
+            .parse::<u8>()
+            .map_err(|_| malformed(KIND, format!("satellites {n:?} is not a count")))?,
+    };
+    let utc_ms = nmea_utc_ms(field(f, 1));
+    if fix == FixKind::None {
+        return Ok(Reading::Position(Position {
+            lat_lon_deg: [0.0; 2],
+            alt_msl_m: None,
+            fix,
+            num_sv,
+            utc_ms,
+        }));
+    }
+    let lat = nmea_angle(KIND, field(f, 2), field(f, 3), "latitude")?;
+    let lon = nmea_angle(KIND, field(f, 4), field(f, 5), "longitude")?;
+    let alt_msl_m = match field(f, 9).trim() {
+        "" => None,
+        _ => Some(num(KIND, f, 9, "altitude")?),
+    };
+    Ok(Reading::Position(Position {
+        lat_lon_deg: [lat, lon],
+        alt_msl_m,
+        fix,
+        num_sv,
+        utc_ms,
+    }))
+}
+
+/// A track field: empty is none; else a number, taken into [0, 360).
+fn nmea_track(kind: &'static str, f: &[&str], i: usize) -> Result<Option<f64>, DecodeError> {
+    if field(f, i).trim().is_empty() {
+        return Ok(None);
+    }
+    let t = num(kind, f, i, "track")?;
+    if !(-360.0..=360.0).contains(&t) {
+        return Err(malformed(kind, format!("track {t}° is out of range")));
+    }
+    let t = t.rem_euclid(360.0);
+    Ok(Some(if t >= 360.0 { 0.0 } else { t }))
+}
+
+/// A speed field in knots (or km/h from `kmh_field`); negative is malformed.
+fn nmea_speed(
+    kind: &'static str,
+    f: &[&str],
+    knots: usize,
+    kmh: Option<usize>,
+) -> Result<f64, DecodeError> {
+    let mps = match (field(f, knots).trim(), kmh) {
+        ("", Some(k)) if !field(f, k).trim().is_empty() => num(kind, f, k, "speed")? / 3.6,
+        ("", _) => 0.0,
+        _ => num(kind, f, knots, "speed")? * MPS_PER_KNOT,
+    };
+    if mps < 0.0 {
+        return Err(malformed(kind, format!("speed {mps} m/s is negative")));
+    }
+    Ok(mps)
+}
+
+/// `$--RMC,hhmmss.ss,A,llll.ll,a,yyyyy.yy,a,knots,track,ddmmyy,magvar,E[,mode[,nav]]*hh`:
+/// the velocity (the position is GGA's, which has the altitude). Valid when the status is
+/// `A` and the mode indicator, if any, is not `N`.
+fn decode_rmc(f: &[&str]) -> Result<Reading, DecodeError> {
+    const KIND: &str = "RMC";
+    let valid = field(f, 2).trim() == "A" && field(f, 12).trim() != "N";
+    Ok(Reading::Velocity {
+        ground_speed_mps: nmea_speed(KIND, f, 7, None)?,
+        track_deg: nmea_track(KIND, f, 8)?,
+        valid,
+    })
+}
+
+/// `$--VTG,track,T,magnetic,M,knots,N,kmh,K[,mode]*hh`. Valid unless the mode indicator is
+/// `N` (or the speed is empty).
+fn decode_vtg(f: &[&str]) -> Result<Reading, DecodeError> {
+    const KIND: &str = "VTG";
+    let has_speed = !field(f, 5).trim().is_empty() || !field(f, 7).trim().is_empty();
+    Ok(Reading::Velocity {
+        ground_speed_mps: nmea_speed(KIND, f, 5, Some(7))?,
+        track_deg: nmea_track(KIND, f, 1)?,
+        valid: has_speed && field(f, 9).trim() != "N",
+    })
 }
 
 /// `$PASHR,hhmmss.sss,HHH.HH,T,RRR.RR,PPP.PP,xxx.xx,a.aaa,b.bbb,c.ccc,d,e*hh`: the RT300
@@ -273,6 +472,9 @@ fn decode_ubx(class: u8, id: u8, payload: &[u8]) -> Result<Vec<Reading>, DecodeE
             return Err(malformed("NAV-RELPOSNED", "carrSoln is 3 (reserved)"));
         }
     }
+    if (class, id) == (0x01, 0x07) {
+        return decode_nav_pvt(payload).map(|r| vec![r]);
+    }
     let name = format!("UBX {class:02X}-{id:02X}");
     let packet = match Proto27::match_packet(class, id, payload) {
         Ok(p) => p,
@@ -343,6 +545,56 @@ fn decode_ubx(class: u8, id: u8, payload: &[u8]) -> Result<Vec<Reading>, DecodeE
         )),
         _ => Err(DecodeError::Unknown(name)),
     }
+}
+
+/// UBX NAV-PVT (class 0x01, id 0x07, 92 bytes; u-blox 8 and later interface
+/// descriptions), read at its documented offsets: `fixType` 2 is 2-D, 3 and 4 (with dead
+/// reckoning) 3-D, carrier-phase fixed (`carrSoln` 2) RTK; without `gnssFixOK`, or any other
+/// type, no fix. `hAcc`/`vAcc` are the receiver's accuracy estimates, taken as 1σ.
+fn decode_nav_pvt(p: &[u8]) -> Result<Reading, DecodeError> {
+    const KIND: &str = "NAV-PVT";
+    if p.len() != 92 {
+        return Err(malformed(KIND, format!("{} bytes, not 92", p.len())));
+    }
+    let u32_at = |i: usize| u32::from_le_bytes([p[i], p[i + 1], p[i + 2], p[i + 3]]);
+    let i32_at = |i: usize| u32_at(i).cast_signed();
+    let (fix_type, flags, num_sv) = (p[20], p[21], p[23]);
+    let carr_soln = (flags >> 6) & 0x3;
+    let fix = match fix_type {
+        _ if flags & 0x1 == 0 => FixKind::None,
+        2 => FixKind::TwoD,
+        3 | 4 if carr_soln == 2 => FixKind::Rtk,
+        3 | 4 => FixKind::ThreeD,
+        _ => FixKind::None,
+    };
+    let lat_deg = f64::from(i32_at(28)) * 1e-7;
+    let lon_deg = f64::from(i32_at(24)) * 1e-7;
+    if lat_deg.abs() > 90.0 || lon_deg.abs() > 180.0 {
+        return Err(malformed(
+            KIND,
+            format!("position {lat_deg}°, {lon_deg}° is out of range"),
+        ));
+    }
+    let ground_speed_mps = f64::from(i32_at(60)) * 1e-3;
+    if ground_speed_mps < 0.0 {
+        return Err(malformed(KIND, "gSpeed is negative"));
+    }
+    let track = (f64::from(i32_at(64)) * 1e-5).rem_euclid(360.0);
+    Ok(Reading::Fix {
+        fix: GpsFix {
+            lat_deg,
+            lon_deg,
+            alt_msl_m: f64::from(i32_at(36)) * 1e-3,
+            ground_speed_mps,
+            track_deg: if track >= 360.0 { 0.0 } else { track },
+            vertical_speed_mps: -f64::from(i32_at(56)) * 1e-3,
+            fix,
+            num_sv,
+            h_acc_m: Some(f64::from(u32_at(40)) * 1e-3),
+            v_acc_m: Some(f64::from(u32_at(44)) * 1e-3),
+        },
+        itow_ms: u32_at(0),
+    })
 }
 
 /// Gyro triples from ESF-RAW blocks `(data type, 24-bit field, sensor time tag)`; several
@@ -492,7 +744,7 @@ mod tests {
             }
         ));
         assert!(matches!(
-            one(nmea_line("GPGGA,1,2").as_bytes()),
+            one(nmea_line("GPGSV,1,1,0").as_bytes()),
             Err(DecodeError::Unknown(_))
         ));
     }
@@ -568,6 +820,164 @@ mod tests {
         // A NAV-ATT of the wrong length is malformed, not a panic.
         assert!(matches!(
             one(&ubx_frame(0x01, 0x05, &[0; 31])),
+            Err(DecodeError::Malformed { .. })
+        ));
+    }
+
+    #[test]
+    fn gga_rmc_and_vtg_of_any_talker() {
+        let gga = one(nmea_line(
+            "GNGGA,123519.50,4807.0380,S,01131.0000,W,4,12,0.9,545.4,M,46.9,M,,",
+        )
+        .as_bytes())
+        .unwrap();
+        let Reading::Position(p) = gga[0] else {
+            panic!("{gga:?}");
+        };
+        assert!(
+            (p.lat_lon_deg[0] + (48.0 + 7.038 / 60.0)).abs() < 1e-12,
+            "{p:?}"
+        );
+        assert!(
+            (p.lat_lon_deg[1] + (11.0 + 31.0 / 60.0)).abs() < 1e-12,
+            "{p:?}"
+        );
+        assert_eq!(
+            (p.fix, p.num_sv, p.alt_msl_m),
+            (FixKind::Rtk, 12, Some(545.4))
+        );
+        assert_eq!(p.utc_ms, Some(((12 * 60 + 35) * 60 + 19) * 1000 + 500));
+        // No fix: empty fields are no error.
+        let none = one(nmea_line("GPGGA,123520,,,,,0,00,99.99,,,,,,").as_bytes()).unwrap();
+        assert!(matches!(
+            none[0],
+            Reading::Position(Position {
+                fix: FixKind::None,
+                ..
+            })
+        ));
+        for (bad, what) in [
+            (
+                "GPGGA,1,4807.038,X,01131.000,E,1,08,0.9,545.4,M,,M,,",
+                "hemisphere",
+            ),
+            (
+                "GPGGA,1,9107.038,N,01131.000,E,1,08,0.9,545.4,M,,M,,",
+                "beyond",
+            ),
+            (
+                "GPGGA,1,4867.038,N,01131.000,E,1,08,0.9,545.4,M,,M,,",
+                "ddmm",
+            ),
+            (
+                "GPGGA,1,4807.038,N,01131.000,E,1,x,0.9,545.4,M,,M,,",
+                "satellites",
+            ),
+            (
+                "GPGGA,1,4807.038,N,01131.000,E,1,08,0.9,high,M,,M,,",
+                "altitude",
+            ),
+        ] {
+            let e = one(nmea_line(bad).as_bytes()).unwrap_err().to_string();
+            assert!(e.contains(what), "{bad}: {e}");
+        }
+        let rmc = one(nmea_line(
+            "GARMC,123519,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W,A",
+        )
+        .as_bytes())
+        .unwrap();
+        let Reading::Velocity {
+            ground_speed_mps,
+            track_deg: Some(track),
+            valid: true,
+        } = rmc[0]
+        else {
+            panic!("{rmc:?}");
+        };
+        assert!((ground_speed_mps - 22.4 * 1852.0 / 3600.0).abs() < 1e-12);
+        assert!((track - 84.4).abs() < 1e-12);
+        for void in [
+            "GPRMC,123519,V,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W",
+            "GPRMC,123519,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W,N",
+            "GLVTG,054.7,T,034.4,M,005.5,N,010.2,K,N",
+            "GPVTG,,T,,M,,N,,K,N",
+        ] {
+            assert!(
+                matches!(
+                    one(nmea_line(void).as_bytes()).unwrap()[0],
+                    Reading::Velocity { valid: false, .. }
+                ),
+                "{void}"
+            );
+        }
+        // VTG standing still: no track; km/h when the knots are missing.
+        let vtg = one(nmea_line("GPVTG,,T,,M,,N,3.6,K,A").as_bytes()).unwrap();
+        assert!(
+            matches!(vtg[0], Reading::Velocity { track_deg: None, valid: true, ground_speed_mps } if (ground_speed_mps - 1.0).abs() < 1e-12),
+            "{vtg:?}"
+        );
+        let e = one(nmea_line("GPVTG,054.7,T,034.4,M,-5.5,N,,K,A").as_bytes()).unwrap_err();
+        assert!(e.to_string().contains("negative"), "{e}");
+    }
+
+    /// A NAV-PVT payload: 47.1234567° N, 8.7654321° E, 512.345 m MSL, 25.5 m/s at
+    /// 270.5°, climbing 1.25 m/s, 3-D, 14 satellites, hAcc 1.5 m, vAcc 2.25 m.
+    fn nav_pvt(fix_type: u8, flags: u8) -> Vec<u8> {
+        let mut p = vec![0u8; 92];
+        p[0..4].copy_from_slice(&345_600_000u32.to_le_bytes());
+        p[20] = fix_type;
+        p[21] = flags;
+        p[23] = 14;
+        p[24..28].copy_from_slice(&87_654_321i32.to_le_bytes());
+        p[28..32].copy_from_slice(&471_234_567i32.to_le_bytes());
+        p[36..40].copy_from_slice(&512_345i32.to_le_bytes());
+        p[40..44].copy_from_slice(&1500u32.to_le_bytes());
+        p[44..48].copy_from_slice(&2250u32.to_le_bytes());
+        p[56..60].copy_from_slice(&(-1250i32).to_le_bytes());
+        p[60..64].copy_from_slice(&25_500i32.to_le_bytes());
+        p[64..68].copy_from_slice(&27_050_000i32.to_le_bytes());
+        p
+    }
+
+    #[test]
+    fn nav_pvt_fields_and_fix_kinds() {
+        let r = one(&ubx_frame(0x01, 0x07, &nav_pvt(3, 0x01))).unwrap();
+        let Reading::Fix { fix, itow_ms } = r[0] else {
+            panic!("{r:?}");
+        };
+        assert_eq!(itow_ms, 345_600_000);
+        assert!(
+            (fix.lat_deg - 47.123_456_7).abs() < 1e-12 && (fix.lon_deg - 8.765_432_1).abs() < 1e-12
+        );
+        assert!((fix.alt_msl_m - 512.345).abs() < 1e-9);
+        assert!(
+            (fix.ground_speed_mps - 25.5).abs() < 1e-12 && (fix.track_deg - 270.5).abs() < 1e-9
+        );
+        assert!((fix.vertical_speed_mps - 1.25).abs() < 1e-12);
+        assert_eq!((fix.fix, fix.num_sv), (FixKind::ThreeD, 14));
+        assert_eq!((fix.h_acc_m, fix.v_acc_m), (Some(1.5), Some(2.25)));
+        for (fix_type, flags, kind) in [
+            (3, 0x00, FixKind::None),
+            (3, 0x01 | (2 << 6), FixKind::Rtk),
+            (4, 0x01 | (1 << 6), FixKind::ThreeD),
+            (2, 0x01, FixKind::TwoD),
+            (1, 0x01, FixKind::None),
+            (5, 0x01, FixKind::None),
+        ] {
+            let r = one(&ubx_frame(0x01, 0x07, &nav_pvt(fix_type, flags))).unwrap();
+            assert!(
+                matches!(r[0], Reading::Fix { fix, .. } if fix.fix == kind),
+                "{fix_type} {flags:#x}"
+            );
+        }
+        assert!(matches!(
+            one(&ubx_frame(0x01, 0x07, &[0; 84])),
+            Err(DecodeError::Malformed { .. })
+        ));
+        let mut p = nav_pvt(3, 1);
+        p[28..32].copy_from_slice(&950_000_000i32.to_le_bytes());
+        assert!(matches!(
+            one(&ubx_frame(0x01, 0x07, &p)),
             Err(DecodeError::Malformed { .. })
         ));
     }

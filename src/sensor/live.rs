@@ -11,9 +11,10 @@
 //! time is not fused (the filter's own check).
 
 use super::decode::{DecodeError, Reading, decode};
+use super::fix::Assembler;
 use super::framing::Framer;
 use super::mount::Aircraft;
-use glass_core::{Ahrs, BaselineFix, Config, Euler, GpsAttitude, Rejection};
+use glass_core::{Ahrs, BaselineFix, Config, Euler, GpsAttitude, GpsFix, Rejection};
 use glass_format::{
     AttitudeMsg, GpsAttitudeMsg, GpsBaselineMsg, GyroMsg, Message, RecordError, Writer,
 };
@@ -57,6 +58,8 @@ struct Source {
     last_full_itow: Option<u32>,
     /// First `(sensor µs, host ns)` of its gyro clock, to check the clock's rate.
     gyro_clock_start: Option<(u64, u64)>,
+    /// NMEA position and velocity, paired into fixes.
+    fix: Assembler,
 }
 
 /// One live session.
@@ -69,6 +72,8 @@ pub struct Session {
     last_gyro_ns: Option<u64>,
     /// When `/imu/temperature` was last recorded.
     last_temperature_ns: Option<u64>,
+    /// The latest `/gps/fix` and its time, ns.
+    last_fix: Option<(u64, GpsFix)>,
     warnings: Vec<String>,
     check: MountCheck,
     warned_once: BTreeSet<String>,
@@ -157,6 +162,7 @@ impl Session {
                     last_arrival_ns: None,
                     last_full_itow: None,
                     gyro_clock_start: None,
+                    fix: Assembler::default(),
                 }
             })
             .collect();
@@ -168,6 +174,7 @@ impl Session {
             gyro_source: None,
             last_gyro_ns: None,
             last_temperature_ns: None,
+            last_fix: None,
             warnings: Vec::new(),
             check: MountCheck::default(),
             warned_once: BTreeSet::new(),
@@ -431,6 +438,41 @@ impl Session {
                     paired,
                 )
             }
+            Reading::Position(p) => {
+                let src = &mut self.sources[source];
+                src.status.sends.insert("position");
+                if let Ok(fix) = src.fix.position(host_ns, &p) {
+                    self.gps_fix(t_arrival, &fix)
+                } else {
+                    src.status.counters.unpaired += 1;
+                    Ok(())
+                }
+            }
+            Reading::Velocity {
+                ground_speed_mps,
+                track_deg,
+                valid,
+            } => {
+                let src = &mut self.sources[source];
+                src.status.sends.insert("velocity");
+                src.fix
+                    .velocity(host_ns, ground_speed_mps, track_deg, valid);
+                Ok(())
+            }
+            Reading::Fix { fix, itow_ms } => {
+                self.sources[source].status.sends.insert("position");
+                let t = self.gps_time(source, Some(itow_ms), t_arrival);
+                self.gps_fix(t, &fix)
+            }
+        }
+    }
+
+    /// A GPS fix at `t`: recorded (with its Foxglove location) and kept for the display.
+    fn gps_fix(&mut self, t: u64, fix: &GpsFix) -> Result<(), RecordError> {
+        self.last_fix = Some((t, *fix));
+        match &mut self.recorder {
+            Some(w) => w.write_fix(t, fix),
+            None => Ok(()),
         }
     }
 
@@ -861,6 +903,7 @@ impl Session {
             counters: *self.filter.counters(),
             sources: self.sources.iter().map(|s| s.status.clone()).collect(),
             warnings: self.warnings.clone(),
+            fix: self.last_fix,
             failed: None,
         }
     }

@@ -1,5 +1,6 @@
 //! Live sensors on serial ports: framing ([`framing`]), decoding ([`decode`]), the
-//! aircraft file ([`mount`]), the session ([`live`]), the port threads ([`port`]) and what
+//! aircraft file ([`mount`]), NMEA position and velocity paired into fixes ([`fix`]), the
+//! session ([`live`]), the port threads ([`port`]) and what
 //! drives the session from them ([`drive`]); the `level` averaging ([`level`]) and the
 //! page's controls of a live box ([`control`]).
 //!
@@ -10,6 +11,7 @@ mod clock;
 pub mod control;
 pub mod decode;
 pub mod drive;
+pub mod fix;
 pub mod framing;
 pub mod level;
 pub mod live;

@@ -2,7 +2,7 @@
 //! and the status line read.
 
 use super::framing::FrameCounters;
-use glass_core::{Counters, Estimate};
+use glass_core::{Counters, Estimate, GpsFix};
 use std::collections::BTreeSet;
 
 /// A source's link.
@@ -29,6 +29,9 @@ pub struct SourceCounters {
     pub readings: u64,
     /// Times the port was lost.
     pub lost: u64,
+    /// NMEA GGAs that made no `/gps/fix`: no RMC or VTG with them, or the first of a run
+    /// (its vertical speed not known yet; see [`crate::sensor::fix`]).
+    pub unpaired: u64,
 }
 
 /// What one source looks like now.
@@ -42,7 +45,8 @@ pub struct SourceStatus {
     pub counters: SourceCounters,
     /// Host time of its latest byte, ns.
     pub last_byte_ns: Option<u64>,
-    /// What it has sent: `gyro`, `attitude`, `baseline`, `heading`.
+    /// What it has sent: `gyro`, `attitude`, `baseline`, `heading`, `position`,
+    /// `velocity`.
     pub sends: BTreeSet<&'static str>,
 }
 
@@ -104,6 +108,8 @@ pub struct LiveSnapshot {
     pub sources: Vec<SourceStatus>,
     /// Warnings so far (mounting, duplicate sources), newest last.
     pub warnings: Vec<String>,
+    /// The latest GPS fix and the host time it came, ns.
+    pub fix: Option<(u64, GpsFix)>,
     /// The live session's thread failed (a panic), in a sentence: the display shows ATT
     /// FAIL and says so, never the last attitude frozen.
     pub failed: Option<String>,

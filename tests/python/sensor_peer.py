@@ -73,9 +73,20 @@ class Script:
     def __init__(self, seed, gyro_dt_us=10_000):
         self.rng = random.Random(seed)
         self.gyro_dt_us = gyro_dt_us
-        self.expect = {"/imu/gyro": [], "/gps/attitude": [], "/gps/baseline": []}
+        self.expect = {
+            "/imu/gyro": [],
+            "/gps/attitude": [],
+            "/gps/baseline": [],
+            "/gps/fix": [],
+            "gps_readings": 0,
+        }
         self.t_us = 1_000_000
         self.itow = 100_000
+        # NMEA epochs: UTC ms since midnight, the previous GGA's (UTC ms, altitude), and
+        # the latest valid velocity as pynmea2 read it back.
+        self.utc_ms = 12 * 3600 * 1000
+        self.prev_gga = None
+        self.alt = 800.0
 
     # --- generators; each returns bytes and notes what must be decoded from them ---
 
@@ -251,6 +262,114 @@ class Script:
         self.expect["/imu/gyro"].append({"p_dps": vals[0], "q_dps": vals[1], "r_dps": vals[2]})
         return b
 
+    @staticmethod
+    def nmea_angle(value, degree_digits):
+        d = int(abs(value))
+        m = (abs(value) - d) * 60.0
+        return "%0*d%07.4f" % (degree_digits, d, m)
+
+    def nmea_epoch(self, quality="1", vtg=False):
+        """One NMEA epoch: RMC (or VTG) with the velocity, then GGA with the position."""
+        self.utc_ms += 200
+        ms = self.utc_ms
+        hhmmss = "%02d%02d%02d.%02d" % (ms // 3600000, ms // 60000 % 60, ms // 1000 % 60, ms % 1000 // 10)
+        lat = self.rng.uniform(-60, 60)
+        lon = self.rng.uniform(-179, 179)
+        ns, ew = ("N" if lat >= 0 else "S"), ("E" if lon >= 0 else "W")
+        lat_s, lon_s = self.nmea_angle(lat, 2), self.nmea_angle(lon, 3)
+        knots = "%.1f" % self.rng.uniform(0, 150)
+        track = "%.1f" % self.rng.uniform(0, 359.9)
+        if vtg:
+            vel = pynmea2.VTG("GP", "VTG", (track, "T", "", "M", knots, "N", "", "K", "A"))
+        else:
+            vel = pynmea2.RMC(
+                "GN", "RMC", (hhmmss, "A", lat_s, ns, lon_s, ew, knots, track, "181226", "", "", "A")
+            )
+        back_vel = pynmea2.parse(str(vel))
+        speed = float(back_vel.spd_over_grnd_kts if vtg else back_vel.spd_over_grnd) * 1852.0 / 3600.0
+        course = float(back_vel.true_track if vtg else back_vel.true_course)
+        self.alt = min(4000.0, max(-50.0, self.alt + self.rng.uniform(-3, 3)))
+        alt = "%.1f" % self.alt
+        talker = self.rng.choice(["GP", "GN", "GL", "GA"])
+        gga = pynmea2.GGA(
+            talker,
+            "GGA",
+            (hhmmss, lat_s, ns, lon_s, ew, quality, "%02d" % self.rng.randint(4, 20), "0.9", alt, "M", "46.9", "M", "", ""),
+        )
+        back = pynmea2.parse(str(gga))
+        self.expect["gps_readings"] += 2
+        if quality == "0":
+            self.prev_gga = None
+            self.expect["/gps/fix"].append({"fix": "none"})
+        else:
+            t = back.timestamp
+            utc = ((t.hour * 60 + t.minute) * 60 + t.second) * 1000 + t.microsecond // 1000
+            altitude = float(back.altitude)
+            if self.prev_gga is not None and 0 < utc - self.prev_gga[0] <= 2000:
+                self.expect["/gps/fix"].append(
+                    {
+                        "lat_deg": back.latitude,
+                        "lon_deg": back.longitude,
+                        "alt_msl_m": altitude,
+                        "ground_speed_mps": speed,
+                        "track_deg": course,
+                        "vertical_speed_mps": (altitude - self.prev_gga[1]) / ((utc - self.prev_gga[0]) / 1000.0),
+                        "fix": "rtk" if quality in ("4", "5") else "3d",
+                        "num_sv": int(back.num_sats),
+                    }
+                )
+            self.prev_gga = (utc, altitude)
+        return (str(vel) + "\r\n" + str(gga) + "\r\n").encode()
+
+    def nmea_vtg_epoch(self):
+        return self.nmea_epoch(vtg=True)
+
+    def nav_pvt(self, fix_type=3, gnss_fix_ok=1, carr_soln=0):
+        self.itow += 100
+        m = UBXMessage(
+            "NAV",
+            "NAV-PVT",
+            GET,
+            iTOW=self.itow,
+            fixType=fix_type,
+            gnssFixOk=gnss_fix_ok,
+            carrSoln=carr_soln,
+            numSV=self.rng.randint(4, 30),
+            lon=round(self.rng.uniform(-180, 180), 7),
+            lat=round(self.rng.uniform(-90, 90), 7),
+            height=1000,
+            hMSL=self.rng.randint(-100_000, 5_000_000),
+            hAcc=self.rng.randint(10, 20_000),
+            vAcc=self.rng.randint(10, 30_000),
+            velD=self.rng.randint(-20_000, 20_000),
+            gSpeed=self.rng.randint(0, 90_000),
+            headMot=round(self.rng.uniform(0, 359.99999), 5),
+        )
+        b = m.serialize()
+        back = UBXReader.parse(b)
+        self.expect["gps_readings"] += 1
+        if not back.gnssFixOk or back.fixType not in (2, 3, 4):
+            kind = "none"
+        elif back.fixType == 2:
+            kind = "2d"
+        else:
+            kind = "rtk" if back.carrSoln == 2 else "3d"
+        self.expect["/gps/fix"].append(
+            {
+                "lat_deg": back.lat,
+                "lon_deg": back.lon,
+                "alt_msl_m": back.hMSL / 1000.0,
+                "ground_speed_mps": back.gSpeed / 1000.0,
+                "track_deg": back.headMot % 360.0,
+                "vertical_speed_mps": -back.velD / 1000.0,
+                "fix": kind,
+                "num_sv": back.numSV,
+                "h_acc_m": back.hAcc / 1000.0,
+                "v_acc_m": back.vAcc / 1000.0,
+            }
+        )
+        return b
+
     def junk(self, ending=b""):
         n = self.rng.randint(1, 40)
         body = bytes(self.rng.choice(b"abcxyz0123\x00\xff\x7f,*\r\n") for _ in range(n))
@@ -279,6 +398,9 @@ def script(args):
         s.nav_att,
         s.relposned,
         s.esf_raw,
+        s.nmea_epoch,
+        s.nav_pvt,
+        s.nmea_vtg_epoch,
     ]
     # 1. Every kind, between gyro lines, with junk runs that end in partial sync
     #    sequences, corrupted copies (never to be decoded) and invalid epochs.
@@ -302,6 +424,15 @@ def script(args):
     dev.write(s.relposned(heading_valid=0))
     # carrSoln = 3 is reserved: the ublox crate would panic on it; glass-ahrs refuses it.
     dev.write(s.relposned(carr=3))
+    # Fixes of every kind; an NMEA outage (quality 0), then the climb primed again.
+    dev.write(s.nav_pvt(fix_type=2))
+    dev.write(s.nav_pvt(carr_soln=2))
+    dev.write(s.nav_pvt(gnss_fix_ok=0))
+    dev.write(s.nav_pvt(fix_type=1))
+    dev.write(s.nmea_epoch(quality="4"))
+    dev.write(s.nmea_epoch(quality="0"))
+    dev.write(s.nmea_epoch())
+    dev.write(s.nmea_epoch())
     dev.write(s.gyro_line())
     # 2. Split writes at every byte boundary.
     for make in (s.hdt, s.nav_att, s.gyro_line):

@@ -160,7 +160,7 @@ def test_a_live_recording_from_serial_ports_passes_the_official_reader(tmp_path)
     assert live.returncode == 0, err
     counts, summary = read_all(out)
     for topic in ["/imu/gyro", "/gps/attitude", "/gps/baseline", "/ahrs/attitude",
-                  "/raw/gps", "/sensor/event"]:
+                  "/raw/gps", "/sensor/event", "/gps/fix", "/gps/location"]:
         assert counts.get(topic, 0) > 0, (topic, counts)
     assert summary.statistics.message_count == sum(counts.values())
     raw = b""

@@ -54,6 +54,123 @@ pub struct GpsAttitude {
     pub slow_sigma_rad: Option<[f64; 3]>,
 }
 
+/// What kind of position a GPS fix is (`/gps/fix`'s `fix`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum FixKind {
+    /// No position: the other fields say nothing.
+    #[serde(rename = "none")]
+    None,
+    /// Horizontal only: the altitude is held or assumed.
+    #[serde(rename = "2d")]
+    TwoD,
+    /// A full position.
+    #[serde(rename = "3d")]
+    ThreeD,
+    /// A carrier-phase (RTK) position.
+    #[serde(rename = "rtk")]
+    Rtk,
+}
+
+impl FixKind {
+    /// The name on `/gps/fix`: `none`, `2d`, `3d`, `rtk`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::TwoD => "2d",
+            Self::ThreeD => "3d",
+            Self::Rtk => "rtk",
+        }
+    }
+
+    /// The kind with that name.
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Self::None, Self::TwoD, Self::ThreeD, Self::Rtk]
+            .into_iter()
+            .find(|k| k.name() == name)
+    }
+
+    /// A position at all (2-D, 3-D or RTK).
+    #[must_use]
+    pub fn has_position(self) -> bool {
+        self != Self::None
+    }
+}
+
+/// The GPS receiver's position and velocity (`/gps/fix`, shared/spec/conventions.md): what
+/// the display's ground-speed and GPS-altitude tapes, track and flight-path marker show, and
+/// what GDL90's ownship reports. Not a filter input.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GpsFix {
+    /// Latitude, ° north (WGS-84).
+    pub lat_deg: f64,
+    /// Longitude, ° east (WGS-84).
+    pub lon_deg: f64,
+    /// Altitude above mean sea level, m.
+    pub alt_msl_m: f64,
+    /// Speed over the ground, m/s.
+    pub ground_speed_mps: f64,
+    /// Track over the ground, ° true, in [0, 360).
+    pub track_deg: f64,
+    /// Vertical speed, m/s, positive up.
+    pub vertical_speed_mps: f64,
+    /// The kind of fix; with [`FixKind::None`] the numbers mean nothing.
+    pub fix: FixKind,
+    /// Satellites used.
+    pub num_sv: u8,
+    /// Horizontal position 1σ, m, when the receiver gives it.
+    pub h_acc_m: Option<f64>,
+    /// Vertical position 1σ, m, when the receiver gives it.
+    pub v_acc_m: Option<f64>,
+}
+
+impl GpsFix {
+    /// Why these numbers cannot be a fix (out of range or not finite), if they cannot.
+    #[must_use]
+    pub fn problem(&self) -> Option<String> {
+        let finite = [
+            self.lat_deg,
+            self.lon_deg,
+            self.alt_msl_m,
+            self.ground_speed_mps,
+            self.track_deg,
+            self.vertical_speed_mps,
+        ]
+        .iter()
+        .chain(self.h_acc_m.iter())
+        .chain(self.v_acc_m.iter())
+        .all(|x| x.is_finite());
+        if !finite {
+            return Some("a value is not finite".to_owned());
+        }
+        if self.lat_deg.abs() > 90.0 {
+            return Some(format!("latitude {}° is beyond ±90°", self.lat_deg));
+        }
+        if self.lon_deg.abs() > 180.0 {
+            return Some(format!("longitude {}° is beyond ±180°", self.lon_deg));
+        }
+        if self.ground_speed_mps < 0.0 {
+            return Some(format!(
+                "ground speed {} m/s is negative",
+                self.ground_speed_mps
+            ));
+        }
+        if !(0.0..360.0).contains(&self.track_deg) {
+            return Some(format!("track {}° is outside 0 to 360°", self.track_deg));
+        }
+        if self
+            .h_acc_m
+            .iter()
+            .chain(self.v_acc_m.iter())
+            .any(|a| *a < 0.0)
+        {
+            return Some("an accuracy is negative".to_owned());
+        }
+        None
+    }
+}
+
 /// A GPS measurement of part of the attitude: the direction of one antenna baseline (a
 /// moving-base pair's RELPOSNED), or its heading alone (`$GPHDT`). It aids only the axes it
 /// observes; see [`crate::Ahrs::correct_baseline`].

@@ -58,6 +58,42 @@ pub const POSE_SCHEMA_NAME: &str = "foxglove.PoseInFrame";
 /// Its JSON Schema.
 pub const POSE_SCHEMA: &str = include_str!("schemas/PoseInFrame.json");
 
+/// Topic of the Foxglove location written beside each `/gps/fix` with a position (for
+/// Foxglove's map panel).
+pub const LOCATION_TOPIC: &str = "/gps/location";
+/// Its schema: name (exactly Foxglove's) and JSON Schema.
+pub const LOCATION_SCHEMA: (&str, &str) = (
+    "foxglove.LocationFix",
+    include_str!("schemas/LocationFix.json"),
+);
+
+/// The `/gps/location` body for a fix at `t_ns` (`None` without a position): Foxglove's
+/// `LocationFix`, frame id `gps`, the altitude above mean sea level, the covariance
+/// diagonal from the fix's 1σ when it has both (type 2, "diagonal known"), else unknown.
+#[must_use]
+pub fn location_json(t_ns: u64, fix: &glass_core::GpsFix) -> Option<Vec<u8>> {
+    if !fix.fix.has_position() {
+        return None;
+    }
+    let (cov, kind) = match (fix.h_acc_m, fix.v_acc_m) {
+        (Some(h), Some(v)) => {
+            let (h2, v2) = (round_dp(h * h, 6), round_dp(v * v, 6));
+            ([h2, 0.0, 0.0, 0.0, h2, 0.0, 0.0, 0.0, v2], 2)
+        }
+        _ => ([0.0; 9], 0),
+    };
+    let body = serde_json::json!({
+        "timestamp": { "sec": t_ns / 1_000_000_000, "nsec": t_ns % 1_000_000_000 },
+        "frame_id": "gps",
+        "latitude": round_dp(fix.lat_deg, 7),
+        "longitude": round_dp(fix.lon_deg, 7),
+        "altitude": round_dp(fix.alt_msl_m, 3),
+        "position_covariance": cov,
+        "position_covariance_type": kind,
+    });
+    Some(body.to_string().into_bytes())
+}
+
 /// `/sensor/event` of a live recording: a port connected, was lost, or a warning about the
 /// data.
 pub const EVENT_TOPIC: &str = "/sensor/event";
@@ -127,11 +163,13 @@ pub enum Topic {
     GnssPhase,
     /// `/imu/temperature`: the gyro's temperature (extension, docs/recordings.md).
     Temperature,
+    /// `/gps/fix`: the receiver's position and velocity.
+    GpsFix,
 }
 
 impl Topic {
     /// Every topic, in a fixed order.
-    pub const ALL: [Topic; 8] = [
+    pub const ALL: [Topic; 9] = [
         Topic::Gyro,
         Topic::Accel,
         Topic::GpsAttitude,
@@ -140,6 +178,7 @@ impl Topic {
         Topic::GpsBaseline,
         Topic::GnssPhase,
         Topic::Temperature,
+        Topic::GpsFix,
     ];
 
     /// MCAP topic name.
@@ -154,6 +193,7 @@ impl Topic {
             Topic::GpsBaseline => "/gps/baseline",
             Topic::GnssPhase => "/gnss/phase",
             Topic::Temperature => "/imu/temperature",
+            Topic::GpsFix => "/gps/fix",
         }
     }
 
@@ -169,6 +209,7 @@ impl Topic {
             Topic::GpsBaseline => "glass_ahrs.GpsBaseline",
             Topic::GnssPhase => "glass_ahrs.GnssPhase",
             Topic::Temperature => "glass_ahrs.Temperature",
+            Topic::GpsFix => "glass_ahrs.GpsFix",
         }
     }
 
@@ -184,6 +225,7 @@ impl Topic {
             Topic::GpsBaseline => include_str!("schemas/GpsBaseline.json"),
             Topic::GnssPhase => include_str!("schemas/GnssPhase.json"),
             Topic::Temperature => include_str!("schemas/Temperature.json"),
+            Topic::GpsFix => include_str!("schemas/GpsFix.json"),
         }
     }
 
@@ -241,6 +283,74 @@ pub struct GpsAttitudeMsg {
     /// `[yaw, pitch, roll]`, ° (extension, docs/recordings.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub slow_sigma_deg: Option<[f64; 3]>,
+}
+
+/// `/gps/fix` body: the receiver's position and velocity (shared/spec/conventions.md).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GpsFixMsg {
+    /// Latitude, ° north (WGS-84).
+    pub lat_deg: f64,
+    /// Longitude, ° east (WGS-84).
+    pub lon_deg: f64,
+    /// Altitude above mean sea level, m.
+    pub alt_msl_m: f64,
+    /// Ground speed, m/s.
+    pub ground_speed_mps: f64,
+    /// Track over the ground, ° true, [0, 360).
+    pub track_deg: f64,
+    /// Vertical speed, m/s, positive up.
+    pub vertical_speed_mps: f64,
+    /// `none`, `2d`, `3d` or `rtk`.
+    pub fix: glass_core::FixKind,
+    /// Satellites used.
+    pub num_sv: u8,
+    /// Horizontal position 1σ, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub h_acc_m: Option<f64>,
+    /// Vertical position 1σ, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub v_acc_m: Option<f64>,
+}
+
+impl GpsFixMsg {
+    /// The body for a fix, rounded to 1e-7° (1 cm) of position and 1 mm or 1 mm/s
+    /// elsewhere: finer than any receiver.
+    #[must_use]
+    pub fn from_fix(f: &glass_core::GpsFix) -> Self {
+        Self {
+            lat_deg: round_dp(f.lat_deg, 7),
+            lon_deg: round_dp(f.lon_deg, 7),
+            alt_msl_m: round_dp(f.alt_msl_m, 3),
+            ground_speed_mps: round_dp(f.ground_speed_mps, 3),
+            // Rounding may carry 359.9999 to 360: keep the track inside [0, 360).
+            track_deg: {
+                let t = round_dp(f.track_deg, 4);
+                if t >= 360.0 { 0.0 } else { t }
+            },
+            vertical_speed_mps: round_dp(f.vertical_speed_mps, 3),
+            fix: f.fix,
+            num_sv: f.num_sv,
+            h_acc_m: f.h_acc_m.map(|a| round_dp(a, 3)),
+            v_acc_m: f.v_acc_m.map(|a| round_dp(a, 3)),
+        }
+    }
+
+    /// The fix this body holds.
+    #[must_use]
+    pub fn to_fix(&self) -> glass_core::GpsFix {
+        glass_core::GpsFix {
+            lat_deg: self.lat_deg,
+            lon_deg: self.lon_deg,
+            alt_msl_m: self.alt_msl_m,
+            ground_speed_mps: self.ground_speed_mps,
+            track_deg: self.track_deg,
+            vertical_speed_mps: self.vertical_speed_mps,
+            fix: self.fix,
+            num_sv: self.num_sv,
+            h_acc_m: self.h_acc_m,
+            v_acc_m: self.v_acc_m,
+        }
+    }
 }
 
 /// `/gps/baseline` body: one antenna baseline's direction, or its heading alone.
@@ -496,6 +606,8 @@ pub enum Message {
     GnssPhase(GnssPhaseMsg),
     /// `/imu/temperature`
     Temperature(TemperatureMsg),
+    /// `/gps/fix`
+    GpsFix(GpsFixMsg),
 }
 
 impl Message {
@@ -511,6 +623,7 @@ impl Message {
             Message::GpsBaseline(_) => Topic::GpsBaseline,
             Message::GnssPhase(_) => Topic::GnssPhase,
             Message::Temperature(_) => Topic::Temperature,
+            Message::GpsFix(_) => Topic::GpsFix,
         }
     }
 
@@ -528,6 +641,7 @@ impl Message {
             Message::GpsBaseline(m) => serde_json::to_vec(m),
             Message::GnssPhase(m) => serde_json::to_vec(m),
             Message::Temperature(m) => serde_json::to_vec(m),
+            Message::GpsFix(m) => serde_json::to_vec(m),
         }
     }
 
@@ -548,6 +662,7 @@ impl Message {
             Topic::GpsBaseline => Message::GpsBaseline(parse(data)?),
             Topic::GnssPhase => Message::GnssPhase(parse(data)?),
             Topic::Temperature => Message::Temperature(parse(data)?),
+            Topic::GpsFix => Message::GpsFix(parse(data)?),
         };
         msg.check().map_err(BodyError::Invalid)?;
         Ok(msg)
@@ -614,6 +729,7 @@ impl Message {
                 Ok(())
             }
             Message::GnssPhase(m) => check_phase(m),
+            Message::GpsFix(m) => m.to_fix().problem().map_or(Ok(()), Err),
             Message::GpsBaseline(m) => {
                 finite("heading_deg", m.heading_deg)?;
                 for v in [m.elevation_deg, m.length_m].into_iter().flatten() {

@@ -713,6 +713,31 @@ impl Writer {
         self.write_raw(channel_id, log_time_ns, log_time_ns, data)
     }
 
+    /// Writes a `/gps/fix` and, when it has a position, its `/gps/location` for Foxglove's
+    /// map ([`super::location_json`]).
+    ///
+    /// # Errors
+    /// [`RecordError`] on an I/O failure.
+    pub fn write_fix(
+        &mut self,
+        log_time_ns: u64,
+        fix: &glass_core::GpsFix,
+    ) -> Result<(), RecordError> {
+        self.write(
+            log_time_ns,
+            &Message::GpsFix(super::GpsFixMsg::from_fix(fix)),
+        )?;
+        match super::location_json(log_time_ns, fix) {
+            Some(body) => self.write_extra(
+                log_time_ns,
+                super::LOCATION_TOPIC,
+                super::LOCATION_SCHEMA,
+                &body,
+            ),
+            None => Ok(()),
+        }
+    }
+
     /// Writes an `/ahrs/pose` for Foxglove (see [`super::pose_json`]).
     ///
     /// # Errors
