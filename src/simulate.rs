@@ -2,7 +2,7 @@
 
 use crate::convert::sim_messages;
 use glass_format::{RecordError, Writer, WriterOptions};
-use glass_sim::{SimError, SimOptions, Simulator};
+use glass_sim::{SimError, SimEvent, SimOptions, Simulator};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -45,11 +45,17 @@ pub fn write_simulation_with(
     let mut w = Writer::create_with(path, &meta, options)?;
     let mut result = Ok(());
     sim.run(|t_ns, ev| {
-        for msg in sim_messages(&ev).iter().flatten() {
-            if result.is_ok() {
-                result = w.write(t_ns, msg);
-            }
+        if result.is_err() {
+            return;
         }
+        result = match &ev {
+            // With its Foxglove location.
+            SimEvent::Fix(f) => w.write_fix(t_ns, f),
+            _ => sim_messages(&ev)
+                .iter()
+                .flatten()
+                .try_for_each(|msg| w.write(t_ns, msg)),
+        };
     });
     result?;
     w.finish()?;

@@ -72,7 +72,7 @@ fn fly(real: &str, told: &str) -> Outcome {
                     worst = worst.max(q.angle().to_degrees());
                 }
             }
-            SimEvent::Accel(_) | SimEvent::Temperature(_) => {}
+            SimEvent::Accel(_) | SimEvent::Temperature(_) | SimEvent::Fix(_) => {}
         }
     });
     let snap = session.snapshot(700_000_000_000);

@@ -101,7 +101,7 @@ fn fly(full_until: f64, mut partial: impl FnMut(&Euler, f64) -> BaselineFix) -> 
                     seen.partial_accepted += 1;
                 }
             }
-            SimEvent::Accel(_) | SimEvent::Temperature(_) => {}
+            SimEvent::Accel(_) | SimEvent::Temperature(_) | SimEvent::Fix(_) => {}
         }
     });
     seen.inside_3sigma = inside.map(|k| k as f64 / n.max(1) as f64);
@@ -312,7 +312,7 @@ fn fixes_noisier_than_the_design_still_align_and_stay_honest() {
                     n += 1;
                 }
             }
-            SimEvent::Accel(_) | SimEvent::Temperature(_) => {}
+            SimEvent::Accel(_) | SimEvent::Temperature(_) | SimEvent::Fix(_) => {}
         }
     });
     let at = aided_at.expect("the filter never left aligning");

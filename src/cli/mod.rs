@@ -208,6 +208,16 @@ pub struct SimArgs {
     /// Initial heading, degrees (default: the scenario's; a `static` bench faces east).
     #[arg(long, value_parser = finite_f64)]
     pub heading_deg: Option<f64>,
+    /// Latitude of the start, ° north (default Palo Alto airport, KPAO, 37.4611°): the
+    /// flight's `/gps/fix` positions start there.
+    #[arg(long, value_parser = finite_f64, allow_negative_numbers = true)]
+    pub start_lat: Option<f64>,
+    /// Longitude of the start, ° east (default −122.1150°, KPAO).
+    #[arg(long, value_parser = finite_f64, allow_negative_numbers = true)]
+    pub start_lon: Option<f64>,
+    /// Altitude of the start above mean sea level, m (default 2 m, KPAO).
+    #[arg(long, value_parser = finite_f64, allow_negative_numbers = true)]
+    pub start_alt_m: Option<f64>,
 }
 
 /// Where a simulated GPS attitude comes from (`sim --gps`).
@@ -861,6 +871,14 @@ fn sim(a: &SimArgs) -> Result<()> {
             None => a.realistic.then(glass_sim::GyroErrors::bmi088),
         },
         warm_up: a.warm_up.then(glass_sim::WarmUp::bmi088),
+        start: {
+            let kpao = glass_sim::position::Start::palo_alto();
+            glass_sim::position::Start {
+                lat_deg: a.start_lat.unwrap_or(kpao.lat_deg),
+                lon_deg: a.start_lon.unwrap_or(kpao.lon_deg),
+                alt_m: a.start_alt_m.unwrap_or(kpao.alt_m),
+            }
+        },
         ..SimOptions::new(a.scenario, a.seed)
     };
     Ok(write_simulation(&opts, &a.output)?)

@@ -112,7 +112,7 @@ pub fn compare(scenario: Scenario, seed: u64) -> Vec<PeerRow> {
                 peer_at[i].push(to_ned_euler(q).to_degrees_normalized());
             }
         }
-        SimEvent::Gps(_) | SimEvent::Temperature(_) => {}
+        SimEvent::Gps(_) | SimEvent::Temperature(_) | SimEvent::Fix(_) => {}
     });
     let mask = sustained_turn_mask(&truth);
     let mut rows = Vec::new();

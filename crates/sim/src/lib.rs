@@ -5,6 +5,7 @@
 //! flights and [`sensors`] for the error models.
 
 pub mod phase;
+pub mod position;
 pub mod rng;
 pub mod sensors;
 pub mod trajectory;
@@ -52,6 +53,10 @@ pub struct SimOptions {
     /// The box warming up after switch-on (`sim --warm-up`): the gyro's temperature and a
     /// bias that follows it; `None`: a constant temperature, not recorded.
     pub warm_up: Option<WarmUp>,
+    /// Where the flight starts (`sim --start-lat --start-lon --start-alt-m`).
+    pub start: position::Start,
+    /// The GPS receiver's position and velocity errors (`/gps/fix`).
+    pub fix: position::FixModel,
 }
 
 /// A warm-up after switch-on: the temperature rises from `start_c` towards `end_c` with
@@ -107,6 +112,8 @@ impl SimOptions {
             gyro_noise_factor: 1.0,
             gyro_errors: None,
             warm_up: None,
+            start: position::Start::palo_alto(),
+            fix: position::FixModel::single_frequency(),
         }
     }
 }
@@ -122,6 +129,8 @@ pub enum SimEvent {
     Gps(GpsEpoch),
     /// The gyro's temperature, °C (with [`SimOptions::warm_up`], once a second).
     Temperature(f64),
+    /// The GPS receiver's position and velocity.
+    Fix(glass_core::GpsFix),
     /// True attitude and true gyro biases (rad/s).
     Truth {
         /// True attitude.
@@ -162,6 +171,9 @@ pub enum SimError {
     /// The GPS delay is negative, not finite or over a second.
     #[error("the GPS delay must be from 0 to 1000 ms, not {0} ms")]
     BadDelay(f64),
+    /// The start position is off the map.
+    #[error("{0}")]
+    BadStart(String),
 }
 
 impl Simulator {
@@ -184,6 +196,12 @@ impl Simulator {
         }
         if !(0.0..=1.0).contains(&opts.gps.delay_secs) {
             return Err(SimError::BadDelay(opts.gps.delay_secs * 1e3));
+        }
+        if let Some(why) = opts.start.problem() {
+            return Err(SimError::BadStart(why));
+        }
+        if !(opts.fix.rate_hz.is_finite() && opts.fix.rate_hz > 0.0) {
+            return Err(SimError::BadRate("the GPS fix rate"));
         }
         for (hz, what) in [(opts.gps.rate_hz, "GPS"), (opts.truth_hz, "truth")] {
             let ratio = opts.gyro_hz / hz;
@@ -269,6 +287,8 @@ impl Simulator {
         let mut gps = sensors::Gps::new(o.gps, root.fork(3));
         let mut accel_rng = root.fork(4);
         let thermal = self.warm_up_coefficients().zip(o.warm_up);
+        let mut receiver = position::Receiver::new(o.start, o.fix, root.fork(7));
+        let fix_every = (o.gyro_hz / o.fix.rate_hz).round().max(1.0) as u64;
 
         let period_ns = (1e9 / o.gyro_hz).round() as u64;
         let dt_secs = period_ns as f64 * 1e-9;
@@ -299,6 +319,8 @@ impl Simulator {
                 }
             }
             let truth = Euler::from_quaternion(&state.attitude);
+            let velocity_ned = state.attitude * Vector3::new(state.speed_mps, 0.0, 0.0);
+            receiver.fly(&velocity_ned, dt_secs);
             let f = sensors::specific_force(
                 &truth,
                 &state.rate_rad_per_sec,
@@ -335,9 +357,13 @@ impl Simulator {
                     },
                 );
             }
+            let in_outage = outage.is_some_and(|(a, b)| t_secs >= a && t_secs < b);
+            if k % fix_every == 0 {
+                let fix = receiver.fix(&velocity_ned, fix_every as f64 * dt_secs, in_outage);
+                emit(t_ns, SimEvent::Fix(fix));
+            }
             if k % gps_every == 0 {
                 let epoch = gps.epoch(t_secs, &truth, 1.0 / o.gps.rate_hz);
-                let in_outage = outage.is_some_and(|(a, b)| t_secs >= a && t_secs < b);
                 if let (Some(epoch), false) = (epoch, in_outage) {
                     in_flight.push_back((t_ns + delay_ns, epoch));
                 }
