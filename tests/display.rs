@@ -165,10 +165,11 @@ fn the_picture_means_what_it_should() {
     // Sky above, ground below.
     assert!(is_sky(px(&level, w, 20, h / 10 + 20)));
     assert!(is_ground(px(&level, w, 20, h - 10)));
-    let centre_level = horizon_row(&level, w, h, 20).unwrap();
+    // Columns clear of the GPS tapes at the director's sides.
+    let centre_level = horizon_row(&level, w, h, 60).unwrap();
     // Positive pitch: the horizon moves down.
     let up = frame(&Display::at(0.0, 10.0, 0.0), w, h);
-    let centre_up = horizon_row(&up, w, h, 20).unwrap();
+    let centre_up = horizon_row(&up, w, h, 60).unwrap();
     assert!(
         centre_up > centre_level + 20,
         "{centre_up} vs {centre_level}"
@@ -176,8 +177,8 @@ fn the_picture_means_what_it_should() {
     // Positive roll (right wing down): the horizon rises to the right.
     let right = frame(&Display::at(0.0, 0.0, 20.0), w, h);
     let (l, r) = (
-        horizon_row(&right, w, h, 20).unwrap(),
-        horizon_row(&right, w, h, w - 20).unwrap(),
+        horizon_row(&right, w, h, 60).unwrap(),
+        horizon_row(&right, w, h, w - 60).unwrap(),
     );
     assert!(r + 40 < l, "left {l}, right {r}");
     // Inverted: ground above, sky below.
@@ -234,6 +235,78 @@ fn the_picture_means_what_it_should() {
             .sum::<u64>()
     };
     assert!(sum(&dark) * 10 < sum(&level) * 6);
+}
+
+fn is_magenta(c: [u8; 3]) -> bool {
+    let [r, g, b] = c.map(i32::from);
+    r > 200 && b > 200 && g < 120
+}
+
+/// The GPS's numbers: the track marker sits on the heading tape where the track is and
+/// goes with the fix; each tape moves with its own value only; a fix too old draws
+/// exactly what no fix draws (dashes).
+#[test]
+fn gps_numbers_show_where_they_should_and_go_when_old() {
+    use glass_core::{FixKind, GpsFix};
+    use glass_display::ui::nav::{FIX_STALE_SECS, Nav};
+    let (w, h) = (600, 360);
+    let fix = GpsFix {
+        lat_deg: 37.4,
+        lon_deg: -122.1,
+        alt_msl_m: 1500.0,
+        ground_speed_mps: 60.0,
+        track_deg: 60.0,
+        vertical_speed_mps: 3.0,
+        fix: FixKind::ThreeD,
+        num_sv: 10,
+        h_acc_m: None,
+        v_acc_m: None,
+    };
+    let at = |nav: Nav| Display {
+        nav,
+        ..Display::at(50.0, 0.0, 0.0)
+    };
+    let with_fix = frame(&at(Nav::from_fix(Some(&fix), 0.1)), w, h);
+    // The heading tape spans render::TAPE_SPAN_DEG over the width: 10° right of the
+    // lubber line.
+    let px_per_deg = w as f32 / glass_display::render::TAPE_SPAN_DEG;
+    let expect_x = (w as f32 / 2.0 + 10.0 * px_per_deg) as i64;
+    let magenta: Vec<(u32, u32)> = (0..h / 10)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .filter(|(x, y)| is_magenta(px(&with_fix, w, *x, *y)))
+        .collect();
+    assert!(magenta.len() > 10, "a track marker");
+    assert!(
+        magenta
+            .iter()
+            .all(|(x, _)| (i64::from(*x) - expect_x).abs() <= 8),
+        "the marker at x = {expect_x}: {magenta:?}"
+    );
+    // Old, missing or no-position fixes: no marker, and the same picture as no fix at all.
+    let none = frame(&at(Nav::default()), w, h);
+    assert!(!none.chunks(4).any(|p| is_magenta([p[0], p[1], p[2]])));
+    let old = Nav::of_latest(Some(&(0, fix)), ((FIX_STALE_SECS + 0.5) * 1e9) as u64);
+    assert!(frame(&at(old), w, h) == none, "a stale fix shows dashes");
+    // A faster ground speed moves the left tape and nothing on the right half.
+    let faster = frame(
+        &at(Nav::from_fix(
+            Some(&GpsFix {
+                ground_speed_mps: 70.0,
+                ..fix
+            }),
+            0.1,
+        )),
+        w,
+        h,
+    );
+    let differs = |a: &[u8], b: &[u8], xs: std::ops::Range<u32>| {
+        (h / 10..h).any(|y| xs.clone().any(|x| px(a, w, x, y) != px(b, w, x, y)))
+    };
+    assert!(differs(&with_fix, &faster, 0..w / 5), "the GS tape moves");
+    assert!(
+        !differs(&with_fix, &faster, w / 2..w),
+        "the altitude side stays"
+    );
 }
 
 fn snapshot(name: &str, d: &Display, w: u32, h: u32) -> Result<(), String> {
@@ -325,6 +398,15 @@ fn snapshots_of_what_the_pilot_sees() {
         d.night = true;
         d.frame.brightness = 0.45;
     };
+    // GS 118 kt, GPS ALT 4 520 ft, climbing 650 ft/min, tracking 8° right of the heading.
+    let gps = |d: &mut Display| {
+        d.nav = glass_display::ui::nav::Nav {
+            ground_speed_kt: Some(118.0),
+            gps_alt_ft: Some(4520.0),
+            vertical_speed_fpm: Some(650.0),
+            track_deg: Some(83.0),
+        };
+    };
     let cases: Vec<(&str, Display, u32, u32)> = vec![
         ("level", with(&none, 0.0, 0.0, 0.0), 400, 240),
         ("bank-right-30", with(&none, 45.0, 0.0, 30.0), 400, 240),
@@ -348,6 +430,7 @@ fn snapshots_of_what_the_pilot_sees() {
         ("night", with(&night, 30.0, 3.0, 10.0), 400, 240),
         ("small-320x200", with(&none, 10.0, 5.0, 15.0), 320, 200),
         ("tablet-1280x800", with(&lost, 300.0, 4.0, -20.0), 1280, 800),
+        ("gps-numbers", with(&gps, 75.0, 3.0, 12.0), 600, 360),
     ];
     let failures: Vec<String> = cases
         .iter()
@@ -389,6 +472,7 @@ fn snapshot_of_the_window_with_its_controls() {
             speed: 4.0,
             gps_off: true,
             slip: Some(0.1),
+            fix: None,
             counters: Counters {
                 gps_accepted: 839,
                 gps_gated: 2,

@@ -87,7 +87,7 @@ fn a_seek_anywhere_in_a_long_flight_gives_the_straight_pass_state() {
 /// and the playback's controls act as the window's.
 #[test]
 fn a_recording_in_memory_replays_as_the_file_and_playback_follows_its_controls() {
-    use glass_format::replay::{Control, Playback, slip_of};
+    use glass_format::replay::{Control, Playback, fix_of, slip_of};
 
     let scratch = tempfile::tempdir().unwrap();
     let path = scratch.path().join("flight.mcap");
@@ -115,6 +115,7 @@ fn a_recording_in_memory_replays_as_the_file_and_playback_follows_its_controls()
     let at_s = 300.3;
     let target = start + (at_s * 1e9) as u64;
     let mut last_slip = None;
+    let mut last_fix = None;
     for rec in Reader::open(&path).unwrap() {
         let rec = rec.unwrap();
         if rec.log_time_ns() > target {
@@ -122,9 +123,11 @@ fn a_recording_in_memory_replays_as_the_file_and_playback_follows_its_controls()
         }
         if let Ok(Some(m)) = rec.decode() {
             last_slip = slip_of(&m).or(last_slip);
+            last_fix = fix_of(rec.log_time_ns(), &m).or(last_fix);
         }
     }
     assert!(last_slip.is_some(), "the simulation has an accelerometer");
+    assert!(last_fix.is_some(), "and a GPS receiver's fixes");
     let mut play = Playback::new(memory).unwrap();
     play.advance(2.0);
     assert!(play.snapshot().playing);
@@ -134,6 +137,8 @@ fn a_recording_in_memory_replays_as_the_file_and_playback_follows_its_controls()
     let snap = play.snapshot().clone();
     assert_eq!(snap.playhead_ns, target);
     assert_eq!(snap.slip, last_slip);
+    // And so is the fix the display's GPS numbers come from.
+    assert_eq!(snap.fix, last_fix);
     assert_eq!(snap.estimate, file.state_at(target).unwrap());
     // Paused: real time passes, the playhead holds.
     play.advance(5.0);
@@ -155,6 +160,12 @@ fn a_recording_in_memory_replays_as_the_file_and_playback_follows_its_controls()
     );
     assert_eq!(off.counters.gps_accepted, fused);
     assert_eq!(off.estimate.unwrap().mode, glass_core::Mode::Coasting);
+    // GPS off is about the attitude: the fixes go on.
+    let (fix_ns, _) = off.fix.unwrap();
+    assert!(
+        off.playhead_ns - fix_ns <= 250_000_000,
+        "a fix within the last 0.25 s"
+    );
     play.control(Control::GpsOff(false));
     play.advance(0.5);
     let on = play.snapshot();

@@ -750,12 +750,16 @@ fn render(a: &RenderArgs) -> Result<()> {
             );
         }
         let t = start + (at * 1e9) as u64;
-        let Some(f) = replay.filter_at(t)? else {
+        let resumed = replay.resume_at(t)?;
+        let Some(f) = resumed.filter else {
             bail!("{}: no gyro sample before {at} s", input.display());
         };
         let est = f.estimate();
         let age = est.time_ns.map_or(f64::INFINITY, |s| (t - s) as f64 * 1e-9);
-        Display::from_estimate(&est, age, a.night, None)
+        Display {
+            nav: glass_display::ui::nav::Nav::of_latest(resumed.fix.as_ref(), t),
+            ..Display::from_estimate(&est, age, a.night, None)
+        }
     } else {
         let mut d = Display::at(a.yaw, a.pitch, a.roll);
         d.frame.slip = a.slip;

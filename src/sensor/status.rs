@@ -116,6 +116,12 @@ pub struct LiveSnapshot {
 }
 
 impl LiveSnapshot {
+    /// What the display shows of the latest GPS fix now (dashes when it is old).
+    #[must_use]
+    pub fn nav(&self) -> glass_display::ui::nav::Nav {
+        glass_display::ui::nav::Nav::of_latest(self.fix.as_ref(), self.now_ns)
+    }
+
     /// Seconds since the latest gyro sample (infinite before the first).
     #[must_use]
     pub fn gyro_age_secs(&self) -> f64 {

@@ -164,6 +164,7 @@ fn view(c: &Controls) -> ReplayView {
         estimate: snap.estimate,
         gyro_age_secs: snap.gyro_age_secs(),
         slip: snap.slip,
+        nav: glass_display::ui::nav::Nav::of_latest(snap.fix.as_ref(), snap.playhead_ns),
         counters: snap.counters,
         warning: snap.warnings.last().cloned(),
         failed: snap.failed.clone(),

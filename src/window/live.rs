@@ -99,6 +99,10 @@ pub fn live_ui(
         },
         |est| Display::from_estimate(est, snap.gyro_age_secs(), night, None),
     );
+    let display = Display {
+        nav: snap.nav(),
+        ..display
+    };
     egui::CentralPanel::default()
         .frame(egui::Frame::NONE)
         .show(ui, |ui| {

@@ -10,6 +10,7 @@
 
 use crate::render::Frame;
 use crate::ui::Display;
+use crate::ui::nav::Nav;
 use glass_core::{Counters, Estimate, Mode};
 use serde::{Deserialize, Serialize};
 
@@ -69,6 +70,10 @@ pub struct State {
     /// (`glass_core::Estimate::noise_scale`). Optional like `controls`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise_scale: Option<f64>,
+    /// The GPS's ground speed, altitude, vertical speed and track as the box's display
+    /// shows them (`None` each when its fix is old or missing). Optional like `controls`.
+    #[serde(default)]
+    pub nav: Nav,
 }
 
 /// The controls that change a live box (`level`, recording): where they stand. Changing
@@ -149,6 +154,7 @@ impl State {
             warnings: Vec::new(),
             counters: None,
             noise_scale: None,
+            nav: d.nav.checked(),
         }
     }
 
@@ -191,6 +197,12 @@ impl State {
             sigma_deg: self.sigma_deg,
             aided: self.aided,
             night,
+            // A state too old says nothing of the GPS either.
+            nav: if fresh {
+                self.nav.checked()
+            } else {
+                Nav::default()
+            },
         }
     }
 }

@@ -9,6 +9,7 @@ pub mod allan_chart;
 pub mod dop_chart;
 pub mod fit_chart;
 pub mod headless;
+pub mod nav;
 pub mod plot;
 pub mod replay;
 
@@ -35,6 +36,8 @@ pub struct Display {
     pub aided: [bool; 3],
     /// Night palette for the text and controls.
     pub night: bool,
+    /// The GPS's ground speed, altitude, vertical speed and track ([`nav::Nav`]).
+    pub nav: nav::Nav,
 }
 
 impl Display {
@@ -62,6 +65,7 @@ impl Display {
             sigma_deg: est.sigma_rad.map(|s| s.to_degrees() as f32),
             aided: est.aided,
             night,
+            nav: nav::Nav::default(),
         }
     }
 
@@ -114,6 +118,7 @@ impl Display {
             sigma_deg: [0.1; 3],
             aided: [true; 3],
             night: false,
+            nav: nav::Nav::default(),
         }
     }
 }
@@ -305,11 +310,12 @@ pub fn heading_label(deg: i32) -> String {
     }
 }
 
-/// The numeric heading box's text: three digits, 360 shown as 000.
+/// The numeric heading box's text: three digits from 001 to 360, as headings run in
+/// aviation (north is 360, never 000).
 #[must_use]
 pub fn heading_box(yaw_deg: f32) -> String {
     let h = (yaw_deg.round() as i32).rem_euclid(360);
-    format!("{h:03}")
+    format!("{:03}", if h == 0 { 360 } else { h })
 }
 
 fn tape_labels(ui: &egui::Ui, d: &Display, tape: Rect) {
@@ -320,13 +326,15 @@ fn tape_labels(ui: &egui::Ui, d: &Display, tape: Rect) {
     let first = ((yaw - render::TAPE_SPAN_DEG / 2.0) / 10.0).floor() as i32 * 10;
     for h in (first..=first + render::TAPE_SPAN_DEG as i32 + 10).step_by(10) {
         let x = tape.center().x + (h as f32 - yaw) * px_per_deg;
-        painter.text(
+        let galley = painter.layout_no_wrap(heading_label(h), font.clone(), dim(Color32::WHITE, d));
+        let at = Align2::CENTER_CENTER.anchor_size(
             Pos2::new(x, tape.min.y + tape.height() * 0.42),
-            Align2::CENTER_CENTER,
-            heading_label(h),
-            font.clone(),
-            dim(Color32::WHITE, d),
+            galley.size(),
         );
+        // A label the tape's ends would cut is left out.
+        if tape.contains_rect(at) {
+            painter.galley(at.min, galley, Color32::WHITE);
+        }
     }
     // The numeric box over the lubber line.
     let box_font = FontId::new((tape.height() * 0.46).max(10.0), FontFamily::Monospace);
@@ -461,5 +469,27 @@ pub fn cockpit_ui(ui: &mut egui::Ui, d: &Display) {
         pitch_labels(ui, d, adi);
         tape_labels(ui, d, tape);
     }
+    // GPS numbers are not the attitude's: they stay through ATT FAIL (dashes when stale).
+    nav::draw(ui, d, adi, tape);
     flags(ui, d, adi);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::heading_box;
+
+    #[test]
+    fn headings_run_from_001_to_360() {
+        for (yaw, text) in [
+            (0.0, "360"),
+            (0.4, "360"),
+            (359.6, "360"),
+            (-0.3, "360"),
+            (0.6, "001"),
+            (359.4, "359"),
+            (90.0, "090"),
+        ] {
+            assert_eq!(heading_box(yaw), text, "{yaw}");
+        }
+    }
 }

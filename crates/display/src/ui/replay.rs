@@ -21,6 +21,8 @@ pub struct ReplayView {
     pub gyro_age_secs: f64,
     /// Slip/skid at the playhead, when the recording has an accelerometer.
     pub slip: Option<f32>,
+    /// The GPS's numbers at the playhead.
+    pub nav: super::nav::Nav,
     /// The filter's counters.
     pub counters: Counters,
     /// The newest warning about the recording.
@@ -142,7 +144,10 @@ pub fn replay_ui(ui: &mut egui::Ui, v: &ReplayView) -> Vec<ReplayRequest> {
         .exact_size(24.0)
         .show(ui, |ui| status_ui(ui, v));
     let display = if let (Some(est), None) = (&v.estimate, &v.failed) {
-        Display::from_estimate(est, v.gyro_age_secs, v.night, v.slip)
+        Display {
+            nav: v.nav,
+            ..Display::from_estimate(est, v.gyro_age_secs, v.night, v.slip)
+        }
     } else {
         // Nothing fused yet, or the player failed: no attitude to show.
         let mut d = Display::at(0.0, 0.0, 0.0);

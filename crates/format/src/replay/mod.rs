@@ -112,6 +112,8 @@ pub struct Resumed<R: Read = BufReader<File>> {
     pub next: Option<Record>,
     /// Slip/skid from the last accelerometer sample at or before that time.
     pub slip: Option<f32>,
+    /// The last `/gps/fix` at or before that time, with its log time.
+    pub fix: Option<(u64, glass_core::GpsFix)>,
 }
 
 /// Why a replay cannot be set up or continued.
@@ -140,6 +142,8 @@ struct Checkpoint {
     filter: Option<Ahrs>,
     /// Slip/skid from the last accelerometer sample before it.
     slip: Option<f32>,
+    /// The last `/gps/fix` before it.
+    fix: Option<(u64, glass_core::GpsFix)>,
 }
 
 /// Keeps the first checkpoint and every other one after it.
@@ -153,6 +157,15 @@ fn thin(checkpoints: &mut Vec<Checkpoint>) {
 
 /// Standard gravity, m/s².
 const G: f64 = 9.806_65;
+
+/// The `/gps/fix` a message at `t_ns` is, with its time.
+#[must_use]
+pub fn fix_of(t_ns: u64, msg: &Message) -> Option<(u64, glass_core::GpsFix)> {
+    match msg {
+        Message::GpsFix(f) => Some((t_ns, f.to_fix())),
+        _ => None,
+    }
+}
 
 /// The slip/skid a message gives the display (lateral specific force over g, positive: ball
 /// to the right), for an accelerometer sample.
@@ -238,6 +251,7 @@ impl<S: Source> Replay<S> {
         let mut start_ns = None;
         let mut end_ns = None;
         let mut slip = None;
+        let mut fix = None;
         let mut every_ns = CHECKPOINT_EVERY_NS;
         for item in reader.by_ref() {
             let rec = item?;
@@ -257,6 +271,7 @@ impl<S: Source> Replay<S> {
                         first_ns: t,
                         filter: filter.clone(),
                         slip,
+                        fix,
                     });
                 }
             }
@@ -266,6 +281,7 @@ impl<S: Source> Replay<S> {
                 continue;
             };
             slip = slip_of(&msg).or(slip);
+            fix = fix_of(t, &msg).or(fix);
             if filter.is_none() && matches!(msg, Message::Gyro(_)) {
                 config = config_for(recorded_profile(&rec));
                 filter = Some(Ahrs::new(config).map_err(|e| ReplayError::Gain {
@@ -337,10 +353,12 @@ impl<S: Source> Replay<S> {
                 reader: None,
                 next: None,
                 slip: None,
+                fix: None,
             });
         };
         let mut filter = cp.filter.clone();
         let mut slip = cp.slip;
+        let mut fix = cp.fix;
         let mut reader = self.source.resume(cp.offset, &self.channels)?;
         let mut next = None;
         for item in reader.by_ref() {
@@ -352,6 +370,7 @@ impl<S: Source> Replay<S> {
             }
             if let Ok(Some(msg)) = rec.decode() {
                 slip = slip_of(&msg).or(slip);
+                fix = fix_of(t, &msg).or(fix);
                 self.feed_message(&mut filter, t, &msg)?;
             }
         }
@@ -360,6 +379,7 @@ impl<S: Source> Replay<S> {
             reader: Some(reader),
             next,
             slip,
+            fix,
         })
     }
 

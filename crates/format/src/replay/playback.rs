@@ -2,7 +2,7 @@
 //! has passed (× speed), and every record up to it goes to the filter. No clock and no
 //! thread: the desktop's player runs it on a thread of its own, the browser once a frame.
 
-use super::{Replay, ReplayError, Source, slip_of};
+use super::{Replay, ReplayError, Source, fix_of, slip_of};
 use crate::{Message, Reader, Record};
 use glass_core::{Ahrs, Counters, Estimate};
 
@@ -39,6 +39,9 @@ pub struct Snapshot {
     /// Slip/skid from the latest accelerometer sample (lateral specific force over g,
     /// positive: ball to the right), when the recording has one.
     pub slip: Option<f32>,
+    /// The latest `/gps/fix` at the playhead and its log time (it keeps coming with the
+    /// GPS switched off: that switch is about the attitude).
+    pub fix: Option<(u64, glass_core::GpsFix)>,
     /// The filter's counters.
     pub counters: Counters,
     /// Warnings about the file, and a reading error if one stopped playback.
@@ -97,6 +100,7 @@ impl<S: Source> Playback<S> {
             speed: 1.0,
             gps_off: false,
             slip: None,
+            fix: None,
             counters: Counters::default(),
             warnings: replay.warnings().to_vec(),
             failed: None,
@@ -125,6 +129,7 @@ impl<S: Source> Playback<S> {
         self.reader = r.reader;
         self.next = r.next;
         self.snap.slip = r.slip;
+        self.snap.fix = r.fix;
         self.snap.playhead_ns = t_ns;
         Ok(())
     }
@@ -192,6 +197,9 @@ impl<S: Source> Playback<S> {
             };
             if let Some(slip) = slip_of(&msg) {
                 self.snap.slip = Some(slip);
+            }
+            if let Some(fix) = fix_of(rec.log_time_ns(), &msg) {
+                self.snap.fix = Some(fix);
             }
             match msg {
                 Message::GpsAttitude(_) | Message::GpsBaseline(_) if self.snap.gps_off => {}
