@@ -232,6 +232,122 @@ pub fn foreflight_id(name: &str, long_name: &str, altitude_msl: bool) -> [u8; 39
     m
 }
 
+/// One Ownship (ID 10) or Traffic (ID 20) report's fields (§3.4, §3.5.1); `None` goes out
+/// as the field's "no data" value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Report {
+    /// Participant address, 24 bits.
+    pub address: u32,
+    /// Latitude and longitude, °.
+    pub lat_lon_deg: Option<[f64; 2]>,
+    /// Pressure altitude, ft (0xFFF without one: the box has no barometer).
+    pub pressure_alt_ft: Option<f64>,
+    /// Airborne (else on the ground).
+    pub airborne: bool,
+    /// Navigation integrity and accuracy categories, 0 (unknown) to 11.
+    pub nic: u8,
+    /// See `nic`.
+    pub nacp: u8,
+    /// Ground speed, kt.
+    pub ground_speed_kt: Option<f64>,
+    /// Vertical velocity, ft/min, positive up.
+    pub vertical_fpm: Option<f64>,
+    /// True track, °.
+    pub track_deg: Option<f64>,
+    /// Emitter category (1: light aircraft).
+    pub emitter: u8,
+    /// Call sign, up to 8 characters of A–Z, 0–9 and space.
+    pub call_sign: [u8; 8],
+}
+
+/// The address of a report that is GPS telemetry only, not an ADS-B participant.
+pub const GPS_TELEMETRY_ADDRESS: u32 = 0x00F0_0000;
+
+/// A latitude or longitude as the ICD's 24-bit signed fraction of a half circle, cut toward
+/// zero as the ICD's own example (§3.5.4) and Stratux do.
+fn angle24(deg: f64) -> [u8; 3] {
+    let v = (deg / 180.0 * f64::from(1u32 << 23)).trunc() as i32;
+    let [_, a, b, c] = (v.cast_unsigned() & 0xFF_FFFF).to_be_bytes();
+    [a, b, c]
+}
+
+/// An Ownship or Traffic report (`id` 10 or 20), 28 bytes.
+#[must_use]
+pub fn report(id: u8, r: &Report) -> [u8; 28] {
+    let mut m = [0u8; 28];
+    m[0] = id;
+    // Traffic alert status 0, address type 0 (ADS-B with an ICAO address).
+    m[1] = 0x00;
+    m[2..5].copy_from_slice(&r.address.to_be_bytes()[1..]);
+    if let Some([lat, lon]) = r.lat_lon_deg.filter(|p| p.iter().all(|x| x.is_finite())) {
+        m[5..8].copy_from_slice(&angle24(lat));
+        m[8..11].copy_from_slice(&angle24(lon));
+    }
+    // Altitude: 25 ft steps from −1000 ft, 0xFFF invalid; then the misc nibble: airborne,
+    // report updated, track type (01 true track, 00 none).
+    let alt = r
+        .pressure_alt_ft
+        .filter(|a| a.is_finite())
+        .map_or(0xFFF, |a| {
+            ((a + 1000.0) / 25.0).round().clamp(0.0, 4094.0) as u16
+        });
+    let track = r.track_deg.filter(|t| t.is_finite());
+    let misc = (u8::from(r.airborne) << 3) | u8::from(track.is_some());
+    m[11] = (alt >> 4) as u8;
+    m[12] = (((alt & 0xF) as u8) << 4) | misc;
+    m[13] = (r.nic.min(15) << 4) | r.nacp.min(15);
+    // Horizontal velocity, kt (0xFFF none); vertical, signed 64 ft/min steps (0x800 none).
+    let h = r
+        .ground_speed_kt
+        .filter(|v| v.is_finite())
+        .map_or(0xFFF, |v| v.round().clamp(0.0, 4094.0) as u16);
+    let v = r.vertical_fpm.filter(|v| v.is_finite()).map_or(0x800, |v| {
+        ((v / 64.0).round().clamp(-510.0, 510.0) as i16).cast_unsigned() & 0xFFF
+    });
+    m[14] = (h >> 4) as u8;
+    m[15] = (((h & 0xF) as u8) << 4) | ((v >> 8) as u8 & 0xF);
+    m[16] = (v & 0xFF) as u8;
+    m[17] = track.map_or(0, |t| {
+        ((t.rem_euclid(360.0) * 256.0 / 360.0).round() as u16 % 256) as u8
+    });
+    m[18] = r.emitter;
+    m[19..27].copy_from_slice(&r.call_sign);
+    m[27] = 0x00;
+    m
+}
+
+/// The Geometric Altitude message (ID 11, §3.8), 5 bytes: altitude in 5 ft steps, signed,
+/// and the vertical figure of merit in metres (0x7FFF unknown), no vertical warning.
+#[must_use]
+pub fn geo_altitude(alt_ft: f64, vfom_m: Option<f64>) -> [u8; 5] {
+    let a = (alt_ft / 5.0).round().clamp(-32768.0, 32767.0) as i16;
+    let f = vfom_m
+        .filter(|v| v.is_finite() && *v >= 0.0)
+        .map_or(0x7FFF, |v| (v.round() as u16).min(0x7FFE));
+    let [a0, a1] = a.to_be_bytes();
+    let [f0, f1] = f.to_be_bytes();
+    [11, a0, a1, f0, f1]
+}
+
+/// NIC and NACp (0 to 11) for a position whose 95 % horizontal error is `epu_m`; `(0, 0)`
+/// (unknown) without one. The bounds are the ADS-B categories' (DO-260B): NACp's on the
+/// estimated position uncertainty, NIC's on the containment radius, for which the same
+/// 95 % error stands in (a receiver's integrity bound is not in NMEA or NAV-PVT).
+#[must_use]
+pub fn nic_nacp(epu_m: Option<f64>) -> (u8, u8) {
+    const NACP_M: [f64; 11] = [
+        18_520.0, 7_408.0, 3_704.0, 1_852.0, 926.0, 555.6, 185.2, 92.6, 30.0, 10.0, 3.0,
+    ];
+    const NIC_M: [f64; 11] = [
+        37_040.0, 14_816.0, 7_408.0, 3_704.0, 1_852.0, 1_111.2, 370.4, 185.2, 75.0, 25.0, 7.5,
+    ];
+    let Some(e) = epu_m.filter(|e| e.is_finite() && *e >= 0.0) else {
+        return (0, 0);
+    };
+    let category = |bounds: &[f64; 11]| bounds.iter().filter(|b| e < **b).count() as u8;
+    (category(&NIC_M), category(&NACP_M))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -345,5 +461,72 @@ mod tests {
         assert_eq!(u32::from(h[3]) | u32::from(h[4]) << 8 | 0x1_0000, 86_399);
         let h = heartbeat(false, None);
         assert_eq!((h[1], h[2], h[3], h[4]), (0x01, 0x00, 0, 0));
+    }
+
+    /// The ICD's example Traffic Report (§3.5.4): no alert, ICAO address AB4549, 44.90708° N,
+    /// 122.99488° W, 5000 ft pressure altitude, airborne with a true track, NIC 10, NACp 9,
+    /// 123 kt at 45°, climbing 64 ft/min, light aircraft, N825V.
+    #[test]
+    fn the_icd_traffic_report_example() {
+        let r = Report {
+            address: 0x00AB_4549,
+            lat_lon_deg: Some([44.907_08, -122.994_88]),
+            pressure_alt_ft: Some(5000.0),
+            airborne: true,
+            nic: 10,
+            nacp: 9,
+            ground_speed_kt: Some(123.0),
+            vertical_fpm: Some(64.0),
+            track_deg: Some(45.0),
+            emitter: 1,
+            call_sign: *b"N825V   ",
+        };
+        let expect = [
+            0x14, 0x00, 0xAB, 0x45, 0x49, 0x1F, 0xEF, 0x15, 0xA8, 0x89, 0x78, 0x0F, 0x09, 0xA9,
+            0x07, 0xB0, 0x01, 0x20, 0x01, 0x4E, 0x38, 0x32, 0x35, 0x56, 0x20, 0x20, 0x20, 0x00,
+        ];
+        assert_eq!(report(20, &r), expect);
+    }
+
+    #[test]
+    fn no_data_goes_out_as_the_icd_says() {
+        let m = report(
+            10,
+            &Report {
+                address: GPS_TELEMETRY_ADDRESS,
+                lat_lon_deg: None,
+                pressure_alt_ft: None,
+                airborne: false,
+                nic: 0,
+                nacp: 0,
+                ground_speed_kt: None,
+                vertical_fpm: Some(-700.0),
+                track_deg: None,
+                emitter: 1,
+                call_sign: *b"GLASS   ",
+            },
+        );
+        assert_eq!(&m[2..5], &[0xF0, 0x00, 0x00]);
+        assert_eq!(
+            (m[11], m[12] >> 4, m[12] & 0xF),
+            (0xFF, 0xF, 0),
+            "no altitude, on the ground, no track"
+        );
+        assert_eq!(
+            (u16::from(m[14]) << 4) | u16::from(m[15] >> 4),
+            0xFFF,
+            "no ground speed"
+        );
+        // −700 ft/min: −11 steps of 64, 12-bit two's complement 0xFF5.
+        assert_eq!((u16::from(m[15] & 0xF) << 8) | u16::from(m[16]), 0xFF5);
+        assert_eq!(
+            geo_altitude(4520.0, Some(5.2)),
+            [11, 0x03, 0x88, 0x00, 0x05]
+        );
+        assert_eq!(geo_altitude(-30.0, None), [11, 0xFF, 0xFA, 0x7F, 0xFF]);
+        assert_eq!(nic_nacp(None), (0, 0));
+        assert_eq!(nic_nacp(Some(3.0)), (11, 10), "2 m 1σ of a good receiver");
+        assert_eq!(nic_nacp(Some(50.0)), (9, 8));
+        assert_eq!(nic_nacp(Some(40_000.0)), (0, 0));
     }
 }

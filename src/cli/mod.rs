@@ -623,10 +623,12 @@ fn window(
         bail!("--quit-after must be a number of seconds, not {q}");
     }
     // The window asks for repaints itself at 20 Hz; the player needs no callback here.
-    let player = Player::start(input, |p| options.config(p), || {})?;
-    for c in WindowOptions::initial_controls(w.paused, w.start, w.speed) {
-        player.control(c);
-    }
+    let player = Player::start(
+        input,
+        |p| options.config(p),
+        &WindowOptions::initial_controls(w.paused, w.start, w.speed),
+        || {},
+    )?;
     let name = input.file_name().map_or_else(
         || input.display().to_string(),
         |n| n.to_string_lossy().into_owned(),
@@ -798,7 +800,7 @@ fn render_window(a: &RenderArgs, w: u32, h: u32) -> Result<()> {
     let (Some(input), Some(at)) = (&a.input, a.at) else {
         bail!("render --window: give a recording and --at SECONDS");
     };
-    let player = Player::start(input, |p| FilterOptions::default().config(p), || {})?;
+    let player = Player::start(input, |p| FilterOptions::default().config(p), &[], || {})?;
     let Some(snap) = settle(&player, at, std::time::Duration::from_secs(20)) else {
         bail!("{}: could not hold the replay at {at} s", input.display());
     };

@@ -38,18 +38,24 @@ pub struct Player {
 }
 
 impl Player {
-    /// Opens `path` (one fusion pass for the checkpoints) and starts playing it from the
-    /// start on a new thread; `on_update` is called after each published state (the window
-    /// asks for a repaint there).
+    /// Opens `path` (one fusion pass for the checkpoints) and starts playing it on a new
+    /// thread, after carrying out `initial` (pause, speed, a seek to `--start`): the first
+    /// state published is already theirs, so nothing reading it (the page, GDL90) ever
+    /// sees the start of the file first. `on_update` is called after each published state
+    /// (the window asks for a repaint there).
     ///
     /// # Errors
     /// [`ReplayError`] when the recording cannot be opened.
     pub fn start(
         path: &Path,
         config_for: impl Fn(Option<GyroProfile>) -> Config,
+        initial: &[Control],
         on_update: impl Fn() + Send + 'static,
     ) -> Result<Self, ReplayError> {
-        let playback = Playback::new(Replay::open(path, config_for)?)?;
+        let mut playback = Playback::new(Replay::open(path, config_for)?)?;
+        for c in initial {
+            playback.control(*c);
+        }
         let shared = Arc::new(Mutex::new(playback.snapshot().clone()));
         let (controls, rx) = channel();
         let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));

@@ -1,13 +1,16 @@
 //! The GDL90 sender (`--gdl90 HOST:PORT`, repeatable, on `replay` and `live`): the box's
 //! attitude to EFB apps over UDP, from the same states the page gets
 //! ([`super::StateSource`]). Every 50 ms one datagram to each target with the messages due:
-//! the Stratux/Levil AHRS at 20 Hz, ForeFlight's AHRS at 5 Hz, the Heartbeat and
-//! ForeFlight's ID at 1 Hz (`crate::gdl90`). A state that says `failed`, or that is older
-//! than half a second, sends the AHRS fields as invalid, never the last good value.
+//! the Stratux/Levil AHRS at 20 Hz; ForeFlight's AHRS, the Ownship report and the
+//! Geometric Altitude at 5 Hz; the Heartbeat and ForeFlight's ID at 1 Hz (`crate::gdl90`).
+//! A state that says `failed`, or that is older than half a second, sends the AHRS fields
+//! as invalid, never the last good value. The ownship comes from the state's GPS fix while
+//! it has a position and is at most [`FIX_STALE_MS`] old; without one the Heartbeat says
+//! "GPS position not valid" and no ownship goes out.
 
 use super::StateSource;
 use crate::gdl90::{self, AhrsValues};
-use glass_core::Mode;
+use glass_core::{FixKind, GpsFix, Mode};
 use glass_display::wire::State;
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::Arc;
@@ -19,6 +22,12 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 const TICK: Duration = Duration::from_millis(50);
 /// A state older than this sends invalid AHRS fields, ms.
 const STALE_MS: f64 = 500.0;
+/// A fix older than this sends no ownship, ms (the display's limit too).
+pub const FIX_STALE_MS: f64 = glass_display::ui::nav::FIX_STALE_SECS * 1e3;
+/// Ground speed from which the ownship says airborne, kt.
+pub const AIRBORNE_KT: f64 = 40.0;
+/// The ownship's call sign.
+const CALL_SIGN: [u8; 8] = *b"GLASS   ";
 
 /// A running sender; dropping it stops the thread.
 pub struct Sender {
@@ -43,20 +52,68 @@ pub fn ahrs_values(state: &State) -> AhrsValues {
     }
 }
 
+/// The state's fix, when it has a position and is fresh enough for an ownship.
+#[must_use]
+pub fn ownship_fix(state: &State) -> Option<&GpsFix> {
+    state.fix.as_ref().filter(|f| {
+        f.fix.has_position()
+            && f.problem().is_none()
+            && state.fix_age_ms.is_some_and(|a| a <= FIX_STALE_MS)
+    })
+}
+
+/// The Ownship report for a fix: GPS telemetry only (address 0xF00000), no pressure
+/// altitude, NIC and NACp from its horizontal 1σ (the 95 % error taken as twice it),
+/// airborne from [`AIRBORNE_KT`], the track only from 5 kt (the display's threshold).
+#[must_use]
+pub fn ownship(f: &GpsFix) -> gdl90::Report {
+    const KT_PER_MPS: f64 = 3600.0 / 1852.0;
+    let kt = f.ground_speed_mps * KT_PER_MPS;
+    let (nic, nacp) = gdl90::nic_nacp(f.h_acc_m.map(|h| 2.0 * h));
+    gdl90::Report {
+        address: gdl90::GPS_TELEMETRY_ADDRESS,
+        lat_lon_deg: Some([f.lat_deg, f.lon_deg]),
+        pressure_alt_ft: None,
+        airborne: kt >= AIRBORNE_KT,
+        nic,
+        nacp,
+        ground_speed_kt: Some(kt),
+        vertical_fpm: (f.fix != FixKind::TwoD).then_some(f.vertical_speed_mps / 0.3048 * 60.0),
+        track_deg: (kt >= f64::from(glass_display::ui::nav::TRACK_MIN_KT)).then_some(f.track_deg),
+        emitter: 1,
+        call_sign: CALL_SIGN,
+    }
+}
+
 /// The datagram of tick `k` (20 a second) for `state`: its frames, back to back.
 #[must_use]
 pub fn datagram(k: u64, state: &State, utc_seconds_of_day: Option<u32>) -> Vec<u8> {
     let a = ahrs_values(state);
-    let mut out = Vec::with_capacity(160);
+    let fix = ownship_fix(state);
+    let mut out = Vec::with_capacity(240);
     if k.is_multiple_of(20) {
-        gdl90::frame_into(&mut out, &gdl90::heartbeat(false, utc_seconds_of_day));
         gdl90::frame_into(
             &mut out,
-            &gdl90::foreflight_id("glass", "glass-ahrs GPS/inertial AHRS", false),
+            &gdl90::heartbeat(fix.is_some(), utc_seconds_of_day),
+        );
+        // Geometric altitudes above mean sea level (the fixes' `alt_msl_m`).
+        gdl90::frame_into(
+            &mut out,
+            &gdl90::foreflight_id("glass", "glass-ahrs GPS/inertial AHRS", true),
         );
     }
     if k.is_multiple_of(4) {
         gdl90::frame_into(&mut out, &gdl90::foreflight_ahrs(&a));
+        if let Some(f) = fix {
+            gdl90::frame_into(&mut out, &gdl90::report(10, &ownship(f)));
+            // A 2-D fix's altitude is not one.
+            if f.fix != FixKind::TwoD {
+                gdl90::frame_into(
+                    &mut out,
+                    &gdl90::geo_altitude(f.alt_msl_m / 0.3048, f.v_acc_m.map(|v| 2.0 * v)),
+                );
+            }
+        }
     }
     gdl90::frame_into(&mut out, &gdl90::stratux_ahrs(&a));
     out

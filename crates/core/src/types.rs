@@ -101,7 +101,7 @@ impl FixKind {
 /// The GPS receiver's position and velocity (`/gps/fix`, shared/spec/conventions.md): what
 /// the display's ground-speed and GPS-altitude tapes, track and flight-path marker show, and
 /// what GDL90's ownship reports. Not a filter input.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GpsFix {
     /// Latitude, ° north (WGS-84).
     pub lat_deg: f64,

@@ -11,7 +11,7 @@
 use crate::render::Frame;
 use crate::ui::Display;
 use crate::ui::nav::Nav;
-use glass_core::{Counters, Estimate, Mode};
+use glass_core::{Counters, Estimate, GpsFix, Mode};
 use serde::{Deserialize, Serialize};
 
 /// One state, as the page receives it.
@@ -70,10 +70,14 @@ pub struct State {
     /// (`glass_core::Estimate::noise_scale`). Optional like `controls`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise_scale: Option<f64>,
-    /// The GPS's ground speed, altitude, vertical speed and track as the box's display
-    /// shows them (`None` each when its fix is old or missing). Optional like `controls`.
-    #[serde(default)]
-    pub nav: Nav,
+    /// The box's latest GPS fix (`/gps/fix`), and how old it was when the state was sent,
+    /// ms: the page's GPS numbers ([`State::display`]) and GDL90's ownship come from it.
+    /// Optional like `controls`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fix: Option<GpsFix>,
+    /// Age of `fix` when sent, ms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fix_age_ms: Option<f64>,
 }
 
 /// The controls that change a live box (`level`, recording): where they stand. Changing
@@ -154,8 +158,26 @@ impl State {
             warnings: Vec::new(),
             counters: None,
             noise_scale: None,
-            nav: d.nav.checked(),
+            fix: None,
+            fix_age_ms: None,
         }
+    }
+
+    /// With the latest fix `(time ns, fix)` as it stands at `now_ns` (a fix that is not
+    /// finite or out of range is left out: JSON has no NaN).
+    #[must_use]
+    pub fn with_fix(mut self, latest: Option<&(u64, GpsFix)>, now_ns: u64) -> Self {
+        let latest = latest.filter(|(_, f)| f.problem().is_none());
+        self.fix = latest.map(|(_, f)| *f);
+        self.fix_age_ms = latest.map(|(t, _)| now_ns.saturating_sub(*t) as f64 * 1e-6);
+        self
+    }
+
+    /// The fix's age `age_secs` after the state arrived, s (infinite without one).
+    #[must_use]
+    pub fn fix_age_secs(&self, age_secs: f64) -> f64 {
+        self.fix_age_ms
+            .map_or(f64::INFINITY, |ms| ms * 1e-3 + age_secs)
     }
 
     /// The state of an estimate whose newest gyro sample is `age_secs` old, as the window
@@ -199,7 +221,7 @@ impl State {
             night,
             // A state too old says nothing of the GPS either.
             nav: if fresh {
-                self.nav.checked()
+                Nav::from_fix(self.fix.as_ref(), self.fix_age_secs(age_secs))
             } else {
                 Nav::default()
             },
