@@ -242,31 +242,40 @@ fn is_magenta(c: [u8; 3]) -> bool {
     r > 200 && b > 200 && g < 120
 }
 
-/// The GPS's numbers: the track marker sits on the heading tape where the track is and
-/// goes with the fix; each tape moves with its own value only; a fix too old draws
-/// exactly what no fix draws (dashes).
-#[test]
-fn gps_numbers_show_where_they_should_and_go_when_old() {
-    use glass_core::{FixKind, GpsFix};
-    use glass_display::ui::nav::{FIX_STALE_SECS, Nav};
-    let (w, h) = (600, 360);
-    let fix = GpsFix {
+/// A 3-D fix at 60 m/s (117 kt) tracking 060°, climbing 3 m/s, at 1500 m.
+fn nav_fix() -> glass_core::GpsFix {
+    glass_core::GpsFix {
         lat_deg: 37.4,
         lon_deg: -122.1,
         alt_msl_m: 1500.0,
         ground_speed_mps: 60.0,
         track_deg: 60.0,
         vertical_speed_mps: 3.0,
-        fix: FixKind::ThreeD,
+        fix: glass_core::FixKind::ThreeD,
         num_sv: 10,
         h_acc_m: None,
         v_acc_m: None,
-    };
-    let at = |nav: Nav| Display {
+    }
+}
+
+/// Level at heading 050 with the GPS's numbers `nav`.
+fn with_nav(nav: glass_display::ui::nav::Nav) -> Display {
+    Display {
         nav,
         ..Display::at(50.0, 0.0, 0.0)
-    };
-    let with_fix = frame(&at(Nav::from_fix(Some(&fix), 0.1)), w, h);
+    }
+}
+
+/// The GPS's numbers: the track marker sits on the heading tape where the track is and
+/// goes with the fix; each tape moves with its own value only; a fix too old draws
+/// exactly what no fix draws (dashes).
+#[test]
+fn gps_numbers_show_where_they_should_and_go_when_old() {
+    use glass_core::GpsFix;
+    use glass_display::ui::nav::{FIX_STALE_SECS, Nav};
+    let (w, h) = (600, 360);
+    let fix = nav_fix();
+    let with_fix = frame(&with_nav(Nav::from_fix(Some(&fix), 0.1)), w, h);
     // The heading tape spans render::TAPE_SPAN_DEG over the width: 10° right of the
     // lubber line.
     let px_per_deg = w as f32 / glass_display::render::TAPE_SPAN_DEG;
@@ -283,29 +292,81 @@ fn gps_numbers_show_where_they_should_and_go_when_old() {
         "the marker at x = {expect_x}: {magenta:?}"
     );
     // Old, missing or no-position fixes: no marker, and the same picture as no fix at all.
-    let none = frame(&at(Nav::default()), w, h);
+    let none = frame(&with_nav(Nav::default()), w, h);
     assert!(!none.chunks(4).any(|p| is_magenta([p[0], p[1], p[2]])));
     let old = Nav::of_latest(Some(&(0, fix)), ((FIX_STALE_SECS + 0.5) * 1e9) as u64);
-    assert!(frame(&at(old), w, h) == none, "a stale fix shows dashes");
-    // A faster ground speed moves the left tape and nothing on the right half.
-    let faster = frame(
-        &at(Nav::from_fix(
-            Some(&GpsFix {
-                ground_speed_mps: 70.0,
-                ..fix
-            }),
-            0.1,
-        )),
-        w,
-        h,
+    assert!(
+        frame(&with_nav(old), w, h) == none,
+        "a stale fix shows dashes"
     );
+    // A faster ground speed moves the left tape and not the right one.
+    let faster = GpsFix {
+        ground_speed_mps: 70.0,
+        ..fix
+    };
+    let faster = frame(&with_nav(Nav::from_fix(Some(&faster), 0.1)), w, h);
     let differs = |a: &[u8], b: &[u8], xs: std::ops::Range<u32>| {
         (h / 10..h).any(|y| xs.clone().any(|x| px(a, w, x, y) != px(b, w, x, y)))
     };
     assert!(differs(&with_fix, &faster, 0..w / 5), "the GS tape moves");
     assert!(
-        !differs(&with_fix, &faster, w / 2..w),
-        "the altitude side stays"
+        !differs(&with_fix, &faster, w - w / 5..w),
+        "the altitude tape stays"
+    );
+}
+
+/// The flight-path marker: level flight along the heading puts it at the director's
+/// centre; tracking 10° right moves it by the view's focal length times tan 10°; none
+/// while taxiing.
+#[test]
+fn the_flight_path_marker_is_where_the_aircraft_goes() {
+    use glass_core::GpsFix;
+    use glass_display::ui::nav::Nav;
+    let (w, h) = (600, 360);
+    let is_fpm = |c: [u8; 3]| c[1] > 180 && c[0] < 90 && c[2] < 160;
+    let centroid = |img: &[u8]| {
+        let pts: Vec<(f32, f32)> = (h / 10..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|(x, y)| is_fpm(px(img, w, *x, *y)))
+            .map(|(x, y)| (x as f32, y as f32))
+            .collect();
+        assert!(pts.len() > 20, "a flight-path marker");
+        let n = pts.len() as f32;
+        (
+            pts.iter().map(|p| p.0).sum::<f32>() / n,
+            pts.iter().map(|p| p.1).sum::<f32>() / n,
+        )
+    };
+    let level = |track_deg: f64| {
+        let f = GpsFix {
+            track_deg,
+            vertical_speed_mps: 0.0,
+            ..nav_fix()
+        };
+        frame(&with_nav(Nav::from_fix(Some(&f), 0.1)), w, h)
+    };
+    let tape_h = (h as f32 * 0.10).round();
+    let (cx, cy) = (w as f32 / 2.0, f32::midpoint(tape_h, h as f32));
+    let (x0, y0) = centroid(&level(50.0));
+    assert!(
+        (x0 - cx).abs() < 3.0 && (y0 - cy).abs() < 5.0,
+        "({x0}, {y0}) vs ({cx}, {cy})"
+    );
+    let focal = glass_display::render::pixels_per_degree(h as f32 - tape_h).to_degrees();
+    let (x1, y1) = centroid(&level(60.0));
+    let want = cx + focal * 10f32.to_radians().tan();
+    assert!(
+        (x1 - want).abs() < 3.0 && (y1 - cy).abs() < 5.0,
+        "({x1}, {y1}) vs {want}"
+    );
+    let taxi = GpsFix {
+        ground_speed_mps: 10.0,
+        ..nav_fix()
+    };
+    let img = frame(&with_nav(Nav::from_fix(Some(&taxi), 0.1)), w, h);
+    assert!(
+        !img.chunks(4).any(|p| is_fpm([p[0], p[1], p[2]])),
+        "no marker while taxiing"
     );
 }
 

@@ -27,6 +27,8 @@ fn chunked(path: PathBuf) -> PathBuf {
 struct Read {
     /// Messages per chunk offset.
     per_chunk: BTreeMap<u64, usize>,
+    /// Messages per topic.
+    per_topic: BTreeMap<String, usize>,
     total: usize,
     last_time_ns: u64,
     warnings: Vec<String>,
@@ -35,12 +37,14 @@ struct Read {
 fn read_all(path: &Path) -> Result<Read, RecordError> {
     let mut reader = Reader::open(path)?;
     let mut per_chunk = BTreeMap::new();
+    let mut per_topic = BTreeMap::new();
     let mut total = 0;
     let mut last_time_ns = 0;
     let mut warnings = Vec::new();
     while let Some(item) = reader.next() {
         let rec = item?;
         *per_chunk.entry(rec.offset).or_insert(0) += 1;
+        *per_topic.entry(rec.topic_name().to_owned()).or_insert(0) += 1;
         total += 1;
         last_time_ns = last_time_ns.max(rec.log_time_ns());
         warnings.extend(reader.take_warnings());
@@ -48,6 +52,7 @@ fn read_all(path: &Path) -> Result<Read, RecordError> {
     warnings.extend(reader.take_warnings());
     Ok(Read {
         per_chunk,
+        per_topic,
         total,
         last_time_ns,
         warnings,
@@ -62,8 +67,23 @@ fn a_clean_recording_reads_whole_and_quietly() {
     let r = read_all(&path).unwrap();
     assert!(r.warnings.is_empty(), "{:?}", r.warnings);
     assert!(r.per_chunk.len() > 20, "{} chunks", r.per_chunk.len());
-    // taxi: 245 s of gyro + accel at 20 Hz, truth at 10 Hz, GPS at 2 Hz.
-    assert_eq!(r.total, 4900 * 2 + 2450 + 490);
+    // taxi: 245 s of gyro + accel at 20 Hz, truth at 10 Hz, GPS attitude at 2 Hz, GPS fix
+    // at 5 Hz with a Foxglove location beside each that has a position (all but the
+    // receiver's dropouts').
+    let n = |topic: &str| r.per_topic.get(topic).copied().unwrap_or(0);
+    for (topic, count) in [
+        ("/imu/gyro", 4900),
+        ("/imu/accel", 4900),
+        ("/truth/attitude", 2450),
+        ("/gps/attitude", 490),
+        ("/gps/fix", 1225),
+    ] {
+        assert_eq!(n(topic), count, "{topic}");
+    }
+    let locations = n("/gps/location");
+    assert!((1150..=1225).contains(&locations), "{locations} locations");
+    assert_eq!(r.total, 4900 * 2 + 2450 + 490 + 1225 + locations);
+    assert_eq!(r.per_topic.len(), 6, "{:?}", r.per_topic);
 }
 
 #[test]
@@ -325,7 +345,7 @@ fn the_mcap_crates_own_reader_agrees_with_our_writer() {
         n += 1;
     }
     assert_eq!(n, ours.total);
-    assert_eq!(topics.len(), 4);
+    assert_eq!(topics.len(), ours.per_topic.len());
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     assert_eq!(summary.chunk_indexes.len(), ours.per_chunk.len());
     let stats = summary.stats.unwrap();

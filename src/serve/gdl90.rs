@@ -22,6 +22,8 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 const TICK: Duration = Duration::from_millis(50);
 /// A state older than this sends invalid AHRS fields, ms.
 const STALE_MS: f64 = 500.0;
+/// An axis whose 1σ is above this goes out invalid, °: not known well enough to fly by.
+pub const KNOWN_SIGMA_DEG: f32 = 5.0;
 /// A fix older than this sends no ownship, ms (the display's limit too).
 pub const FIX_STALE_MS: f64 = glass_display::ui::nav::FIX_STALE_SECS * 1e3;
 /// Ground speed from which the ownship says airborne, kt.
@@ -42,10 +44,16 @@ pub fn ahrs_values(state: &State) -> AhrsValues {
     if state.failed || state.mode == Mode::Failed || !fresh {
         return AhrsValues::default();
     }
+    // An axis the filter does not know (its 1σ above KNOWN_SIGMA_DEG: before the first
+    // fix every axis, with a source of pitch and roll alone the heading) goes out invalid.
+    let known = |axis: usize, v: f32| {
+        let s = state.sigma_deg[axis];
+        (s.is_finite() && s <= KNOWN_SIGMA_DEG).then_some(f64::from(v))
+    };
     AhrsValues {
-        roll_deg: Some(f64::from(state.roll_deg)),
-        pitch_deg: Some(f64::from(state.pitch_deg)),
-        heading_true_deg: Some(f64::from(state.yaw_deg)),
+        roll_deg: known(2, state.roll_deg),
+        pitch_deg: known(1, state.pitch_deg),
+        heading_true_deg: known(0, state.yaw_deg),
         slip_deg: state.slip.map(|s| f64::from(s).atan().to_degrees()),
         turn_rate_dps: None,
         load_g: None,
@@ -163,5 +171,36 @@ impl Drop for Sender {
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glass_display::ui::Display;
+
+    fn state(sigma_deg: [f32; 3]) -> State {
+        let mut s = State::of_display(&Display::at(90.0, 2.0, -10.0), [0.0; 3]);
+        s.estimate_age_ms = Some(20.0);
+        s.sigma_deg = sigma_deg;
+        s
+    }
+
+    #[test]
+    fn an_axis_not_known_goes_out_invalid() {
+        let a = ahrs_values(&state([0.3, 0.2, 0.2]));
+        assert!(a.heading_true_deg.is_some() && a.pitch_deg.is_some() && a.roll_deg.is_some());
+        // Pitch and roll known, the heading not (a level source with no heading).
+        let a = ahrs_values(&state([25.0, 0.2, 0.2]));
+        assert_eq!(a.heading_true_deg, None);
+        assert!((a.roll_deg.unwrap() + 10.0).abs() < 1e-4 && a.pitch_deg.is_some());
+        // Before the first fix the filter reports its 1σ as the angles' ranges.
+        assert_eq!(
+            ahrs_values(&state([180.0, 90.0, 180.0])),
+            AhrsValues::default()
+        );
+        let mut old = state([0.3, 0.2, 0.2]);
+        old.estimate_age_ms = Some(600.0);
+        assert_eq!(ahrs_values(&old), AhrsValues::default(), "stale");
     }
 }

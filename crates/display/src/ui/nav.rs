@@ -1,6 +1,7 @@
 //! What the GPS's position and velocity add to the cockpit: the ground-speed tape (left),
-//! the GPS-altitude tape (right) with the vertical speed under it, and the track marker on
-//! the heading tape. There is no air data: the tapes are labelled `GS` and `GPS ALT` so
+//! the GPS-altitude tape (right) with the vertical speed under it, the track marker on
+//! the heading tape, and the flight-path marker in the director (where the aircraft is
+//! going: the GPS velocity's direction in the horizon frame). There is no air data: the tapes are labelled `GS` and `GPS ALT` so
 //! that no pilot takes them for airspeed and barometric altitude.
 //!
 //! Each value is `None` when its fix is missing, older than [`FIX_STALE_SECS`], not a
@@ -15,6 +16,9 @@ use serde::{Deserialize, Serialize};
 pub const FIX_STALE_SECS: f64 = 2.0;
 /// Below this ground speed the track is the receiver's noise: no marker, kt.
 pub const TRACK_MIN_KT: f32 = 5.0;
+/// Below this ground speed there is no flight-path marker (taxiing, the take-off roll: the
+/// velocity's direction says little there), kt.
+pub const FPM_MIN_KT: f32 = 30.0;
 /// Knots in a metre per second.
 const KT_PER_MPS: f64 = 3600.0 / 1852.0;
 /// Feet in a metre.
@@ -152,6 +156,56 @@ pub fn draw(ui: &egui::Ui, d: &Display, adi: Rect, heading_tape: Rect) {
     if let Some(track) = n.track_deg.filter(|_| !d.frame.failed) {
         track_marker(ui, d, heading_tape, track);
     }
+    if let Some((el, lat)) = flight_path(d) {
+        flight_path_marker(ui, d, adi, el, lat);
+    }
+}
+
+/// The flight path's elevation and its angle right of the heading, °: only with a 3-D fix
+/// (an altitude, a vertical speed), at least [`FPM_MIN_KT`], and an attitude to draw it
+/// against.
+#[must_use]
+pub fn flight_path(d: &Display) -> Option<(f32, f32)> {
+    let n = d.nav.checked();
+    let (gs, vs, track) = (n.ground_speed_kt?, n.vertical_speed_fpm?, n.track_deg?);
+    if d.frame.failed || n.gps_alt_ft.is_none() || gs < FPM_MIN_KT {
+        return None;
+    }
+    // ft/min against kt, both to m/s.
+    let climb = vs * 0.3048 / 60.0;
+    let ground = gs * 1852.0 / 3600.0;
+    let el = climb.atan2(ground).to_degrees();
+    let lat = (track - d.frame.yaw_rad.to_degrees() + 540.0).rem_euclid(360.0) - 180.0;
+    Some((el, lat))
+}
+
+/// Green, as flight-path markers are on glass cockpits.
+const FPM_GREEN: Color32 = Color32::from_rgb(0, 230, 110);
+
+fn flight_path_marker(ui: &egui::Ui, d: &Display, adi: Rect, el: f32, lat: f32) {
+    let Some(c) = super::project(d, adi, el, lat) else {
+        return;
+    };
+    let r = (adi.height() * 0.022).max(4.0);
+    let green = dim(FPM_GREEN, d);
+    let painter = ui.painter_at(adi);
+    for (w, color) in [(4.0, Color32::BLACK), (2.0, green)] {
+        let stroke = Stroke::new(w, color);
+        painter.circle_stroke(c, r, stroke);
+        // The wings along the horizon (the direction of constant elevation through the
+        // marker) and the fin square to them, up, whatever the bank.
+        let along = match (
+            super::project(d, adi, el, lat - 1.0),
+            super::project(d, adi, el, lat + 1.0),
+        ) {
+            (Some(a), Some(b)) if (b - a).length() > 0.0 => (b - a).normalized(),
+            _ => Vec2::X,
+        };
+        let up = Vec2::new(along.y, -along.x);
+        painter.line_segment([c + along * r, c + along * r * 2.6], stroke);
+        painter.line_segment([c - along * r, c - along * r * 2.6], stroke);
+        painter.line_segment([c + up * r, c + up * r * 2.0], stroke);
+    }
 }
 
 fn tape(ui: &egui::Ui, d: &Display, r: Rect, s: &Scale, value: Option<f32>, right: bool) {
@@ -278,6 +332,37 @@ mod tests {
         assert_eq!(vertical_speed_text(n.vertical_speed_fpm), "VS +500");
         assert_eq!(vertical_speed_text(Some(-1274.0)), "VS -1250");
         assert_eq!(vertical_speed_text(Some(20.0)), "VS 0");
+    }
+
+    #[test]
+    fn the_flight_path_is_the_velocity_in_the_horizon_frame() {
+        let d = |fix: &GpsFix| Display {
+            nav: Nav::from_fix(Some(fix), 0.0),
+            ..Display::at(120.0, 5.0, 10.0)
+        };
+        // 100 kt and 500 ft/min: a 2.83° climb; tracking 3° right of the heading.
+        let climbing = GpsFix {
+            track_deg: 123.0,
+            ..fix()
+        };
+        let (el, lat) = flight_path(&d(&climbing)).unwrap();
+        assert!(
+            (el - 2.83).abs() < 0.01 && (lat - 3.0).abs() < 1e-3,
+            "{el} {lat}"
+        );
+        let slow = GpsFix {
+            ground_speed_mps: 10.0,
+            ..fix()
+        };
+        assert_eq!(flight_path(&d(&slow)), None, "below 30 kt");
+        let flat = GpsFix {
+            fix: FixKind::TwoD,
+            ..fix()
+        };
+        assert_eq!(flight_path(&d(&flat)), None, "a 2-D fix");
+        let mut failed = d(&climbing);
+        failed.frame.failed = true;
+        assert_eq!(flight_path(&failed), None, "no attitude to draw it against");
     }
 
     #[test]
