@@ -315,6 +315,39 @@ fn gps_numbers_show_where_they_should_and_go_when_old() {
     );
 }
 
+/// The turn-rate trend: a magenta bar along the heading tape's top edge to the heading six
+/// seconds ahead, either way; none without a rate.
+#[test]
+fn the_turn_rate_trend_reaches_the_heading_six_seconds_ahead() {
+    let (w, h) = (600, 360);
+    let px_per_deg = w as f32 / glass_display::render::TAPE_SPAN_DEG;
+    let bar_xs = |rate: Option<f32>| -> Vec<u32> {
+        let img = frame(
+            &Display {
+                heading_rate_dps: rate,
+                ..Display::at(50.0, 0.0, 0.0)
+            },
+            w,
+            h,
+        );
+        // The top fifth of the tape: the bar, not the track diamond at its bottom edge.
+        (0..h / 50)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|(x, y)| is_magenta(px(&img, w, *x, *y)))
+            .map(|(x, _)| x)
+            .collect()
+    };
+    let right = bar_xs(Some(2.0));
+    let end = *right.iter().max().unwrap() as f32;
+    let want = w as f32 / 2.0 + 12.0 * px_per_deg;
+    assert!((end - want).abs() <= 2.0, "right end {end} vs {want}");
+    let left = bar_xs(Some(-2.0));
+    let start = *left.iter().min().unwrap() as f32;
+    let want = w as f32 / 2.0 - 12.0 * px_per_deg;
+    assert!((start - want).abs() <= 2.0, "left end {start} vs {want}");
+    assert!(bar_xs(None).is_empty(), "no rate, no trend");
+}
+
 /// The flight-path marker: level flight along the heading puts it at the director's
 /// centre; tracking 10° right moves it by the view's focal length times tan 10°; none
 /// while taxiing.
@@ -459,8 +492,10 @@ fn snapshots_of_what_the_pilot_sees() {
         d.night = true;
         d.frame.brightness = 0.45;
     };
-    // GS 118 kt, GPS ALT 4 520 ft, climbing 650 ft/min, tracking 8° right of the heading.
+    // GS 118 kt, GPS ALT 4 520 ft, climbing 650 ft/min, tracking 8° right of the heading,
+    // turning right at 2°/s (the trend 12° long, two thirds of the way to the mark).
     let gps = |d: &mut Display| {
+        d.heading_rate_dps = Some(2.0);
         d.nav = glass_display::ui::nav::Nav {
             ground_speed_kt: Some(118.0),
             gps_alt_ft: Some(4520.0),
@@ -523,6 +558,7 @@ fn snapshot_of_the_window_with_its_controls() {
         noise_scale: None,
         gyro_scale_error: None,
         gyro_cross_axis: None,
+        heading_rate_rad_per_sec: None,
     };
     let controls = Controls {
         snap: Snapshot {
@@ -647,6 +683,7 @@ fn snapshot_of_the_live_window_with_a_lost_source() {
             noise_scale: None,
             gyro_scale_error: None,
             gyro_cross_axis: None,
+            heading_rate_rad_per_sec: None,
         }),
         last_gyro_ns: Some(now - 10_000_000),
         now_ns: now,
@@ -694,6 +731,7 @@ fn the_status_line_says_the_adapted_noise() {
         noise_scale: None,
         gyro_scale_error: None,
         gyro_cross_axis: None,
+        heading_rate_rad_per_sec: None,
     };
     assert_eq!(mode_label(&e), "AIDED");
     e.noise_scale = Some(1.02);

@@ -55,7 +55,10 @@ pub fn ahrs_values(state: &State) -> AhrsValues {
         pitch_deg: known(1, state.pitch_deg),
         heading_true_deg: known(0, state.yaw_deg),
         slip_deg: state.slip.map(|s| f64::from(s).atan().to_degrees()),
-        turn_rate_dps: None,
+        // With the heading: a turn rate is the heading's.
+        turn_rate_dps: known(0, state.yaw_deg)
+            .and(state.heading_rate_dps)
+            .map(f64::from),
         load_g: None,
     }
 }

@@ -19,7 +19,6 @@ import gdl90_decode as gdl  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("GLASS_AHRS_BIN", ROOT / "target" / "release" / "glass-ahrs"))
-START_S = 600.0
 LISTEN_S = 3.0
 
 
@@ -38,13 +37,19 @@ def test_replay_sends_ownship_geo_altitude_and_ahrs_that_an_independent_decoder_
     subprocess.run([str(BIN), "fuse", str(flight), "-o", str(fused)], check=True)
     rec = read(fused, ["/gps/fix", "/ahrs/attitude"])
     t0 = min(t for t, _ in rec["/ahrs/attitude"])
+    # Start in the flight's steadiest turn (the heading's 6-s change largest between 300
+    # and 1000 s), so the turn rate sent is not near zero.
+    heading = {round((t - t0) / 1e9): m["yaw_deg"] for t, m in rec["/ahrs/attitude"]}
+    turn = lambda s: abs((heading[s + 6] - heading[s] + 180) % 360 - 180)
+    start_s = float(max(range(300, 1000), key=turn))
+    assert turn(int(start_s)) / 6 > 2.0, "a turn of more than 2°/s"
 
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))
     sock.settimeout(0.5)
     port = sock.getsockname()[1]
     box = subprocess.Popen(
-        [str(BIN), "replay", str(flight), "--headless", "--start", str(START_S),
+        [str(BIN), "replay", str(flight), "--headless", "--start", str(start_s),
          "--gdl90", "127.0.0.1:%d" % port, "--quit-after", str(LISTEN_S + 3)],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )
@@ -92,7 +97,7 @@ def test_replay_sends_ownship_geo_altitude_and_ahrs_that_an_independent_decoder_
     for at, o in kinds["ownship"]:
         assert o["address"] == 0xF00000 and o["pressure_alt_ft"] is None
         assert o["call_sign"] == "GLASS   " and o["emitter"] == 1
-        playhead = t0 + (START_S + at) * 1e9
+        playhead = t0 + (start_s + at) * 1e9
         near = [f for t, f in fixes if abs(t - playhead) < 1.0e9]
         best = min(near, key=lambda f: abs(f["lat_deg"] - o["lat_deg"]) + abs(f["lon_deg"] - o["lon_deg"]))
         assert abs(best["lat_deg"] - o["lat_deg"]) <= lsb and abs(best["lon_deg"] - o["lon_deg"]) <= lsb, (o, best)
@@ -104,15 +109,16 @@ def test_replay_sends_ownship_geo_altitude_and_ahrs_that_an_independent_decoder_
         # 1.5 m 1σ: a 95 % error of 3 m, NACp 10 (< 10 m) and NIC 11 (< 7.5 m).
         assert (o["nic"], o["nacp"]) == (11, 10)
     for at, g in kinds["geo_altitude"]:
-        playhead = t0 + (START_S + at) * 1e9
+        playhead = t0 + (start_s + at) * 1e9
         alts = [f["alt_msl_m"] / 0.3048 for t, f in fixes if abs(t - playhead) < 1.0e9]
         assert min(abs(a - g["alt_ft"]) for a in alts) <= 2.5
         assert g["vfom_m"] == 5
 
     # The AHRS: the fused attitude at the playhead within 0.1° (the messages' tenths).
     att = rec["/ahrs/attitude"]
+    rates = []
     for at, a in kinds["stratux_ahrs"][::5]:
-        playhead = t0 + (START_S + at) * 1e9
+        playhead = t0 + (start_s + at) * 1e9
         near = [m for t, m in att if abs(t - playhead) < 0.5e9]
         err = min(
             max(abs(m["roll_deg"] - a["roll_deg"]), abs(m["pitch_deg"] - a["pitch_deg"]),
@@ -120,3 +126,11 @@ def test_replay_sends_ownship_geo_altitude_and_ahrs_that_an_independent_decoder_
             for m in near
         )
         assert err <= 0.1, (at, a, err)
+        # The turn rate: the heading's, as the fused heading changes over that second.
+        before = [m for t, m in att if playhead - 0.5e9 <= t <= playhead - 0.45e9]
+        after = [m for t, m in att if playhead + 0.45e9 <= t <= playhead + 0.5e9]
+        if before and after:
+            rate = ((after[0]["yaw_deg"] - before[0]["yaw_deg"] + 180) % 360 - 180) / 0.95
+            rates.append((a["turn_rate_dps"], rate))
+    assert len(rates) >= 8
+    assert all(sent is not None and abs(sent - seen) <= 1.5 for sent, seen in rates), rates

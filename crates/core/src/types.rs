@@ -332,4 +332,8 @@ pub struct Estimate {
     /// With misalignment states, the estimated cross-axis couplings `[xy, xz, yx, yz, zx,
     /// zy]`: axis x reads `xy` of the y rate, and so on; `None` without.
     pub gyro_cross_axis: Option<[f64; 6]>,
+    /// The heading's rate of change at the latest sample, rad/s (positive right): the
+    /// bias-corrected body rate through the Euler-rate map. `None` before the first fix and
+    /// within 0.06° of ±90° pitch, where the heading is not defined.
+    pub heading_rate_rad_per_sec: Option<f64>,
 }

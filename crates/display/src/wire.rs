@@ -78,6 +78,10 @@ pub struct State {
     /// Age of `fix` when sent, ms.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fix_age_ms: Option<f64>,
+    /// The heading's rate, °/s (positive right): the turn-rate trend and GDL90's turn rate.
+    /// Optional like `controls`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading_rate_dps: Option<f32>,
 }
 
 /// The controls that change a live box (`level`, recording): where they stand. Changing
@@ -160,6 +164,11 @@ impl State {
             noise_scale: None,
             fix: None,
             fix_age_ms: None,
+            heading_rate_dps: if failed {
+                None
+            } else {
+                d.heading_rate_dps.filter(|r| r.is_finite())
+            },
         }
     }
 
@@ -225,6 +234,7 @@ impl State {
             } else {
                 Nav::default()
             },
+            heading_rate_dps: self.heading_rate_dps.filter(|_| !failed),
         }
     }
 }

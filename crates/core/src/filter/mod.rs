@@ -597,7 +597,7 @@ impl Ahrs {
     /// The current attitude, biases, mode and 1σ.
     #[must_use]
     pub fn estimate(&self) -> Estimate {
-        let (attitude, s) = self.euler_and_sigma();
+        let (attitude, s, heading_rate) = self.euler_and_sigma();
         let mode = self.mode();
         // Written out, not `[0, 1, 2].map(…)`: this runs once per gyro sample.
         let sigma_rad = if self.initialized {
@@ -635,6 +635,7 @@ impl Ahrs {
             noise_scale: self.cfg.adaptive_noise.then_some(self.noise_scale),
             gyro_scale_error: self.gyro_map.as_ref().map(RateMap::scale),
             gyro_cross_axis: self.gyro_map.as_ref().and_then(RateMap::cross_axis),
+            heading_rate_rad_per_sec: heading_rate.filter(|_| self.initialized),
         }
     }
 
@@ -687,7 +688,7 @@ impl Ahrs {
         // The 1σ grows smoothly: look at it once a second of coasting.
         if now_ns >= self.next_sigma_check_ns {
             self.next_sigma_check_ns = now_ns + 1_000_000_000;
-            let (_, sigma) = self.euler_and_sigma();
+            let (_, sigma, _) = self.euler_and_sigma();
             if sigma.iter().any(|s| *s > self.cfg.max_sigma_rad) {
                 self.failed = true;
             }
@@ -1007,11 +1008,11 @@ impl Ahrs {
             })
     }
 
-    /// The attitude and its 1σ `[yaw, pitch, roll]` at the latest gyro time, without
-    /// touching the state. The quaternion's angles and Euler-rate map come from one
+    /// The attitude, its 1σ `[yaw, pitch, roll]` and the heading's rate (rad/s) at the
+    /// latest gyro time, without touching the state. The quaternion's angles and Euler-rate map come from one
     /// rotation matrix, with no trigonometry beyond the angles' own `atan2`s.
     #[inline]
-    fn euler_and_sigma(&self) -> (Euler, [f64; 3]) {
+    fn euler_and_sigma(&self) -> (Euler, [f64; 3], Option<f64>) {
         match &self.att {
             Attitude::Euler(e) => {
                 let f = euler_rate_matrix(e[1], e[2]);
@@ -1022,7 +1023,12 @@ impl Ahrs {
                     roll_rad: e[2],
                 }
                 .normalized();
-                (euler, sigma_of([a[(0, 0)], a[(1, 1)], a[(2, 2)]]))
+                let heading_rate = (f.row(0) * self.rate)[(0, 0)];
+                (
+                    euler,
+                    sigma_of([a[(0, 0)], a[(1, 1)], a[(2, 2)]]),
+                    heading_rate.is_finite().then_some(heading_rate),
+                )
             }
             Attitude::Quat(q) => {
                 let rot = q.to_rotation_matrix();
@@ -1044,7 +1050,10 @@ impl Ahrs {
                     };
                     [var(0), var(1), var(2)]
                 };
-                (euler, sigma_of(var))
+                // ψ̇ = (q sin φ + r cos φ) / cos θ, from the same entries; not near the
+                // vertical, where the heading itself is not defined.
+                let heading_rate = (c2 > 1e-6).then(|| (cs * self.rate.y + cc * self.rate.z) / c2);
+                (euler, sigma_of(var), heading_rate)
             }
         }
     }

@@ -38,6 +38,8 @@ pub struct Display {
     pub night: bool,
     /// The GPS's ground speed, altitude, vertical speed and track ([`nav::Nav`]).
     pub nav: nav::Nav,
+    /// The heading's rate, °/s (positive right), for the turn-rate trend; `None`: none.
+    pub heading_rate_dps: Option<f32>,
 }
 
 impl Display {
@@ -66,6 +68,10 @@ impl Display {
             aided: est.aided,
             night,
             nav: nav::Nav::default(),
+            heading_rate_dps: est
+                .heading_rate_rad_per_sec
+                .map(|r| r.to_degrees() as f32)
+                .filter(|r| r.is_finite()),
         }
     }
 
@@ -119,6 +125,7 @@ impl Display {
             aided: [true; 3],
             night: false,
             nav: nav::Nav::default(),
+            heading_rate_dps: None,
         }
     }
 }
@@ -354,6 +361,50 @@ fn tape_labels(ui: &egui::Ui, d: &Display, tape: Rect) {
     painter.galley(r.min + Vec2::new(5.0, 2.0), galley, Color32::WHITE);
 }
 
+/// Seconds ahead the turn-rate trend shows, and the standard rate, °/s: its marks sit at
+/// 18° either side of the lubber line.
+pub const TREND_SECS: f32 = 6.0;
+/// A standard-rate turn, °/s (two minutes for 360°).
+pub const STANDARD_RATE_DPS: f32 = 3.0;
+
+/// Where the turn-rate trend ends, ° from the lubber line: the heading [`TREND_SECS`]
+/// ahead at the present rate, held within the tape (6° short of its ends); `None` without a
+/// rate.
+#[must_use]
+pub fn trend_deg(d: &Display) -> Option<f32> {
+    let half = render::TAPE_SPAN_DEG / 2.0 - 6.0;
+    d.heading_rate_dps
+        .filter(|r| r.is_finite())
+        .map(|r| (r * TREND_SECS).clamp(-half, half))
+}
+
+/// The standard-rate marks on the heading tape's top edge and the magenta trend bar from
+/// the lubber line to the heading six seconds ahead.
+fn turn_rate(ui: &egui::Ui, d: &Display, tape: Rect) {
+    let painter = ui.painter_at(tape);
+    let px_per_deg = tape.width() / render::TAPE_SPAN_DEG;
+    let s = (tape.height() * 0.14).max(3.0);
+    let top = tape.min.y + 1.0;
+    for side in [-1.0f32, 1.0] {
+        let x = tape.center().x + side * STANDARD_RATE_DPS * TREND_SECS * px_per_deg;
+        painter.add(egui::Shape::convex_polygon(
+            vec![
+                Pos2::new(x - s, top),
+                Pos2::new(x + s, top),
+                Pos2::new(x, top + s * 1.4),
+            ],
+            dim(Color32::WHITE, d),
+            Stroke::NONE,
+        ));
+    }
+    if let Some(deg) = trend_deg(d) {
+        let x0 = tape.center().x;
+        let x1 = x0 + deg * px_per_deg;
+        let bar = Rect::from_two_pos(Pos2::new(x0, top), Pos2::new(x1, top + s * 0.7));
+        painter.rect_filled(bar, 0.0, dim(Color32::from_rgb(255, 64, 255), d));
+    }
+}
+
 fn flag(painter: &egui::Painter, pos: Pos2, anchor: Align2, text: &str, color: Color32, size: f32) {
     let font = FontId::new(size, FontFamily::Proportional);
     let galley = painter.layout_no_wrap(text.to_owned(), font, color);
@@ -469,6 +520,9 @@ pub fn cockpit_ui(ui: &mut egui::Ui, d: &Display) {
         pitch_labels(ui, d, adi);
         tape_labels(ui, d, tape);
     }
+    if !d.frame.failed {
+        turn_rate(ui, d, tape);
+    }
     // GPS numbers are not the attitude's: they stay through ATT FAIL (dashes when stale).
     nav::draw(ui, d, adi, tape);
     flags(ui, d, adi);
@@ -476,7 +530,26 @@ pub fn cockpit_ui(ui: &mut egui::Ui, d: &Display) {
 
 #[cfg(test)]
 mod tests {
-    use super::heading_box;
+    use super::{Display, heading_box, trend_deg};
+
+    #[test]
+    fn the_trend_is_six_seconds_of_turn_and_stays_on_the_tape() {
+        let at = |rate: Option<f32>| {
+            trend_deg(&Display {
+                heading_rate_dps: rate,
+                ..Display::at(0.0, 0.0, 0.0)
+            })
+        };
+        assert_eq!(at(Some(3.0)), Some(18.0), "standard rate: the marks");
+        assert_eq!(at(Some(-1.5)), Some(-9.0));
+        assert_eq!(
+            at(Some(20.0)),
+            Some(24.0),
+            "held 6° short of the tape's end"
+        );
+        assert_eq!(at(None), None);
+        assert_eq!(at(Some(f32::NAN)), None);
+    }
 
     #[test]
     fn headings_run_from_001_to_360() {
