@@ -1,8 +1,10 @@
 //! GDL90 to an EFB app over loopback UDP: `replay --headless --gdl90 127.0.0.1:PORT` plays
 //! the bundled demo flight and sends, every 50 ms, a datagram of GDL90 frames: the
-//! Stratux/Levil AHRS at 20 Hz, ForeFlight's AHRS at 5 Hz, the Heartbeat and ForeFlight's
-//! ID at 1 Hz. Every frame's FCS checks; the attitude is the replay's (aided at 300 s of
-//! the demo: level-ish flight, valid fields).
+//! Stratux/Levil AHRS at 20 Hz, ForeFlight's AHRS, the Ownship and the Geometric Altitude
+//! at 5 Hz, the Heartbeat and ForeFlight's ID at 1 Hz. Every frame's FCS checks; the
+//! attitude is the replay's (aided at 300 s of the demo: level-ish flight, valid fields).
+//! The values of every message are checked by an independent decoder in
+//! `tests/python/test_gdl90.py`.
 
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
@@ -73,6 +75,8 @@ fn a_replay_sends_gdl90_frames_at_their_rates_over_loopback() {
                 (0x65, Some(0)) => "foreflight id",
                 (0x65, Some(1)) => "foreflight ahrs",
                 (0x4C, _) => "stratux ahrs",
+                (0x0A, _) => "ownship",
+                (0x0B, _) => "geo altitude",
                 _ => "other",
             };
             by_kind.entry(kind).or_default().push((Instant::now(), f));
@@ -89,12 +93,20 @@ fn a_replay_sends_gdl90_frames_at_their_rates_over_loopback() {
             .map(|(k, v)| (*k, v.len()))
             .collect::<Vec<_>>()
     );
-    // About 4 s of sending: 80 Stratux, 20 ForeFlight AHRS, 4 heartbeats and IDs.
+    // About 4 s of sending: 80 Stratux, 20 ForeFlight AHRS, ownship reports and
+    // geometric altitudes (the demo has its GPS fix at 300 s), 4 heartbeats and IDs.
     assert!((60..=90).contains(&count("stratux ahrs")), "{by_kind:?}");
-    assert!((14..=23).contains(&count("foreflight ahrs")), "{by_kind:?}");
+    for kind in ["foreflight ahrs", "ownship", "geo altitude"] {
+        assert!((14..=23).contains(&count(kind)), "{kind}: {by_kind:?}");
+    }
     assert!((3..=5).contains(&count("heartbeat")), "{by_kind:?}");
     assert_eq!(count("heartbeat"), count("foreflight id"));
     assert_eq!(count("other"), 0);
+    let beat = &by_kind["heartbeat"].last().unwrap().1;
+    assert!(
+        beat[1] & 0x80 != 0,
+        "the heartbeat says the GPS position is valid"
+    );
     // At 300 s the demo's filter is aided in level flight: valid attitude, a true heading.
     let ff = &by_kind["foreflight ahrs"].last().unwrap().1;
     let roll = i16::from_be_bytes([ff[2], ff[3]]);

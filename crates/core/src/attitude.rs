@@ -98,11 +98,12 @@ impl Euler {
         };
         // atan2 gives (−π, π] (−π for a −0 numerator); pitch, from a non-negative
         // denominator, is already within ±π/2: only the signs need a turn, not a `fmod`.
-        let yaw = if yaw < 0.0 { yaw + TAU } else { yaw };
+        // `+ 0.0` turns a −0 (atan2 of −0) into 0, as the wrapping always did.
+        let yaw = if yaw < 0.0 { yaw + TAU } else { yaw + 0.0 };
         Self {
             yaw_rad: if yaw >= TAU { 0.0 } else { yaw },
-            pitch_rad: pitch,
-            roll_rad: if roll <= -PI { roll + TAU } else { roll },
+            pitch_rad: pitch + 0.0,
+            roll_rad: if roll <= -PI { roll + TAU } else { roll + 0.0 },
         }
     }
 
@@ -408,6 +409,18 @@ mod tests {
             assert_eq!(atan2(y, x).to_bits(), y.atan2(x).to_bits(), "{y} {x}");
         }
         assert!(atan2(f64::NAN, 1.0).is_nan() && atan2(1.0, f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn angles_of_a_rotation_are_in_range_and_never_minus_zero() {
+        // A yaw-only rotation has m21 = −0 in some orders of arithmetic: roll comes out 0.
+        for yaw in [0.0f64, 81.28439, 179.9, -0.0] {
+            let e = Euler::from_quaternion(&Euler::from_degrees(yaw, 0.0, 0.0).to_quaternion());
+            for a in [e.yaw_rad, e.pitch_rad, e.roll_rad] {
+                assert!(a.to_bits() != (-0.0f64).to_bits(), "{yaw}: {e:?}");
+            }
+            assert!((0.0..TAU).contains(&e.yaw_rad));
+        }
     }
 
     #[test]

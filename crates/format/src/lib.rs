@@ -47,7 +47,8 @@ pub fn fail_point(point: &str) -> bool {
 #[must_use]
 pub fn round_dp(x: f64, decimals: i32) -> f64 {
     let scale = 10f64.powi(decimals);
-    let r = (x * scale).round() / scale;
+    // `+ 0.0`: a tiny negative rounds to 0, not to a −0 that a file would show as "-0.0".
+    let r = (x * scale).round() / scale + 0.0;
     if r.is_finite() { r } else { x }
 }
 
