@@ -7,6 +7,8 @@
 pub(super) struct ClockMap {
     offset_ns: Option<i128>,
     last_device_ns: Option<i128>,
+    /// The last time given out, ns.
+    last_given: Option<u64>,
 }
 
 impl ClockMap {
@@ -21,10 +23,20 @@ impl ClockMap {
             // First sample, the sensor's clock jumped (reset, week rollover) or drifted away.
             _ => sample,
         };
+        let ran_on = self.last_device_ns.is_some_and(|last| device_ns > last);
         self.offset_ns = Some(offset);
         self.last_device_ns = Some(device_ns);
-        let t = device_ns + offset;
-        u64::try_from(t.clamp(0, i128::from(host_ns))).unwrap_or(host_ns)
+        let t =
+            u64::try_from((device_ns + offset).clamp(0, i128::from(host_ns))).unwrap_or(host_ns);
+        // Samples of one read that each lower the offset all map to its arrival: a clock
+        // that ran on must still stamp them apart (one stamped at or before the last is lost
+        // to the filter), 1 ns apart at the least.
+        let t = match self.last_given {
+            Some(last) if ran_on && t <= last => last + 1,
+            _ => t,
+        };
+        self.last_given = Some(t);
+        t
     }
 }
 
@@ -112,5 +124,23 @@ mod tests {
         // The sensor restarts its clock: the map starts over rather than stamping the past.
         let t = c.map(0, 5_000_000_000);
         assert_eq!(t, 5_000_000_000);
+    }
+
+    #[test]
+    fn samples_of_one_read_are_stamped_apart() {
+        let mut c = ClockMap::default();
+        // 1 kHz, each sample read alone 3 ms late; then one read at 12.2 ms brings samples
+        // 10 and 11 (2.2 and 1.2 ms late): each lowers the offset, both map to the arrival,
+        // and the second is stamped 1 ns after the first, not on it.
+        let mut last = 0;
+        for k in 0..10u64 {
+            last = c.map(i128::from(k * 1_000_000), k * 1_000_000 + 3_000_000);
+        }
+        let a = c.map(10_000_000, 12_200_000);
+        let b = c.map(11_000_000, 12_200_000);
+        assert!(a > last && b > a, "{last} {a} {b}");
+        assert_eq!((a, b), (12_200_000, 12_200_001));
+        // From there on the least delay, 1.2 ms (and the creep's 100 ppm of the 1 ms since).
+        assert_eq!(c.map(12_000_000, 13_500_000), 13_200_100);
     }
 }
