@@ -4,8 +4,8 @@
 
 use glass_core::GpsAttitude;
 use glass_format::{
-    AccelMsg, GnssPhaseMsg, GpsAttitudeMsg, GpsFixMsg, GyroMsg, Message, SatellitePhase,
-    TemperatureMsg, TruthMsg, round_dp,
+    AccelMsg, GnssPhaseMsg, GpsAttitudeMsg, GyroMsg, Message, SatellitePhase, TemperatureMsg,
+    TruthMsg, round_dp,
 };
 use glass_gnss::{Array, Sight};
 use glass_sim::{GpsEpoch, PhaseEpoch, SimEvent};
@@ -85,7 +85,7 @@ pub fn sim_messages(ev: &SimEvent) -> [Option<Message>; 2] {
             None,
         ],
         // Its Foxglove `/gps/location` is the writer's ([`glass_format::Writer::write_fix`]).
-        SimEvent::Fix(f) => [Some(Message::GpsFix(GpsFixMsg::from_fix(f))), None],
+        SimEvent::Fix(f) => [Some(Message::GpsFix(glass_format::rounded_fix(f))), None],
         SimEvent::Gps(e) => {
             let d = e.attitude.to_degrees_normalized();
             let attitude = Message::GpsAttitude(GpsAttitudeMsg {

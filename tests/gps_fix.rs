@@ -29,7 +29,7 @@ fn read(path: &Path) -> Flight {
         let rec = rec.unwrap();
         let t = rec.log_time_ns();
         match rec.decode().unwrap() {
-            Some(Message::GpsFix(m)) => f.fixes.push((t, m.to_fix())),
+            Some(Message::GpsFix(m)) => f.fixes.push((t, m)),
             Some(Message::Truth(m)) => f.truth.push((t, [m.yaw_deg, m.pitch_deg, m.roll_deg])),
             None if rec.topic_name() == "/gps/location" => f.locations += 1,
             _ => {}

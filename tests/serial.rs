@@ -79,7 +79,7 @@ struct Recorded {
     raw: Vec<u8>,
     /// `(log time, event, log time of the latest raw bytes before it)`.
     events: Vec<(u64, String, u64)>,
-    fixes: Vec<glass_format::GpsFixMsg>,
+    fixes: Vec<glass_core::GpsFix>,
     /// `/gps/location` bodies (Foxglove's `LocationFix`).
     locations: Vec<Value>,
 }
@@ -132,7 +132,7 @@ fn read_recording(path: &Path) -> Recorded {
 /// Every `/gps/fix` against what pynmea2 and pyubx2 read back from the bytes they made:
 /// values to the recorded digits (1e-7°, 1 mm, 1 mm/s, 1e-4° of track), and a Foxglove
 /// location beside each fix that has a position.
-fn check_fixes(fixes: &[glass_format::GpsFixMsg], locations: &[Value], want: &[Value]) {
+fn check_fixes(fixes: &[glass_core::GpsFix], locations: &[Value], want: &[Value]) {
     assert_eq!(fixes.len(), want.len(), "fixes");
     let kinds: std::collections::BTreeSet<String> =
         want.iter().map(|w| w["fix"].to_string()).collect();

@@ -69,18 +69,7 @@ impl Assembler {
     pub fn position(&mut self, host_ns: u64, p: &Position) -> Result<GpsFix, Unpaired> {
         if !p.fix.has_position() {
             self.previous_alt = None;
-            return Ok(GpsFix {
-                lat_deg: 0.0,
-                lon_deg: 0.0,
-                alt_msl_m: 0.0,
-                ground_speed_mps: 0.0,
-                track_deg: 0.0,
-                vertical_speed_mps: 0.0,
-                fix: FixKind::None,
-                num_sv: p.num_sv,
-                h_acc_m: None,
-                v_acc_m: None,
-            });
+            return Ok(GpsFix::none(p.num_sv));
         }
         // Without UTC, the host's clock (ms, wrapping as a day does).
         let now_ms = p

@@ -5,12 +5,14 @@
 //! Geometric Altitude at 5 Hz; the Heartbeat and ForeFlight's ID at 1 Hz (`crate::gdl90`).
 //! A state that says `failed`, or that is older than half a second, sends the AHRS fields
 //! as invalid, never the last good value. The ownship comes from the state's GPS fix while
-//! it has a position and is at most [`FIX_STALE_MS`] old; without one the Heartbeat says
+//! the display would show it (`glass_display::ui::nav::usable`: a position, at most 2 s
+//! old); without one the Heartbeat says
 //! "GPS position not valid" and no ownship goes out.
 
 use super::StateSource;
 use crate::gdl90::{self, AhrsValues};
 use glass_core::{FixKind, GpsFix, Mode};
+use glass_display::ui::nav::{FT_PER_M, KT_PER_MPS};
 use glass_display::wire::State;
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::Arc;
@@ -24,8 +26,6 @@ const TICK: Duration = Duration::from_millis(50);
 const STALE_MS: f64 = 500.0;
 /// An axis whose 1σ is above this goes out invalid, °: not known well enough to fly by.
 pub const KNOWN_SIGMA_DEG: f32 = 5.0;
-/// A fix older than this sends no ownship, ms (the display's limit too).
-pub const FIX_STALE_MS: f64 = glass_display::ui::nav::FIX_STALE_SECS * 1e3;
 /// Ground speed from which the ownship says airborne, kt.
 pub const AIRBORNE_KT: f64 = 40.0;
 /// The ownship's call sign.
@@ -66,11 +66,7 @@ pub fn ahrs_values(state: &State) -> AhrsValues {
 /// The state's fix, when it has a position and is fresh enough for an ownship.
 #[must_use]
 pub fn ownship_fix(state: &State) -> Option<&GpsFix> {
-    state.fix.as_ref().filter(|f| {
-        f.fix.has_position()
-            && f.problem().is_none()
-            && state.fix_age_ms.is_some_and(|a| a <= FIX_STALE_MS)
-    })
+    glass_display::ui::nav::usable(state.fix.as_ref(), state.fix_age_secs(0.0))
 }
 
 /// The Ownship report for a fix: GPS telemetry only (address 0xF00000), no pressure
@@ -78,7 +74,6 @@ pub fn ownship_fix(state: &State) -> Option<&GpsFix> {
 /// airborne from [`AIRBORNE_KT`], the track only from 5 kt (the display's threshold).
 #[must_use]
 pub fn ownship(f: &GpsFix) -> gdl90::Report {
-    const KT_PER_MPS: f64 = 3600.0 / 1852.0;
     let kt = f.ground_speed_mps * KT_PER_MPS;
     let (nic, nacp) = gdl90::nic_nacp(f.h_acc_m.map(|h| 2.0 * h));
     gdl90::Report {
@@ -89,7 +84,7 @@ pub fn ownship(f: &GpsFix) -> gdl90::Report {
         nic,
         nacp,
         ground_speed_kt: Some(kt),
-        vertical_fpm: (f.fix != FixKind::TwoD).then_some(f.vertical_speed_mps / 0.3048 * 60.0),
+        vertical_fpm: (f.fix != FixKind::TwoD).then_some(f.vertical_speed_mps * FT_PER_M * 60.0),
         track_deg: (kt >= f64::from(glass_display::ui::nav::TRACK_MIN_KT)).then_some(f.track_deg),
         emitter: 1,
         call_sign: CALL_SIGN,
@@ -121,7 +116,7 @@ pub fn datagram(k: u64, state: &State, utc_seconds_of_day: Option<u32>) -> Vec<u
             if f.fix != FixKind::TwoD {
                 gdl90::frame_into(
                     &mut out,
-                    &gdl90::geo_altitude(f.alt_msl_m / 0.3048, f.v_acc_m.map(|v| 2.0 * v)),
+                    &gdl90::geo_altitude(f.alt_msl_m * FT_PER_M, f.v_acc_m.map(|v| 2.0 * v)),
                 );
             }
         }

@@ -72,25 +72,6 @@ pub enum FixKind {
 }
 
 impl FixKind {
-    /// The name on `/gps/fix`: `none`, `2d`, `3d`, `rtk`.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::None => "none",
-            Self::TwoD => "2d",
-            Self::ThreeD => "3d",
-            Self::Rtk => "rtk",
-        }
-    }
-
-    /// The kind with that name.
-    #[must_use]
-    pub fn from_name(name: &str) -> Option<Self> {
-        [Self::None, Self::TwoD, Self::ThreeD, Self::Rtk]
-            .into_iter()
-            .find(|k| k.name() == name)
-    }
-
     /// A position at all (2-D, 3-D or RTK).
     #[must_use]
     pub fn has_position(self) -> bool {
@@ -98,9 +79,9 @@ impl FixKind {
     }
 }
 
-/// The GPS receiver's position and velocity (`/gps/fix`, shared/spec/conventions.md): what
-/// the display's ground-speed and GPS-altitude tapes, track and flight-path marker show, and
-/// what GDL90's ownship reports. Not a filter input.
+/// The GPS receiver's position and velocity (`/gps/fix`, shared/spec/conventions.md; its
+/// JSON is the topic's body): what the display's ground-speed and GPS-altitude tapes, track
+/// and flight-path marker show, and what GDL90's ownship reports. Not a filter input.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GpsFix {
     /// Latitude, ° north (WGS-84).
@@ -120,12 +101,31 @@ pub struct GpsFix {
     /// Satellites used.
     pub num_sv: u8,
     /// Horizontal position 1σ, m, when the receiver gives it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub h_acc_m: Option<f64>,
     /// Vertical position 1σ, m, when the receiver gives it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub v_acc_m: Option<f64>,
 }
 
 impl GpsFix {
+    /// No fix, with `num_sv` satellites: every number zero.
+    #[must_use]
+    pub fn none(num_sv: u8) -> Self {
+        Self {
+            lat_deg: 0.0,
+            lon_deg: 0.0,
+            alt_msl_m: 0.0,
+            ground_speed_mps: 0.0,
+            track_deg: 0.0,
+            vertical_speed_mps: 0.0,
+            fix: FixKind::None,
+            num_sv,
+            h_acc_m: None,
+            v_acc_m: None,
+        }
+    }
+
     /// Why these numbers cannot be a fix (out of range or not finite), if they cannot.
     #[must_use]
     pub fn problem(&self) -> Option<String> {

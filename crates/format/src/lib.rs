@@ -286,71 +286,22 @@ pub struct GpsAttitudeMsg {
     pub slow_sigma_deg: Option<[f64; 3]>,
 }
 
-/// `/gps/fix` body: the receiver's position and velocity (shared/spec/conventions.md).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct GpsFixMsg {
-    /// Latitude, ° north (WGS-84).
-    pub lat_deg: f64,
-    /// Longitude, ° east (WGS-84).
-    pub lon_deg: f64,
-    /// Altitude above mean sea level, m.
-    pub alt_msl_m: f64,
-    /// Ground speed, m/s.
-    pub ground_speed_mps: f64,
-    /// Track over the ground, ° true, [0, 360).
-    pub track_deg: f64,
-    /// Vertical speed, m/s, positive up.
-    pub vertical_speed_mps: f64,
-    /// `none`, `2d`, `3d` or `rtk`.
-    pub fix: glass_core::FixKind,
-    /// Satellites used.
-    pub num_sv: u8,
-    /// Horizontal position 1σ, m.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub h_acc_m: Option<f64>,
-    /// Vertical position 1σ, m.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub v_acc_m: Option<f64>,
-}
-
-impl GpsFixMsg {
-    /// The body for a fix, rounded to 1e-7° (1 cm) of position and 1 mm or 1 mm/s
-    /// elsewhere: finer than any receiver.
-    #[must_use]
-    pub fn from_fix(f: &glass_core::GpsFix) -> Self {
-        Self {
-            lat_deg: round_dp(f.lat_deg, 7),
-            lon_deg: round_dp(f.lon_deg, 7),
-            alt_msl_m: round_dp(f.alt_msl_m, 3),
-            ground_speed_mps: round_dp(f.ground_speed_mps, 3),
-            // Rounding may carry 359.9999 to 360: keep the track inside [0, 360).
-            track_deg: {
-                let t = round_dp(f.track_deg, 4);
-                if t >= 360.0 { 0.0 } else { t }
-            },
-            vertical_speed_mps: round_dp(f.vertical_speed_mps, 3),
-            fix: f.fix,
-            num_sv: f.num_sv,
-            h_acc_m: f.h_acc_m.map(|a| round_dp(a, 3)),
-            v_acc_m: f.v_acc_m.map(|a| round_dp(a, 3)),
-        }
-    }
-
-    /// The fix this body holds.
-    #[must_use]
-    pub fn to_fix(&self) -> glass_core::GpsFix {
-        glass_core::GpsFix {
-            lat_deg: self.lat_deg,
-            lon_deg: self.lon_deg,
-            alt_msl_m: self.alt_msl_m,
-            ground_speed_mps: self.ground_speed_mps,
-            track_deg: self.track_deg,
-            vertical_speed_mps: self.vertical_speed_mps,
-            fix: self.fix,
-            num_sv: self.num_sv,
-            h_acc_m: self.h_acc_m,
-            v_acc_m: self.v_acc_m,
-        }
+/// A `/gps/fix` body (its JSON is [`glass_core::GpsFix`]'s) rounded to 1e-7° (1 cm) of
+/// position and 1 mm or 1 mm/s elsewhere: finer than any receiver.
+#[must_use]
+pub fn rounded_fix(f: &glass_core::GpsFix) -> glass_core::GpsFix {
+    // Rounding may carry 359.99996 to 360: keep the track inside [0, 360).
+    let track = round_dp(f.track_deg, 4);
+    glass_core::GpsFix {
+        lat_deg: round_dp(f.lat_deg, 7),
+        lon_deg: round_dp(f.lon_deg, 7),
+        alt_msl_m: round_dp(f.alt_msl_m, 3),
+        ground_speed_mps: round_dp(f.ground_speed_mps, 3),
+        track_deg: if track >= 360.0 { 0.0 } else { track },
+        vertical_speed_mps: round_dp(f.vertical_speed_mps, 3),
+        h_acc_m: f.h_acc_m.map(|a| round_dp(a, 3)),
+        v_acc_m: f.v_acc_m.map(|a| round_dp(a, 3)),
+        ..*f
     }
 }
 
@@ -608,7 +559,7 @@ pub enum Message {
     /// `/imu/temperature`
     Temperature(TemperatureMsg),
     /// `/gps/fix`
-    GpsFix(GpsFixMsg),
+    GpsFix(glass_core::GpsFix),
 }
 
 impl Message {
@@ -730,7 +681,7 @@ impl Message {
                 Ok(())
             }
             Message::GnssPhase(m) => check_phase(m),
-            Message::GpsFix(m) => m.to_fix().problem().map_or(Ok(()), Err),
+            Message::GpsFix(m) => m.problem().map_or(Ok(()), Err),
             Message::GpsBaseline(m) => {
                 finite("heading_deg", m.heading_deg)?;
                 for v in [m.elevation_deg, m.length_m].into_iter().flatten() {

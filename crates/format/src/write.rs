@@ -723,10 +723,7 @@ impl Writer {
         log_time_ns: u64,
         fix: &glass_core::GpsFix,
     ) -> Result<(), RecordError> {
-        self.write(
-            log_time_ns,
-            &Message::GpsFix(super::GpsFixMsg::from_fix(fix)),
-        )?;
+        self.write(log_time_ns, &Message::GpsFix(super::rounded_fix(fix)))?;
         match super::location_json(log_time_ns, fix) {
             Some(body) => self.write_extra(
                 log_time_ns,

@@ -198,18 +198,7 @@ impl Receiver {
             flip < dt_secs / m.mean_good_secs
         };
         if self.dropped || outage {
-            return GpsFix {
-                lat_deg: 0.0,
-                lon_deg: 0.0,
-                alt_msl_m: 0.0,
-                ground_speed_mps: 0.0,
-                track_deg: 0.0,
-                vertical_speed_mps: 0.0,
-                fix: FixKind::None,
-                num_sv: 3,
-                h_acc_m: None,
-                v_acc_m: None,
-            };
+            return GpsFix::none(3);
         }
         let [lat_deg, lon_deg, alt_msl_m] = self.to_geodetic(&(self.ned_m + self.error_m));
         let track = v.y.atan2(v.x).to_degrees().rem_euclid(360.0);

@@ -20,9 +20,16 @@ pub const TRACK_MIN_KT: f32 = 5.0;
 /// velocity's direction says little there), kt.
 pub const FPM_MIN_KT: f32 = 30.0;
 /// Knots in a metre per second.
-const KT_PER_MPS: f64 = 3600.0 / 1852.0;
+pub const KT_PER_MPS: f64 = 3600.0 / 1852.0;
 /// Feet in a metre.
-const FT_PER_M: f64 = 1.0 / 0.3048;
+pub const FT_PER_M: f64 = 1.0 / 0.3048;
+
+/// The fix, if one received `age_secs` ago is worth showing (or sending): a position, at
+/// most [`FIX_STALE_SECS`] old, every number finite and in range.
+#[must_use]
+pub fn usable(fix: Option<&GpsFix>, age_secs: f64) -> Option<&GpsFix> {
+    fix.filter(|f| f.fix.has_position() && age_secs <= FIX_STALE_SECS && f.problem().is_none())
+}
 
 /// The GPS's numbers as the screen shows them.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -41,9 +48,7 @@ impl Nav {
     /// What a fix received `age_secs` ago shows.
     #[must_use]
     pub fn from_fix(fix: Option<&GpsFix>, age_secs: f64) -> Self {
-        let Some(f) = fix.filter(|f| {
-            f.fix.has_position() && age_secs <= FIX_STALE_SECS && f.problem().is_none()
-        }) else {
+        let Some(f) = usable(fix, age_secs) else {
             return Self::default();
         };
         let gs = (f.ground_speed_mps * KT_PER_MPS) as f32;
@@ -172,9 +177,9 @@ pub fn flight_path(d: &Display) -> Option<(f32, f32)> {
         return None;
     }
     // ft/min against kt, both to m/s.
-    let climb = vs * 0.3048 / 60.0;
-    let ground = gs * 1852.0 / 3600.0;
-    let el = climb.atan2(ground).to_degrees();
+    let climb = f64::from(vs) / FT_PER_M / 60.0;
+    let ground = f64::from(gs) / KT_PER_MPS;
+    let el = climb.atan2(ground).to_degrees() as f32;
     let lat = (track - d.frame.yaw_rad.to_degrees() + 540.0).rem_euclid(360.0) - 180.0;
     Some((el, lat))
 }

@@ -162,7 +162,7 @@ const G: f64 = 9.806_65;
 #[must_use]
 pub fn fix_of(t_ns: u64, msg: &Message) -> Option<(u64, glass_core::GpsFix)> {
     match msg {
-        Message::GpsFix(f) => Some((t_ns, f.to_fix())),
+        Message::GpsFix(f) => Some((t_ns, *f)),
         _ => None,
     }
 }
