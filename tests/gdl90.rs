@@ -150,7 +150,240 @@ fn a_bad_gdl90_target_is_refused() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        !out.status.success() && err.contains("--serve ADDR or --gdl90 HOST:PORT"),
+        !out.status.success()
+            && err.contains("--serve ADDR, --gdl90 HOST:PORT or --gdl90-discover"),
         "{err}"
     );
+    // A discovery address that is not one, and a forget time out of range.
+    for (args, says) in [
+        (
+            ["--gdl90-discover=anywhere", "--gdl90-forget-after=9"],
+            "--gdl90-discover anywhere: not an address",
+        ),
+        (
+            ["--gdl90-discover=127.0.0.1:0", "--gdl90-forget-after=0"],
+            "--gdl90-forget-after 0: give a number of seconds",
+        ),
+    ] {
+        let out = common::bin()
+            .args(["replay", "--headless", "--quit-after", "1"])
+            .args(args)
+            .arg(&demo)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(says), "{err}");
+    }
+}
+
+/// The stderr lines of a child, gathered as they come.
+fn gather(stderr: std::process::ChildStderr) -> std::sync::Arc<std::sync::Mutex<Vec<String>>> {
+    use std::io::BufRead;
+    let lines = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let l2 = std::sync::Arc::clone(&lines);
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stderr).lines() {
+            let Ok(line) = line else { break };
+            l2.lock().unwrap().push(line);
+        }
+    });
+    lines
+}
+
+/// Waits up to `secs` for a line with `text`, and returns it.
+fn wait_for(lines: &std::sync::Mutex<Vec<String>>, text: &str, secs: f64) -> String {
+    let t0 = Instant::now();
+    loop {
+        if let Some(l) = lines
+            .lock()
+            .unwrap()
+            .iter()
+            .rev()
+            .find(|l| l.contains(text))
+        {
+            return l.clone();
+        }
+        assert!(
+            t0.elapsed().as_secs_f64() < secs,
+            "no line with {text:?} in {secs} s: {:?}",
+            lines.lock().unwrap()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The datagrams waiting on `s` (each one's frames checked), read for `secs`.
+fn datagrams_on(s: &UdpSocket, secs: f64) -> usize {
+    let mut buf = [0u8; 2048];
+    let mut n = 0;
+    let t0 = Instant::now();
+    while t0.elapsed().as_secs_f64() < secs {
+        if let Ok(len) = s.recv(&mut buf) {
+            assert!(!frames(&buf[..len]).is_empty());
+            n += 1;
+        }
+    }
+    n
+}
+
+/// ForeFlight's broadcast from `s`, naming its own port, to the box.
+fn announce(s: &UdpSocket, box_addr: std::net::SocketAddr) {
+    let port = s.local_addr().unwrap().port();
+    let json = format!(r#"{{"App":"ForeFlight","GDL90":{{"port":{port}}}}}"#);
+    s.send_to(json.as_bytes(), box_addr).unwrap();
+}
+
+/// Sends the box a broadcast that is not JSON, one with no port, and one too long that
+/// names a real listener (returned): none may make the box send anywhere.
+fn bad_broadcasts(box_addr: std::net::SocketAddr) -> UdpSocket {
+    let victim = UdpSocket::bind("127.0.0.1:0").unwrap();
+    victim
+        .set_read_timeout(Some(Duration::from_millis(20)))
+        .unwrap();
+    let stranger = UdpSocket::bind("127.0.0.1:0").unwrap();
+    stranger.send_to(b"GDL90 please", box_addr).unwrap();
+    stranger
+        .send_to(br#"{"App":"ForeFlight"}"#, box_addr)
+        .unwrap();
+    let mut long = format!(
+        r#"{{"App":"ForeFlight","GDL90":{{"port":{}}}}}"#,
+        victim.local_addr().unwrap().port()
+    )
+    .into_bytes();
+    long.resize(1100, b' ');
+    stranger.send_to(&long, box_addr).unwrap();
+    victim
+}
+
+/// The first app falls silent; the rest keep broadcasting (twice a second here). After the
+/// forget time it is forgotten and sent nothing more, and the 17th takes its place.
+fn the_silent_one_is_forgotten(
+    apps: &[UdpSocket],
+    lines: &std::sync::Mutex<Vec<String>>,
+    box_addr: std::net::SocketAddr,
+) {
+    let announce = |s: &UdpSocket| announce(s, box_addr);
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(4) {
+        for a in &apps[1..] {
+            announce(a);
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    wait_for(lines, "silent, forgotten", 1.0);
+    assert!(
+        lines
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|l| l.starts_with("GDL90: ForeFlight at 127.0.0.2:")
+                && l.ends_with("silent, forgotten")),
+        "{:?}",
+        lines.lock().unwrap()
+    );
+    wait_for(lines, "found at 127.0.0.18:", 1.0);
+    // Drain what was sent before; from now on the first app gets nothing, the 17th GDL90.
+    datagrams_on(&apps[0], 0.1);
+    datagrams_on(&apps[16], 0.1);
+    for a in &apps[1..] {
+        announce(a);
+    }
+    assert_eq!(
+        datagrams_on(&apps[0], 1.0),
+        0,
+        "a forgotten app is sent nothing"
+    );
+    assert!(datagrams_on(&apps[16], 0.5) >= 5);
+}
+
+/// ForeFlight's discovery against fake EFB apps on loopback: each app, a socket of its own
+/// at 127.0.0.N, broadcasts ForeFlight's JSON (naming its own port) to the box's discovery
+/// address, as ForeFlight does on UDP 63093 every 5 s. The box sends GDL90 to the first 16
+/// at their own address and port and to no 17th; a malformed broadcast and an oversized one
+/// (naming a real listener's port) change nothing and are counted; an app that falls silent
+/// is forgotten after `--gdl90-forget-after` and sent nothing more, and the 17th, still
+/// broadcasting, takes its place.
+#[test]
+fn discovered_efb_apps_get_gdl90_within_the_bounds() {
+    let demo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/demo.mcap");
+    let mut child = common::bin()
+        .args([
+            "replay",
+            "--headless",
+            "--start",
+            "300",
+            "--quit-after",
+            "30",
+        ])
+        .args([
+            "--gdl90-discover",
+            "127.0.0.1:0",
+            "--gdl90-forget-after",
+            "2",
+        ])
+        .arg(&demo)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lines = gather(child.stderr.take().unwrap());
+    let line = wait_for(&lines, "(discovery)", 10.0);
+    let at = line
+        .split("heard at ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .unwrap()
+        .to_owned();
+    let box_addr: std::net::SocketAddr = at.parse().unwrap();
+    // Seventeen apps, each at an address of its own on loopback.
+    let apps: Vec<UdpSocket> = (0..=16)
+        .map(|i| {
+            let s = UdpSocket::bind(format!("127.0.0.{}:0", 2 + i)).unwrap();
+            s.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
+            s
+        })
+        .collect();
+    let announce = |s: &UdpSocket| announce(s, box_addr);
+    for a in &apps {
+        announce(a);
+        // In order: the 17th is the one over the limit.
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let victim = bad_broadcasts(box_addr);
+    wait_for(&lines, "found at 127.0.0.17:", 5.0);
+    // Each app broadcasts again, as ForeFlight keeps doing; the first 16 get GDL90 at
+    // about 20 datagrams a second, the 17th and the victim none.
+    for a in &apps {
+        announce(a);
+    }
+    let got: Vec<usize> = apps.iter().map(|a| datagrams_on(a, 0.1)).collect();
+    std::thread::sleep(Duration::from_millis(500));
+    let got: Vec<usize> = apps
+        .iter()
+        .zip(got)
+        .map(|(a, n)| n + datagrams_on(a, 0.05))
+        .collect();
+    for (i, n) in got.iter().enumerate().take(16) {
+        assert!(*n >= 5, "app {i}: {n} datagrams; {got:?}");
+    }
+    assert_eq!(got[16], 0, "the 17th app is over the limit: {got:?}");
+    assert_eq!(
+        datagrams_on(&victim, 0.2),
+        0,
+        "an oversized broadcast was obeyed"
+    );
+    let ignored = wait_for(&lines, "2 malformed, 1 oversized, 0 from off", 3.0);
+    assert!(!ignored.contains(", 0 over the 16"), "{ignored}");
+    assert!(
+        !lines
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|l| l.contains("found at 127.0.0.18:")),
+        "{:?}",
+        lines.lock().unwrap()
+    );
+    the_silent_one_is_forgotten(&apps, &lines, box_addr);
+    child.kill().unwrap();
+    let _ = child.wait();
 }

@@ -433,6 +433,14 @@ pub struct ServeArgs {
     /// Pilot and AvareX listen on port 4000); repeatable. Docs: docs/gdl90.md.
     #[arg(long, value_name = "HOST:PORT")]
     pub gdl90: Vec<String>,
+    /// Also send GDL90 to the EFB apps that announce themselves by ForeFlight's discovery
+    /// broadcast, heard at ADDR (default 0.0.0.0:63093): at most 16, on the box's own
+    /// subnets only. Docs: docs/gdl90.md.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "0.0.0.0:63093")]
+    pub gdl90_discover: Option<String>,
+    /// A discovered app silent for this long is forgotten, s (it broadcasts every 5 s).
+    #[arg(long, value_name = "SECS", default_value_t = crate::serve::discover::FORGET_AFTER_SECS, value_parser = finite_f64)]
+    pub gdl90_forget_after: f64,
 }
 
 /// Window options shared by `replay` and the default demo.
@@ -563,15 +571,16 @@ pub(crate) fn start_server_with(
     Ok(Some(server))
 }
 
-/// Starts the GDL90 sender when `--gdl90` names targets.
+/// Starts the GDL90 sender when `--gdl90` names targets or `--gdl90-discover` is given.
 ///
 /// # Errors
-/// A sentence naming a target that is not `HOST:PORT`, or the socket's error.
+/// A sentence naming a target or discovery address that is not one, or the socket's error.
 pub(crate) fn start_gdl90(
     serve: &ServeArgs,
     source: StateSource,
 ) -> Result<Option<crate::serve::gdl90::Sender>> {
-    if serve.gdl90.is_empty() {
+    use crate::serve::discover::Listener;
+    if serve.gdl90.is_empty() && serve.gdl90_discover.is_none() {
         return Ok(None);
     }
     let mut targets = Vec::new();
@@ -582,9 +591,28 @@ pub(crate) fn start_gdl90(
             .with_context(|| format!("--gdl90 {t}: not a HOST:PORT to send to"))?;
         targets.push(addr);
     }
-    let sender = crate::serve::gdl90::Sender::start(targets.clone(), source)
+    let discovery = match &serve.gdl90_discover {
+        None => None,
+        Some(at) => {
+            let f = serve.gdl90_forget_after;
+            if !(f.is_finite() && f > 0.0 && f <= 3600.0) {
+                bail!("--gdl90-forget-after {f}: give a number of seconds from 0 to 3600");
+            }
+            let addr: std::net::SocketAddr = at.parse().with_context(|| {
+                format!("--gdl90-discover {at}: not an address to listen at (e.g. 0.0.0.0:63093)")
+            })?;
+            let l = Listener::start(addr, std::time::Duration::from_secs_f64(f))
+                .with_context(|| format!("--gdl90-discover {addr}: cannot listen there"))?;
+            Some(l)
+        }
+    };
+    let heard_at = discovery.as_ref().map(|d| d.addr);
+    let sender = crate::serve::gdl90::Sender::start(targets.clone(), discovery, source)
         .context("--gdl90: cannot open a UDP socket")?;
-    let names: Vec<String> = targets.iter().map(ToString::to_string).collect();
+    let mut names: Vec<String> = targets.iter().map(ToString::to_string).collect();
+    if let Some(at) = heard_at {
+        names.push(format!("the apps heard at {at} (discovery)"));
+    }
     eprintln!("GDL90 to {}", names.join(", "));
     Ok(Some(sender))
 }
@@ -640,7 +668,7 @@ fn window(
     if headless || (outputs && !have_display()) {
         if !outputs {
             bail!(
-                "replay --headless plays for --serve or --gdl90: give --serve ADDR or --gdl90 HOST:PORT"
+                "replay --headless plays for --serve or --gdl90: give --serve ADDR, --gdl90 HOST:PORT or --gdl90-discover"
             );
         }
         let reader = player.reader();

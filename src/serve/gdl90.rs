@@ -10,6 +10,7 @@
 //! "GPS position not valid" and no ownship goes out.
 
 use super::StateSource;
+use super::discover::Listener;
 use crate::gdl90::{self, AhrsValues};
 use glass_core::{FixKind, GpsFix, Mode};
 use glass_display::ui::nav::{FT_PER_M, KT_PER_MPS};
@@ -126,12 +127,17 @@ pub fn datagram(k: u64, state: &State, utc_seconds_of_day: Option<u32>) -> Vec<u
 }
 
 impl Sender {
-    /// Starts sending `source`'s states to `targets`.
+    /// Starts sending `source`'s states to `targets` and to the clients `discovery` finds.
     ///
     /// # Errors
     /// The OS's error when no UDP socket can be opened.
-    pub fn start(targets: Vec<SocketAddr>, source: StateSource) -> std::io::Result<Self> {
-        let all_v6 = targets.iter().all(SocketAddr::is_ipv6);
+    pub fn start(
+        targets: Vec<SocketAddr>,
+        discovery: Option<Listener>,
+        source: StateSource,
+    ) -> std::io::Result<Self> {
+        let all_v6 = discovery.as_ref().is_none_or(|d| d.addr.is_ipv6())
+            && targets.iter().all(SocketAddr::is_ipv6);
         let socket = UdpSocket::bind(if all_v6 { "[::]:0" } else { "0.0.0.0:0" })?;
         let stop = Arc::new(AtomicBool::new(false));
         let stop2 = Arc::clone(&stop);
@@ -147,7 +153,9 @@ impl Sender {
                         .ok()
                         .map(|d| u32::try_from(d.as_secs() % 86_400).unwrap_or(0));
                     let bytes = datagram(k, &state, utc);
-                    for t in &targets {
+                    let found = discovery.as_ref().map(Listener::targets);
+                    let found = found.iter().flatten().filter(|t| !targets.contains(t));
+                    for t in targets.iter().chain(found) {
                         // A target that is not there (no app listening) is no fault.
                         let _ = socket.send_to(&bytes, t);
                     }

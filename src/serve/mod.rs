@@ -19,6 +19,7 @@
 
 pub mod bundle;
 pub mod control;
+pub mod discover;
 pub mod gdl90;
 
 use control::{Action, BoxAccess, Limiter};
