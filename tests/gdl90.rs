@@ -59,6 +59,7 @@ fn a_replay_sends_gdl90_frames_at_their_rates_over_loopback() {
     let mut buf = [0u8; 2048];
     let mut by_kind: BTreeMap<&str, Vec<(Instant, Vec<u8>)>> = BTreeMap::new();
     let mut datagrams = 0;
+    let mut wire = Vec::new();
     let started = Instant::now();
     while started.elapsed() < Duration::from_secs(6) {
         let Ok((n, _)) = socket.recv_from(&mut buf) else {
@@ -81,6 +82,7 @@ fn a_replay_sends_gdl90_frames_at_their_rates_over_loopback() {
             };
             by_kind.entry(kind).or_default().push((Instant::now(), f));
         }
+        wire.extend(wire_frames(&buf[..n]));
     }
     let status = child.wait().unwrap();
     let stderr = std::io::read_to_string(child.stderr.take().unwrap()).unwrap();
@@ -118,6 +120,99 @@ fn a_replay_sends_gdl90_frames_at_their_rates_over_loopback() {
     let st = &by_kind["stratux ahrs"].last().unwrap().1;
     assert_eq!(i16::from_be_bytes([st[4], st[5]]), roll);
     assert_eq!(i16::from_be_bytes([st[6], st[7]]), pitch);
+    the_gdl90_crate_reads_them(&wire, &demo);
+}
+
+/// A datagram's frames as sent (flags and escapes included).
+fn wire_frames(datagram: &[u8]) -> Vec<Vec<u8>> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < datagram.len() {
+        let end = i + 1 + datagram[i + 1..].iter().position(|b| *b == FLAG).unwrap();
+        out.push(datagram[i..=end].to_vec());
+        i = end + 1;
+    }
+    out
+}
+
+/// The `gdl90` crate (crates.io, a decoder of its own) reads every Heartbeat, Ownship and
+/// Geometric Altitude it can: its positions, speeds, tracks, NIC/NACp and call signs are the
+/// demo's `/gps/fix` near the playhead (300 s, and the few seconds played). Its limits:
+/// it reads the FCS before undoing escapes, so a frame whose FCS holds a 0x7D or 0x7E
+/// fails its check there (our decoder and the Python one read those); it has no ForeFlight
+/// or Stratux messages; it reads the pressure altitude 0xFFF ("none") as a number and the
+/// geometric altitude byte-swapped.
+fn the_gdl90_crate_reads_them(wire: &[Vec<u8>], demo: &std::path::Path) {
+    use gdl90::datalink::Gdl90DatalinkMessage as M;
+    use gdl90::types::report::VelocityType;
+    let fixes: Vec<glass_core::GpsFix> = glass_format::Reader::open(demo)
+        .unwrap()
+        .filter_map(|r| {
+            let r = r.unwrap();
+            let t = r.log_time_ns() as f64 / 1e9;
+            match r.decode().unwrap() {
+                Some(glass_format::Message::GpsFix(f)) if (299.0..=307.0).contains(&t) => Some(f),
+                _ => None,
+            }
+        })
+        .collect();
+    assert!(fixes.len() >= 30, "{}", fixes.len());
+    let lsb = 180.0 / f64::from(1u32 << 23);
+    let (mut read, mut fcs_escaped, mut ownships, mut altitudes) = (0, 0, 0, 0);
+    for w in wire.iter().filter(|w| [0x00, 0x0A, 0x0B].contains(&w[1])) {
+        let fcs_escaped_here = w[w.len() - 3] == 0x7D || w[w.len() - 4] == 0x7D;
+        let Ok(m) = gdl90::read_raw(w) else {
+            assert!(fcs_escaped_here, "the gdl90 crate refused {w:02x?}");
+            fcs_escaped += 1;
+            continue;
+        };
+        read += 1;
+        match m.message_data {
+            M::Heartbeat { status_byte_1, .. } => {
+                assert!(status_byte_1.gps_pos_valid() && status_byte_1.uat_initialized());
+            }
+            M::OwnshipReport { report } => {
+                ownships += 1;
+                let (lat, lon) = (f64::from(report.latitude()), f64::from(report.longitude()));
+                // The crate's f32 degrees: within an LSB and f32's rounding at 122°.
+                let f = fixes
+                    .iter()
+                    .min_by(|a, b| {
+                        let d = |f: &glass_core::GpsFix| {
+                            (f.lat_deg - lat).abs() + (f.lon_deg - lon).abs()
+                        };
+                        d(a).total_cmp(&d(b))
+                    })
+                    .unwrap();
+                assert!((f.lat_deg - lat).abs() <= lsb + 1e-5, "{} {lat}", f.lat_deg);
+                assert!((f.lon_deg - lon).abs() <= lsb + 1e-5, "{} {lon}", f.lon_deg);
+                let v = report.velocity();
+                let VelocityType::Horizontal(kt) = v.h_vel else {
+                    panic!("no ground speed: {v:?}")
+                };
+                assert!((f64::from(kt) - f.ground_speed_mps * 3600.0 / 1852.0).abs() <= 0.5);
+                let VelocityType::Vertical(fpm) = v.v_vel else {
+                    panic!("no vertical speed: {v:?}")
+                };
+                assert!((f64::from(fpm) - f.vertical_speed_mps / 0.3048 * 60.0).abs() <= 32.0);
+                let track = f64::from(report.track_heading()) * 360.0 / 256.0;
+                let dt = (track - f.track_deg + 540.0).rem_euclid(360.0) - 180.0;
+                assert!(dt.abs() <= 360.0 / 256.0, "{track} {}", f.track_deg);
+                // 1.5 m 1σ: NIC 11, NACp 10.
+                assert_eq!((report.nic(), report.nacp()), (11, 10));
+                assert_eq!(report.call_sign().tail_number, "GLASS");
+            }
+            // Its altitude is read LSB first (the ICD sends it MSB first: 825 ft reads as
+            // 14592): the message is known, its value not checked here (the Python decoder
+            // checks it).
+            M::OwnshipGeoometricAltitude { .. } => altitudes += 1,
+            other => panic!("{other:?}"),
+        }
+    }
+    eprintln!(
+        "the gdl90 crate read {read} ({ownships} ownship, {altitudes} geometric altitudes); {fcs_escaped} with an escaped FCS it cannot"
+    );
+    assert!(ownships >= 12 && altitudes >= 12, "{ownships} {altitudes}");
 }
 
 /// A target that is not an address is refused with the option named; a headless replay
