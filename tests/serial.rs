@@ -911,3 +911,89 @@ fn a_live_box_keeps_its_fusion_rate_with_eight_clients_and_a_stalled_one() {
         "resident memory grew from {rss_start} to {rss_end} KiB"
     );
 }
+
+/// One Stratux AHRS as received: seconds since the generator started, roll, pitch, heading.
+type Ahrs = (f64, Option<f64>, Option<f64>, Option<f64>);
+
+/// `live --gdl90` over a real pty: the box at rest (the `level` generator: PASHR attitudes
+/// of heading 123°, roll −0.8°, pitch +1.5°, 100 Hz gyro) sends its fused attitude to a UDP
+/// listener on loopback, decoded here from the ICD's layout; no GPS fix, so no ownship and
+/// a heartbeat that says the position is not valid. When the generator stops (the cable
+/// pulled), every AHRS field goes out invalid within a second, never the last attitude.
+#[test]
+fn live_sends_gdl90_from_a_real_pty_and_invalid_fields_once_the_gyro_stops() {
+    use glass_ahrs::gdl90::{FLAG, unframe};
+    let scratch = common::scratch();
+    let dir = scratch.path().to_path_buf();
+    let udp = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    udp.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
+        .arg("live")
+        .arg("--port")
+        .arg(dir.join("gps"))
+        .args(["--headless", "--exit-when-idle", "3", "--gdl90"])
+        .arg(udp.local_addr().unwrap().to_string())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let program = Reaped(Some(program));
+    let generator = Reaped(Some(peer("level", &dir, &["--secs", "8"])));
+    // (seconds since the generator started, roll, pitch, heading) of each Stratux AHRS;
+    // heartbeats' GPS-valid bits; ownships.
+    let mut ahrs: Vec<Ahrs> = Vec::new();
+    let (mut beats, mut ownships) = (Vec::new(), 0);
+    let started = Instant::now();
+    let mut buf = [0u8; 2048];
+    while started.elapsed() < Duration::from_secs(13) {
+        let Ok(n) = udp.recv(&mut buf) else { continue };
+        let at = started.elapsed().as_secs_f64();
+        let d = &buf[..n];
+        let mut i = 0;
+        while i < d.len() {
+            let end = i + 1 + d[i + 1..].iter().position(|b| *b == FLAG).unwrap();
+            let m = unframe(&d[i..=end]).unwrap();
+            i = end + 1;
+            let tenths = |k: usize| {
+                let v = i16::from_be_bytes([m[k], m[k + 1]]);
+                (v != 0x7FFF).then(|| f64::from(v) / 10.0)
+            };
+            match m[0] {
+                0x4C => ahrs.push((at, tenths(4), tenths(6), tenths(8))),
+                0x00 => beats.push(m[1] & 0x80 != 0),
+                0x0A => ownships += 1,
+                _ => {}
+            }
+        }
+    }
+    wait(generator.take(), 30, "the generator");
+    let _ = wait(program.take(), 30, "glass-ahrs live");
+    assert!(ahrs.len() >= 150, "{} Stratux AHRS in 13 s", ahrs.len());
+    assert!(beats.len() >= 8 && beats.iter().all(|v| !v), "{beats:?}");
+    assert_eq!(ownships, 0, "no fix, no ownship");
+    // Aided at rest: the generator's attitude (its 0.05° noise, the filter's own error).
+    let valid: Vec<_> = ahrs.iter().filter(|a| a.1.is_some()).collect();
+    assert!(valid.len() >= 60, "{} valid of {}", valid.len(), ahrs.len());
+    for (at, roll, pitch, heading) in valid.iter().filter(|a| a.0 > 5.0 && a.0 < 7.5) {
+        let (r, p, h) = (roll.unwrap(), pitch.unwrap(), heading.unwrap());
+        assert!(
+            (r + 0.8).abs() <= 0.3 && (p - 1.5).abs() <= 0.3 && (h - 123.0).abs() <= 0.5,
+            "{at:.2} s: roll {r}, pitch {p}, heading {h}"
+        );
+    }
+    // The generator writes from 0.8 s (its settle) to 8.8 s: the attitude is valid to the
+    // end of the stream, and from a second after it every AHRS field is invalid.
+    let last_valid = valid.last().unwrap().0;
+    assert!(
+        (8.0..9.8).contains(&last_valid),
+        "valid until {last_valid:.2} s"
+    );
+    let after: Vec<_> = ahrs.iter().filter(|a| a.0 >= 9.8).collect();
+    assert!(after.len() >= 20, "{}", after.len());
+    assert!(
+        after
+            .iter()
+            .all(|a| a.1.is_none() && a.2.is_none() && a.3.is_none()),
+        "{after:?}"
+    );
+}
