@@ -315,6 +315,55 @@ fn gps_numbers_show_where_they_should_and_go_when_old() {
     );
 }
 
+/// The G readout: under the GS tape and nowhere else; a different load changes only it, no
+/// reading draws `G ---` (not the last number), and it stays through ATT FAIL (the
+/// accelerometer is not the attitude's).
+#[test]
+fn the_g_readout_shows_the_load_under_the_gs_tape_only() {
+    use glass_display::ui::{gmeter, nav};
+    let (w, h) = (600, 360);
+    let tape_h = (h as f32 * 0.10).round();
+    let adi = egui::Rect::from_min_max(egui::pos2(0.0, tape_h), egui::pos2(w as f32, h as f32));
+    let area = gmeter::rect(adi, nav::tape_rects(adi).0).expand(2.0);
+    let with = |load_g: Option<f32>, failed: bool| {
+        let mut d = Display {
+            load_g,
+            ..Display::at(50.0, 2.0, 5.0)
+        };
+        d.frame.failed = failed;
+        frame(&d, w, h)
+    };
+    let outside_same = |a: &[u8], b: &[u8]| {
+        (0..h).all(|y| {
+            (0..w).all(|x| {
+                area.contains(egui::pos2(x as f32, y as f32)) || px(a, w, x, y) == px(b, w, x, y)
+            })
+        })
+    };
+    let inside_differs = |a: &[u8], b: &[u8]| {
+        (0..h).any(|y| {
+            (0..w).any(|x| {
+                area.contains(egui::pos2(x as f32, y as f32)) && px(a, w, x, y) != px(b, w, x, y)
+            })
+        })
+    };
+    let none = with(None, false);
+    let one = with(Some(1.0), false);
+    let two = with(Some(2.04), false);
+    assert!(inside_differs(&none, &one) && outside_same(&none, &one));
+    assert!(inside_differs(&one, &two) && outside_same(&one, &two));
+    assert!(
+        with(Some(f32::NAN), false) == none,
+        "a reading that is no number: dashes"
+    );
+    assert!(with(Some(2.0), false) == two, "to a tenth");
+    let failed_none = with(None, true);
+    assert!(
+        inside_differs(&failed_none, &with(Some(1.0), true)),
+        "through ATT FAIL"
+    );
+}
+
 /// The turn-rate trend: a magenta bar along the heading tape's top edge to the heading six
 /// seconds ahead, either way; none without a rate.
 #[test]
@@ -496,6 +545,7 @@ fn snapshots_of_what_the_pilot_sees() {
     // turning right at 2°/s (the trend 12° long, two thirds of the way to the mark).
     let gps = |d: &mut Display| {
         d.heading_rate_dps = Some(2.0);
+        d.load_g = Some(1.3);
         d.nav = glass_display::ui::nav::Nav {
             ground_speed_kt: Some(118.0),
             gps_alt_ft: Some(4520.0),
@@ -568,7 +618,13 @@ fn snapshot_of_the_window_with_its_controls() {
             playing: true,
             speed: 4.0,
             gps_off: true,
-            slip: Some(0.1),
+            accel: Some((
+                544_990_000_000,
+                glass_core::AccelReading {
+                    slip: 0.1,
+                    load_g: 1.3,
+                },
+            )),
             fix: None,
             counters: Counters {
                 gps_accepted: 839,
@@ -668,6 +724,14 @@ fn snapshot_of_the_live_window_with_a_lost_source() {
     let snap = LiveSnapshot {
         failed: None,
         fix: None,
+        // The IMU's accelerometer, 5 ms ago: the slip ball and the G readout.
+        accel: Some((
+            now - 5_000_000,
+            glass_core::AccelReading {
+                slip: -0.05,
+                load_g: 1.2,
+            },
+        )),
         estimate: Some(Estimate {
             time_ns: Some(now),
             attitude: Euler::from_degrees(75.0, 3.0, -12.0),

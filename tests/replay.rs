@@ -87,7 +87,7 @@ fn a_seek_anywhere_in_a_long_flight_gives_the_straight_pass_state() {
 /// and the playback's controls act as the window's.
 #[test]
 fn a_recording_in_memory_replays_as_the_file_and_playback_follows_its_controls() {
-    use glass_format::replay::{Control, Playback, fix_of, slip_of};
+    use glass_format::replay::{Control, Playback, fix_of};
 
     let scratch = tempfile::tempdir().unwrap();
     let path = scratch.path().join("flight.mcap");
@@ -111,10 +111,11 @@ fn a_recording_in_memory_replays_as_the_file_and_playback_follows_its_controls()
         );
     }
 
-    // The slip a seek shows is the last accelerometer sample's at or before the playhead.
+    // The slip and load factor a seek shows are the last accelerometer sample's at or before
+    // the playhead.
     let at_s = 300.3;
     let target = start + (at_s * 1e9) as u64;
-    let mut last_slip = None;
+    let mut last_accel = None;
     let mut last_fix = None;
     for rec in Reader::open(&path).unwrap() {
         let rec = rec.unwrap();
@@ -122,11 +123,13 @@ fn a_recording_in_memory_replays_as_the_file_and_playback_follows_its_controls()
             break;
         }
         if let Ok(Some(m)) = rec.decode() {
-            last_slip = slip_of(&m).or(last_slip);
+            if let glass_format::Message::Accel(a) = &m {
+                last_accel = Some((rec.log_time_ns(), *a));
+            }
             last_fix = fix_of(rec.log_time_ns(), &m).or(last_fix);
         }
     }
-    assert!(last_slip.is_some(), "the simulation has an accelerometer");
+    let (accel_ns, accel) = last_accel.expect("the simulation has an accelerometer");
     assert!(last_fix.is_some(), "and a GPS receiver's fixes");
     let mut play = Playback::new(memory).unwrap();
     play.advance(2.0);
@@ -136,7 +139,19 @@ fn a_recording_in_memory_replays_as_the_file_and_playback_follows_its_controls()
     play.control(Control::Seek(at_s));
     let snap = play.snapshot().clone();
     assert_eq!(snap.playhead_ns, target);
-    assert_eq!(snap.slip, last_slip);
+    let (t, r) = snap.accel.unwrap();
+    assert_eq!(t, accel_ns);
+    assert!(
+        (f64::from(r.slip) + accel.y_mps2 / 9.806_65).abs() < 1e-6,
+        "{r:?} {accel:?}"
+    );
+    assert!(
+        (f64::from(r.load_g) + accel.z_mps2 / 9.806_65).abs() < 1e-6,
+        "{r:?} {accel:?}"
+    );
+    // About 1 g in the demo's flight at that time, and fresh at the playhead.
+    assert!((0.5..2.0).contains(&r.load_g), "{r:?}");
+    assert_eq!(snap.accel_within(0.3), Some(r));
     // And so is the fix the display's GPS numbers come from.
     assert_eq!(snap.fix, last_fix);
     assert_eq!(snap.estimate, file.state_at(target).unwrap());

@@ -74,6 +74,7 @@ fn wrap(d: f64) -> f64 {
 /// What a live recording holds, by topic, in file order.
 struct Recorded {
     gyro: Vec<glass_format::GyroMsg>,
+    accel: Vec<glass_format::AccelMsg>,
     att: Vec<glass_format::GpsAttitudeMsg>,
     base: Vec<glass_format::GpsBaselineMsg>,
     raw: Vec<u8>,
@@ -86,6 +87,7 @@ struct Recorded {
 
 fn read_recording(path: &Path) -> Recorded {
     let mut gyro = Vec::new();
+    let mut accel = Vec::new();
     let mut att = Vec::new();
     let mut base = Vec::new();
     let mut raw = Vec::new();
@@ -98,6 +100,7 @@ fn read_recording(path: &Path) -> Recorded {
         let t = rec.log_time_ns();
         match rec.decode().unwrap() {
             Some(Message::Gyro(g)) => gyro.push(g),
+            Some(Message::Accel(a)) => accel.push(a),
             Some(Message::GpsAttitude(a)) => att.push(a),
             Some(Message::GpsBaseline(b)) => base.push(b),
             Some(Message::GpsFix(f)) => fixes.push(f),
@@ -120,6 +123,7 @@ fn read_recording(path: &Path) -> Recorded {
 
     Recorded {
         gyro,
+        accel,
         att,
         base,
         raw,
@@ -281,6 +285,7 @@ fn every_value_decoded_from_real_ptys_matches_the_generator() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("expect.json")).unwrap()).unwrap();
     let Recorded {
         gyro,
+        accel,
         att,
         base,
         raw,
@@ -297,6 +302,22 @@ fn every_value_decoded_from_real_ptys_matches_the_generator() {
             assert!(
                 close(got, w[key].as_f64().unwrap(), 1e-9),
                 "gyro {i} {key}: {got} vs {w}"
+            );
+        }
+    }
+    // Accelerometer: every $ACCEL line and ESF-RAW triple, in order, to the digit.
+    let want = expect["/imu/accel"].as_array().unwrap();
+    assert_eq!(accel.len(), want.len(), "accelerometer samples");
+    assert!(!want.is_empty());
+    for (i, (a, w)) in accel.iter().zip(want).enumerate() {
+        for (got, key) in [
+            (a.x_mps2, "x_mps2"),
+            (a.y_mps2, "y_mps2"),
+            (a.z_mps2, "z_mps2"),
+        ] {
+            assert!(
+                close(got, w[key].as_f64().unwrap(), 1e-9),
+                "accel {i} {key}: {got} vs {w}"
             );
         }
     }
@@ -319,7 +340,7 @@ fn every_value_decoded_from_real_ptys_matches_the_generator() {
     let gps_readings = expect["gps_readings"].as_u64().unwrap();
     assert_eq!(
         again as u64,
-        (gyro.len() + att.len() + base.len()) as u64 + gps_readings
+        (gyro.len() + accel.len() + att.len() + base.len()) as u64 + gps_readings
     );
 
     // The pulled port: reported lost within 300 ms of its last bytes, then connected again.
@@ -912,11 +933,12 @@ fn a_live_box_keeps_its_fusion_rate_with_eight_clients_and_a_stalled_one() {
     );
 }
 
-/// One Stratux AHRS as received: seconds since the generator started, roll, pitch, heading.
-type Ahrs = (f64, Option<f64>, Option<f64>, Option<f64>);
+/// One Stratux AHRS as received: seconds since the generator started, roll, pitch,
+/// heading, load factor.
+type Ahrs = (f64, Option<f64>, Option<f64>, Option<f64>, Option<f64>);
 
 /// `live --gdl90` over a real pty: the box at rest (the `level` generator: PASHR attitudes
-/// of heading 123°, roll −0.8°, pitch +1.5°, 100 Hz gyro) sends its fused attitude to a UDP
+/// of heading 123°, roll −0.8°, pitch +1.5°, 100 Hz gyro and 1 g on `$ACCEL`) sends its fused attitude to a UDP
 /// listener on loopback, decoded here from the ICD's layout; no GPS fix, so no ownship and
 /// a heartbeat that says the position is not valid. When the generator stops (the cable
 /// pulled), every AHRS field goes out invalid within a second, never the last attitude.
@@ -959,7 +981,7 @@ fn live_sends_gdl90_from_a_real_pty_and_invalid_fields_once_the_gyro_stops() {
                 (v != 0x7FFF).then(|| f64::from(v) / 10.0)
             };
             match m[0] {
-                0x4C => ahrs.push((at, tenths(4), tenths(6), tenths(8))),
+                0x4C => ahrs.push((at, tenths(4), tenths(6), tenths(8), tenths(14))),
                 0x00 => beats.push(m[1] & 0x80 != 0),
                 0x0A => ownships += 1,
                 _ => {}
@@ -974,8 +996,9 @@ fn live_sends_gdl90_from_a_real_pty_and_invalid_fields_once_the_gyro_stops() {
     // Aided at rest: the generator's attitude (its 0.05° noise, the filter's own error).
     let valid: Vec<_> = ahrs.iter().filter(|a| a.1.is_some()).collect();
     assert!(valid.len() >= 60, "{} valid of {}", valid.len(), ahrs.len());
-    for (at, roll, pitch, heading) in valid.iter().filter(|a| a.0 > 5.0 && a.0 < 7.5) {
+    for (at, roll, pitch, heading, load) in valid.iter().filter(|a| a.0 > 5.0 && a.0 < 7.5) {
         let (r, p, h) = (roll.unwrap(), pitch.unwrap(), heading.unwrap());
+        assert_eq!(*load, Some(1.0), "{at:.2} s: the generator's 1 g");
         assert!(
             (r + 0.8).abs() <= 0.3 && (p - 1.5).abs() <= 0.3 && (h - 123.0).abs() <= 0.5,
             "{at:.2} s: roll {r}, pitch {p}, heading {h}"
@@ -993,7 +1016,7 @@ fn live_sends_gdl90_from_a_real_pty_and_invalid_fields_once_the_gyro_stops() {
     assert!(
         after
             .iter()
-            .all(|a| a.1.is_none() && a.2.is_none() && a.3.is_none()),
+            .all(|a| a.1.is_none() && a.2.is_none() && a.3.is_none() && a.4.is_none()),
         "{after:?}"
     );
 }

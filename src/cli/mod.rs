@@ -116,6 +116,9 @@ pub struct RenderArgs {
     /// Slip/skid (lateral specific force over g); none: the indicator is not shown.
     #[arg(long, allow_hyphen_values = true, value_parser = finite_f32)]
     pub slip: Option<f32>,
+    /// Load factor for the G readout, g; none: `G ---`.
+    #[arg(long, allow_hyphen_values = true, value_parser = finite_f32)]
+    pub load_g: Option<f32>,
     /// Night palette.
     #[arg(long)]
     pub night: bool,
@@ -786,13 +789,19 @@ fn render(a: &RenderArgs) -> Result<()> {
         };
         let est = f.estimate();
         let age = est.time_ns.map_or(f64::INFINITY, |s| (t - s) as f64 * 1e-9);
+        // The accelerometer's sample at that time, if it is fresh.
+        let accel = resumed
+            .accel
+            .filter(|(s, _)| (t - s) as f64 * 1e-9 <= glass_display::ui::STALE_SECS)
+            .map(|(_, r)| r);
         Display {
             nav: glass_display::ui::nav::Nav::of_latest(resumed.fix.as_ref(), t),
-            ..Display::from_estimate(&est, age, a.night, None)
+            ..Display::from_estimate(&est, age, a.night, accel)
         }
     } else {
         let mut d = Display::at(a.yaw, a.pitch, a.roll);
         d.frame.slip = a.slip;
+        d.load_g = a.load_g;
         d.night = a.night;
         d.frame.brightness = if a.night { 0.45 } else { 1.0 };
         match a.flag {

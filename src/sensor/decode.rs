@@ -54,6 +54,14 @@ pub enum Reading {
         /// value, ESF-RAW's data type 12).
         temp_c: Option<f64>,
     },
+    /// Specific force along the IMU's own axes `[x, y, z]`, m/s² (`$ACCEL`, ESF-RAW): the
+    /// display's slip ball and G readout, GDL90's load factor. Not a filter input.
+    Accel {
+        /// Specific force, m/s², sensor axes.
+        specific_force_mps2: [f64; 3],
+        /// The sensor's own time stamp, µs (`$ACCEL`); ESF-RAW's are stamped at arrival.
+        device_time_us: Option<u64>,
+    },
     /// A position without velocity (NMEA GGA).
     Position(Position),
     /// The velocity over the ground (NMEA RMC or VTG).
@@ -150,6 +158,7 @@ fn decode_nmea(body: &str, line: &str) -> Result<Reading, DecodeError> {
         "$PASHR" if field(&fields, 1) == "HPR" => decode_pashr_hpr(&fields),
         "$PASHR" => decode_pashr_rt300(&fields),
         "$GYRO" => decode_gyro_line(&fields),
+        "$ACCEL" => decode_accel_line(&fields),
         _ => Err(DecodeError::Unknown(
             head.trim_start_matches('$').to_owned(),
         )),
@@ -453,11 +462,53 @@ fn decode_gyro_line(f: &[&str]) -> Result<Reading, DecodeError> {
     })
 }
 
+/// `$ACCEL,t_us,x,y,z*hh`: the accelerometer beside `$GYRO` (docs/sensors.md): microseconds
+/// of the sensor's clock (the gyro's own) and the specific force along its x, y, z axes in
+/// m/s² (at rest, level: 0, 0, −9.81).
+fn decode_accel_line(f: &[&str]) -> Result<Reading, DecodeError> {
+    const KIND: &str = "ACCEL";
+    if f.len() != 5 {
+        return Err(malformed(
+            KIND,
+            format!("{} fields, expected t_us,x,y,z", f.len() - 1),
+        ));
+    }
+    let t_us: u64 = field(f, 1).trim().parse().map_err(|_| {
+        malformed(
+            KIND,
+            format!("time {:?} is not whole microseconds", field(f, 1)),
+        )
+    })?;
+    let mut force = [0.0; 3];
+    for (i, (v, what)) in force.iter_mut().zip(["x", "y", "z"]).enumerate() {
+        *v = num(KIND, f, 2 + i, what)?;
+        // ±16 g is the widest range of a MEMS accelerometer; past ±50 g it is no reading.
+        if v.abs() > MAX_ACCEL_MPS2 {
+            return Err(malformed(
+                KIND,
+                format!("{what} = {v} m/s² is beyond ±{MAX_ACCEL_MPS2}"),
+            ));
+        }
+    }
+    Ok(Reading::Accel {
+        specific_force_mps2: force,
+        device_time_us: Some(t_us),
+    })
+}
+
+/// The largest specific force taken, m/s² (about 50 g).
+const MAX_ACCEL_MPS2: f64 = 500.0;
+
 /// ESF-RAW data types of the three gyro axes (u-blox interface description: 14 x, 13 y,
 /// 5 z), scaled 2⁻¹² °/s, signed 24-bit.
 const ESF_GYRO_X: u8 = 14;
 const ESF_GYRO_Y: u8 = 13;
 const ESF_GYRO_Z: u8 = 5;
+/// ESF-RAW data types of the accelerometer's axes (16 x, 17 y, 18 z), scaled 2⁻¹⁰ m/s²,
+/// signed 24-bit.
+const ESF_ACC_X: u8 = 16;
+const ESF_ACC_Y: u8 = 17;
+const ESF_ACC_Z: u8 = 18;
 /// ESF-RAW's gyro temperature: data type 12, signed 24-bit, 10⁻² °C.
 const ESF_GYRO_TEMP: u8 = 12;
 
@@ -534,7 +585,7 @@ fn decode_ubx(class: u8, id: u8, payload: &[u8]) -> Result<Vec<Reading>, DecodeE
                 itow_ms: Some(r.itow()),
             }])
         }
-        PacketRef::EsfRaw(raw) => esf_gyro(
+        PacketRef::EsfRaw(raw) => esf_raw(
             raw.data()
                 .map(|b| (b.data_type, b.data_field, b.sensor_time_tag)),
         ),
@@ -597,43 +648,62 @@ fn decode_nav_pvt(p: &[u8]) -> Result<Reading, DecodeError> {
     })
 }
 
-/// Gyro triples from ESF-RAW blocks `(data type, 24-bit field, sensor time tag)`; several
-/// triples in one message are spread over time by the session.
-fn esf_gyro(blocks: impl Iterator<Item = (u8, u32, u32)>) -> Result<Vec<Reading>, DecodeError> {
-    let mut rate = [None; 3];
+/// One axis after another of a three-axis sample: complete once all three are in.
+#[derive(Default)]
+struct Triple([Option<f64>; 3]);
+
+impl Triple {
+    /// Takes `v` for `axis`; gives the sample when it completes. A second value for an axis
+    /// already held starts again from it (the earlier ones never will be complete).
+    fn push(&mut self, axis: usize, v: f64) -> Option<[f64; 3]> {
+        if self.0[axis].is_some() {
+            self.0 = [None; 3];
+        }
+        self.0[axis] = Some(v);
+        if let [Some(x), Some(y), Some(z)] = self.0 {
+            self.0 = [None; 3];
+            return Some([x, y, z]);
+        }
+        None
+    }
+}
+
+/// Gyro and accelerometer triples from ESF-RAW blocks `(data type, 24-bit field, sensor
+/// time tag)`; several gyro triples in one message are spread over time by the session.
+fn esf_raw(blocks: impl Iterator<Item = (u8, u32, u32)>) -> Result<Vec<Reading>, DecodeError> {
+    let (mut rate, mut acc) = (Triple::default(), Triple::default());
     let mut out = Vec::new();
     let mut temp_c = None;
     for (data_type, field, _time_tag) in blocks {
         let signed = f64::from((field << 8).cast_signed() >> 8);
-        if data_type == ESF_GYRO_TEMP {
-            temp_c = Some(signed * 0.01);
-            continue;
-        }
-        // Signed 24-bit field, 2⁻¹² °/s.
-        let v = signed / 4096.0;
-        let axis = match data_type {
-            ESF_GYRO_X => 0,
-            ESF_GYRO_Y => 1,
-            ESF_GYRO_Z => 2,
-            _ => continue,
-        };
-        if rate[axis].is_some() {
-            // A second sample of the same axis: the previous triple is complete or never
-            // will be.
-            if let [Some(x), Some(y), Some(z)] = rate {
-                out.push(gyro(x, y, z));
+        match data_type {
+            ESF_GYRO_TEMP => temp_c = Some(signed * 0.01),
+            // Signed 24-bit fields: 2⁻¹² °/s, 2⁻¹⁰ m/s².
+            ESF_GYRO_X | ESF_GYRO_Y | ESF_GYRO_Z => {
+                let axis = match data_type {
+                    ESF_GYRO_X => 0,
+                    ESF_GYRO_Y => 1,
+                    _ => 2,
+                };
+                if let Some([x, y, z]) = rate.push(axis, signed / 4096.0) {
+                    out.push(gyro(x, y, z));
+                }
             }
-            rate = [None; 3];
-        }
-        rate[axis] = Some(v);
-        if let [Some(x), Some(y), Some(z)] = rate {
-            out.push(gyro(x, y, z));
-            rate = [None; 3];
+            ESF_ACC_X | ESF_ACC_Y | ESF_ACC_Z => {
+                let axis = usize::from(data_type - ESF_ACC_X);
+                if let Some(f) = acc.push(axis, signed / 1024.0) {
+                    out.push(Reading::Accel {
+                        specific_force_mps2: f,
+                        device_time_us: None,
+                    });
+                }
+            }
+            _ => {}
         }
     }
     if out.is_empty() {
         return Err(DecodeError::Unknown(
-            "UBX ESF-RAW without gyro data".to_owned(),
+            "UBX ESF-RAW without gyro or accelerometer data".to_owned(),
         ));
     }
     // The message's temperature goes with each of its samples.
@@ -696,6 +766,73 @@ mod tests {
             let e = one(nmea_line(bad).as_bytes()).unwrap_err().to_string();
             assert!(e.contains(what), "{bad}: {e}");
         }
+    }
+
+    #[test]
+    fn accel_lines_decode_or_say_what_is_wrong() {
+        let r = one(nmea_line("ACCEL,1234567,0.25,-1.5,-9.81").as_bytes()).unwrap();
+        assert_eq!(
+            r,
+            vec![Reading::Accel {
+                specific_force_mps2: [0.25, -1.5, -9.81],
+                device_time_us: Some(1_234_567),
+            }]
+        );
+        for (bad, what) in [
+            ("ACCEL,1,2,3", "fields"),
+            ("ACCEL,1,2,3,4,5", "fields"),
+            ("ACCEL,-5,1,2,3", "microseconds"),
+            ("ACCEL,5,1,x,3", "y is \"x\""),
+            ("ACCEL,5,1,2,nan", "not finite"),
+            ("ACCEL,5,1,2,-600", "beyond"),
+        ] {
+            let e = one(nmea_line(bad).as_bytes()).unwrap_err().to_string();
+            assert!(e.contains(what) && e.contains("ACCEL"), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn esf_raw_gives_gyro_and_accelerometer_triples() {
+        let block = |t: u8, v: i32| ((u32::from(t) << 24) | (v.cast_unsigned() & 0xFF_FFFF), 0);
+        let (x, y, z) = (block(16, 1024), block(17, -2048), block(18, -10_042));
+        let r = esf_raw(
+            [block(14, 4096), block(13, 0), block(5, -4096), x, y, z]
+                .into_iter()
+                .map(|(f, t)| ((f >> 24) as u8, f & 0xFF_FFFF, t)),
+        )
+        .unwrap();
+        assert_eq!(r.len(), 2, "{r:?}");
+        assert!(matches!(r[0], Reading::Gyro { .. }));
+        let Reading::Accel {
+            specific_force_mps2: f,
+            device_time_us: None,
+        } = r[1]
+        else {
+            panic!("{r:?}");
+        };
+        // Exact: 2⁻¹⁰ steps of whole counts.
+        for (got, want) in f.iter().zip([1.0, -2.0, -10_042.0 / 1024.0]) {
+            assert!((got - want).abs() < 1e-12, "{f:?}");
+        }
+        // An accelerometer alone is enough; neither is refused.
+        assert_eq!(
+            esf_raw(
+                [x, y, z]
+                    .into_iter()
+                    .map(|(f, t)| ((f >> 24) as u8, f & 0xFF_FFFF, t))
+            )
+            .unwrap()
+            .len(),
+            1
+        );
+        assert!(
+            esf_raw([block(12, 2500)].into_iter().map(|(f, t)| (
+                (f >> 24) as u8,
+                f & 0xFF_FFFF,
+                t
+            )))
+            .is_err()
+        );
     }
 
     #[test]

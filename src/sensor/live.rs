@@ -14,7 +14,7 @@ use super::decode::{DecodeError, Reading, decode};
 use super::fix::Assembler;
 use super::framing::Framer;
 use super::mount::Aircraft;
-use glass_core::{Ahrs, BaselineFix, Config, Euler, GpsAttitude, GpsFix, Rejection};
+use glass_core::{AccelReading, Ahrs, BaselineFix, Config, Euler, GpsAttitude, GpsFix, Rejection};
 use glass_format::{
     AttitudeMsg, GpsAttitudeMsg, GpsBaselineMsg, GyroMsg, Message, RecordError, Writer,
 };
@@ -52,6 +52,9 @@ struct Source {
     framer: Framer,
     raw_topic: String,
     device_clock: ClockMap,
+    /// The same sensor clock for its accelerometer lines (mapped apart: the gyro's map
+    /// never stamps one instant twice, and the two streams interleave).
+    accel_clock: ClockMap,
     itow_clock: ClockMap,
     last_arrival_ns: Option<u64>,
     /// iTOW of the latest full attitude: a baseline of the same epoch adds nothing.
@@ -74,6 +77,8 @@ pub struct Session {
     last_temperature_ns: Option<u64>,
     /// The latest `/gps/fix` and its time, ns.
     last_fix: Option<(u64, GpsFix)>,
+    /// The latest accelerometer reading and the host time it came, ns.
+    last_accel: Option<(u64, AccelReading)>,
     warnings: Vec<String>,
     check: MountCheck,
     warned_once: BTreeSet<String>,
@@ -159,6 +164,7 @@ impl Session {
                     raw_topic: topic,
                     device_clock: ClockMap::default(),
                     itow_clock: ClockMap::default(),
+                    accel_clock: ClockMap::default(),
                     last_arrival_ns: None,
                     last_full_itow: None,
                     gyro_clock_start: None,
@@ -175,6 +181,7 @@ impl Session {
             last_gyro_ns: None,
             last_temperature_ns: None,
             last_fix: None,
+            last_accel: None,
             warnings: Vec::new(),
             check: MountCheck::default(),
             warned_once: BTreeSet::new(),
@@ -438,6 +445,16 @@ impl Session {
                     paired,
                 )
             }
+            Reading::Accel {
+                specific_force_mps2,
+                device_time_us,
+            } => self.accel(
+                source,
+                t_arrival,
+                host_ns,
+                specific_force_mps2,
+                device_time_us,
+            ),
             Reading::Position(p) => {
                 let src = &mut self.sources[source];
                 src.status.sends.insert("position");
@@ -534,6 +551,41 @@ impl Session {
             w.write(t, &Message::Attitude(AttitudeMsg::from_estimate(&est)))?;
         }
         Ok(())
+    }
+
+    /// An accelerometer sample: turned to the aircraft's axes (the IMU's mounting, as the
+    /// gyro's), kept for the display and GDL90, and recorded on `/imu/accel`.
+    fn accel(
+        &mut self,
+        source: usize,
+        t_arrival: u64,
+        host_ns: u64,
+        force: [f64; 3],
+        device_time_us: Option<u64>,
+    ) -> Result<(), RecordError> {
+        self.sources[source].status.sends.insert("accel");
+        let t = match device_time_us {
+            Some(us) => self.sources[source]
+                .accel_clock
+                .map(i128::from(us) * 1000, host_ns),
+            None => t_arrival,
+        };
+        let f = self.aircraft.gyro_to_body(&force);
+        let Some(reading) = AccelReading::of_specific_force([f.x, f.y, f.z]) else {
+            return Ok(());
+        };
+        self.last_accel = Some((host_ns, reading));
+        match &mut self.recorder {
+            Some(w) => w.write(
+                t,
+                &Message::Accel(glass_format::AccelMsg {
+                    x_mps2: f.x,
+                    y_mps2: f.y,
+                    z_mps2: f.z,
+                }),
+            ),
+            None => Ok(()),
+        }
     }
 
     /// The gyro's temperature: to the filter at once, to the recording at most once a
@@ -904,6 +956,7 @@ impl Session {
             sources: self.sources.iter().map(|s| s.status.clone()).collect(),
             warnings: self.warnings.clone(),
             fix: self.last_fix,
+            accel: self.last_accel,
             failed: None,
         }
     }

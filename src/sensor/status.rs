@@ -110,6 +110,8 @@ pub struct LiveSnapshot {
     pub warnings: Vec<String>,
     /// The latest GPS fix and the host time it came, ns.
     pub fix: Option<(u64, GpsFix)>,
+    /// The latest accelerometer reading and the host time it came, ns.
+    pub accel: Option<(u64, glass_core::AccelReading)>,
     /// The live session's thread failed (a panic), in a sentence: the display shows ATT
     /// FAIL and says so, never the last attitude frozen.
     pub failed: Option<String>,
@@ -120,6 +122,17 @@ impl LiveSnapshot {
     #[must_use]
     pub fn nav(&self) -> glass_display::ui::nav::Nav {
         glass_display::ui::nav::Nav::of_latest(self.fix.as_ref(), self.now_ns)
+    }
+
+    /// The accelerometer's reading while it is fresh (at most the display's
+    /// [`glass_display::ui::STALE_SECS`] old): dashes on the G readout otherwise.
+    #[must_use]
+    pub fn accel_now(&self) -> Option<glass_core::AccelReading> {
+        self.accel
+            .filter(|(t, _)| {
+                self.now_ns.saturating_sub(*t) as f64 * 1e-9 <= glass_display::ui::STALE_SECS
+            })
+            .map(|(_, a)| a)
     }
 
     /// Seconds since the latest gyro sample (infinite before the first).

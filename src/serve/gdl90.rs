@@ -60,7 +60,7 @@ pub fn ahrs_values(state: &State) -> AhrsValues {
         turn_rate_dps: known(0, state.yaw_deg)
             .and(state.heading_rate_dps)
             .map(f64::from),
-        load_g: None,
+        load_g: state.load_g.map(f64::from),
     }
 }
 
@@ -208,5 +208,15 @@ mod tests {
         let mut old = state([0.3, 0.2, 0.2]);
         old.estimate_age_ms = Some(600.0);
         assert_eq!(ahrs_values(&old), AhrsValues::default(), "stale");
+    }
+
+    #[test]
+    fn the_load_factor_is_the_accelerometers_and_goes_with_a_failed_state() {
+        let mut s = state([0.3, 0.2, 0.2]);
+        assert_eq!(ahrs_values(&s).load_g, None, "no accelerometer");
+        s.load_g = Some(1.3);
+        assert!((ahrs_values(&s).load_g.unwrap() - 1.3).abs() < 1e-6);
+        s.failed = true;
+        assert_eq!(ahrs_values(&s), AhrsValues::default());
     }
 }

@@ -706,8 +706,12 @@ pub fn replay_source(reader: crate::replay::player::SnapshotReader, name: String
         let snap = reader.get();
         // A failed player: ATT FAIL (no estimate), never its last horizon frozen.
         let estimate = snap.estimate.as_ref().filter(|_| snap.failed.is_none());
-        let mut state = State::of_estimate(estimate, snap.gyro_age_secs(), snap.slip)
-            .with_fix(snap.fix.as_ref(), snap.playhead_ns);
+        let mut state = State::of_estimate(
+            estimate,
+            snap.gyro_age_secs(),
+            snap.accel_within(glass_display::ui::STALE_SECS),
+        )
+        .with_fix(snap.fix.as_ref(), snap.playhead_ns);
         state.replay = Some(Replay {
             position_s: snap.position_secs(),
             length_s: snap.length_secs(),
@@ -747,7 +751,7 @@ pub fn live_source(
             .clone();
         snap.now_ns = clock.now_ns();
         let estimate = snap.estimate.as_ref().filter(|_| snap.failed.is_none());
-        let mut state = State::of_estimate(estimate, snap.gyro_age_secs(), None)
+        let mut state = State::of_estimate(estimate, snap.gyro_age_secs(), snap.accel_now())
             .with_fix(snap.fix.as_ref(), snap.now_ns);
         state.sources = snap
             .sources

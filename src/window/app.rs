@@ -163,7 +163,7 @@ fn view(c: &Controls) -> ReplayView {
         name: c.name.clone(),
         estimate: snap.estimate,
         gyro_age_secs: snap.gyro_age_secs(),
-        slip: snap.slip,
+        accel: snap.accel_within(glass_display::ui::STALE_SECS),
         nav: glass_display::ui::nav::Nav::of_latest(snap.fix.as_ref(), snap.playhead_ns),
         counters: snap.counters,
         warning: snap.warnings.last().cloned(),

@@ -97,10 +97,12 @@ pub fn live_ui(
             d.night = night;
             d
         },
-        |est| Display::from_estimate(est, snap.gyro_age_secs(), night, None),
+        |est| Display::from_estimate(est, snap.gyro_age_secs(), night, snap.accel_now()),
     );
     let display = Display {
         nav: snap.nav(),
+        // The accelerometer is not the attitude's: its G stays through ATT FAIL.
+        load_g: snap.accel_now().map(|a| a.load_g),
         ..display
     };
     egui::CentralPanel::default()

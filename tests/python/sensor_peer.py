@@ -10,7 +10,8 @@ removed and made again to pull and replug the "cable".
     sensor_peer.py rate --link PATH --out DIR --secs S
                                                     1 kHz gyro + 10 Hz GPS for S seconds
     sensor_peer.py level --link PATH --out DIR --secs S [--garbage N]
-                                                    at rest, array pitched 1.5°, rolled -0.8°
+                                                    at rest (1 g on $ACCEL), array pitched
+                                                    1.5°, rolled -0.8°
                                                     (and N bad lines of each kind)
 
 It writes DIR/expect.json (the readings in order, per topic), DIR/sent-N.bin (every byte
@@ -75,6 +76,7 @@ class Script:
         self.gyro_dt_us = gyro_dt_us
         self.expect = {
             "/imu/gyro": [],
+            "/imu/accel": [],
             "/gps/attitude": [],
             "/gps/baseline": [],
             "/gps/fix": [],
@@ -95,6 +97,13 @@ class Script:
         p, q, r = (round(self.rng.uniform(-30, 30), 4) for _ in range(3))
         body = "GYRO,%d,%.4f,%.4f,%.4f" % (self.t_us, p, q, r)
         self.expect["/imu/gyro"].append({"p_dps": p, "q_dps": q, "r_dps": r})
+        return nmea_checksum_line(body)
+
+    def accel_line(self):
+        """$ACCEL of the gyro's clock: specific force in m/s² along the IMU's axes."""
+        x, y, z = (round(self.rng.uniform(-40, 40), 4) for _ in range(3))
+        body = "ACCEL,%d,%.4f,%.4f,%.4f" % (self.t_us, x, y, z)
+        self.expect["/imu/accel"].append({"x_mps2": x, "y_mps2": y, "z_mps2": z})
         return nmea_checksum_line(body)
 
     def hdt(self, empty=False):
@@ -248,6 +257,11 @@ class Script:
             payload += struct.pack("<I", (axis_type << 24) | (raw & 0xFFFFFF))
             payload += struct.pack("<I", 1234)
             rates.append(raw / 4096.0)
+        # The accelerometer's three axes after the gyro's (types 16, 17, 18; 2^-10 m/s²).
+        for axis_type in (16, 17, 18):
+            raw = self.rng.randint(-40 * 1024, 40 * 1024)
+            payload += struct.pack("<I", (axis_type << 24) | (raw & 0xFFFFFF))
+            payload += struct.pack("<I", 1234)
         b = UBXMessage("ESF", "ESF-RAW", GET, payload=payload).serialize()
         # Read back by pyubx2, then the 24-bit fields by the interface description.
         back = UBXReader.parse(b)
@@ -260,6 +274,15 @@ class Script:
             vals.append(v / 4096.0)
         assert vals == rates
         self.expect["/imu/gyro"].append({"p_dps": vals[0], "q_dps": vals[1], "r_dps": vals[2]})
+        acc = []
+        for i in (4, 5, 6):
+            word = struct.unpack("<I", getattr(back, "data_%02d" % i))[0]
+            assert word >> 24 == 12 + i
+            v = word & 0xFFFFFF
+            if v & 0x800000:
+                v -= 1 << 24
+            acc.append(v / 1024.0)
+        self.expect["/imu/accel"].append({"x_mps2": acc[0], "y_mps2": acc[1], "z_mps2": acc[2]})
         return b
 
     @staticmethod
@@ -398,6 +421,7 @@ def script(args):
         s.nav_att,
         s.relposned,
         s.esf_raw,
+        s.accel_line,
         s.nmea_epoch,
         s.nav_pvt,
         s.nmea_vtg_epoch,
@@ -507,6 +531,8 @@ def level(args):
         body = "GYRO,%d,%.4f,%.4f,%.4f" % (
             s.t_us, 0.02 + s.rng.gauss(0, 0.05), -0.01 + s.rng.gauss(0, 0.05), 0.03 + s.rng.gauss(0, 0.05))
         dev.write(nmea_checksum_line(body))
+        # The accelerometer at rest: 1 g up (the specific force along -z).
+        dev.write(nmea_checksum_line("ACCEL,%d,0.0000,0.0000,-9.8067" % s.t_us))
         if k % 10 == 0:
             fields = ["R", "120000.000", "%.2f" % (123.0 + s.rng.gauss(0, 0.05)), "T",
                       "%+.2f" % (-0.8 + s.rng.gauss(0, 0.05)), "%+.2f" % (1.5 + s.rng.gauss(0, 0.05)),

@@ -1,7 +1,8 @@
 """GDL90 from `glass-ahrs replay --headless --gdl90` over loopback UDP, decoded by the
 independent decoder in gdl90_decode.py (written from the FAA ICD): every frame's FCS, the
 rates, datagrams under 1500 bytes, the ownship and geometric altitude against the
-recording's /gps/fix, the AHRS against the fused /ahrs/attitude within 0.1°."""
+recording's /gps/fix, the AHRS against the fused /ahrs/attitude within 0.1°, the load factor
+against the recording's /imu/accel."""
 
 import json
 import math
@@ -35,7 +36,7 @@ def test_replay_sends_ownship_geo_altitude_and_ahrs_that_an_independent_decoder_
     subprocess.run([str(BIN), "sim", "--scenario", "flight", "--seed", "2", "-o", str(flight)], check=True)
     fused = tmp_path / "fused.mcap"
     subprocess.run([str(BIN), "fuse", str(flight), "-o", str(fused)], check=True)
-    rec = read(fused, ["/gps/fix", "/ahrs/attitude"])
+    rec = read(fused, ["/gps/fix", "/ahrs/attitude", "/imu/accel"])
     t0 = min(t for t, _ in rec["/ahrs/attitude"])
     # Start in the flight's steadiest turn (the heading's 6-s change largest between 300
     # and 1000 s), so the turn rate sent is not near zero.
@@ -133,4 +134,11 @@ def test_replay_sends_ownship_geo_altitude_and_ahrs_that_an_independent_decoder_
             rate = ((after[0]["yaw_deg"] - before[0]["yaw_deg"] + 180) % 360 - 180) / 0.95
             rates.append((a["turn_rate_dps"], rate))
     assert len(rates) >= 8
+
+    # The load factor: the accelerometer's (−z over g) at the playhead, to its tenth.
+    accel = [(t, -m["z_mps2"] / 9.80665) for t, m in rec["/imu/accel"]]
+    for at, a in kinds["stratux_ahrs"][::5]:
+        playhead = t0 + (start_s + at) * 1e9
+        near = [g for t, g in accel if abs(t - playhead) < 0.3e9]
+        assert a["load_g"] is not None and min(near) - 0.05 <= a["load_g"] <= max(near) + 0.05, (at, a, min(near), max(near))
     assert all(sent is not None and abs(sent - seen) <= 1.5 for sent, seen in rates), rates

@@ -3,10 +3,10 @@
 A recording written here with the official `mcap` writer holds the box still at a roll of
 12.6°, a pitch of 12.5° and a heading of 12.6° (0x7E, 0x7D and 0x7E tenths), at a position
 whose latitude and longitude hold 0x7E and 0x7D bytes and a geometric altitude of 630 ft
-(126 five-foot steps, 0x7E). `glass-ahrs replay --headless --gdl90` sends it over loopback
+(126 five-foot steps, 0x7E), pulling 1.3 g. `glass-ahrs replay --headless --gdl90` sends it over loopback
 UDP, and the independent decoder of gdl90_decode.py (written from the ICD) reads every frame:
 the values come back exactly, the frames on the wire carry the escapes, and once the
-recording's gyro stops (at 30 s, while the GPS goes on) every AHRS field goes out invalid
+recording's gyro and accelerometer stop (at 30 s, while the GPS goes on) every AHRS field goes out invalid
 (0x7FFF, heading 0xFFFF) and never the last good value, while the ownship keeps coming."""
 
 import json
@@ -32,6 +32,7 @@ LSB = 180.0 / (1 << 23)
 # encoding cuts toward zero).
 LAT, LON = 0x0F7E7D * LSB + LSB / 2, 0x7D7E7D * LSB + LSB / 2
 ALT_M = 630 * 0.3048
+LOAD_G = 1.3
 GYRO_STOPS_S = 30.0
 LENGTH_S = 40.0
 START_S = 27.0
@@ -46,12 +47,14 @@ def write_recording(path):
             ("/imu/gyro", "glass_ahrs.Gyro", "Gyro.json"),
             ("/gps/attitude", "glass_ahrs.GpsAttitude", "GpsAttitude.json"),
             ("/gps/fix", "glass_ahrs.GpsFix", "GpsFix.json"),
+            ("/imu/accel", "glass_ahrs.Accel", "Accel.json"),
         ]:
             sid = w.register_schema(name=name, encoding="jsonschema", data=(SCHEMAS / schema).read_bytes())
             channels[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
         msgs = []
         for i in range(int(GYRO_STOPS_S * 100)):
             msgs.append((i * 10_000_000, "/imu/gyro", {"p_dps": 0.0, "q_dps": 0.0, "r_dps": 0.0}))
+            msgs.append((i * 10_000_000 + 3, "/imu/accel", {"x_mps2": 0.0, "y_mps2": 0.0, "z_mps2": -LOAD_G * 9.80665}))
         for i in range(int(LENGTH_S * 2)):
             msgs.append((i * 500_000_000 + 1, "/gps/attitude",
                          {"yaw_deg": HEADING, "pitch_deg": PITCH, "roll_deg": ROLL, "valid": True}))
@@ -124,9 +127,9 @@ def test_values_that_need_escapes_come_back_and_a_lost_gyro_sends_invalid_fields
     after = [f for at, f in by_kind["stratux_ahrs"] if at >= invalid_from]
     assert len(before) >= 30 and len(after) >= 20, (len(before), len(after))
     for f in before:
-        assert (f["roll_deg"], f["pitch_deg"], f["heading_deg"]) == (ROLL, PITCH, HEADING), f
+        assert (f["roll_deg"], f["pitch_deg"], f["heading_deg"], f["load_g"]) == (ROLL, PITCH, HEADING, LOAD_G), f
     for f in after:
-        assert (f["roll_deg"], f["pitch_deg"], f["heading_deg"], f["turn_rate_dps"]) == (None,) * 4, f
+        assert (f["roll_deg"], f["pitch_deg"], f["heading_deg"], f["turn_rate_dps"], f["load_g"]) == (None,) * 5, f
     ff_before = [f for at, f in by_kind["foreflight_ahrs"] if 0.5 <= at <= valid_until]
     ff_after = [f for at, f in by_kind["foreflight_ahrs"] if at >= invalid_from]
     assert ff_before and ff_after

@@ -22,6 +22,6 @@ pub use filter::Ahrs;
 pub use gain::{GainError, NoiseModel, SteadyState};
 pub use profile::GyroProfile;
 pub use types::{
-    BaselineFix, Correction, Counters, Estimate, FixKind, Formulation, GpsAttitude, GpsFix, Mode,
-    Rejection,
+    AccelReading, BaselineFix, Correction, Counters, Estimate, FixKind, Formulation, GpsAttitude,
+    GpsFix, Mode, Rejection, STANDARD_GRAVITY_MPS2,
 };

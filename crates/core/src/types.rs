@@ -79,6 +79,31 @@ impl FixKind {
     }
 }
 
+/// Standard gravity, m/s² (the load factor's unit).
+pub const STANDARD_GRAVITY_MPS2: f64 = 9.806_65;
+
+/// What the display and GDL90 read from one accelerometer sample (specific force, body
+/// axes x forward, y right, z down): the slip ball and the load factor. Not a filter input.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AccelReading {
+    /// Slip/skid: the lateral specific force over g, positive when the ball goes right.
+    pub slip: f32,
+    /// Load factor, g: the specific force along −z over g (1.0 in level flight, 2.0 in a
+    /// level 60° turn, 0 in free fall).
+    pub load_g: f32,
+}
+
+impl AccelReading {
+    /// The reading of a sample of specific force `[x, y, z]`, m/s²; `None` when not finite.
+    #[must_use]
+    pub fn of_specific_force(f_mps2: [f64; 3]) -> Option<Self> {
+        f_mps2.iter().all(|v| v.is_finite()).then(|| Self {
+            slip: (-f_mps2[1] / STANDARD_GRAVITY_MPS2) as f32,
+            load_g: (-f_mps2[2] / STANDARD_GRAVITY_MPS2) as f32,
+        })
+    }
+}
+
 /// The GPS receiver's position and velocity (`/gps/fix`, shared/spec/conventions.md; its
 /// JSON is the topic's body): what the display's ground-speed and GPS-altitude tapes, track
 /// and flight-path marker show, and what GDL90's ownship reports. Not a filter input.

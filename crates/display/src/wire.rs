@@ -11,7 +11,7 @@
 use crate::render::Frame;
 use crate::ui::Display;
 use crate::ui::nav::Nav;
-use glass_core::{Counters, Estimate, GpsFix, Mode};
+use glass_core::{AccelReading, Counters, Estimate, GpsFix, Mode};
 use serde::{Deserialize, Serialize};
 
 /// One state, as the page receives it.
@@ -82,6 +82,10 @@ pub struct State {
     /// Optional like `controls`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heading_rate_dps: Option<f32>,
+    /// The load factor from the box's accelerometer, g (its newest sample, when fresh): the
+    /// page's G readout and GDL90's load factor. Optional like `controls`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load_g: Option<f32>,
 }
 
 /// The controls that change a live box (`level`, recording): where they stand. Changing
@@ -169,6 +173,7 @@ impl State {
             } else {
                 d.heading_rate_dps.filter(|r| r.is_finite())
             },
+            load_g: d.load_g.filter(|g| g.is_finite()),
         }
     }
 
@@ -189,18 +194,21 @@ impl State {
             .map_or(f64::INFINITY, |ms| ms * 1e-3 + age_secs)
     }
 
-    /// The state of an estimate whose newest gyro sample is `age_secs` old, as the window
-    /// would draw it; `None` (no gyro sample yet) is ATT FAIL.
+    /// The state of an estimate whose newest gyro sample is `age_secs` old, with the
+    /// accelerometer's fresh reading, as the window would draw it; `None` (no gyro sample
+    /// yet) is ATT FAIL.
     #[must_use]
-    pub fn of_estimate(est: Option<&Estimate>, age_secs: f64, slip: Option<f32>) -> Self {
+    pub fn of_estimate(est: Option<&Estimate>, age_secs: f64, accel: Option<AccelReading>) -> Self {
         let mut state = if let Some(est) = est {
             Self::of_display(
-                &Display::from_estimate(est, age_secs, false, slip),
+                &Display::from_estimate(est, age_secs, false, accel),
                 est.bias_rad_per_sec.map(f64::to_degrees),
             )
         } else {
             let mut d = Display::at(0.0, 0.0, 0.0);
             d.frame.failed = true;
+            // The accelerometer is not the attitude's: its G stays through ATT FAIL.
+            d.load_g = accel.map(|a| a.load_g);
             Self::of_display(&d, [0.0; 3])
         };
         state.estimate_age_ms = age_secs.is_finite().then_some(age_secs * 1e3);
@@ -235,6 +243,7 @@ impl State {
                 Nav::default()
             },
             heading_rate_dps: self.heading_rate_dps.filter(|_| !failed),
+            load_g: self.load_g.filter(|_| fresh),
         }
     }
 }
@@ -247,6 +256,7 @@ mod tests {
     fn a_state_gives_back_the_display_it_was_made_of() {
         let mut d = Display::at(359.9, -12.34, 61.7);
         d.frame.slip = Some(0.123);
+        d.load_g = Some(1.75);
         d.mode = Mode::Coasting;
         d.coast_secs = 42.5;
         d.sigma_deg = [0.5, 0.25, 0.125];
@@ -274,9 +284,27 @@ mod tests {
             (page.sigma_deg, page.frame.slip),
             (d.sigma_deg, d.frame.slip)
         );
+        assert_eq!(page.load_g, Some(1.75));
         assert!(!page.frame.failed);
-        // Old: ATT FAIL, whatever it says.
-        assert!(back.display(0.31, false).frame.failed);
+        // Old: ATT FAIL, whatever it says, and no G.
+        let old = back.display(0.31, false);
+        assert!(old.frame.failed && old.load_g.is_none());
+        // No accelerometer: no `load_g` in the JSON (a page older than it reads it as before).
+        d.load_g = None;
+        let text = serde_json::to_string(&State::of_display(&d, [0.0; 3])).unwrap();
+        assert!(!text.contains("load_g"), "{text}");
+    }
+
+    #[test]
+    fn the_g_stays_through_att_fail_and_a_missing_gyro() {
+        let a = glass_core::AccelReading {
+            slip: 0.0,
+            load_g: 2.5,
+        };
+        let s = State::of_estimate(None, f64::INFINITY, Some(a));
+        assert!(s.failed);
+        assert_eq!(s.display(0.0, false).load_g, Some(2.5));
+        assert_eq!(State::of_estimate(None, f64::INFINITY, None).load_g, None);
     }
 
     #[test]

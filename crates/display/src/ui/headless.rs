@@ -118,6 +118,9 @@ impl Headless {
         let mut textures = egui::TexturesDelta::default();
         let passes = if self.warmed_up { 1 } else { 2 };
         self.warmed_up = true;
+        // Each headless frame is a screen of its own: no G extremes carried over from the
+        // frames before it (snapshots must not depend on what was drawn first).
+        super::gmeter::forget(&self.ctx);
         for _ in 0..passes {
             let out = self.ctx.run_ui(input(), |ui| {
                 egui::CentralPanel::default()

@@ -8,6 +8,7 @@
 pub mod allan_chart;
 pub mod dop_chart;
 pub mod fit_chart;
+pub mod gmeter;
 pub mod headless;
 pub mod nav;
 pub mod plot;
@@ -15,7 +16,7 @@ pub mod replay;
 
 use crate::render::{self, Frame, Pipelines};
 use egui::{Align2, Color32, FontFamily, FontId, Pos2, Rect, Shape, Stroke, Vec2};
-use glass_core::{Estimate, Mode};
+use glass_core::{AccelReading, Estimate, Mode};
 use std::sync::Arc;
 
 /// Without a gyro sample for this long the attitude is stale: ATT FAIL, s.
@@ -40,14 +41,23 @@ pub struct Display {
     pub nav: nav::Nav,
     /// The heading's rate, °/s (positive right), for the turn-rate trend; `None`: none.
     pub heading_rate_dps: Option<f32>,
+    /// The load factor from the accelerometer, g ([`gmeter`]); `None`: no fresh sample.
+    pub load_g: Option<f32>,
 }
 
 impl Display {
-    /// The display for an estimate whose newest gyro sample is `age_secs` old. ATT FAIL when
+    /// The display for an estimate whose newest gyro sample is `age_secs` old, with the
+    /// accelerometer's fresh reading (slip and load factor) when there is one. ATT FAIL when
     /// the filter failed, the data is stale or anything is non-finite: the horizon never
     /// freezes looking valid.
     #[must_use]
-    pub fn from_estimate(est: &Estimate, age_secs: f64, night: bool, slip: Option<f32>) -> Self {
+    pub fn from_estimate(
+        est: &Estimate,
+        age_secs: f64,
+        night: bool,
+        accel: Option<AccelReading>,
+    ) -> Self {
+        let slip = accel.map(|a| a.slip);
         let a = est.attitude;
         let finite = a.is_finite() && est.sigma_rad.iter().all(|s| s.is_finite());
         // A NaN age is stale too.
@@ -72,6 +82,7 @@ impl Display {
                 .heading_rate_rad_per_sec
                 .map(|r| r.to_degrees() as f32)
                 .filter(|r| r.is_finite()),
+            load_g: accel.map(|a| a.load_g).filter(|g| g.is_finite()),
         }
     }
 
@@ -126,6 +137,7 @@ impl Display {
             night: false,
             nav: nav::Nav::default(),
             heading_rate_dps: None,
+            load_g: None,
         }
     }
 }
@@ -523,8 +535,10 @@ pub fn cockpit_ui(ui: &mut egui::Ui, d: &Display) {
     if !d.frame.failed {
         turn_rate(ui, d, tape);
     }
-    // GPS numbers are not the attitude's: they stay through ATT FAIL (dashes when stale).
+    // GPS numbers are not the attitude's: they stay through ATT FAIL (dashes when stale),
+    // and nor is the accelerometer's load factor.
     nav::draw(ui, d, adi, tape);
+    gmeter::draw(ui, d, adi, nav::tape_rects(adi).0);
     flags(ui, d, adi);
 }
 

@@ -130,13 +130,14 @@ const ALT: Scale = Scale {
     floor: None,
 };
 
-/// The rects of the two tapes inside the director: left and right, the middle 60 % of its
-/// height.
+/// The rects of the two tapes inside the director: left and right, 60 % of its height,
+/// from 16 % below its top (room under them for the vertical speed and the G readout
+/// above a page's buttons).
 #[must_use]
 pub fn tape_rects(adi: Rect) -> (Rect, Rect) {
     let w = (adi.width() * 0.12).max(46.0);
     let h = adi.height() * 0.6;
-    let top = adi.center().y - h / 2.0;
+    let top = adi.min.y + adi.height() * 0.16;
     let left = Rect::from_min_size(Pos2::new(adi.min.x + 4.0, top), Vec2::new(w, h));
     let right = Rect::from_min_size(Pos2::new(adi.max.x - 4.0 - w, top), Vec2::new(w, h));
     (left, right)
@@ -149,7 +150,8 @@ pub fn draw(ui: &egui::Ui, d: &Display, adi: Rect, heading_tape: Rect) {
     tape(ui, d, left, &GS, n.ground_speed_kt, false);
     tape(ui, d, right, &ALT, n.gps_alt_ft, true);
     let painter = ui.painter_at(adi);
-    let size = (adi.height() * 0.045).max(10.0);
+    // `VS +1250` within the tape's width (a tall portrait screen has narrow tapes).
+    let size = (adi.height() * 0.045).min(right.width() / 4.9).max(10.0);
     painter.text(
         Pos2::new(right.center().x, right.max.y + 4.0),
         Align2::CENTER_TOP,
@@ -216,7 +218,8 @@ fn flight_path_marker(ui: &egui::Ui, d: &Display, adi: Rect, el: f32, lat: f32) 
 fn tape(ui: &egui::Ui, d: &Display, r: Rect, s: &Scale, value: Option<f32>, right: bool) {
     let painter = ui.painter_at(r.expand2(Vec2::new(0.0, r.height())));
     let white = dim(Color32::WHITE, d);
-    let size = (r.height() * 0.075).max(9.0);
+    // `GPS ALT` within the tape's width (a tall portrait screen has narrow tapes).
+    let size = (r.height() * 0.075).min(r.width() / 4.4).max(9.0);
     let font = FontId::new(size, FontFamily::Proportional);
     painter.rect_filled(r, 2.0, Color32::from_black_alpha(150));
     painter.text(

@@ -19,8 +19,9 @@ pub struct ReplayView {
     pub estimate: Option<Estimate>,
     /// Age of the newest gyro sample at the playhead, s.
     pub gyro_age_secs: f64,
-    /// Slip/skid at the playhead, when the recording has an accelerometer.
-    pub slip: Option<f32>,
+    /// The accelerometer's reading at the playhead (slip and load factor), while its sample
+    /// is fresh.
+    pub accel: Option<glass_core::AccelReading>,
     /// The GPS's numbers at the playhead.
     pub nav: super::nav::Nav,
     /// The filter's counters.
@@ -146,7 +147,7 @@ pub fn replay_ui(ui: &mut egui::Ui, v: &ReplayView) -> Vec<ReplayRequest> {
     let display = if let (Some(est), None) = (&v.estimate, &v.failed) {
         Display {
             nav: v.nav,
-            ..Display::from_estimate(est, v.gyro_age_secs, v.night, v.slip)
+            ..Display::from_estimate(est, v.gyro_age_secs, v.night, v.accel)
         }
     } else {
         // Nothing fused yet, or the player failed: no attitude to show.
@@ -154,6 +155,8 @@ pub fn replay_ui(ui: &mut egui::Ui, v: &ReplayView) -> Vec<ReplayRequest> {
         d.mode = Mode::Failed;
         d.frame.failed = true;
         d.night = v.night;
+        // The accelerometer is not the attitude's: its G stays while nothing is fused yet.
+        d.load_g = v.accel.filter(|_| v.failed.is_none()).map(|a| a.load_g);
         d
     };
     egui::CentralPanel::default()

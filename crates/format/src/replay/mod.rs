@@ -110,8 +110,9 @@ pub struct Resumed<R: Read = BufReader<File>> {
     pub reader: Option<Reader<R>>,
     /// The first record after the time asked for.
     pub next: Option<Record>,
-    /// Slip/skid from the last accelerometer sample at or before that time.
-    pub slip: Option<f32>,
+    /// The last accelerometer sample at or before that time (slip and load factor), with
+    /// its log time.
+    pub accel: Option<(u64, glass_core::AccelReading)>,
     /// The last `/gps/fix` at or before that time, with its log time.
     pub fix: Option<(u64, glass_core::GpsFix)>,
 }
@@ -140,8 +141,8 @@ struct Checkpoint {
     first_ns: u64,
     /// The filter before that message (`None` before the first gyro sample).
     filter: Option<Ahrs>,
-    /// Slip/skid from the last accelerometer sample before it.
-    slip: Option<f32>,
+    /// The last accelerometer sample before it, with its log time.
+    accel: Option<(u64, glass_core::AccelReading)>,
     /// The last `/gps/fix` before it.
     fix: Option<(u64, glass_core::GpsFix)>,
 }
@@ -155,9 +156,6 @@ fn thin(checkpoints: &mut Vec<Checkpoint>) {
     });
 }
 
-/// Standard gravity, m/s².
-const G: f64 = 9.806_65;
-
 /// The `/gps/fix` a message at `t_ns` is, with its time.
 #[must_use]
 pub fn fix_of(t_ns: u64, msg: &Message) -> Option<(u64, glass_core::GpsFix)> {
@@ -167,12 +165,15 @@ pub fn fix_of(t_ns: u64, msg: &Message) -> Option<(u64, glass_core::GpsFix)> {
     }
 }
 
-/// The slip/skid a message gives the display (lateral specific force over g, positive: ball
-/// to the right), for an accelerometer sample.
+/// What an accelerometer sample at `t_ns` gives the display and GDL90 (slip and load
+/// factor), with its time.
 #[must_use]
-pub fn slip_of(msg: &Message) -> Option<f32> {
+pub fn accel_of(t_ns: u64, msg: &Message) -> Option<(u64, glass_core::AccelReading)> {
     match msg {
-        Message::Accel(a) => Some((-a.y_mps2 / G) as f32),
+        Message::Accel(a) => {
+            glass_core::AccelReading::of_specific_force([a.x_mps2, a.y_mps2, a.z_mps2])
+                .map(|r| (t_ns, r))
+        }
         _ => None,
     }
 }
@@ -250,7 +251,7 @@ impl<S: Source> Replay<S> {
         let mut current_offset = None;
         let mut start_ns = None;
         let mut end_ns = None;
-        let mut slip = None;
+        let mut accel = None;
         let mut fix = None;
         let mut every_ns = CHECKPOINT_EVERY_NS;
         for item in reader.by_ref() {
@@ -270,7 +271,7 @@ impl<S: Source> Replay<S> {
                         offset: rec.offset,
                         first_ns: t,
                         filter: filter.clone(),
-                        slip,
+                        accel,
                         fix,
                     });
                 }
@@ -280,7 +281,7 @@ impl<S: Source> Replay<S> {
             let Ok(Some(msg)) = rec.decode() else {
                 continue;
             };
-            slip = slip_of(&msg).or(slip);
+            accel = accel_of(t, &msg).or(accel);
             fix = fix_of(t, &msg).or(fix);
             if filter.is_none() && matches!(msg, Message::Gyro(_)) {
                 config = config_for(recorded_profile(&rec));
@@ -352,12 +353,12 @@ impl<S: Source> Replay<S> {
                 filter: None,
                 reader: None,
                 next: None,
-                slip: None,
+                accel: None,
                 fix: None,
             });
         };
         let mut filter = cp.filter.clone();
-        let mut slip = cp.slip;
+        let mut accel = cp.accel;
         let mut fix = cp.fix;
         let mut reader = self.source.resume(cp.offset, &self.channels)?;
         let mut next = None;
@@ -369,7 +370,7 @@ impl<S: Source> Replay<S> {
                 break;
             }
             if let Ok(Some(msg)) = rec.decode() {
-                slip = slip_of(&msg).or(slip);
+                accel = accel_of(t, &msg).or(accel);
                 fix = fix_of(t, &msg).or(fix);
                 self.feed_message(&mut filter, t, &msg)?;
             }
@@ -378,7 +379,7 @@ impl<S: Source> Replay<S> {
             filter,
             reader: Some(reader),
             next,
-            slip,
+            accel,
             fix,
         })
     }

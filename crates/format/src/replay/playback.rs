@@ -2,7 +2,7 @@
 //! has passed (× speed), and every record up to it goes to the filter. No clock and no
 //! thread: the desktop's player runs it on a thread of its own, the browser once a frame.
 
-use super::{Replay, ReplayError, Source, fix_of, slip_of};
+use super::{Replay, ReplayError, Source, accel_of, fix_of};
 use crate::{Message, Reader, Record};
 use glass_core::{Ahrs, Counters, Estimate};
 
@@ -36,9 +36,9 @@ pub struct Snapshot {
     pub speed: f64,
     /// GPS switched off by the user?
     pub gps_off: bool,
-    /// Slip/skid from the latest accelerometer sample (lateral specific force over g,
-    /// positive: ball to the right), when the recording has one.
-    pub slip: Option<f32>,
+    /// The latest accelerometer sample at the playhead (slip and load factor) and its log
+    /// time, when the recording has one.
+    pub accel: Option<(u64, glass_core::AccelReading)>,
     /// The latest `/gps/fix` at the playhead and its log time (it keeps coming with the
     /// GPS switched off: that switch is about the attitude).
     pub fix: Option<(u64, glass_core::GpsFix)>,
@@ -62,6 +62,15 @@ impl Snapshot {
     #[must_use]
     pub fn length_secs(&self) -> f64 {
         self.span_ns.1.saturating_sub(self.span_ns.0) as f64 * 1e-9
+    }
+
+    /// The accelerometer's reading at the playhead while its sample is at most
+    /// `stale_secs` old (`None` without one: the display shows dashes, not an old value).
+    #[must_use]
+    pub fn accel_within(&self, stale_secs: f64) -> Option<glass_core::AccelReading> {
+        self.accel
+            .filter(|(t, _)| self.playhead_ns.saturating_sub(*t) as f64 * 1e-9 <= stale_secs)
+            .map(|(_, a)| a)
     }
 
     /// Age of the newest gyro sample at the playhead, s (infinite before the first).
@@ -99,7 +108,7 @@ impl<S: Source> Playback<S> {
             playing: true,
             speed: 1.0,
             gps_off: false,
-            slip: None,
+            accel: None,
             fix: None,
             counters: Counters::default(),
             warnings: replay.warnings().to_vec(),
@@ -128,7 +137,7 @@ impl<S: Source> Playback<S> {
         self.filter = r.filter;
         self.reader = r.reader;
         self.next = r.next;
-        self.snap.slip = r.slip;
+        self.snap.accel = r.accel;
         self.snap.fix = r.fix;
         self.snap.playhead_ns = t_ns;
         Ok(())
@@ -195,8 +204,8 @@ impl<S: Source> Playback<S> {
             let Ok(Some(msg)) = rec.decode() else {
                 continue;
             };
-            if let Some(slip) = slip_of(&msg) {
-                self.snap.slip = Some(slip);
+            if let Some(a) = accel_of(rec.log_time_ns(), &msg) {
+                self.snap.accel = Some(a);
             }
             if let Some(fix) = fix_of(rec.log_time_ns(), &msg) {
                 self.snap.fix = Some(fix);
