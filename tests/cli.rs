@@ -389,7 +389,9 @@ fn a_failed_replay_thread_shows_att_fail_and_fails_the_command() {
     for p in px[..(w * (h - 100) * 4) as usize].chunks(4) {
         let (r, g, b) = (i32::from(p[0]), i32::from(p[1]), i32::from(p[2]));
         sky += usize::from(b > 150 && b > r + 60);
-        ground += usize::from(r > 90 && r > b + 40 && g > 40);
+        // Brown: green well over blue (the cross's red blended over white text, where
+        // green and blue are equal, is not ground).
+        ground += usize::from(r > 90 && r > b + 40 && g > 40 && g > b + 20);
         red += usize::from(r > 180 && g < 80 && b < 80);
     }
     assert!(
