@@ -404,50 +404,25 @@ impl Ahrs {
         s_inv: &Matrix3<f64>,
         r: &Matrix3<f64>,
     ) {
-        let p = self.whole_covariance();
-        let mut h = nalgebra::DMatrix::zeros(3, p.nrows());
-        h.view_mut((0, 0), (3, 3)).fill_with_identity();
-        self.update_whole(
-            &p,
-            &h,
-            &nalgebra::DVector::from_column_slice(innovation.as_slice()),
-            &nalgebra::DMatrix::from_column_slice(3, 3, r.as_slice()),
-            &nalgebra::DMatrix::from_column_slice(3, 3, s_inv.as_slice()),
-        );
+        self.update_attitude(&Matrix3::identity(), innovation, r, s_inv);
     }
 
-    /// The whole state's covariance: `[attitude; bias]`, and the rate-map states' with them.
-    fn whole_covariance(&self) -> nalgebra::DMatrix<f64> {
-        match &self.gyro_map {
-            Some(rm) => rm.p().clone(),
-            None => nalgebra::DMatrix::from_column_slice(6, 6, self.cov.p.as_slice()),
-        }
-    }
-
-    /// The Kalman update of the whole state (prior covariance `p`) by a measurement `h` of
-    /// it with innovation `z`, noise covariance `r` and inverse innovation covariance
-    /// `s_inv`; the posterior in the Joseph form.
-    fn update_whole(
+    /// The Kalman update of the whole state (with the rate-map states, if any) by a
+    /// measurement `h3` (k × 3) of the attitude alone, innovation `z`, noise covariance `r`
+    /// and inverse innovation covariance `s_inv`; the posterior in the Joseph form.
+    fn update_attitude<const K: usize>(
         &mut self,
-        p: &nalgebra::DMatrix<f64>,
-        h: &nalgebra::DMatrix<f64>,
-        z: &nalgebra::DVector<f64>,
-        r: &nalgebra::DMatrix<f64>,
-        s_inv: &nalgebra::DMatrix<f64>,
+        h3: &nalgebra::SMatrix<f64, K, 3>,
+        z: &nalgebra::SVector<f64, K>,
+        r: &nalgebra::SMatrix<f64, K, K>,
+        s_inv: &nalgebra::SMatrix<f64, K, K>,
     ) {
-        let n = p.nrows();
-        let k = p * h.transpose() * s_inv;
-        let dx = &k * z;
-        let ikh = nalgebra::DMatrix::<f64>::identity(n, n) - &k * h;
-        let post = &ikh * p * ikh.transpose() + &k * r * k.transpose();
-        self.apply(&Vector6::from_iterator(dx.rows(0, 6).iter().copied()));
-        if let Some(rm) = &mut self.gyro_map {
-            rm.apply(&dx);
-            self.cov.p = rm.set_p(&post);
-        } else {
-            let post = (&post + post.transpose()) * 0.5;
-            self.cov.p = Matrix6::from_iterator(post.iter().copied());
-        }
+        let (dx, p) = match &mut self.gyro_map {
+            Some(rm) => rm.update(&self.cov.p, h3, z, r, s_inv),
+            None => rate_map::update_6(&self.cov.p, h3, z, r, s_inv),
+        };
+        self.apply(&dx);
+        self.cov.p = p;
     }
 
     /// After a fix's update: the covariance's time, convergence, the axes aided, counts.
@@ -826,7 +801,7 @@ impl Ahrs {
             p[(3 + i, 3 + i)] = bias_var[i];
         }
         if let Some(rm) = &mut self.gyro_map {
-            rm.reset(&p, first);
+            rm.reset(first);
         }
         self.cov = Covariance {
             p,
@@ -856,7 +831,7 @@ impl Ahrs {
     fn judged_covariance(&self) -> Matrix6<f64> {
         self.gyro_map
             .as_ref()
-            .and_then(RateMap::given_rate_map)
+            .and_then(|rm| rm.given_rate_map(&self.cov.p))
             .unwrap_or(self.cov.p)
     }
 
@@ -969,7 +944,7 @@ impl Ahrs {
             self.cov.q_at_t = now;
         }
         if let Some(rm) = &mut self.gyro_map {
-            self.cov.p = rm.fold(&phi, &q, &now, dt);
+            self.cov.p = rm.fold(&self.cov.p, &phi, &q, &now, dt);
         } else {
             let p = phi * self.cov.p * phi.transpose() + q;
             self.cov.p = (p + p.transpose()) * 0.5;

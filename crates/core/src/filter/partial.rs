@@ -67,51 +67,27 @@ impl Ahrs {
             self.cfg.noise.gps_sigma_rad[1],
         ];
         let sigma = fix.sigma_rad.unwrap_or(default_sigma);
-        let (h, z, r): (nalgebra::DMatrix<f64>, nalgebra::DVector<f64>, Vec<f64>) = match fix
-            .elevation_rad
-        {
-            None => (
-                nalgebra::DMatrix::from_row_slice(1, 3, heading_row.as_slice()),
-                nalgebra::DVector::from_vec(vec![heading_innovation]),
-                vec![sigma[0] * sigma[0]],
-            ),
+        self.fold_covariance(t_ns);
+        let nis = match fix.elevation_rad {
+            None => self.partial_update(
+                &nalgebra::SMatrix::<f64, 1, 3>::from_row_slice(heading_row.as_slice()),
+                &nalgebra::SVector::<f64, 1>::new(heading_innovation),
+                &nalgebra::SVector::<f64, 1>::new(sigma[0] * sigma[0]),
+            )?,
             Some(elevation) => {
                 // Elevation = asin(−down): d/d(down) = −1/cos(elevation).
                 let elev_pred = (-bn.z).clamp(-1.0, 1.0).asin();
                 let elev_row = (Vector3::new(0.0, 0.0, -1.0 / elev_pred.cos())).transpose() * d_bn;
-                let mut h = nalgebra::DMatrix::zeros(2, 3);
-                h.row_mut(0).copy_from_slice(heading_row.as_slice());
-                h.row_mut(1).copy_from_slice(elev_row.as_slice());
-                (
-                    h,
-                    nalgebra::DVector::from_vec(vec![heading_innovation, elevation - elev_pred]),
-                    vec![sigma[0] * sigma[0], sigma[1] * sigma[1]],
-                )
+                let mut h = nalgebra::SMatrix::<f64, 2, 3>::zeros();
+                h.row_mut(0).copy_from(&heading_row);
+                h.row_mut(1).copy_from(&elev_row);
+                self.partial_update(
+                    &h,
+                    &nalgebra::SVector::<f64, 2>::new(heading_innovation, elevation - elev_pred),
+                    &nalgebra::SVector::<f64, 2>::new(sigma[0] * sigma[0], sigma[1] * sigma[1]),
+                )?
             }
         };
-        let m = z.len();
-        self.fold_covariance(t_ns);
-        let p = self.whole_covariance();
-        let n = p.nrows();
-        let mut h6 = nalgebra::DMatrix::zeros(m, n);
-        h6.view_mut((0, 0), (m, 3)).copy_from(&h);
-        let rm = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(r));
-        let s = &h6 * &p * h6.transpose() + &rm;
-        let Some(s_inv) = s
-            .clone()
-            .try_inverse()
-            .filter(|m| s.iter().chain(m.iter()).all(|x| x.is_finite()))
-        else {
-            self.counters.gps_unusable += 1;
-            return Err(Rejection::Singular);
-        };
-        let nis = (z.transpose() * &s_inv * &z)[(0, 0)];
-        let passes = nis <= GATE_CHI2_PARTIAL[m - 1];
-        if self.cfg.gating && !passes {
-            self.counters.gps_gated += 1;
-            return Err(Rejection::Gated { nis });
-        }
-        self.update_whole(&p, &h6, &z, &rm, &s_inv);
         self.cov.t_ns = t_ns;
         self.cov.q_at_t = self.quaternion();
         self.cov.steady = false;
@@ -127,5 +103,34 @@ impl Ahrs {
         self.counters.gps_accepted += 1;
         self.counters.gps_partial += 1;
         Ok(Correction::Partial { nis })
+    }
+
+    /// The update by `K` directions `h3` (rows of d(direction)/d(attitude error)) with
+    /// innovations `z` and noise variances `r`: its test ratio, or why it was refused
+    /// (counted).
+    fn partial_update<const K: usize>(
+        &mut self,
+        h3: &nalgebra::SMatrix<f64, K, 3>,
+        z: &nalgebra::SVector<f64, K>,
+        r: &nalgebra::SVector<f64, K>,
+    ) -> Result<f64, Rejection> {
+        let r = nalgebra::SMatrix::<f64, K, K>::from_diagonal(r);
+        // H touches the attitude alone: S = H_a P_aa H_aᵀ + R.
+        let s = h3 * self.cov.p.fixed_view::<3, 3>(0, 0) * h3.transpose() + r;
+        let Some(s_inv) = s
+            .try_inverse()
+            .filter(|m| s.iter().chain(m.iter()).all(|x| x.is_finite()))
+        else {
+            self.counters.gps_unusable += 1;
+            return Err(Rejection::Singular);
+        };
+        let nis = (z.transpose() * s_inv * z)[(0, 0)];
+        let passes = nis <= GATE_CHI2_PARTIAL[K - 1];
+        if self.cfg.gating && !passes {
+            self.counters.gps_gated += 1;
+            return Err(Rejection::Gated { nis });
+        }
+        self.update_attitude(h3, z, &r, &s_inv);
+        Ok(nis)
     }
 }

@@ -13,25 +13,148 @@
 //! turns, so the fixes weigh it through a Kalman gain always (a constant gain designed for
 //! no motion would never learn it).
 //!
+//! The covariance is kept in blocks of fixed size (no heap, no loops over zeros): the
+//! filter's own 6 × 6 `P_xx`, and here `P_xe` (6 × m) and `P_ee` (m × m), m = 3 or 9. The
+//! fold uses `Φ = [[A, B], [0, I]]` (`B`'s bias rows are zero) and the update a measurement
+//! of the attitude alone, `H = [H_a 0]`, so neither forms the whole matrix.
+//!
 //! [`Config::rate_map_states`]: crate::Config::rate_map_states
 
-use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
 
 /// Which of `E`'s terms are states (`e`, in this order): the diagonal, or all nine row by
 /// row.
 const SCALE: [usize; 3] = [0, 4, 8];
 const FULL: [usize; 9] = [0, 1, 2, 3, 4, 5, 6, 7, 8];
 
-/// The rate-map states and the covariance of the whole state with them.
+/// The covariance blocks of `m` rate-map states with `[attitude; bias]`.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct Blocks<const M: usize> {
+    /// `[attitude; bias]` with `e` (6 × m).
+    pxe: SMatrix<f64, 6, M>,
+    /// `e` with itself (m × m).
+    pee: SMatrix<f64, M, M>,
+}
+
+impl<const M: usize> Blocks<M> {
+    fn new(var: f64) -> Self {
+        Self {
+            pxe: SMatrix::zeros(),
+            pee: SMatrix::identity() * var,
+        }
+    }
+
+    /// Folds over an interval: `phi` and `q` the 6-state model's, `b3` the attitude rows of
+    /// `Φ_xe` (its bias rows are zero), `qe` the states' random-walk variance added. Returns
+    /// the new `P_xx`.
+    fn fold(
+        &mut self,
+        pxx: &Matrix6<f64>,
+        phi: &Matrix6<f64>,
+        q: &Matrix6<f64>,
+        b3: &SMatrix<f64, 3, M>,
+        qe: f64,
+    ) -> Matrix6<f64> {
+        let mut b = SMatrix::<f64, 6, M>::zeros();
+        b.fixed_rows_mut::<3>(0).copy_from(b3);
+        // [[A, B], [0, I]] P [[A, B], [0, I]]ᵀ by blocks, with U = A P_xe:
+        // P_xe' = U + B P_ee, P_xx' = A P_xx Aᵀ + B Uᵀ + P_xe' Bᵀ.
+        let u = phi * self.pxe;
+        let t = u + b * self.pee;
+        let p = phi * pxx * phi.transpose() + b * u.transpose() + t * b.transpose() + q;
+        self.pxe = t;
+        for i in 0..M {
+            self.pee[(i, i)] += qe;
+        }
+        self.pee = (self.pee + self.pee.transpose()) * 0.5;
+        (p + p.transpose()) * 0.5
+    }
+
+    /// The Kalman update by a measurement `h3` of the attitude alone (k × 3), innovation
+    /// `z`, noise `r`, inverse innovation covariance `s_inv`, in the Joseph form:
+    /// the `[attitude; bias]` correction, `e`'s, and the new `P_xx`.
+    fn update<const K: usize>(
+        &mut self,
+        pxx: &Matrix6<f64>,
+        h3: &SMatrix<f64, K, 3>,
+        z: &SVector<f64, K>,
+        r: &SMatrix<f64, K, K>,
+        s_inv: &SMatrix<f64, K, K>,
+    ) -> (Vector6<f64>, SVector<f64, M>, Matrix6<f64>) {
+        // H P by blocks; P is symmetric, so the gain P Hᵀ S⁻¹ is (H P)ᵀ S⁻¹.
+        let hx: SMatrix<f64, K, 6> = h3 * pxx.fixed_rows::<3>(0);
+        let he: SMatrix<f64, K, M> = h3 * self.pxe.fixed_rows::<3>(0);
+        let kx = hx.transpose() * s_inv;
+        let ke = he.transpose() * s_inv;
+        // W = (I − K H) P; then W (I − K H)ᵀ + K R Kᵀ = W − (W Hᵀ) Kᵀ + K R Kᵀ.
+        let wxx = pxx - kx * hx;
+        let wxe = self.pxe - kx * he;
+        let wex = self.pxe.transpose() - ke * hx;
+        let wee = self.pee - ke * he;
+        let wxh = wxx.fixed_columns::<3>(0) * h3.transpose();
+        let weh = wex.fixed_columns::<3>(0) * h3.transpose();
+        let rkx = r * kx.transpose();
+        let rke = r * ke.transpose();
+        let pxx_new = wxx - wxh * kx.transpose() + kx * rkx;
+        let pxe_new = wxe - wxh * ke.transpose() + kx * rke;
+        let pex_new = wex - weh * kx.transpose() + ke * rkx;
+        let pee_new = wee - weh * ke.transpose() + ke * rke;
+        self.pxe = (pxe_new + pex_new.transpose()) * 0.5;
+        self.pee = (pee_new + pee_new.transpose()) * 0.5;
+        (kx * z, ke * z, (pxx_new + pxx_new.transpose()) * 0.5)
+    }
+
+    /// `P_xx` given the rate map: the Schur complement `P_xx − P_xe P_ee⁻¹ P_ex`.
+    fn given(&self, pxx: &Matrix6<f64>) -> Option<Matrix6<f64>> {
+        let inv = self.pee.try_inverse()?;
+        Some(pxx - self.pxe * inv * self.pxe.transpose())
+    }
+
+    /// After a reset of the attitude: no correlation with it; `e`'s own covariance kept, or
+    /// its initial one.
+    fn reset(&mut self, initial_var: Option<f64>) {
+        self.pxe = SMatrix::zeros();
+        if let Some(v) = initial_var {
+            self.pee = SMatrix::identity() * v;
+        }
+    }
+}
+
+/// The Joseph-form update of the 6 states alone (no rate-map states) by a measurement of the
+/// attitude: the correction and the new covariance.
+pub(super) fn update_6<const K: usize>(
+    pxx: &Matrix6<f64>,
+    h3: &SMatrix<f64, K, 3>,
+    z: &SVector<f64, K>,
+    r: &SMatrix<f64, K, K>,
+    s_inv: &SMatrix<f64, K, K>,
+) -> (Vector6<f64>, Matrix6<f64>) {
+    let (dx, _, p) = Blocks::<0>::new(0.0).update(pxx, h3, z, r, s_inv);
+    (dx, p)
+}
+
+/// The columns `terms` of `phi_ae`.
+fn columns<const M: usize>(phi_ae: &SMatrix<f64, 3, 9>, terms: &[usize; M]) -> SMatrix<f64, 3, M> {
+    SMatrix::<f64, 3, M>::from_fn(|i, k| phi_ae[(i, terms[k])])
+}
+
+/// The blocks of the scale-factor states, or of all nine.
+#[derive(Clone, Debug)]
+enum Cov {
+    Scale(Box<Blocks<3>>),
+    Full(Box<Blocks<9>>),
+}
+
+/// The rate-map states and their covariance with the rest of the state.
 #[derive(Clone, Debug)]
 pub(super) struct RateMap {
     /// Row-major indices into `E` of the states.
     terms: &'static [usize],
     /// The estimate `Ê`.
     e: Matrix3<f64>,
-    /// Covariance of `[attitude error; bias error; e]`; its 6 × 6 block is the filter's
-    /// `Covariance::p`, kept equal to it.
-    p: DMatrix<f64>,
+    /// Their covariance with `[attitude error; bias error]` and with themselves; the 6 × 6
+    /// block is the filter's own `Covariance::p`.
+    cov: Cov,
     /// `∫ C(τ) Ω(r(τ)) dτ` since the covariance's time; column `3i + j` is `C[:, i] r_j`.
     g: SMatrix<f64, 3, 9>,
     initial_var: f64,
@@ -40,17 +163,16 @@ pub(super) struct RateMap {
 
 impl RateMap {
     pub(super) fn new(cfg: crate::config::RateMapStates) -> Self {
-        let terms: &'static [usize] = if cfg.misalignment { &FULL } else { &SCALE };
-        let n = 6 + terms.len();
         let initial_var = cfg.initial_sigma * cfg.initial_sigma;
-        let mut p = DMatrix::zeros(n, n);
-        for i in 6..n {
-            p[(i, i)] = initial_var;
-        }
+        let (terms, cov): (&'static [usize], Cov) = if cfg.misalignment {
+            (&FULL, Cov::Full(Box::new(Blocks::new(initial_var))))
+        } else {
+            (&SCALE, Cov::Scale(Box::new(Blocks::new(initial_var))))
+        };
         Self {
             terms,
             e: Matrix3::zeros(),
-            p,
+            cov,
             g: SMatrix::zeros(),
             initial_var,
             rw_var_per_sec: cfg.random_walk_per_sqrt_sec * cfg.random_walk_per_sqrt_sec,
@@ -76,82 +198,79 @@ impl RateMap {
         }
     }
 
-    /// The whole covariance.
-    pub(super) fn p(&self) -> &DMatrix<f64> {
-        &self.p
-    }
-
-    /// Sets the whole covariance (symmetrised); its 6 × 6 block, for the filter's own copy.
-    pub(super) fn set_p(&mut self, p: &DMatrix<f64>) -> nalgebra::Matrix6<f64> {
-        self.p = (p + p.transpose()) * 0.5;
-        self.p.fixed_view::<6, 6>(0, 0).into_owned()
-    }
-
-    /// Folds the covariance over `dt` s: `phi` and `q` are the 6-state model's, `now` the
-    /// attitude at the end of the interval. The running integral starts again.
+    /// Folds the covariance over `dt` s from `pxx` (the filter's 6 × 6 block): `phi` and
+    /// `q` are the 6-state model's, `now` the attitude at the end of the interval. The
+    /// running integral starts again. Returns the new 6 × 6 block.
     pub(super) fn fold(
         &mut self,
-        phi: &nalgebra::Matrix6<f64>,
-        q: &nalgebra::Matrix6<f64>,
+        pxx: &Matrix6<f64>,
+        phi: &Matrix6<f64>,
+        q: &Matrix6<f64>,
         now: &UnitQuaternion<f64>,
         dt: f64,
-    ) -> nalgebra::Matrix6<f64> {
-        let n = self.p.nrows();
-        let mut phi_n = DMatrix::identity(n, n);
-        phi_n.view_mut((0, 0), (6, 6)).copy_from(phi);
+    ) -> Matrix6<f64> {
+        let qe = self.rw_var_per_sec * dt;
+        // The attitude rows of Φ_xe: −C(t₁)ᵀ ∫ C Ω dτ, the states' columns of it.
         let phi_ae = -(now.to_rotation_matrix().matrix().transpose() * self.g);
-        for (k, &term) in self.terms.iter().enumerate() {
-            phi_n
-                .view_mut((0, 6 + k), (3, 1))
-                .copy_from(&phi_ae.column(term));
-        }
-        let mut q_n = DMatrix::zeros(n, n);
-        q_n.view_mut((0, 0), (6, 6)).copy_from(q);
-        for i in 6..n {
-            q_n[(i, i)] = self.rw_var_per_sec * dt;
-        }
+        let p = match &mut self.cov {
+            Cov::Scale(c) => c.fold(pxx, phi, q, &columns(&phi_ae, &SCALE), qe),
+            Cov::Full(c) => c.fold(pxx, phi, q, &columns(&phi_ae, &FULL), qe),
+        };
         self.g = SMatrix::zeros();
-        let p = &phi_n * &self.p * phi_n.transpose() + q_n;
-        self.set_p(&p)
+        p
     }
 
-    /// A reset of the attitude: `p6` the new 6 × 6 covariance; what was learnt of `E` is
-    /// kept (the reset is about the attitude), its correlation with the rest forgotten.
-    pub(super) fn reset(&mut self, p6: &nalgebra::Matrix6<f64>, first: bool) {
-        let n = self.p.nrows();
-        let mut p = DMatrix::zeros(n, n);
-        p.view_mut((0, 0), (6, 6)).copy_from(p6);
-        for i in 6..n {
-            for j in 6..n {
-                p[(i, j)] = if first {
-                    if i == j { self.initial_var } else { 0.0 }
-                } else {
-                    self.p[(i, j)]
-                };
+    /// The Kalman update of the whole state by a measurement `h3` of the attitude (see
+    /// [`Blocks::update`]): `Ê` corrected here; the `[attitude; bias]` correction and the
+    /// new 6 × 6 block for the filter.
+    pub(super) fn update<const K: usize>(
+        &mut self,
+        pxx: &Matrix6<f64>,
+        h3: &SMatrix<f64, K, 3>,
+        z: &SVector<f64, K>,
+        r: &SMatrix<f64, K, K>,
+        s_inv: &SMatrix<f64, K, K>,
+    ) -> (Vector6<f64>, Matrix6<f64>) {
+        let (dx, p) = match &mut self.cov {
+            Cov::Scale(c) => {
+                let (dx, de, p) = c.update(pxx, h3, z, r, s_inv);
+                for (k, &term) in SCALE.iter().enumerate() {
+                    self.e[(term / 3, term % 3)] += de[k];
+                }
+                (dx, p)
             }
+            Cov::Full(c) => {
+                let (dx, de, p) = c.update(pxx, h3, z, r, s_inv);
+                for (k, &term) in FULL.iter().enumerate() {
+                    self.e[(term / 3, term % 3)] += de[k];
+                }
+                (dx, p)
+            }
+        };
+        (dx, p)
+    }
+
+    /// A reset of the attitude (the filter sets its new 6 × 6 block): what was learnt of
+    /// `E` is kept (the reset is about the attitude), its correlation with the rest
+    /// forgotten; the first one starts `E` again.
+    pub(super) fn reset(&mut self, first: bool) {
+        let initial = first.then_some(self.initial_var);
+        match &mut self.cov {
+            Cov::Scale(c) => c.reset(initial),
+            Cov::Full(c) => c.reset(initial),
         }
         if first {
             self.e = Matrix3::zeros();
         }
-        self.p = p;
         self.g = SMatrix::zeros();
     }
 
-    /// The covariance of `[attitude; bias]` given the rate map (the Schur complement of its
-    /// block); `None` if that block cannot be inverted.
-    pub(super) fn given_rate_map(&self) -> Option<nalgebra::Matrix6<f64>> {
-        let n = self.p.nrows();
-        let m = n - 6;
-        let p_xe = self.p.view((0, 6), (6, m));
-        let p_ee_inv = self.p.view((6, 6), (m, m)).into_owned().try_inverse()?;
-        let given = self.p.view((0, 0), (6, 6)) - p_xe * p_ee_inv * p_xe.transpose();
-        Some(nalgebra::Matrix6::from_iterator(given.iter().copied()))
-    }
-
-    /// Adds the rate-map part of a state correction (`dx[6..]`).
-    pub(super) fn apply(&mut self, dx: &DVector<f64>) {
-        for (k, &term) in self.terms.iter().enumerate() {
-            self.e[(term / 3, term % 3)] += dx[6 + k];
+    /// The covariance of `[attitude; bias]` (`pxx`) given the rate map (the Schur
+    /// complement of its block); `None` if that block cannot be inverted.
+    pub(super) fn given_rate_map(&self, pxx: &Matrix6<f64>) -> Option<Matrix6<f64>> {
+        match &self.cov {
+            Cov::Scale(c) => c.given(pxx),
+            Cov::Full(c) => c.given(pxx),
         }
     }
 
@@ -179,5 +298,119 @@ impl RateMap {
                 e[(2, 1)],
             ]
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DMatrix;
+
+    /// A symmetric positive-definite n × n matrix from a fixed pseudo-random fill.
+    fn spd(n: usize, seed: u64) -> DMatrix<f64> {
+        let mut x = seed;
+        let a = DMatrix::from_fn(n, n, |_, _| {
+            x = x
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((x >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        });
+        &a * a.transpose() + DMatrix::identity(n, n) * 0.1
+    }
+
+    fn blocks<const M: usize>(p: &DMatrix<f64>) -> (Matrix6<f64>, Blocks<M>) {
+        let pxx = Matrix6::from_fn(|i, j| p[(i, j)]);
+        let b = Blocks {
+            pxe: SMatrix::<f64, 6, M>::from_fn(|i, j| p[(i, 6 + j)]),
+            pee: SMatrix::<f64, M, M>::from_fn(|i, j| p[(6 + i, 6 + j)]),
+        };
+        (pxx, b)
+    }
+
+    fn whole<const M: usize>(pxx: &Matrix6<f64>, b: &Blocks<M>) -> DMatrix<f64> {
+        let n = 6 + M;
+        DMatrix::from_fn(n, n, |i, j| match (i < 6, j < 6) {
+            (true, true) => pxx[(i, j)],
+            (true, false) => b.pxe[(i, j - 6)],
+            (false, true) => b.pxe[(j, i - 6)],
+            (false, false) => b.pee[(i - 6, j - 6)],
+        })
+    }
+
+    fn close(a: &DMatrix<f64>, b: &DMatrix<f64>) -> bool {
+        (a - b).amax() <= 1e-12 * b.amax().max(1.0)
+    }
+
+    /// The block fold and update give what the whole matrices give: `Φ P Φᵀ + Q` and the
+    /// Joseph form `(I − K H) P (I − K H)ᵀ + K R Kᵀ` with `K = P Hᵀ S⁻¹`.
+    fn the_blocks_are_the_whole_matrix<const M: usize>() {
+        let n = 6 + M;
+        let p = spd(n, 7 + M as u64);
+        let (pxx, mut b) = blocks::<M>(&p);
+        // The fold: Φ = [[A, B], [0, I]], B's bias rows zero.
+        let a = Matrix6::from_fn(|i, j| {
+            if i == j {
+                1.0
+            } else {
+                0.01 * (i + 2 * j) as f64
+            }
+        });
+        let q6 = Matrix6::from_diagonal(&Vector6::from_fn(|i, _| 1e-3 * (i + 1) as f64));
+        let b3 = SMatrix::<f64, 3, M>::from_fn(|i, k| 0.1 * (i as f64 - k as f64));
+        let qe = 2e-4;
+        let mut phi = DMatrix::identity(n, n);
+        let mut q = DMatrix::zeros(n, n);
+        for i in 0..6 {
+            for j in 0..6 {
+                phi[(i, j)] = a[(i, j)];
+                q[(i, j)] = q6[(i, j)];
+            }
+        }
+        for i in 0..3 {
+            for k in 0..M {
+                phi[(i, 6 + k)] = b3[(i, k)];
+            }
+        }
+        for k in 0..M {
+            q[(6 + k, 6 + k)] = qe;
+        }
+        let want = &phi * &p * phi.transpose() + q;
+        let pxx = b.fold(&pxx, &a, &q6, &b3, qe);
+        let got = whole(&pxx, &b);
+        assert!(close(&got, &want), "fold, m = {M}");
+
+        // The update by a measurement of the attitude alone (two rows here).
+        let h3 = SMatrix::<f64, 2, 3>::new(0.3, -1.0, 0.2, 0.0, 0.5, 1.0);
+        let mut h = DMatrix::zeros(2, n);
+        for i in 0..2 {
+            for j in 0..3 {
+                h[(i, j)] = h3[(i, j)];
+            }
+        }
+        let r = SMatrix::<f64, 2, 2>::new(0.02, 0.001, 0.001, 0.03);
+        let rd = DMatrix::from_fn(2, 2, |i, j| r[(i, j)]);
+        let z = SVector::<f64, 2>::new(0.01, -0.02);
+        let p = got;
+        let s = &h * &p * h.transpose() + &rd;
+        let s_inv = s
+            .clone()
+            .try_inverse()
+            .unwrap_or_else(|| DMatrix::zeros(2, 2));
+        let k = &p * h.transpose() * &s_inv;
+        let ikh = DMatrix::identity(n, n) - &k * &h;
+        let want = &ikh * &p * ikh.transpose() + &k * &rd * k.transpose();
+        let want_dx = &k * DMatrix::from_column_slice(2, 1, z.as_slice());
+        let s_inv = SMatrix::<f64, 2, 2>::from_fn(|i, j| s_inv[(i, j)]);
+        let (dx, de, pxx) = b.update(&pxx, &h3, &z, &r, &s_inv);
+        assert!(close(&whole(&pxx, &b), &want), "update, m = {M}");
+        let got_dx = DMatrix::from_iterator(n, 1, dx.iter().chain(de.iter()).copied());
+        assert!(close(&got_dx, &want_dx), "correction, m = {M}");
+    }
+
+    #[test]
+    fn the_blocks_are_the_whole_matrix_for_every_state_count() {
+        the_blocks_are_the_whole_matrix::<0>();
+        the_blocks_are_the_whole_matrix::<3>();
+        the_blocks_are_the_whole_matrix::<9>();
     }
 }
