@@ -19,6 +19,7 @@ pub mod gdl90;
 pub mod pass;
 pub mod rate_table;
 pub mod replay;
+pub mod rpyl;
 pub mod sensor;
 pub mod serve;
 pub mod simulate;

@@ -122,7 +122,7 @@ fn crates_depend_only_on_the_layers_below() {
 /// The application's modules in layers: each may import only modules of lower layers (or
 /// its own).
 const APP_LAYERS: [&[&str]; 4] = [
-    &["convert", "gdl90", "pass", "replay", "sensor"],
+    &["convert", "gdl90", "pass", "replay", "rpyl", "sensor"],
     &[
         "carrier",
         "delay",

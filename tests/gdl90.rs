@@ -246,7 +246,7 @@ fn a_bad_gdl90_target_is_refused() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success()
-            && err.contains("--serve ADDR, --gdl90 HOST:PORT or --gdl90-discover"),
+            && err.contains("--serve ADDR, --gdl90 HOST:PORT, --gdl90-discover or --rpyl"),
         "{err}"
     );
     // A discovery address that is not one, and a forget time out of range.

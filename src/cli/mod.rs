@@ -441,6 +441,10 @@ pub struct ServeArgs {
     /// subnets only. Docs: docs/gdl90.md.
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "0.0.0.0:63093")]
     pub gdl90_discover: Option<String>,
+    /// Send NMEA `$RPYL` (Levil AHRS: roll, pitch, heading, slip, turn rate, G) over UDP
+    /// to HOST:PORT at 10 Hz, for XCSoar-type apps; repeatable. Docs: docs/gdl90.md.
+    #[arg(long, value_name = "HOST:PORT")]
+    pub rpyl: Vec<String>,
     /// A discovered app silent for this long is forgotten, s (it broadcasts every 5 s).
     #[arg(long, value_name = "SECS", default_value_t = crate::serve::discover::FORGET_AFTER_SECS, value_parser = finite_f64)]
     pub gdl90_forget_after: f64,
@@ -583,17 +587,21 @@ pub(crate) fn start_gdl90(
     source: StateSource,
 ) -> Result<Option<crate::serve::gdl90::Sender>> {
     use crate::serve::discover::Listener;
-    if serve.gdl90.is_empty() && serve.gdl90_discover.is_none() {
+    if serve.gdl90.is_empty() && serve.gdl90_discover.is_none() && serve.rpyl.is_empty() {
         return Ok(None);
     }
-    let mut targets = Vec::new();
-    for t in &serve.gdl90 {
-        let addr = std::net::ToSocketAddrs::to_socket_addrs(t)
-            .ok()
-            .and_then(|mut a| a.next())
-            .with_context(|| format!("--gdl90 {t}: not a HOST:PORT to send to"))?;
-        targets.push(addr);
-    }
+    let resolve = |flag: &str, list: &[String]| -> Result<Vec<std::net::SocketAddr>> {
+        list.iter()
+            .map(|t| {
+                std::net::ToSocketAddrs::to_socket_addrs(t)
+                    .ok()
+                    .and_then(|mut a| a.next())
+                    .with_context(|| format!("{flag} {t}: not a HOST:PORT to send to"))
+            })
+            .collect()
+    };
+    let targets = resolve("--gdl90", &serve.gdl90)?;
+    let rpyl = resolve("--rpyl", &serve.rpyl)?;
     let discovery = match &serve.gdl90_discover {
         None => None,
         Some(at) => {
@@ -610,13 +618,20 @@ pub(crate) fn start_gdl90(
         }
     };
     let heard_at = discovery.as_ref().map(|d| d.addr);
-    let sender = crate::serve::gdl90::Sender::start(targets.clone(), discovery, source)
-        .context("--gdl90: cannot open a UDP socket")?;
+    let sender =
+        crate::serve::gdl90::Sender::start(targets.clone(), discovery, rpyl.clone(), source)
+            .context("--gdl90: cannot open a UDP socket")?;
     let mut names: Vec<String> = targets.iter().map(ToString::to_string).collect();
     if let Some(at) = heard_at {
         names.push(format!("the apps heard at {at} (discovery)"));
     }
-    eprintln!("GDL90 to {}", names.join(", "));
+    if !names.is_empty() {
+        eprintln!("GDL90 to {}", names.join(", "));
+    }
+    if !rpyl.is_empty() {
+        let names: Vec<String> = rpyl.iter().map(ToString::to_string).collect();
+        eprintln!("$RPYL to {}", names.join(", "));
+    }
     Ok(Some(sender))
 }
 
@@ -671,7 +686,7 @@ fn window(
     if headless || (outputs && !have_display()) {
         if !outputs {
             bail!(
-                "replay --headless plays for --serve or --gdl90: give --serve ADDR, --gdl90 HOST:PORT or --gdl90-discover"
+                "replay --headless plays for --serve or --gdl90: give --serve ADDR, --gdl90 HOST:PORT, --gdl90-discover or --rpyl HOST:PORT"
             );
         }
         let reader = player.reader();

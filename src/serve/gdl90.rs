@@ -127,17 +127,19 @@ pub fn datagram(k: u64, state: &State, utc_seconds_of_day: Option<u32>) -> Vec<u
 }
 
 impl Sender {
-    /// Starts sending `source`'s states to `targets` and to the clients `discovery` finds.
+    /// Starts sending `source`'s states to `targets` and to the clients `discovery` finds,
+    /// and `$RPYL` ([`crate::rpyl`]) at 10 Hz to `rpyl`.
     ///
     /// # Errors
     /// The OS's error when no UDP socket can be opened.
     pub fn start(
         targets: Vec<SocketAddr>,
         discovery: Option<Listener>,
+        rpyl: Vec<SocketAddr>,
         source: StateSource,
     ) -> std::io::Result<Self> {
         let all_v6 = discovery.as_ref().is_none_or(|d| d.addr.is_ipv6())
-            && targets.iter().all(SocketAddr::is_ipv6);
+            && targets.iter().chain(&rpyl).all(SocketAddr::is_ipv6);
         let socket = UdpSocket::bind(if all_v6 { "[::]:0" } else { "0.0.0.0:0" })?;
         let stop = Arc::new(AtomicBool::new(false));
         let stop2 = Arc::clone(&stop);
@@ -158,6 +160,13 @@ impl Sender {
                     for t in targets.iter().chain(found) {
                         // A target that is not there (no app listening) is no fault.
                         let _ = socket.send_to(&bytes, t);
+                    }
+                    if k.is_multiple_of(2)
+                        && let Some(line) = crate::rpyl::sentence(&ahrs_values(&state))
+                    {
+                        for t in &rpyl {
+                            let _ = socket.send_to(line.as_bytes(), t);
+                        }
                     }
                     k += 1;
                     let next = start + TICK * u32::try_from(k).unwrap_or(u32::MAX);

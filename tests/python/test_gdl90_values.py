@@ -87,24 +87,54 @@ def listen(box, sock, secs):
     return got
 
 
+def check_rpyl(lines):
+    """Every $RPYL: its checksum, seven whole numbers, the held attitude and 1.3 g; about
+    10 a second while the attitude is known, and none once it is not (the socket kept
+    only what came, so count them against the ~3.5 s of valid attitude)."""
+    assert 20 <= len(lines) <= 50, len(lines)
+    for raw in lines:
+        line = raw.decode("ascii")
+        assert line.startswith("$RPYL,") and line.endswith("\r\n"), line
+        body, cs = line[1:-2].split("*")
+        x = 0
+        for c in body.encode():
+            x ^= c
+        assert "%02X" % x == cs, line
+        fields = [int(v) for v in body.split(",")[1:]]
+        assert fields == [126, 125, 126, 0, 0, 1300, 0], line
+
+
 def test_values_that_need_escapes_come_back_and_a_lost_gyro_sends_invalid_fields(tmp_path):
     rec = tmp_path / "still.mcap"
     write_recording(rec)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))
     sock.settimeout(0.5)
+    # $RPYL (Levil AHRS, for XCSoar-type apps) to a second listener.
+    nmea = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    nmea.bind(("127.0.0.1", 0))
+    nmea.setblocking(False)
     box = subprocess.Popen(
         [str(BIN), "replay", str(rec), "--headless", "--start", str(START_S),
-         "--gdl90", "127.0.0.1:%d" % sock.getsockname()[1], "--quit-after", "8"],
+         "--gdl90", "127.0.0.1:%d" % sock.getsockname()[1],
+         "--rpyl", "127.0.0.1:%d" % nmea.getsockname()[1], "--quit-after", "8"],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )
     try:
         got = listen(box, sock, 6.0)
+        lines = []
+        while True:
+            try:
+                lines.append(nmea.recv(65535))
+            except BlockingIOError:
+                break
     finally:
         box.terminate()
         box.wait(timeout=10)
         sock.close()
+        nmea.close()
     assert got, box.stderr.read()
+    check_rpyl(lines)
 
     by_kind = {}
     # (frames, frames escaped) of those whose values hold a 0x7D or 0x7E of their own:
