@@ -126,11 +126,15 @@ pub(crate) fn second_means(
 }
 
 /// Two one-second means that belong to one plateau: every axis within 0.2 °/s plus 1 % of
-/// the rate.
+/// the table's rate (the largest axis of either). The axes off the table take the table's
+/// share too: turning at 100 °/s, a second holds a little over a quarter turn, and the
+/// g-sensitivity the turn sweeps moves those axes' means by a few tenths from one second to
+/// the next (with each axis' own 1 % the ±100 °/s steps broke into runs under 5 s).
 fn same(a: &[f64; 3], b: &[f64; 3]) -> bool {
+    let rate = a.iter().chain(b).fold(0.0f64, |m, x| m.max(x.abs()));
     a.iter()
         .zip(b)
-        .all(|(x, y)| (x - y).abs() <= 0.2 + 0.01 * x.abs().max(y.abs()))
+        .all(|(x, y)| (x - y).abs() <= 0.2 + 0.01 * rate)
 }
 
 /// Finds the plateaus and fits each axis.

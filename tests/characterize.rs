@@ -69,10 +69,18 @@ fn refuses_a_static_bench(test: &str, says: &str) {
 
 #[test]
 fn the_rate_table_gives_back_the_drawn_scale_factors_and_couplings() {
-    let (doc, drawn) = bench(Scenario::RateTable, "rate-table", 3);
+    for seed in [1, 3] {
+        rate_table_of_seed(seed);
+    }
+    // A recording without a rate table says so.
+    refuses_a_static_bench("rate-table", "no axis turned");
+}
+
+fn rate_table_of_seed(seed: u64) {
+    let (doc, drawn) = bench(Scenario::RateTable, "rate-table", seed);
     let truth = drawn.rate_map;
-    // 24 steps and 25 rests.
-    assert!(doc["plateaus"].as_u64().unwrap() >= 48, "{doc}");
+    // 24 steps and 25 rests, every one.
+    assert_eq!(doc["plateaus"].as_u64(), Some(49), "seed {seed}: {doc}");
     for (a, name) in ["p", "q", "r"].into_iter().enumerate() {
         let f = &doc["axes"][name];
         let scale = f["scale_error"].as_f64().unwrap();
@@ -100,8 +108,6 @@ fn the_rate_table_gives_back_the_drawn_scale_factors_and_couplings() {
             "{name}: {f}"
         );
     }
-    // A recording without a rate table says so.
-    refuses_a_static_bench("rate-table", "no axis turned");
 }
 
 #[test]
