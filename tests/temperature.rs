@@ -90,6 +90,7 @@ fn a_warm_up_is_fitted_by_tune_and_the_fit_carries_the_filter_through_an_outage(
     assert!(fit.range_c[0] <= 20.5 && fit.range_c[1] >= 44.0, "{fit:?}");
 
     characterize(dir.path(), &bench, &truth);
+    short_term_finding(dir.path(), &truth);
 
     // The outage flight (GPS off from 420 to 720 s: 33 → 38 °C), the same gyro.
     let run = |temperature: Option<TemperatureModel>| {
@@ -157,4 +158,78 @@ fn characterize(dir: &std::path::Path, bench: &std::path::Path, truth: &nalgebra
         .filter(|p| p[0] > 180 && p[1] < 90 && p[2] < 90)
         .count();
     assert!(red > 500, "{red} red pixels");
+}
+
+/// One-minute means of `/imu/gyro`, °/s.
+fn minute_means(path: &std::path::Path) -> Vec<[f64; 3]> {
+    let mut sums: Vec<([f64; 3], f64)> = Vec::new();
+    let mut t0 = None;
+    for rec in glass_format::Reader::open(path).unwrap() {
+        let rec = rec.unwrap();
+        let Some(glass_format::Message::Gyro(g)) = rec.decode().unwrap() else {
+            continue;
+        };
+        let t = rec.log_time_ns();
+        let m = usize::try_from((t - *t0.get_or_insert(t)) / 60_000_000_000).unwrap();
+        if m >= sums.len() {
+            sums.resize(m + 1, ([0.0; 3], 0.0));
+        }
+        for (s, v) in sums[m].0.iter_mut().zip([g.p_dps, g.q_dps, g.r_dps]) {
+            *s += v;
+        }
+        sums[m].1 += 1.0;
+    }
+    sums.into_iter()
+        .filter(|(_, n)| *n > 0.0)
+        .map(|(s, n)| s.map(|x| x / n))
+        .collect()
+}
+
+/// The paper's short-term finding (§II, "Effect of Temperature on Short-Term Bias
+/// Stability"): at thermal equilibrium no temperature effect on the bias is observable over
+/// 15 minutes, so a random walk models the bias. On a simulated two-hour warm-up (20 → 45 °C,
+/// 10-min time constant; seed 1, whose coefficients are `truth`): the bias change over the
+/// first 15 minutes (19 °C of warming) stands far out of what the gyro's own noise does in
+/// 15 minutes at a constant temperature (the largest change over every 15-min window of an
+/// hour-long static recording of the same gyro without a warm-up), on each axis whose
+/// coefficient is at least 0.005 °/s/°C; over the last 15 minutes (5·10⁻⁴ °C left) it does
+/// not, on any axis: the finding, reproduced. At 45–60 minutes (0.2 °C left) an axis with a
+/// large coefficient still shows it (printed; docs/tuning.md).
+fn short_term_finding(dir: &std::path::Path, truth: &nalgebra::Vector3<f64>) {
+    let sim = |path: &std::path::Path, secs: &str, seed: &str, warm: bool| {
+        common::ok(
+            &common::bin()
+                .args(["sim", "--scenario", "static", "--gyro", "mems"])
+                .args(["--gyro-hz", "100", "--duration", secs, "--seed", seed])
+                .args(if warm { &["--warm-up"][..] } else { &[][..] })
+                .arg("-o")
+                .arg(path)
+                .output()
+                .unwrap(),
+        );
+        minute_means(path)
+    };
+    let c = sim(&dir.join("constant.mcap"), "3600", "2", false);
+    let w = sim(&dir.join("warm-2h.mcap"), "7200", "1", true);
+    assert!(c.len() >= 59 && w.len() >= 119, "{} {}", c.len(), w.len());
+    let change = |m: &[[f64; 3]], from: usize, axis: usize| m[from + 15][axis] - m[from][axis];
+    for axis in 0..3 {
+        let noise = (0..c.len() - 15)
+            .map(|k| change(&c, k, axis).abs())
+            .fold(0.0, f64::max);
+        let first = change(&w, 0, axis);
+        let hour = change(&w, 45, axis);
+        let last = change(&w, w.len() - 16, axis);
+        eprintln!(
+            "axis {axis}: coefficient {:+.4} °/s/°C; 15-min change warming {first:+.4}, at 45-60 min {hour:+.4}, at equilibrium {last:+.4}, constant temperature at most {noise:.4} °/s",
+            truth[axis]
+        );
+        assert!(last.abs() <= noise, "axis {axis}: {last} against {noise}");
+        if truth[axis].abs() >= 0.005 {
+            assert!(
+                first.abs() > 3.0 * noise,
+                "axis {axis}: {first} against {noise}"
+            );
+        }
+    }
 }
