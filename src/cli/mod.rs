@@ -255,7 +255,8 @@ pub struct FilterArgs {
     pub constant_gain: bool,
     /// A gains file (`glass-ahrs tune`): the filter is designed from its noise model
     /// instead of the profile's, and corrects the gyro's bias against temperature by its
-    /// `[temperature]` fit, if it has one.
+    /// `[temperature]` fit and against specific force by its `[g_sensitivity]`, if it has
+    /// them.
     #[arg(long, value_name = "FILE.toml")]
     pub gains: Option<PathBuf>,
     /// The gyro's measuring range, °/s (its datasheet's full scale, e.g. 2000 for an
@@ -326,6 +327,10 @@ impl FilterArgs {
             .as_ref()
             .and_then(|g| g.temperature.as_ref())
             .map(glass_core::gains::TemperatureSection::to_model);
+        let g_sensitivity = gains
+            .as_ref()
+            .and_then(|g| g.g_sensitivity.as_ref())
+            .map(glass_core::gains::GSensitivitySection::to_model);
         let rate_map_states = (self.scale_states || self.misalignment_states)
             .then(|| glass_core::RateMapStates::mems(self.misalignment_states));
         if let Some(pct) = self.motion_noise
@@ -350,6 +355,7 @@ impl FilterArgs {
             rate_map_states,
             motion_noise: self.motion_noise.map(|pct| pct / 100.0),
             temperature,
+            g_sensitivity,
         })
     }
 }

@@ -17,6 +17,14 @@ fn say_temperature(t: &TemperatureSection) {
     );
 }
 
+/// [`crate::tumble::characterize`]'s g-sensitivity, as a gains file's section.
+fn tumble_fit(path: &Path) -> Result<glass_core::gains::GSensitivitySection> {
+    let t = crate::tumble::characterize(path, super::warn)?;
+    Ok(glass_core::gains::GSensitivitySection {
+        dps_per_g: t.g_sensitivity_dps_per_g,
+    })
+}
+
 /// [`crate::thermal::fit`]'s section.
 fn warm_up_fit(path: &Path) -> Result<TemperatureSection> {
     Ok(crate::thermal::fit(path, super::warn)?.section)
@@ -52,6 +60,12 @@ pub struct TuneArgs {
     /// `[temperature]`, which the filter applies.
     #[arg(long, value_name = "FILE.mcap")]
     pub warm_up: Option<PathBuf>,
+    /// A tumble test (`/imu/gyro` and `/imu/accel` at rest in several orientations; `sim
+    /// --scenario tumble` makes one): the gyro's bias against specific force is fitted from
+    /// it (`characterize tumble`) and written as `[g_sensitivity]`, which the filter applies
+    /// with the accelerometer.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub tumble: Option<PathBuf>,
     /// The gains file to write (TOML).
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
@@ -184,15 +198,20 @@ pub fn tune(a: &TuneArgs) -> Result<()> {
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
     };
     let warm = a.warm_up.as_deref().map(warm_up_fit).transpose()?;
+    let tumble = a.tumble.as_deref().map(tumble_fit).transpose()?;
     let made_by = format!(
-        "glass-ahrs tune {} {gps_from} --bias-initial-dps {bias}{}",
+        "glass-ahrs tune {} {gps_from} --bias-initial-dps {bias}{}{}",
         name(&a.allan_json),
         a.warm_up
             .as_deref()
-            .map_or_else(String::new, |p| format!(" --warm-up {}", name(p)))
+            .map_or_else(String::new, |p| format!(" --warm-up {}", name(p))),
+        a.tumble
+            .as_deref()
+            .map_or_else(String::new, |p| format!(" --tumble {}", name(p)))
     );
     let mut gains = Gains::design(noise, made_by).context("the noise model admits no gain")?;
     gains.temperature = warm;
+    gains.g_sensitivity = tumble;
     super::save(
         &a.output,
         gains.to_text(&a.output.display().to_string())?.as_bytes(),

@@ -458,7 +458,8 @@ pub fn fuse_simulation(opts: &SimOptions, cfg: Config) -> Result<FusedRun, EvalE
             bias_dps: Some(bias_rad_per_sec.map(f64::to_degrees).into()),
         }),
         SimEvent::Temperature(c) => filter.set_temperature(c),
-        SimEvent::Accel(_) | SimEvent::Fix(_) => {}
+        SimEvent::Accel(f) => filter.set_specific_force([f.x, f.y, f.z]),
+        SimEvent::Fix(_) => {}
     });
     run.counters = *filter.counters();
     run.last = Some(filter.estimate());

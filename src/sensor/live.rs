@@ -575,6 +575,8 @@ impl Session {
             return Ok(());
         };
         self.last_accel = Some((host_ns, reading));
+        // With a gains file's `[g_sensitivity]`, the gyro samples from here on are corrected.
+        self.filter.set_specific_force([f.x, f.y, f.z]);
         match &mut self.recorder {
             Some(w) => w.write(
                 t,

@@ -79,6 +79,35 @@ pub struct Config {
     /// corrected by it at the latest [`crate::Ahrs::set_temperature`], so the bias states
     /// carry only what the fit does not. `None`: no correction.
     pub temperature: Option<TemperatureModel>,
+    /// The gyro's bias against specific force, as a tumble test (`characterize tumble`,
+    /// `tune --tumble`) fits it: each sample is corrected by it at the latest
+    /// [`crate::Ahrs::set_specific_force`]. `None`: no correction.
+    pub g_sensitivity: Option<GSensitivityModel>,
+}
+
+/// A gyro bias that follows the specific force: `b(f) = b + G·(f − f₁)`, `f₁` level at
+/// rest (0, 0, −g): level and unaccelerated the correction is zero and the bias states keep
+/// the rest.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GSensitivityModel {
+    /// `G`, row by gyro axis `[p, q, r]`, column by specific-force axis `[x, y, z]`, rad/s
+    /// per m/s².
+    pub rad_per_sec_per_mps2: [[f64; 3]; 3],
+}
+
+impl GSensitivityModel {
+    /// The bias the model gives at specific force `f_mps2` (body axes) less that at 1 g
+    /// level, rad/s.
+    #[must_use]
+    pub fn bias_at(&self, f_mps2: [f64; 3]) -> [f64; 3] {
+        let d = [
+            f_mps2[0],
+            f_mps2[1],
+            f_mps2[2] + crate::STANDARD_GRAVITY_MPS2,
+        ];
+        self.rad_per_sec_per_mps2
+            .map(|row| row[0] * d[0] + row[1] * d[1] + row[2] * d[2])
+    }
 }
 
 /// A gyro bias that follows the temperature: `b(T) = b + k·(T − reference)`.
@@ -146,6 +175,7 @@ impl Default for Config {
             rate_map_states: None,
             motion_noise: 0.0,
             temperature: None,
+            g_sensitivity: None,
         }
     }
 }
@@ -196,6 +226,9 @@ pub struct FilterOptions {
     /// The gyro's bias against temperature (see [`Config::temperature`]; from a gains
     /// file's `[temperature]`).
     pub temperature: Option<TemperatureModel>,
+    /// The gyro's bias against specific force (see [`Config::g_sensitivity`]; from a gains
+    /// file's `[g_sensitivity]`).
+    pub g_sensitivity: Option<GSensitivityModel>,
 }
 
 impl FilterOptions {
@@ -227,6 +260,36 @@ impl FilterOptions {
         cfg.rate_map_states = self.rate_map_states;
         cfg.motion_noise = self.motion_noise.unwrap_or_else(|| profile.motion_noise());
         cfg.temperature = self.temperature;
+        cfg.g_sensitivity = self.g_sensitivity;
         cfg
+    }
+}
+
+#[cfg(test)]
+mod g_sensitivity_tests {
+    use super::GSensitivityModel;
+    use crate::STANDARD_GRAVITY_MPS2 as G;
+
+    #[test]
+    fn the_correction_is_zero_level_at_rest_and_follows_the_extra_force() {
+        let m = GSensitivityModel {
+            rad_per_sec_per_mps2: [[0.0, 0.0, 1e-3], [2e-3, 0.0, 0.0], [0.0, -1e-3, 0.0]],
+        };
+        assert!(
+            m.bias_at([0.0, 0.0, -G]).iter().all(|b| b.abs() < 1e-18),
+            "level at 1 g"
+        );
+        // A 2 g pull: one more g along −z.
+        let b = m.bias_at([0.0, 0.0, -2.0 * G]);
+        assert!(
+            (b[0] + 1e-3 * G).abs() < 1e-15 && b[1] == 0.0 && b[2] == 0.0,
+            "{b:?}"
+        );
+        // Pitched up 90° at rest: gravity's reaction along −x, none along z.
+        let b = m.bias_at([-G, 0.0, 0.0]);
+        assert!(
+            (b[0] - 1e-3 * G).abs() < 1e-15 && (b[1] + 2e-3 * G).abs() < 1e-15,
+            "{b:?}"
+        );
     }
 }

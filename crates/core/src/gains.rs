@@ -83,6 +83,29 @@ impl TemperatureSection {
     }
 }
 
+/// `[g_sensitivity]`: the gyro's bias against specific force, fitted by `tune --tumble`
+/// on a tumble test (the multi-position static test of `characterize tumble`):
+/// `b(f) = b + G·f`, applied as `G·(f − f₁)` with `f₁` level at rest.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GSensitivitySection {
+    /// `G`, a row per gyro axis `[p, q, r]`, a column per specific-force axis `[x, y, z]`,
+    /// °/s per g.
+    pub dps_per_g: [[f64; 3]; 3],
+}
+
+impl GSensitivitySection {
+    /// The filter's model (radians, m/s²).
+    #[must_use]
+    pub fn to_model(&self) -> crate::GSensitivityModel {
+        crate::GSensitivityModel {
+            rad_per_sec_per_mps2: self
+                .dps_per_g
+                .map(|row| row.map(|x| x.to_radians() / crate::STANDARD_GRAVITY_MPS2)),
+        }
+    }
+}
+
 /// A gains file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -101,6 +124,9 @@ pub struct Gains {
     /// The bias against temperature (written by `tune --warm-up`; optional).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub temperature: Option<TemperatureSection>,
+    /// The bias against specific force (written by `tune --tumble`; optional).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub g_sensitivity: Option<GSensitivitySection>,
 }
 
 /// A bad gains file.
@@ -177,6 +203,7 @@ impl Gains {
                 coast_growth_deg_per_min: growth,
             }),
             temperature: None,
+            g_sensitivity: None,
         })
     }
 

@@ -56,6 +56,10 @@ pub fn feed(filter: &mut Ahrs, t_ns: u64, msg: &Message) -> bool {
             filter.set_temperature(t.temp_c);
             false
         }
+        Message::Accel(a) => {
+            filter.set_specific_force([a.x_mps2, a.y_mps2, a.z_mps2]);
+            false
+        }
         _ => false,
     }
 }

@@ -136,6 +136,8 @@ pub struct Ahrs {
     gyro_map: Option<RateMap>,
     /// [`Config::temperature`]'s correction at the latest temperature, rad/s.
     thermal_bias: Vector3<f64>,
+    /// [`Config::g_sensitivity`]'s correction at the latest specific force.
+    g_bias: Vector3<f64>,
     next_sigma_check_ns: u64,
     /// [`Config::aiding_timeout_secs`] in ns, for the per-sample check.
     aiding_timeout_ns: u64,
@@ -192,6 +194,7 @@ impl Ahrs {
                 .filter(|_| cfg.formulation == Formulation::Quaternion)
                 .map(RateMap::new),
             thermal_bias: Vector3::zeros(),
+            g_bias: Vector3::zeros(),
             next_sigma_check_ns: 0,
             aiding_timeout_ns: (cfg.aiding_timeout_secs.max(0.0) * 1e9) as u64,
             counters: Counters::default(),
@@ -282,7 +285,7 @@ impl Ahrs {
                 if let Some(rm) = &mut self.gyro_map {
                     rm.accumulate(
                         &next,
-                        &(rate_rad_per_sec - self.bias - self.thermal_bias),
+                        &(rate_rad_per_sec - self.bias - self.thermal_bias - self.g_bias),
                         dt_secs,
                     );
                 }
@@ -480,10 +483,21 @@ impl Ahrs {
         }
     }
 
+    /// The specific force now, m/s² in body axes (the accelerometer): with
+    /// [`Config::g_sensitivity`], the samples from here on are corrected by the model's bias
+    /// at it. A value that is not finite is ignored (the last good one stands).
+    pub fn set_specific_force(&mut self, f_mps2: [f64; 3]) {
+        if let Some(model) = self.cfg.g_sensitivity
+            && f_mps2.iter().all(|x| x.is_finite())
+        {
+            self.g_bias = Vector3::from(model.bias_at(f_mps2));
+        }
+    }
+
     /// A gyro sample's rate less the bias estimate (with the temperature's part), and the
     /// rate-map estimate with its states.
     fn corrected_rate(&self, rate: &Vector3<f64>) -> Vector3<f64> {
-        let r = rate - self.bias - self.thermal_bias;
+        let r = rate - self.bias - self.thermal_bias - self.g_bias;
         match &self.gyro_map {
             Some(rm) => rm.corrected(&r),
             None => r,
