@@ -21,7 +21,6 @@
 use std::net::{IpAddr, SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// ForeFlight's discovery port.
@@ -284,8 +283,7 @@ pub struct Listener {
     pub clients: Arc<Mutex<Clients>>,
     /// The address it listens on.
     pub addr: SocketAddr,
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    _worker: super::Worker,
 }
 
 impl Listener {
@@ -299,16 +297,14 @@ impl Listener {
         socket.set_read_timeout(Some(Duration::from_millis(200)))?;
         let addr = socket.local_addr()?;
         let clients = Arc::new(Mutex::new(Clients::new(forget_after)));
-        let stop = Arc::new(AtomicBool::new(false));
-        let (c2, s2) = (Arc::clone(&clients), Arc::clone(&stop));
-        let thread = std::thread::Builder::new()
-            .name("gdl90-discover".to_owned())
-            .spawn(move || listen(&socket, &c2, &s2, subnets))?;
+        let c2 = Arc::clone(&clients);
+        let worker = super::Worker::spawn("gdl90-discover", move |stop| {
+            listen(&socket, &c2, stop, subnets);
+        })?;
         Ok(Self {
             clients,
             addr,
-            stop,
-            thread: Some(thread),
+            _worker: worker,
         })
     }
 
@@ -372,15 +368,6 @@ fn listen(
             );
             said = counts;
             said_at = Some(now);
-        }
-    }
-}
-
-impl Drop for Listener {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
         }
     }
 }

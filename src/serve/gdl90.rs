@@ -16,9 +16,7 @@ use glass_core::{FixKind, GpsFix, Mode};
 use glass_display::ui::nav::{FT_PER_M, KT_PER_MPS};
 use glass_display::wire::State;
 use std::net::{SocketAddr, UdpSocket};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 /// The sender's tick, and the Stratux AHRS's rate with it.
@@ -34,8 +32,7 @@ const CALL_SIGN: [u8; 8] = *b"GLASS   ";
 
 /// A running sender; dropping it stops the thread.
 pub struct Sender {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    _worker: super::Worker,
 }
 
 /// What the AHRS messages say for `state`: nothing while it is failed or stale.
@@ -141,51 +138,35 @@ impl Sender {
         let all_v6 = discovery.as_ref().is_none_or(|d| d.addr.is_ipv6())
             && targets.iter().chain(&rpyl).all(SocketAddr::is_ipv6);
         let socket = UdpSocket::bind(if all_v6 { "[::]:0" } else { "0.0.0.0:0" })?;
-        let stop = Arc::new(AtomicBool::new(false));
-        let stop2 = Arc::clone(&stop);
-        let thread = std::thread::Builder::new()
-            .name("gdl90".to_owned())
-            .spawn(move || {
-                let start = Instant::now();
-                let mut k = 0u64;
-                while !stop2.load(Ordering::Relaxed) {
-                    let state = source();
-                    let utc = SystemTime::now()
-                        .duration_since(UNIX_EPOCH)
-                        .ok()
-                        .map(|d| u32::try_from(d.as_secs() % 86_400).unwrap_or(0));
-                    let bytes = datagram(k, &state, utc);
-                    let found = discovery.as_ref().map(Listener::targets);
-                    let found = found.iter().flatten().filter(|t| !targets.contains(t));
-                    for t in targets.iter().chain(found) {
-                        // A target that is not there (no app listening) is no fault.
-                        let _ = socket.send_to(&bytes, t);
-                    }
-                    if k.is_multiple_of(2)
-                        && let Some(line) = crate::rpyl::sentence(&ahrs_values(&state))
-                    {
-                        for t in &rpyl {
-                            let _ = socket.send_to(line.as_bytes(), t);
-                        }
-                    }
-                    k += 1;
-                    let next = start + TICK * u32::try_from(k).unwrap_or(u32::MAX);
-                    std::thread::sleep(next.saturating_duration_since(Instant::now()));
+        let worker = super::Worker::spawn("gdl90", move |stop| {
+            let start = Instant::now();
+            let mut k = 0u64;
+            while !stop.load(Ordering::Relaxed) {
+                let state = source();
+                let utc = SystemTime::now()
+                    .duration_since(UNIX_EPOCH)
+                    .ok()
+                    .map(|d| u32::try_from(d.as_secs() % 86_400).unwrap_or(0));
+                let bytes = datagram(k, &state, utc);
+                let found = discovery.as_ref().map(Listener::targets);
+                let found = found.iter().flatten().filter(|t| !targets.contains(t));
+                for t in targets.iter().chain(found) {
+                    // A target that is not there (no app listening) is no fault.
+                    let _ = socket.send_to(&bytes, t);
                 }
-            })?;
-        Ok(Self {
-            stop,
-            thread: Some(thread),
-        })
-    }
-}
-
-impl Drop for Sender {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+                if k.is_multiple_of(2)
+                    && let Some(line) = crate::rpyl::sentence(&ahrs_values(&state))
+                {
+                    for t in &rpyl {
+                        let _ = socket.send_to(line.as_bytes(), t);
+                    }
+                }
+                k += 1;
+                let next = start + TICK * u32::try_from(k).unwrap_or(u32::MAX);
+                std::thread::sleep(next.saturating_duration_since(Instant::now()));
+            }
+        })?;
+        Ok(Self { _worker: worker })
     }
 }
 

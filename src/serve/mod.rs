@@ -43,6 +43,43 @@ pub const STALL_SECS: f64 = 5.0;
 /// How long a client has to send its request head, s.
 const HEAD_SECS: f64 = 5.0;
 
+/// A named thread that runs until told to stop: dropping it sets its stop flag and waits
+/// for it (the GDL90 sender, the discovery listener).
+pub struct Worker {
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Worker {
+    /// Runs `body` on a thread called `name`; `body` returns once its flag is set.
+    ///
+    /// # Errors
+    /// The OS's error when no thread can be started.
+    pub fn spawn(
+        name: &str,
+        body: impl FnOnce(&AtomicBool) + Send + 'static,
+    ) -> std::io::Result<Self> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = Arc::clone(&stop);
+        let thread = std::thread::Builder::new()
+            .name(name.to_owned())
+            .spawn(move || body(&flag))?;
+        Ok(Self {
+            stop,
+            thread: Some(thread),
+        })
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 /// What the server streams: asked for the newest state by each connection's thread when
 /// one is due (at the display rate), so it must be cheap and never block for long.
 pub type StateSource = Arc<dyn Fn() -> State + Send + Sync>;

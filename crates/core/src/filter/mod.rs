@@ -348,15 +348,7 @@ impl Ahrs {
             self.fold_covariance(t_ns);
             self.cov.p.fixed_view::<3, 3>(0, 0) + r
         };
-        // A covariance that cannot be inverted weighs nothing: refused, never a test ratio
-        // of 0 that passes any gate.
-        let Some(s_inv) = s
-            .try_inverse()
-            .filter(|m| s.iter().chain(m.iter()).all(|x| x.is_finite()))
-        else {
-            self.counters.gps_unusable += 1;
-            return Err(Rejection::Singular);
-        };
+        let s_inv = self.innovation_inverse(&s)?;
         let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
         if self.cfg.adaptive_noise {
             self.adapt_noise(nis);
@@ -398,6 +390,21 @@ impl Ahrs {
         let post = ikh * prior * ikh.transpose() + k * r * k.transpose();
         self.cov.p = (post + post.transpose()) * 0.5;
         Ok(self.accepted(t_ns, fix, &r_euler, correction))
+    }
+
+    /// The inverse of an innovation covariance `s`. One that cannot be inverted, or with
+    /// anything not finite, weighs nothing: refused (counted), never a test ratio of 0 that
+    /// passes any gate.
+    fn innovation_inverse<const K: usize>(
+        &mut self,
+        s: &nalgebra::SMatrix<f64, K, K>,
+    ) -> Result<nalgebra::SMatrix<f64, K, K>, Rejection> {
+        s.try_inverse()
+            .filter(|m| s.iter().chain(m.iter()).all(|x| x.is_finite()))
+            .ok_or_else(|| {
+                self.counters.gps_unusable += 1;
+                Rejection::Singular
+            })
     }
 
     /// The Kalman update of the whole state with the rate-map states.

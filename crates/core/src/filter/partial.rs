@@ -117,13 +117,7 @@ impl Ahrs {
         let r = nalgebra::SMatrix::<f64, K, K>::from_diagonal(r);
         // H touches the attitude alone: S = H_a P_aa H_aᵀ + R.
         let s = h3 * self.cov.p.fixed_view::<3, 3>(0, 0) * h3.transpose() + r;
-        let Some(s_inv) = s
-            .try_inverse()
-            .filter(|m| s.iter().chain(m.iter()).all(|x| x.is_finite()))
-        else {
-            self.counters.gps_unusable += 1;
-            return Err(Rejection::Singular);
-        };
+        let s_inv = self.innovation_inverse(&s)?;
         let nis = (z.transpose() * s_inv * z)[(0, 0)];
         let passes = nis <= GATE_CHI2_PARTIAL[K - 1];
         if self.cfg.gating && !passes {
