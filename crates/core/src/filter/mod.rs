@@ -414,22 +414,20 @@ impl Ahrs {
         s_inv: &Matrix3<f64>,
         r: &Matrix3<f64>,
     ) {
-        self.update_attitude(&Matrix3::identity(), innovation, r, s_inv);
+        self.update_attitude(&rate_map::Measurement {
+            h3: Matrix3::identity(),
+            z: *innovation,
+            r: *r,
+            s_inv: *s_inv,
+        });
     }
 
     /// The Kalman update of the whole state (with the rate-map states, if any) by a
-    /// measurement `h3` (k × 3) of the attitude alone, innovation `z`, noise covariance `r`
-    /// and inverse innovation covariance `s_inv`; the posterior in the Joseph form.
-    fn update_attitude<const K: usize>(
-        &mut self,
-        h3: &nalgebra::SMatrix<f64, K, 3>,
-        z: &nalgebra::SVector<f64, K>,
-        r: &nalgebra::SMatrix<f64, K, K>,
-        s_inv: &nalgebra::SMatrix<f64, K, K>,
-    ) {
+    /// measurement `m` of the attitude alone; the posterior in the Joseph form.
+    fn update_attitude<const K: usize>(&mut self, m: &rate_map::Measurement<K>) {
         let (dx, p) = match &mut self.gyro_map {
-            Some(rm) => rm.update(&self.cov.p, h3, z, r, s_inv),
-            None => rate_map::update_6(&self.cov.p, h3, z, r, s_inv),
+            Some(rm) => rm.update(&self.cov.p, m),
+            None => rate_map::update_6(&self.cov.p, m),
         };
         self.apply(&dx);
         self.cov.p = p;

@@ -124,7 +124,12 @@ impl Ahrs {
             self.counters.gps_gated += 1;
             return Err(Rejection::Gated { nis });
         }
-        self.update_attitude(h3, z, &r, &s_inv);
+        self.update_attitude(&super::rate_map::Measurement {
+            h3: *h3,
+            z: *z,
+            r,
+            s_inv,
+        });
         Ok(nis)
     }
 }

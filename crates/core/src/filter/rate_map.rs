@@ -27,6 +27,16 @@ use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, UnitQuaternion, Vector3, Vect
 const SCALE: [usize; 3] = [0, 4, 8];
 const FULL: [usize; 9] = [0, 1, 2, 3, 4, 5, 6, 7, 8];
 
+/// A measurement of the attitude alone: `K` rows `h3` of d(measured)/d(attitude error)
+/// (`H = [h3 0]`), the innovation `z`, its noise covariance `r` and the inverse innovation
+/// covariance `s_inv`.
+pub(super) struct Measurement<const K: usize> {
+    pub(super) h3: SMatrix<f64, K, 3>,
+    pub(super) z: SVector<f64, K>,
+    pub(super) r: SMatrix<f64, K, K>,
+    pub(super) s_inv: SMatrix<f64, K, K>,
+}
+
 /// The covariance blocks of `m` rate-map states with `[attitude; bias]`.
 #[derive(Clone, Debug, PartialEq)]
 pub(super) struct Blocks<const M: usize> {
@@ -70,17 +80,14 @@ impl<const M: usize> Blocks<M> {
         (p + p.transpose()) * 0.5
     }
 
-    /// The Kalman update by a measurement `h3` of the attitude alone (k × 3), innovation
-    /// `z`, noise `r`, inverse innovation covariance `s_inv`, in the Joseph form:
+    /// The Kalman update by a measurement `m` of the attitude alone, in the Joseph form:
     /// the `[attitude; bias]` correction, `e`'s, and the new `P_xx`.
     fn update<const K: usize>(
         &mut self,
         pxx: &Matrix6<f64>,
-        h3: &SMatrix<f64, K, 3>,
-        z: &SVector<f64, K>,
-        r: &SMatrix<f64, K, K>,
-        s_inv: &SMatrix<f64, K, K>,
+        m: &Measurement<K>,
     ) -> (Vector6<f64>, SVector<f64, M>, Matrix6<f64>) {
+        let Measurement { h3, z, r, s_inv } = m;
         // H P by blocks; P is symmetric, so the gain P Hᵀ S⁻¹ is (H P)ᵀ S⁻¹.
         let hx: SMatrix<f64, K, 6> = h3 * pxx.fixed_rows::<3>(0);
         let he: SMatrix<f64, K, M> = h3 * self.pxe.fixed_rows::<3>(0);
@@ -124,12 +131,9 @@ impl<const M: usize> Blocks<M> {
 /// attitude: the correction and the new covariance.
 pub(super) fn update_6<const K: usize>(
     pxx: &Matrix6<f64>,
-    h3: &SMatrix<f64, K, 3>,
-    z: &SVector<f64, K>,
-    r: &SMatrix<f64, K, K>,
-    s_inv: &SMatrix<f64, K, K>,
+    m: &Measurement<K>,
 ) -> (Vector6<f64>, Matrix6<f64>) {
-    let (dx, _, p) = Blocks::<0>::new(0.0).update(pxx, h3, z, r, s_inv);
+    let (dx, _, p) = Blocks::<0>::new(0.0).update(pxx, m);
     (dx, p)
 }
 
@@ -220,27 +224,24 @@ impl RateMap {
         p
     }
 
-    /// The Kalman update of the whole state by a measurement `h3` of the attitude (see
+    /// The Kalman update of the whole state by a measurement `m` of the attitude (see
     /// [`Blocks::update`]): `Ê` corrected here; the `[attitude; bias]` correction and the
     /// new 6 × 6 block for the filter.
     pub(super) fn update<const K: usize>(
         &mut self,
         pxx: &Matrix6<f64>,
-        h3: &SMatrix<f64, K, 3>,
-        z: &SVector<f64, K>,
-        r: &SMatrix<f64, K, K>,
-        s_inv: &SMatrix<f64, K, K>,
+        m: &Measurement<K>,
     ) -> (Vector6<f64>, Matrix6<f64>) {
         let (dx, p) = match &mut self.cov {
             Cov::Scale(c) => {
-                let (dx, de, p) = c.update(pxx, h3, z, r, s_inv);
+                let (dx, de, p) = c.update(pxx, m);
                 for (k, &term) in SCALE.iter().enumerate() {
                     self.e[(term / 3, term % 3)] += de[k];
                 }
                 (dx, p)
             }
             Cov::Full(c) => {
-                let (dx, de, p) = c.update(pxx, h3, z, r, s_inv);
+                let (dx, de, p) = c.update(pxx, m);
                 for (k, &term) in FULL.iter().enumerate() {
                     self.e[(term / 3, term % 3)] += de[k];
                 }
@@ -401,7 +402,8 @@ mod tests {
         let want = &ikh * &p * ikh.transpose() + &k * &rd * k.transpose();
         let want_dx = &k * DMatrix::from_column_slice(2, 1, z.as_slice());
         let s_inv = SMatrix::<f64, 2, 2>::from_fn(|i, j| s_inv[(i, j)]);
-        let (dx, de, pxx) = b.update(&pxx, &h3, &z, &r, &s_inv);
+        let m = Measurement { h3, z, r, s_inv };
+        let (dx, de, pxx) = b.update(&pxx, &m);
         assert!(close(&whole(&pxx, &b), &want), "update, m = {M}");
         let got_dx = DMatrix::from_iterator(n, 1, dx.iter().chain(de.iter()).copied());
         assert!(close(&got_dx, &want_dx), "correction, m = {M}");
