@@ -32,6 +32,25 @@ fn frames(datagram: &[u8]) -> Vec<Vec<u8>> {
     out
 }
 
+/// The bundled demo flight.
+fn demo_path() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/demo.mcap")
+}
+
+/// `replay --headless --start 300 --quit-after SECS` of the demo flight (aided in level-ish
+/// flight there, with its GPS fix) with `args`; stdout dropped, stderr piped.
+fn demo_from_300(quit_after: u32, args: &[&str]) -> std::process::Child {
+    common::bin()
+        .args(["replay", "--headless", "--start", "300", "--quit-after"])
+        .arg(quit_after.to_string())
+        .args(args)
+        .arg(demo_path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 #[test]
 fn a_replay_sends_gdl90_frames_at_their_rates_over_loopback() {
     let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
@@ -39,23 +58,8 @@ fn a_replay_sends_gdl90_frames_at_their_rates_over_loopback() {
         .set_read_timeout(Some(Duration::from_millis(200)))
         .unwrap();
     let port = socket.local_addr().unwrap().port();
-    let demo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/demo.mcap");
-    let mut child = common::bin()
-        .args([
-            "replay",
-            "--headless",
-            "--start",
-            "300",
-            "--quit-after",
-            "4",
-        ])
-        .arg("--gdl90")
-        .arg(format!("127.0.0.1:{port}"))
-        .arg(&demo)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let demo = demo_path();
+    let mut child = demo_from_300(4, &["--gdl90", &format!("127.0.0.1:{port}")]);
     let mut buf = [0u8; 2048];
     let mut by_kind: BTreeMap<&str, Vec<(Instant, Vec<u8>)>> = BTreeMap::new();
     let mut datagrams = 0;
@@ -400,27 +404,15 @@ fn the_silent_one_is_forgotten(
 /// broadcasting, takes its place.
 #[test]
 fn discovered_efb_apps_get_gdl90_within_the_bounds() {
-    let demo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/demo.mcap");
-    let mut child = common::bin()
-        .args([
-            "replay",
-            "--headless",
-            "--start",
-            "300",
-            "--quit-after",
-            "30",
-        ])
-        .args([
+    let mut child = demo_from_300(
+        30,
+        &[
             "--gdl90-discover",
             "127.0.0.1:0",
             "--gdl90-forget-after",
             "2",
-        ])
-        .arg(&demo)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+        ],
+    );
     let lines = gather(child.stderr.take().unwrap());
     let line = wait_for(&lines, "(discovery)", 10.0);
     let at = line
