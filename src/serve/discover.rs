@@ -216,7 +216,9 @@ impl Clients {
         }
     }
 
-    /// Takes a broadcast of `bytes` from `from` at `now`; `subnets` are the box's.
+    /// Takes a broadcast of `bytes` from `from` at `now`; `subnets` are the box's. The
+    /// silent are forgotten by [`Clients::forget`] alone (the sender calls it every tick,
+    /// through [`Listener::targets`], and says who went), never here without a word.
     pub fn heard(&mut self, from: IpAddr, bytes: &[u8], now: Instant, subnets: &[Subnet]) -> Heard {
         let heard = self.take(from.to_canonical(), bytes, now, subnets);
         if let Heard::Ignored(why) = heard {
@@ -234,7 +236,6 @@ impl Clients {
             return Heard::Ignored(Ignored::Foreign);
         }
         let to = SocketAddr::new(from, port);
-        self.forget(now);
         if let Some(c) = self.known.iter_mut().find(|c| c.to == to) {
             c.last = now;
             return Heard::Renewed;
