@@ -811,10 +811,7 @@ fn render(a: &RenderArgs) -> Result<()> {
         let est = f.estimate();
         let age = est.time_ns.map_or(f64::INFINITY, |s| (t - s) as f64 * 1e-9);
         // The accelerometer's sample at that time, if it is fresh.
-        let accel = resumed
-            .accel
-            .filter(|(s, _)| (t - s) as f64 * 1e-9 <= glass_display::ui::STALE_SECS)
-            .map(|(_, r)| r);
+        let accel = glass_core::AccelReading::at(resumed.accel, t, glass_display::ui::STALE_SECS);
         Display {
             nav: glass_display::ui::nav::Nav::of_latest(resumed.fix.as_ref(), t),
             ..Display::from_estimate(&est, age, a.night, accel)

@@ -422,6 +422,16 @@ fn decode_pashr_hpr(f: &[&str]) -> Result<Reading, DecodeError> {
     })
 }
 
+/// Field 1 of our line protocols: the sensor clock's whole microseconds.
+fn micros(kind: &'static str, f: &[&str]) -> Result<u64, DecodeError> {
+    field(f, 1).trim().parse().map_err(|_| {
+        malformed(
+            kind,
+            format!("time {:?} is not whole microseconds", field(f, 1)),
+        )
+    })
+}
+
 /// `$GYRO,t_us,p,q,r[,temp_c]*hh`: the simple line protocol for hobby IMUs
 /// (docs/sensors.md): microseconds of the sensor's clock, the rates about its x, y, z axes
 /// in °/s, and optionally the gyro's temperature in °C.
@@ -433,12 +443,7 @@ fn decode_gyro_line(f: &[&str]) -> Result<Reading, DecodeError> {
             format!("{} fields, expected t_us,p,q,r[,temp_c]", f.len() - 1),
         ));
     }
-    let t_us: u64 = field(f, 1).trim().parse().map_err(|_| {
-        malformed(
-            KIND,
-            format!("time {:?} is not whole microseconds", field(f, 1)),
-        )
-    })?;
+    let t_us = micros(KIND, f)?;
     let p = num(KIND, f, 2, "p")?;
     let q = num(KIND, f, 3, "q")?;
     let r = num(KIND, f, 4, "r")?;
@@ -473,12 +478,7 @@ fn decode_accel_line(f: &[&str]) -> Result<Reading, DecodeError> {
             format!("{} fields, expected t_us,x,y,z", f.len() - 1),
         ));
     }
-    let t_us: u64 = field(f, 1).trim().parse().map_err(|_| {
-        malformed(
-            KIND,
-            format!("time {:?} is not whole microseconds", field(f, 1)),
-        )
-    })?;
+    let t_us = micros(KIND, f)?;
     let mut force = [0.0; 3];
     for (i, (v, what)) in force.iter_mut().zip(["x", "y", "z"]).enumerate() {
         *v = num(KIND, f, 2 + i, what)?;

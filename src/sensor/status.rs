@@ -128,11 +128,7 @@ impl LiveSnapshot {
     /// [`glass_display::ui::STALE_SECS`] old): dashes on the G readout otherwise.
     #[must_use]
     pub fn accel_now(&self) -> Option<glass_core::AccelReading> {
-        self.accel
-            .filter(|(t, _)| {
-                self.now_ns.saturating_sub(*t) as f64 * 1e-9 <= glass_display::ui::STALE_SECS
-            })
-            .map(|(_, a)| a)
+        glass_core::AccelReading::at(self.accel, self.now_ns, glass_display::ui::STALE_SECS)
     }
 
     /// Seconds since the latest gyro sample (infinite before the first).

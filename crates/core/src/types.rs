@@ -102,6 +102,15 @@ impl AccelReading {
             load_g: (-f_mps2[2] / STANDARD_GRAVITY_MPS2) as f32,
         })
     }
+
+    /// The latest reading `(time ns, reading)` as it stands at `now_ns`: `None` once it is
+    /// more than `stale_secs` old (the display shows dashes, not an old value).
+    #[must_use]
+    pub fn at(latest: Option<(u64, Self)>, now_ns: u64, stale_secs: f64) -> Option<Self> {
+        latest
+            .filter(|(t, _)| now_ns.saturating_sub(*t) as f64 * 1e-9 <= stale_secs)
+            .map(|(_, a)| a)
+    }
 }
 
 /// The GPS receiver's position and velocity (`/gps/fix`, shared/spec/conventions.md; its

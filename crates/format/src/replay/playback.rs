@@ -68,9 +68,7 @@ impl Snapshot {
     /// `stale_secs` old (`None` without one: the display shows dashes, not an old value).
     #[must_use]
     pub fn accel_within(&self, stale_secs: f64) -> Option<glass_core::AccelReading> {
-        self.accel
-            .filter(|(t, _)| self.playhead_ns.saturating_sub(*t) as f64 * 1e-9 <= stale_secs)
-            .map(|(_, a)| a)
+        glass_core::AccelReading::at(self.accel, self.playhead_ns, stale_secs)
     }
 
     /// Age of the newest gyro sample at the playhead, s (infinite before the first).
