@@ -9,7 +9,8 @@ the cameras lost the markers left out); `/gps/attitude` at 2 Hz made from that r
 plus the simulator's GPS noise (0.2 / 0.1 / 0.15° 1σ, seeded), as tests/real_data.rs does
 for the Xsens log. `--adaptive` fuses with `--adaptive-noise`; each `--fuse-arg` is passed
 to `fuse` too (`--fuse-arg=--scale-states`). Frames (shared/data/broad/README.md): the body turned 180° about x
-(F = diag(1, −1, −1)), ENU to NED. `--outage` leaves the fixes out from 60 s to 90 s.
+(F = diag(1, −1, −1)), ENU to NED. `--outage` leaves the fixes out from 60 s to 90 s and
+adds a column: how long after the fixes return the filter is `aided` again.
 
 Needs h5py (pip) and a release build.
 """
@@ -86,7 +87,7 @@ def convert(trial, out, outage):
                     {"yaw_deg": yaw, "pitch_deg": pitch, "roll_deg": roll}).encode(), t, seq)
             if t_s >= next_gps:
                 next_gps += 0.5
-                in_outage = outage and 60.0 <= t_s < 90.0
+                in_outage = outage and 60.0 <= t_s < OUTAGE_END_S
                 if good and not in_outage:
                     yaw, pitch, roll = euler_deg(ned_frd(quat[k]))
                     n = [rng.gauss(0.0, s) for s in GPS_SIGMA_DEG]
@@ -114,8 +115,23 @@ def fuse(raw, fused, *args):
     gps = summary.split("GPS: ")[1]
     accepted = int(gps.split(" fused")[0])
     gated = int(gps.split(", ")[1].split(" gated")[0])
-    resets = int(summary.rsplit("; ", 1)[1].split(" resets")[0])
+    resets = int(summary.split(" resets")[0].rsplit("; ", 1)[1])
     return accepted, gated, resets
+
+
+OUTAGE_END_S = 90.0
+
+
+def aided_again_s(fused):
+    """Seconds from the fixes' return after the outage to the first `aided` sample (None:
+    never)."""
+    from mcap.reader import make_reader
+    with open(fused, "rb") as f:
+        for _, _, m in make_reader(f).iter_messages(topics=["/ahrs/attitude"]):
+            t_s = (m.log_time - 1_000_000_000) * 1e-9
+            if t_s >= OUTAGE_END_S and json.loads(m.data)["mode"] == "aided":
+                return t_s - OUTAGE_END_S
+    return None
 
 
 def main():
@@ -125,8 +141,9 @@ def main():
     ap.add_argument("--fuse-arg", action="append", default=[], help="one more argument for fuse")
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="glass-broad-"))
-    print("| trial | profile | fixes fused | resets | modes (share of samples) | rotation rms / max ° | inside 1σ (yaw/pitch/roll) |")
-    print("|---|---|---|---|---|---|---|")
+    again = " aided again after the outage |" if args.outage else ""
+    print("| trial | profile | fixes fused | resets | modes (share of samples) | rotation rms / max ° | inside 1σ (yaw/pitch/roll) |" + again)
+    print("|---|---|---|---|---|---|---|" + ("---|" if args.outage else ""))
     for trial in TRIALS:
         raw = work / f"{trial}.mcap"
         secs = convert(trial, raw, args.outage)
@@ -143,7 +160,11 @@ def main():
             inside_txt = " / ".join(f"{100 * inside.get(a, float('nan')):.0f}" for a in ("yaw", "pitch", "roll")) \
                 if inside else "-"
             print(f"| {trial[:2]} ({secs:.0f} s) | {profile} | {accepted} of {accepted + gated} | {resets} | "
-                  f"{modes} | {after['rotation_rms_deg']:.2f} / {after['rotation_max_deg']:.2f} | {inside_txt} % |")
+                  f"{modes} | {after['rotation_rms_deg']:.2f} / {after['rotation_max_deg']:.2f} | {inside_txt} % |", end="")
+            if args.outage:
+                s = aided_again_s(fused)
+                print(" never |" if s is None else f" {s:.1f} s |", end="")
+            print()
 
 
 if __name__ == "__main__":

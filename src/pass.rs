@@ -44,6 +44,9 @@ pub struct PassSummary {
     pub replaced_attitude: u64,
     /// Warnings the reader gave about the file (reported as they came).
     pub warnings: u64,
+    /// With `--estimate-delay`: the GPS attitude's delay estimated at the end and its 1σ,
+    /// s (`Some(None)`: not pinned by the recording's turning).
+    pub delay_estimate: Option<Option<(f64, f64)>>,
 }
 
 impl std::fmt::Display for PassSummary {
@@ -69,6 +72,16 @@ impl std::fmt::Display for PassSummary {
         }
         if self.warnings > 0 {
             write!(f, "; {} warnings about the file (see above)", self.warnings)?;
+        }
+        match self.delay_estimate {
+            Some(Some((d, sigma))) => write!(
+                f,
+                "; GPS delay estimated {:.1} ± {:.1} ms",
+                d * 1e3,
+                sigma * 1e3
+            )?,
+            Some(None) => write!(f, "; GPS delay not estimated (too little turning)")?,
+            None => {}
         }
         if self.replaced_attitude > 0 {
             write!(
@@ -129,6 +142,7 @@ pub fn pass<W: FnMut(String)>(
     summary.undecodable.clone_from(messages.undecodable());
     if let Some(f) = &filter {
         summary.counters = *f.counters();
+        summary.delay_estimate = f.config().estimate_delay.then(|| f.delay_estimate());
     }
     Ok(summary)
 }

@@ -94,23 +94,65 @@ fn a_late_gps_is_measured_to_within_10_ms_and_then_fused_whole() {
     );
 }
 
+/// `--estimate-delay`: the filter, told nothing, finds the delay from its own fixes and
+/// gyro while it flies, and weighs the fixes with it.
+#[test]
+fn the_filter_finds_the_delay_itself_while_it_flies() {
+    let dir = common::scratch();
+    for delay_ms in [60.0, 150.0] {
+        let input = flight(dir.path(), delay_ms);
+        let out = dir.path().join(format!("estimated-{delay_ms}.mcap"));
+        let options = FilterOptions {
+            estimate_delay: true,
+            ..FilterOptions::default()
+        };
+        let summary = fuse(&input, &out, &options, |w| panic!("{w}"), |_| {}).unwrap();
+        let r = eval::load(&out, 0.01, |w| panic!("{w}")).unwrap();
+        let rms = r.aided.rms_deg;
+        let c = summary.counters;
+        let (found, sigma) = summary.delay_estimate.flatten().unwrap();
+        eprintln!(
+            "{delay_ms} ms, estimated online {:.1} ± {:.1} ms: {c:?}, rms {:.3} / {:.3} / {:.3}",
+            found * 1e3,
+            sigma * 1e3,
+            rms.yaw,
+            rms.pitch,
+            rms.roll
+        );
+        assert!(
+            (found * 1e3 - delay_ms).abs() <= 10.0,
+            "{delay_ms}: {found}"
+        );
+        assert!(fused_fraction(&c) >= 0.95, "{delay_ms} ms: {c:?}");
+        assert_eq!(c.resets, 0, "{delay_ms} ms: {c:?}");
+    }
+}
+
 /// A gyro later than the fixes (its digital filter's group delay, its transport; BROAD's
 /// IMU is about 2 ms behind its optical truth): the delay is negative. The aerobatic
 /// sequence's gyro samples stamped 30 ms late: `delay` finds −30 ms, and the filter told it
-/// fuses every fix, extrapolating the attitude to the instant each fix describes.
+/// fuses every fix, extrapolating the attitude to the instant each fix describes. Its
+/// estimate is then carried forward by the gyro's lag, which the negative delay shows: at
+/// each sample's stamp it is the attitude of that instant, not of 30 ms earlier.
 #[test]
 fn a_gyro_later_than_the_fixes_is_a_negative_delay_and_fused_whole() {
-    use glass_core::{Ahrs, Config};
+    use glass_core::{Ahrs, Config, Euler};
     use glass_sim::{SimEvent, Simulator};
+    use std::collections::HashMap;
     let mut opts = SimOptions::new(Scenario::Aerobatic, 5);
     opts.gyro = GyroProfile::Mems;
     opts.gyro_hz = 100.0;
+    opts.truth_hz = 100.0;
     let lag_ns = 30_000_000;
     let mut events = Vec::new();
+    let mut truth: HashMap<u64, Euler> = HashMap::new();
     Simulator::new(opts).unwrap().run(|t, ev| match ev {
         SimEvent::Gyro(rate) => events.push((t + lag_ns, Some(rate), None)),
         SimEvent::Gps(epoch) if epoch.valid => {
             events.push((t, None, Some(glass_ahrs::convert::sim_gps_fix(&epoch))));
+        }
+        SimEvent::Truth { attitude, .. } => {
+            truth.insert(t, attitude);
         }
         _ => {}
     });
@@ -130,9 +172,25 @@ fn a_gyro_later_than_the_fixes_is_a_negative_delay_and_fused_whole() {
             ..Config::default()
         })
         .unwrap();
+        // Squared rotation error of each aided sample after the first minute against the
+        // truth at its stamp, and against the truth of 30 ms before it.
+        let (mut now_sq, mut then_sq, mut n) = (0.0, 0.0, 0.0);
         for (t, rate, fix) in &events {
             match (rate, fix) {
-                (Some(rate), _) => filter.propagate(*t, rate),
+                (Some(rate), _) => {
+                    filter.propagate(*t, rate);
+                    let e = filter.estimate();
+                    if *t < 60_000_000_000 || e.mode != glass_core::Mode::Aided {
+                        continue;
+                    }
+                    let q = e.attitude.to_quaternion();
+                    let (Some(now), Some(then)) = (truth.get(t), truth.get(&(t - lag_ns))) else {
+                        continue;
+                    };
+                    now_sq += q.angle_to(&now.to_quaternion()).to_degrees().powi(2);
+                    then_sq += q.angle_to(&then.to_quaternion()).to_degrees().powi(2);
+                    n += 1.0;
+                }
                 (None, Some(fix)) => {
                     let _ = filter.correct(*t, fix);
                 }
@@ -140,10 +198,19 @@ fn a_gyro_later_than_the_fixes_is_a_negative_delay_and_fused_whole() {
             }
         }
         let c = *filter.counters();
-        eprintln!("gyro 30 ms late, told {told_ms:.1} ms: {c:?}");
+        let (now_rms, then_rms) = ((now_sq / n).sqrt(), (then_sq / n).sqrt());
+        eprintln!(
+            "gyro 30 ms late, told {told_ms:.1} ms: {c:?}; {n} aided samples, rms against the truth at their stamp {now_rms:.3}°, 30 ms before {then_rms:.3}°"
+        );
         assert!(fused_fraction(&c) >= at_least, "told {told_ms}: {c:?}");
         if at_least > 0.0 {
             assert_eq!(c.resets, 0, "told {told_ms}: {c:?}");
+            // Carried forward: the attitude of its stamp, not the gyro's late one.
+            assert!(n > 10_000.0, "{n} aided samples");
+            assert!(
+                now_rms < 0.25 * then_rms && now_rms < 0.5,
+                "at the stamp {now_rms}°, 30 ms before {then_rms}°"
+            );
         } else {
             // Not told: what the lag alone does.
             assert!(c.gps_gated > 20, "not told: {c:?}");
@@ -204,6 +271,14 @@ fn the_commands_measure_and_refuse_what_is_out_of_range() {
         (
             vec!["fuse", "--gps-delay-ms", "-150"],
             "--gps-delay-ms must be from -100 to 400",
+        ),
+        (
+            vec!["fuse", "--gyro-lag-ms", "-1"],
+            "--gyro-lag-ms must be from 0 to 100",
+        ),
+        (
+            vec!["fuse", "--gyro-lag-ms", "101"],
+            "--gyro-lag-ms must be from 0 to 100",
         ),
     ] {
         let target = dir.path().join("never.mcap");

@@ -277,6 +277,25 @@ pub struct FilterArgs {
         allow_negative_numbers = true
     )]
     pub gps_delay_ms: f64,
+    /// The gyro's own latency, ms (its digital low-pass filter's group delay, from its
+    /// datasheet): the attitude shown is carried forward by it with the latest rate, so
+    /// it is the attitude of now, not of that much earlier. 0 to 100. `delay` cannot
+    /// measure it (it measures the GPS's latency less the gyro's), but a negative
+    /// `--gps-delay-ms` says the gyro lags by at least that much, and is taken as its lag
+    /// when it is the larger.
+    #[arg(
+        long,
+        value_name = "MS",
+        default_value_t = 0.0,
+        value_parser = finite_f64,
+        allow_negative_numbers = true
+    )]
+    pub gyro_lag_ms: f64,
+    /// Estimate the GPS attitude's delay while running (as `delay` does over a recording,
+    /// from the fixes' rotations against the gyro's) and weigh the fixes with it once it
+    /// is known to 3 ms; `--gps-delay-ms` is the value until then.
+    #[arg(long)]
+    pub estimate_delay: bool,
     /// Adapt the gyro's noise to what the fixes say of it (the innovations' statistics
     /// over about 20 fixes), instead of trusting the profile's numbers: for a gyro whose
     /// noise in motion the profile does not know. The factor shows on `/ahrs/attitude`
@@ -316,6 +335,20 @@ impl FilterArgs {
         Ok(self.gps_delay_ms * 1e-3)
     }
 
+    /// `--gyro-lag-ms` in seconds.
+    ///
+    /// # Errors
+    /// A sentence naming the option when it is outside 0 to 100 ms.
+    pub fn gyro_lag_secs(&self) -> Result<f64> {
+        if !(0.0..=100.0).contains(&self.gyro_lag_ms) {
+            bail!(
+                "--gyro-lag-ms must be from 0 to 100, not {}",
+                self.gyro_lag_ms
+            );
+        }
+        Ok(self.gyro_lag_ms * 1e-3)
+    }
+
     /// The filter options, with `--gains` loaded.
     ///
     /// # Errors
@@ -351,6 +384,8 @@ impl FilterArgs {
             noise,
             gyro_range_rad_per_sec: self.gyro_range_dps.map(f64::to_radians),
             gps_delay_secs: self.gps_delay_secs()?,
+            gyro_lag_secs: self.gyro_lag_secs()?,
+            estimate_delay: self.estimate_delay,
             adaptive_noise: self.adaptive_noise,
             rate_map_states,
             motion_noise: self.motion_noise.map(|pct| pct / 100.0),

@@ -6,6 +6,10 @@ use crate::{Formulation, GyroProfile};
 
 /// Filter settings. `Default` is the product's filter; [`Config::paper`] the paper's.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[allow(
+    clippy::struct_excessive_bools,
+    reason = "independent switches of the filter, not a state machine"
+)]
 pub struct Config {
     /// The estimator equations.
     pub formulation: Formulation,
@@ -54,6 +58,22 @@ pub struct Config {
     /// receiver's latency): a fix stamped `t` is weighed against the attitude at
     /// `t − gps_delay_secs`, which the filter keeps in its recent history.
     pub gps_delay_secs: f64,
+    /// The gyro's own latency, s: how long after the instant it describes a gyro sample
+    /// reaches the filter (its digital low-pass filter's group delay, from its datasheet;
+    /// its transport). The estimate is carried forward by it with the latest rate, so it
+    /// gives the attitude at the newest sample's stamp, not the attitude of that much
+    /// earlier: at 400 °/s a 2.2 ms lag left in is 0.9°. It cannot be measured from the
+    /// sensors alone (`delay` measures the GPS's latency less the gyro's), but a negative
+    /// [`Config::gps_delay_secs`] says the gyro lags by at least that much, and the filter
+    /// then carries the estimate forward by the larger of the two. 0 to 0.1.
+    pub gyro_lag_secs: f64,
+    /// Estimate [`Config::gps_delay_secs`] while running (`--estimate-delay`;
+    /// `crate::filter` module `delay_tracker`): each pair of consecutive fixes' rotation
+    /// against the gyro's over the same interval moved back by each candidate delay, −100 to
+    /// 400 ms; once they pin it to 3 ms (1σ), or sooner when they say the delay in use is
+    /// more than 3σ wrong, the fixes are weighed with the estimate
+    /// ([`crate::Ahrs::gps_delay_secs`]). `gps_delay_secs` is the value until then.
+    pub estimate_delay: bool,
     /// Adapt the gyro noise to the fixes (`--adaptive-noise`): when the innovations' test
     /// ratio per degree of freedom, averaged over about 20 fixes, says the filter is too
     /// sure of itself (over 1.4), the gyro's noise density and random walk are scaled up,
@@ -171,6 +191,8 @@ impl Default for Config {
             gyro_range_rad_per_sec: None,
             min_fix_interval_secs: 0.075,
             gps_delay_secs: 0.0,
+            gyro_lag_secs: 0.0,
+            estimate_delay: false,
             adaptive_noise: false,
             rate_map_states: None,
             motion_noise: 0.0,
@@ -217,6 +239,10 @@ pub struct FilterOptions {
     pub gyro_range_rad_per_sec: Option<f64>,
     /// The GPS fixes' latency, s (see [`Config::gps_delay_secs`]).
     pub gps_delay_secs: f64,
+    /// The gyro's latency, s (see [`Config::gyro_lag_secs`]).
+    pub gyro_lag_secs: f64,
+    /// Estimate the GPS's delay while running (see [`Config::estimate_delay`]).
+    pub estimate_delay: bool,
     /// Adapt the gyro noise to the fixes (see [`Config::adaptive_noise`]).
     pub adaptive_noise: bool,
     /// Scale-factor (and misalignment) states (see [`Config::rate_map_states`]).
@@ -256,6 +282,8 @@ impl FilterOptions {
         }
         cfg.gyro_range_rad_per_sec = self.gyro_range_rad_per_sec;
         cfg.gps_delay_secs = self.gps_delay_secs;
+        cfg.gyro_lag_secs = self.gyro_lag_secs;
+        cfg.estimate_delay = self.estimate_delay;
         cfg.adaptive_noise = self.adaptive_noise;
         cfg.rate_map_states = self.rate_map_states;
         cfg.motion_noise = self.motion_noise.unwrap_or_else(|| profile.motion_noise());

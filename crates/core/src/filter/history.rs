@@ -2,21 +2,23 @@
 
 use nalgebra::UnitQuaternion;
 
+/// The filter's ring length.
 const HISTORY_LEN: usize = 512;
 
-/// Fixed ring of the latest `(time, attitude)` pairs: a push is one store, no allocation.
+/// Fixed ring of the latest `N` `(time, attitude)` pairs: a push is one store, no
+/// allocation.
 #[derive(Clone, Debug)]
-pub(super) struct History {
+pub(super) struct History<const N: usize = HISTORY_LEN> {
     entries: Box<[(u64, UnitQuaternion<f64>)]>,
     /// Index of the oldest entry.
     start: usize,
     len: usize,
 }
 
-impl History {
+impl<const N: usize> History<N> {
     pub(super) fn new() -> Self {
         Self {
-            entries: vec![(0, UnitQuaternion::identity()); HISTORY_LEN].into_boxed_slice(),
+            entries: vec![(0, UnitQuaternion::identity()); N].into_boxed_slice(),
             start: 0,
             len: 0,
         }
@@ -27,10 +29,10 @@ impl History {
     }
 
     pub(super) fn push(&mut self, entry: (u64, UnitQuaternion<f64>)) {
-        let end = (self.start + self.len) % HISTORY_LEN;
+        let end = (self.start + self.len) % N;
         self.entries[end] = entry;
-        if self.len == HISTORY_LEN {
-            self.start = (self.start + 1) % HISTORY_LEN;
+        if self.len == N {
+            self.start = (self.start + 1) % N;
         } else {
             self.len += 1;
         }
@@ -38,7 +40,7 @@ impl History {
 
     /// The `i`-th entry, oldest first.
     pub(super) fn get(&self, i: usize) -> Option<(u64, UnitQuaternion<f64>)> {
-        (i < self.len).then(|| self.entries[(self.start + i) % HISTORY_LEN])
+        (i < self.len).then(|| self.entries[(self.start + i) % N])
     }
 
     pub(super) fn back(&self) -> Option<(u64, UnitQuaternion<f64>)> {
@@ -50,7 +52,7 @@ impl History {
         let (mut lo, mut hi) = (0, self.len);
         while lo < hi {
             let mid = usize::midpoint(lo, hi);
-            if self.entries[(self.start + mid) % HISTORY_LEN].0 <= t_ns {
+            if self.entries[(self.start + mid) % N].0 <= t_ns {
                 lo = mid + 1;
             } else {
                 hi = mid;

@@ -19,6 +19,7 @@
 //! each GPS fix arrives on schedule, the covariance is the designed steady state and nothing
 //! but the constant-gain update runs (the paper's design).
 
+mod delay_tracker;
 mod history;
 mod partial;
 mod rate_map;
@@ -37,6 +38,7 @@ use crate::config::Config;
 use crate::types::{
     BaselineFix, Correction, Counters, Estimate, Formulation, GpsAttitude, Mode, Rejection,
 };
+use delay_tracker::DelayTracker;
 use history::{History, secs_between};
 use rate_map::RateMap;
 
@@ -141,6 +143,15 @@ pub struct Ahrs {
     next_sigma_check_ns: u64,
     /// [`Config::aiding_timeout_secs`] in ns, for the per-sample check.
     aiding_timeout_ns: u64,
+    /// How far the estimate is carried forward, s: [`Config::gyro_lag_secs`], or the
+    /// gyro's lag a negative [`Config::gps_delay_secs`] shows when that is larger (a fix
+    /// cannot reach the box before the instant it describes, so a gyro later than the
+    /// fixes is at least that late against the world).
+    lead_secs: f64,
+    /// The delay fixes are weighed with, s (see [`Ahrs::gps_delay_secs`]).
+    delay_secs: f64,
+    /// [`Config::estimate_delay`]'s tracker.
+    delay_tracker: Option<Box<DelayTracker>>,
     counters: Counters,
 }
 
@@ -197,8 +208,25 @@ impl Ahrs {
             g_bias: Vector3::zeros(),
             next_sigma_check_ns: 0,
             aiding_timeout_ns: (cfg.aiding_timeout_secs.max(0.0) * 1e9) as u64,
+            lead_secs: lead_secs(&cfg, cfg.gps_delay_secs),
+            delay_secs: cfg.gps_delay_secs,
+            delay_tracker: cfg.estimate_delay.then(|| Box::new(DelayTracker::new())),
             counters: Counters::default(),
         })
+    }
+
+    /// The GPS attitude's delay the filter weighs fixes with, s: [`Config::gps_delay_secs`],
+    /// or with [`Config::estimate_delay`] its estimate once it has one.
+    #[must_use]
+    pub fn gps_delay_secs(&self) -> f64 {
+        self.delay_secs
+    }
+
+    /// With [`Config::estimate_delay`], the delay's estimate and its 1σ, s (`None` until
+    /// the fixes and the gyro have pinned it).
+    #[must_use]
+    pub fn delay_estimate(&self) -> Option<(f64, f64)> {
+        self.delay_tracker.as_ref().and_then(|t| t.estimate())
     }
 
     /// The settings this filter runs with.
@@ -252,13 +280,30 @@ impl Ahrs {
             self.counters.gyro_saturated += 1;
             self.failed = true;
             self.history.clear();
+            if let Some(tracker) = &mut self.delay_tracker {
+                tracker.break_gyro();
+            }
             return;
         }
         if dt_secs > self.cfg.max_gyro_gap_secs {
             self.counters.gyro_gaps += 1;
             self.failed = true;
             self.history.clear();
+            if let Some(tracker) = &mut self.delay_tracker {
+                tracker.break_gyro();
+            }
             return;
+        }
+        if let Some(tracker) = &mut self.delay_tracker
+            && tracker.push(t_ns, &omega, dt_secs)
+            && let Some((delay, sigma)) = tracker.better_than(self.delay_secs)
+        {
+            self.delay_secs = delay;
+            // A rough estimate weighs the fixes better than a wrong delay, but the display
+            // is carried forward only by a gyro lag known to a few ms.
+            if sigma <= delay_tracker::ESTIMATE_SIGMA_SECS {
+                self.lead_secs = lead_secs(&self.cfg, delay);
+            }
         }
         match &mut self.att {
             Attitude::Euler(e) => {
@@ -305,6 +350,13 @@ impl Ahrs {
     /// # Errors
     /// A [`Rejection`] saying why the fix was not fused; it is also counted.
     pub fn correct(&mut self, t_ns: u64, fix: &GpsAttitude) -> Result<Correction, Rejection> {
+        if let Some(tracker) = &mut self.delay_tracker
+            && fix.valid
+            && fix.attitude.is_finite()
+        {
+            // Gated or not: a wrong delay is what gets good fixes gated.
+            tracker.fix(t_ns, fix.attitude.to_quaternion());
+        }
         let t_ns = self.described_ns(t_ns);
         let sigma_ok = fix
             .sigma_rad
@@ -509,10 +561,10 @@ impl Ahrs {
         }
     }
 
-    /// The instant a fix stamped `t_ns` describes ([`Config::gps_delay_secs`] earlier; a
+    /// The instant a fix stamped `t_ns` describes ([`Ahrs::gps_delay_secs`] earlier; a
     /// negative delay, a gyro later than the fixes, later).
     pub(crate) fn described_ns(&self, t_ns: u64) -> u64 {
-        let d = (self.cfg.gps_delay_secs * 1e9).round();
+        let d = (self.delay_secs * 1e9).round();
         if d >= 0.0 {
             t_ns.saturating_sub(d as u64)
         } else {
@@ -864,15 +916,18 @@ impl Ahrs {
 
     /// With [`Config::motion_noise`]: every bias 1σ within `converged_factor` of the
     /// designed steady state's, or small enough that [`KNOWN_BIAS_COAST_SECS`] without
-    /// fixes would turn the attitude by less than its designed steady 1σ (a gyro whose
-    /// random walk is tiny has a steady bias 1σ that takes many minutes of motion to
-    /// reach, long after the attitude is as good as it gets).
+    /// fixes would turn the attitude by less than its 1σ: the designed steady one, or the
+    /// one it has now when that is larger (a gyro whose random walk is tiny has a steady
+    /// bias 1σ that takes many minutes of motion to reach, long after the attitude is as
+    /// good as it gets; in fast motion the motion noise keeps the attitude's 1σ above the
+    /// design's, and the bias 1σ stops falling where its share is already the smaller).
     fn biases_known(&self) -> bool {
         let p = self.judged_covariance();
         let f2 = self.cfg.converged_factor * self.cfg.converged_factor;
         let post = &self.steady.posterior;
         (0..3).all(|i| {
-            let enough = post[(i, i)] / (KNOWN_BIAS_COAST_SECS * KNOWN_BIAS_COAST_SECS);
+            let attitude_var = post[(i, i)].max(p[(i, i)]);
+            let enough = attitude_var / (KNOWN_BIAS_COAST_SECS * KNOWN_BIAS_COAST_SECS);
             p[(3 + i, 3 + i)] <= (f2 * post[(3 + i, 3 + i)]).max(enough)
         })
     }
@@ -1003,7 +1058,8 @@ impl Ahrs {
     }
 
     /// The attitude, its 1σ `[yaw, pitch, roll]` and the heading's rate (rad/s) at the
-    /// latest gyro time, without touching the state. The quaternion's angles and Euler-rate map come from one
+    /// latest gyro time (the attitude carried forward by the gyro's lag, `lead_secs`),
+    /// without touching the state. The quaternion's angles and Euler-rate map come from one
     /// rotation matrix, with no trigonometry beyond the angles' own `atan2`s.
     #[inline]
     fn euler_and_sigma(&self) -> (Euler, [f64; 3], Option<f64>) {
@@ -1011,6 +1067,12 @@ impl Ahrs {
             Attitude::Euler(e) => {
                 let f = euler_rate_matrix(e[1], e[2]);
                 let a = self.attitude_covariance_now(&f, None);
+                let lag = self.lead_secs;
+                let e = if lag > 0.0 {
+                    e + f * self.rate * lag
+                } else {
+                    *e
+                };
                 let euler = Euler {
                     yaw_rad: e[0],
                     pitch_rad: e[1],
@@ -1025,7 +1087,12 @@ impl Ahrs {
                 )
             }
             Attitude::Quat(q) => {
-                let rot = q.to_rotation_matrix();
+                let lag = self.lead_secs;
+                let rot = if lag > 0.0 {
+                    (q * quat_exp(&(self.rate * lag))).to_rotation_matrix()
+                } else {
+                    q.to_rotation_matrix()
+                };
                 let m = rot.matrix();
                 // Body-frame error: its Euler-angle variances are the diagonal of F·A·Fᵀ.
                 let a = self.attitude_covariance_now(&Matrix3::identity(), Some(q));
@@ -1112,4 +1179,76 @@ fn sigma_of(var: [f64; 3]) -> [f64; 3] {
         }
     };
     [one(var[0], PI), one(var[1], FRAC_PI_2), one(var[2], PI)]
+}
+
+/// How far the estimate is carried forward with `delay` the GPS's, s: the gyro's lag, or
+/// the lag a negative delay shows when that is larger.
+fn lead_secs(cfg: &Config, delay_secs: f64) -> f64 {
+    cfg.gyro_lag_secs.max(-delay_secs).max(0.0)
+}
+
+#[cfg(test)]
+mod gyro_lag_tests {
+    use super::Ahrs;
+    use crate::attitude::Euler;
+    use crate::config::Config;
+    use crate::types::Formulation;
+    use crate::types::GpsAttitude;
+    use nalgebra::Vector3;
+
+    /// A filter's yaw after 1 s turning at 0.5 rad/s about z from a level fix at 0.
+    fn yaw_after_turn(formulation: Formulation, gyro_lag_secs: f64, gps_delay_secs: f64) -> f64 {
+        let mut f = Ahrs::new(Config {
+            formulation,
+            gps_delay_secs,
+            gyro_lag_secs,
+            ..Config::default()
+        })
+        .unwrap();
+        let rate = Vector3::new(0.0, 0.0, 0.5);
+        f.propagate(1_000_000_000, &rate);
+        let level = GpsAttitude {
+            attitude: Euler::from_degrees(0.0, 0.0, 0.0),
+            valid: true,
+            sigma_rad: None,
+            slow_sigma_rad: None,
+        };
+        f.correct(1_000_000_000, &level).unwrap();
+        let mut last = 0.0;
+        for k in 1..=100 {
+            f.propagate(1_000_000_000 + k * 10_000_000, &rate);
+            last = f.estimate().attitude.yaw_rad;
+        }
+        last
+    }
+
+    #[test]
+    fn the_estimate_is_carried_forward_by_the_gyro_lag() {
+        for formulation in [Formulation::Quaternion, Formulation::Paper] {
+            let plain = yaw_after_turn(formulation, 0.0, 0.0);
+            assert!((plain - 0.5).abs() < 1e-6, "{formulation:?}: {plain}");
+            let lagged = yaw_after_turn(formulation, 0.02, 0.0);
+            assert!(
+                (lagged - plain - 0.01).abs() < 1e-9,
+                "{formulation:?}: {lagged}"
+            );
+            // A negative delay is a gyro that lags by at least that much; the larger wins.
+            let by_delay = yaw_after_turn(formulation, 0.0, -0.01);
+            assert!(
+                (by_delay - plain - 0.005).abs() < 1e-9,
+                "{formulation:?}: {by_delay}"
+            );
+            let both = yaw_after_turn(formulation, 0.02, -0.01);
+            assert!(
+                (both - plain - 0.01).abs() < 1e-9,
+                "{formulation:?}: {both}"
+            );
+            // A GPS later than the gyro says nothing of the gyro's own lag.
+            let late_gps = yaw_after_turn(formulation, 0.0, 0.06);
+            assert!(
+                (late_gps - plain).abs() < 1e-9,
+                "{formulation:?}: {late_gps}"
+            );
+        }
+    }
 }

@@ -1,0 +1,292 @@
+//! The GPS attitude's delay against the gyro, estimated while the filter runs
+//! ([`crate::Config::estimate_delay`]): the online form of the `delay` command.
+//!
+//! Each pair of consecutive fixes turns the body by `F = q₀⁻¹ q₁`; the gyro, read over the
+//! same interval moved back by a candidate delay `s`, turns it by `G(s)`. The mismatch
+//! `|F⁻¹ G(s)|²` is summed per candidate, every 1 ms from −100 to 400 ms, over all the
+//! pairs seen; the sum's least, refined by a parabola through its neighbours, is the
+//! estimate, and its 1σ comes from the parabola's curvature and the least sum's residual
+//! per pair (Δχ² = 1). A wrong delay shows only where the rate changes between the two
+//! fixes of a pair (a steady turn moves both ends alike), so the filter takes the estimate
+//! once it is known to [`ESTIMATE_SIGMA_SECS`], or sooner when it says the delay in use is
+//! more than 3σ wrong. The gyro here is the filter's bias-corrected
+//! rate, integrated into a rotation that no fix ever corrects.
+
+use super::history::{History, secs_between};
+use crate::attitude::quat_exp;
+use nalgebra::{UnitQuaternion, Vector3};
+use std::collections::VecDeque;
+
+/// The smallest candidate delay, s (a gyro 100 ms later than the fixes).
+const MIN_DELAY_SECS: f64 = -0.1;
+/// The candidates' spacing, s.
+const STEP_SECS: f64 = 0.001;
+/// Number of candidates: −100 to 400 ms.
+const CANDIDATES: usize = 501;
+/// The largest candidate delay, s.
+const MAX_DELAY_SECS: f64 = MIN_DELAY_SECS + (CANDIDATES - 1) as f64 * STEP_SECS;
+/// Fix pairs further apart than this, s, are not compared (an outage between them).
+const MAX_PAIR_SECS: f64 = 1.0;
+/// Pairs before an estimate is taken.
+const MIN_PAIRS: u32 = 10;
+/// The estimate's 1σ, s, at which it is taken.
+pub(super) const ESTIMATE_SIGMA_SECS: f64 = 0.003;
+/// Gyro samples kept: 2 s at 1 kHz, the interval and the candidates' 0.5 s at any rate up
+/// to that.
+const RING: usize = 2048;
+
+/// One pair of consecutive fixes waiting for the gyro to pass its end plus the largest
+/// negative delay.
+#[derive(Clone, Copy, Debug)]
+struct Pair {
+    t0_ns: u64,
+    t1_ns: u64,
+    /// The fixes' body rotation from the first to the second.
+    turn: UnitQuaternion<f64>,
+}
+
+/// See the module's text.
+#[derive(Clone, Debug)]
+pub(super) struct DelayTracker {
+    /// Gyro rotation since the start, by sample time.
+    ring: History<RING>,
+    gyro: UnitQuaternion<f64>,
+    last_fix: Option<(u64, UnitQuaternion<f64>)>,
+    pending: VecDeque<Pair>,
+    cost: Box<[f64; CANDIDATES]>,
+    pairs: u32,
+    estimate: Option<(f64, f64)>,
+}
+
+impl DelayTracker {
+    pub(super) fn new() -> Self {
+        Self {
+            ring: History::new(),
+            gyro: UnitQuaternion::identity(),
+            last_fix: None,
+            pending: VecDeque::new(),
+            cost: Box::new([0.0; CANDIDATES]),
+            pairs: 0,
+            estimate: None,
+        }
+    }
+
+    /// A gyro gap or saturation: the rotation across it is not known.
+    pub(super) fn break_gyro(&mut self) {
+        self.ring.clear();
+        self.pending.clear();
+        self.last_fix = None;
+    }
+
+    /// One bias-corrected gyro sample; pairs the gyro has now passed are compared. `true`
+    /// when the estimate changed.
+    pub(super) fn push(&mut self, t_ns: u64, omega: &Vector3<f64>, dt_secs: f64) -> bool {
+        self.gyro *= quat_exp(&(omega * dt_secs));
+        self.ring.push((t_ns, self.gyro));
+        let mut changed = false;
+        while let Some(pair) = self.pending.front().copied() {
+            if secs_between(t_ns, pair.t1_ns) < -MIN_DELAY_SECS {
+                break;
+            }
+            self.pending.pop_front();
+            changed |= self.compare(&pair);
+        }
+        changed
+    }
+
+    /// One valid fix's attitude, stamped `t_ns`.
+    pub(super) fn fix(&mut self, t_ns: u64, attitude: UnitQuaternion<f64>) {
+        if let Some((t0_ns, q0)) = self.last_fix
+            && t_ns > t0_ns
+            && secs_between(t_ns, t0_ns) <= MAX_PAIR_SECS
+        {
+            self.pending.push_back(Pair {
+                t0_ns,
+                t1_ns: t_ns,
+                turn: q0.inverse() * attitude,
+            });
+        }
+        self.last_fix = Some((t_ns, attitude));
+    }
+
+    /// The delay and its 1σ, s, once there are pairs enough.
+    pub(super) fn estimate(&self) -> Option<(f64, f64)> {
+        self.estimate
+    }
+
+    /// Whether the filter should move from the delay `current` it weighs fixes with to the
+    /// estimate: once it is known to [`ESTIMATE_SIGMA_SECS`], or sooner when it says
+    /// `current` is wrong (more than 3σ away).
+    pub(super) fn better_than(&self, current: f64) -> Option<(f64, f64)> {
+        let (delay, sigma) = self.estimate?;
+        (sigma <= ESTIMATE_SIGMA_SECS || (delay - current).abs() > 3.0 * sigma)
+            .then_some((delay, sigma))
+    }
+
+    /// Adds one pair's mismatch at every candidate, if the ring holds the gyro over all of
+    /// them; `true` when the estimate changed.
+    fn compare(&mut self, pair: &Pair) -> bool {
+        let (Some((first_ns, _)), Some((last_ns, _))) = (self.ring.get(0), self.ring.back()) else {
+            return false;
+        };
+        let shifted = |t_ns: u64, s: f64| t_ns as f64 * 1e-9 - s;
+        let (first, last) = (first_ns as f64 * 1e-9, last_ns as f64 * 1e-9);
+        if shifted(pair.t0_ns, MAX_DELAY_SECS) < first || shifted(pair.t1_ns, MIN_DELAY_SECS) > last
+        {
+            return false;
+        }
+        let inv_turn = pair.turn.inverse();
+        for (j, cost) in self.cost.iter_mut().enumerate() {
+            let s = MIN_DELAY_SECS + j as f64 * STEP_SECS;
+            let a = rotation_at(&self.ring, shifted(pair.t0_ns, s));
+            let b = rotation_at(&self.ring, shifted(pair.t1_ns, s));
+            let miss = (inv_turn * (a.inverse() * b)).angle();
+            *cost += miss * miss;
+        }
+        self.pairs += 1;
+        let before = self.estimate;
+        self.estimate = self.pinned();
+        self.estimate != before
+    }
+
+    /// The least sum's delay and 1σ, once there are pairs enough and a least inside the
+    /// range.
+    fn pinned(&self) -> Option<(f64, f64)> {
+        if self.pairs < MIN_PAIRS {
+            return None;
+        }
+        let (j, c0) = self
+            .cost
+            .iter()
+            .copied()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        if j == 0 || j == CANDIDATES - 1 {
+            // At the edge of the range: the least may lie beyond it.
+            return None;
+        }
+        let (cm, cp) = (self.cost[j - 1], self.cost[j + 1]);
+        let curvature = (cm + cp - 2.0 * c0) / (2.0 * STEP_SECS * STEP_SECS);
+        if curvature <= 0.0 || !curvature.is_finite() {
+            return None;
+        }
+        let offset = ((cm - cp) / (4.0 * curvature * STEP_SECS)).clamp(-STEP_SECS, STEP_SECS);
+        let least = c0 - curvature * offset * offset;
+        // The residual per pair is the noise of one comparison; Δχ² = 1 is a rise of it.
+        let per_pair = least.max(0.0) / f64::from(self.pairs);
+        let sigma = (per_pair / curvature).sqrt();
+        let delay = MIN_DELAY_SECS + j as f64 * STEP_SECS + offset;
+        sigma.is_finite().then_some((delay, sigma))
+    }
+}
+
+/// The ring's rotation at `t` s, interpolated between its samples.
+fn rotation_at(ring: &History<RING>, t: f64) -> UnitQuaternion<f64> {
+    let t_ns = (t * 1e9).round().max(0.0) as u64;
+    let idx = ring.count_at_or_before(t_ns);
+    match (idx.checked_sub(1).and_then(|i| ring.get(i)), ring.get(idx)) {
+        (Some((t0, q0)), Some((t1, q1))) => {
+            let frac = secs_between(t_ns, t0) / secs_between(t1, t0).max(1e-9);
+            q0.nlerp(&q1, frac.clamp(0.0, 1.0))
+        }
+        (Some((_, q)), None) | (None, Some((_, q))) => q,
+        (None, None) => UnitQuaternion::identity(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::DelayTracker;
+    use crate::attitude::quat_exp;
+    use nalgebra::{UnitQuaternion, Vector3};
+
+    /// A stamp and a gyro rate (`Ok`) or a fix's attitude (`Err`).
+    type Event = (u64, Result<Vector3<f64>, UnitQuaternion<f64>>);
+
+    /// A body swinging about three axes (its rate changing all the time), its gyro at
+    /// 200 Hz, its fixes at 2 Hz with `noise_deg` 1σ of error, `delay_ms` later than the
+    /// gyro (negative: the gyro the later): the tracker's estimate after `secs`.
+    fn tracked(delay_ms: f64, noise_deg: f64, secs: f64) -> Option<(f64, f64)> {
+        let rate = |t: f64| {
+            Vector3::new(
+                2.0 * (1.7 * t).sin(),
+                (0.9 * t + 1.0).cos(),
+                0.5 * (0.4 * t).sin(),
+            )
+        };
+        let dt = 0.005;
+        let mut seed = 7u64;
+        let mut noise = || {
+            // xorshift, uniform with 1σ `noise_deg`.
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+                * 2.0
+                * 3f64.sqrt()
+                * noise_deg.to_radians()
+        };
+        let gyro_late = (-delay_ms).max(0.0) * 1e-3;
+        let fix_late = delay_ms.max(0.0) * 1e-3;
+        let mut events: Vec<Event> = Vec::new();
+        let mut q = UnitQuaternion::identity();
+        for k in 1..=(secs / dt) as usize {
+            let t = k as f64 * dt;
+            let w = rate(t - dt / 2.0);
+            q *= quat_exp(&(w * dt));
+            events.push((((t + gyro_late) * 1e9).round() as u64, Ok(w)));
+            if k % 100 == 0 {
+                let err = quat_exp(&Vector3::new(noise(), noise(), noise()));
+                events.push((((t + fix_late) * 1e9).round() as u64, Err(q * err)));
+            }
+        }
+        events.sort_by_key(|e| (e.0, e.1.is_err()));
+        let mut tracker = DelayTracker::new();
+        for (t_ns, ev) in events {
+            match ev {
+                Ok(w) => {
+                    tracker.push(t_ns, &w, dt);
+                }
+                Err(fix) => tracker.fix(t_ns, fix),
+            }
+        }
+        tracker.estimate()
+    }
+
+    #[test]
+    fn it_finds_the_delay_of_fixes_with_noise() {
+        for delay_ms in [-30.0, 0.0, 60.0, 150.0] {
+            let (d, sigma) = tracked(delay_ms, 0.15, 60.0).unwrap();
+            eprintln!("{delay_ms} ms: {:.2} ± {:.2} ms", d * 1e3, sigma * 1e3);
+            assert_eq!(tracked_better(delay_ms, 0.0), Some((d, sigma)));
+            assert!(
+                (d * 1e3 - delay_ms).abs() <= 3.0 * sigma * 1e3 + 1.0,
+                "{delay_ms} ms: {d} ± {sigma}"
+            );
+            assert!(sigma <= super::ESTIMATE_SIGMA_SECS);
+        }
+    }
+
+    /// `better_than(current)` after the 60 s swing.
+    fn tracked_better(delay_ms: f64, current: f64) -> Option<(f64, f64)> {
+        let (d, sigma) = tracked(delay_ms, 0.15, 60.0)?;
+        let mut t = DelayTracker::new();
+        t.estimate = Some((d, sigma));
+        t.better_than(current)
+    }
+
+    #[test]
+    fn it_says_nothing_before_there_are_pairs_enough() {
+        assert!(tracked(60.0, 0.15, 3.0).is_none());
+    }
+
+    #[test]
+    fn a_rough_estimate_moves_the_delay_only_when_it_says_it_is_wrong() {
+        let mut t = DelayTracker::new();
+        t.estimate = Some((0.06, 0.01));
+        assert_eq!(t.better_than(0.0), Some((0.06, 0.01)));
+        assert_eq!(t.better_than(0.04), None);
+        t.estimate = Some((0.06, 0.002));
+        assert_eq!(t.better_than(0.059), Some((0.06, 0.002)));
+    }
+}
