@@ -1,0 +1,186 @@
+//! PX4's sample flight (from pyulog's test data; see tests/data/px4): a real flight
+//! controller's MEMS gyro at about 248 Hz, its own EKF's attitude as the reference, a 2 Hz
+//! GPS attitude made from that reference plus the simulator's GPS noise. `fuse
+//! --profile mems` and `eval` run on the files, as for any recording.
+
+// Tests may unwrap: a panic is a failed test with its reason.
+#![allow(clippy::unwrap_used)]
+
+use flate2::read::GzDecoder;
+use glass_ahrs::eval;
+use glass_ahrs::pass::fuse;
+use glass_core::{Euler, FilterOptions, GyroProfile};
+use glass_format::{
+    AttitudeMsg, GpsAttitudeMsg, GyroMsg, Message, Reader, TruthMsg, Writer, round_dp,
+};
+use glass_sim::rng::Rng;
+use nalgebra::{Quaternion, UnitQuaternion};
+use std::collections::BTreeMap;
+use std::io::Read;
+use std::path::Path;
+
+/// One line of the log: the gyro (rad/s) or the estimator's body-to-NED quaternion.
+enum Line {
+    Gyro([f64; 3]),
+    Attitude(UnitQuaternion<f64>),
+}
+
+/// The log's lines with their times, µs since boot.
+fn load() -> Vec<(u64, Line)> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/px4/sample.txt.gz");
+    let mut text = String::new();
+    GzDecoder::new(std::fs::File::open(path).unwrap())
+        .read_to_string(&mut text)
+        .unwrap();
+    text.lines()
+        .map(|line| {
+            let mut f = line.split(' ');
+            let tag = f.next().unwrap();
+            let t_us: u64 = f.next().unwrap().parse().unwrap();
+            let v: Vec<f64> = f.map(|x| x.parse().unwrap()).collect();
+            let line = match tag {
+                "G" => Line::Gyro([v[0], v[1], v[2]]),
+                "A" => Line::Attitude(UnitQuaternion::from_quaternion(Quaternion::new(
+                    v[0], v[1], v[2], v[3],
+                ))),
+                other => panic!("unknown line {other}"),
+            };
+            (t_us, line)
+        })
+        .collect()
+}
+
+/// The log as a recording, its times from 1 s: gyro, truth at the estimator's rate, GPS
+/// attitude every 0.5 s from the truth plus the simulator's GPS noise (seeded).
+fn write_recording(log: &[(u64, Line)], path: &Path) {
+    let mut w = Writer::create(path, &BTreeMap::new()).unwrap();
+    let mut rng = Rng::new(4);
+    let sigma_deg = [0.2, 0.1, 0.15];
+    let t0 = log[0].0;
+    let mut next_fix_us = None;
+    for (t_us, line) in log {
+        let t_ns = (t_us - t0) * 1000 + 1_000_000_000;
+        match line {
+            Line::Gyro(rate) => {
+                let d = rate.map(f64::to_degrees);
+                w.write(
+                    t_ns,
+                    &Message::Gyro(GyroMsg {
+                        p_dps: d[0],
+                        q_dps: d[1],
+                        r_dps: d[2],
+                    }),
+                )
+                .unwrap();
+            }
+            Line::Attitude(q) => {
+                let r = Euler::from_quaternion(q).to_degrees_normalized();
+                w.write(
+                    t_ns,
+                    &Message::Truth(TruthMsg {
+                        yaw_deg: round_dp(r[0], 5),
+                        pitch_deg: round_dp(r[1], 5),
+                        roll_deg: round_dp(r[2], 5),
+                        bias_p_dps: None,
+                        bias_q_dps: None,
+                        bias_r_dps: None,
+                    }),
+                )
+                .unwrap();
+                if next_fix_us.is_none_or(|next| *t_us >= next) {
+                    next_fix_us = Some(next_fix_us.unwrap_or(*t_us) + 500_000);
+                    let e = Euler::from_degrees(
+                        r[0] + rng.gaussian() * sigma_deg[0],
+                        r[1] + rng.gaussian() * sigma_deg[1],
+                        r[2] + rng.gaussian() * sigma_deg[2],
+                    )
+                    .to_degrees_normalized();
+                    w.write(
+                        t_ns,
+                        &Message::GpsAttitude(GpsAttitudeMsg {
+                            yaw_deg: round_dp(e[0], 3),
+                            pitch_deg: round_dp(e[1], 3),
+                            roll_deg: round_dp(e[2], 3),
+                            valid: true,
+                            sigma_deg: None,
+                            slow_sigma_deg: None,
+                        }),
+                    )
+                    .unwrap();
+                }
+            }
+        }
+    }
+    w.finish().unwrap();
+}
+
+/// The fused file's modes in order, with their times from the start, s.
+fn modes(path: &Path) -> Vec<(f64, glass_core::Mode)> {
+    Reader::open(path)
+        .unwrap()
+        .filter_map(|rec| {
+            let rec = rec.unwrap();
+            match rec.decode() {
+                Ok(Some(Message::Attitude(AttitudeMsg { mode, .. }))) => {
+                    Some(((rec.log_time_ns() - 1_000_000_000) as f64 * 1e-9, mode))
+                }
+                _ => None,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn the_px4_sample_flight_fuses_with_the_mems_profile() {
+    let log = load();
+    assert!(log.len() > 20_000, "{} lines", log.len());
+    let scratch = tempfile::tempdir().unwrap();
+    let raw = scratch.path().join("px4.mcap");
+    write_recording(&log, &raw);
+    let fused = scratch.path().join("px4-fused.mcap");
+    let options = FilterOptions {
+        profile: Some(GyroProfile::Mems),
+        ..FilterOptions::default()
+    };
+    let summary = fuse(&raw, &fused, &options, |w| panic!("{w}"), |_| {}).unwrap();
+    let r = eval::load(&fused, 0.01, |w| panic!("{w}")).unwrap();
+    let modes = modes(&fused);
+    let aided_at = modes
+        .iter()
+        .find(|(_, m)| *m == glass_core::Mode::Aided)
+        .map(|(t, _)| *t);
+    let c = summary.counters;
+    let a = &r.after_first_fix;
+    println!(
+        "{summary}\n  aided from {aided_at:?} s; from the first fix: rms {:.3} / {:.3} / {:.3}°, rotation rms {:.3}°, max {:.2}°; inside 1σ {:.0} / {:.0} / {:.0} %",
+        a.rms_deg.yaw,
+        a.rms_deg.pitch,
+        a.rms_deg.roll,
+        a.rotation_rms_deg,
+        a.rotation_max_deg,
+        100.0 * r.within_1sigma.yaw,
+        100.0 * r.within_1sigma.pitch,
+        100.0 * r.within_1sigma.roll,
+    );
+    let offered = c.gps_accepted + c.gps_gated + c.gps_stale;
+    assert!(offered > 130, "{c:?}");
+    assert!(c.gps_accepted as f64 >= 0.95 * offered as f64, "{c:?}");
+    assert_eq!(c.resets, 0, "{c:?}");
+    // It leaves `aligning` (the target is 30 s; docs/fusion.md says where it is)
+    // and stays `aided`: no outage, nothing fails.
+    let aided_at = aided_at.unwrap();
+    assert!(aided_at < 40.0, "aided at {aided_at} s");
+    assert!(
+        modes
+            .iter()
+            .filter(|(t, _)| *t >= aided_at)
+            .all(|(_, m)| *m == glass_core::Mode::Aided),
+        "not aided throughout after {aided_at} s"
+    );
+    // Against the EKF's own attitude (which also moves with its accelerometer and
+    // magnetometer corrections): the gyro between 2 Hz fixes stays within half a degree.
+    assert!(
+        a.rotation_rms_deg < 0.5 && a.rotation_max_deg < 3.0,
+        "{a:?}"
+    );
+}
