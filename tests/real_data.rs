@@ -8,8 +8,8 @@
 use glass_ahrs::eval;
 use glass_ahrs::eval::Report;
 use glass_ahrs::pass::fuse;
-use glass_core::FilterOptions;
 use glass_core::GyroProfile;
+use glass_core::{Counters, FilterOptions};
 use glass_core::{Euler, NoiseModel};
 use glass_format::{GpsAttitudeMsg, GyroMsg, Message, TruthMsg, Writer, round_dp};
 use glass_sim::rng::Rng;
@@ -143,12 +143,16 @@ fn write_recording(log: &[Sample], path: &Path) {
 }
 
 fn fuse_and_eval(raw: &Path, name: &str, noise: NoiseModel) -> Report {
-    let fused = raw.with_file_name(format!("xsens-fused-{name}.mcap"));
     let options = FilterOptions {
         noise: Some(noise),
         ..FilterOptions::default()
     };
-    let summary = fuse(raw, &fused, &options, |w| eprintln!("warning: {w}"), |_| {}).unwrap();
+    fuse_and_eval_with(raw, name, &options).1
+}
+
+fn fuse_and_eval_with(raw: &Path, name: &str, options: &FilterOptions) -> (Counters, Report) {
+    let fused = raw.with_file_name(format!("xsens-fused-{name}.mcap"));
+    let summary = fuse(raw, &fused, options, |w| eprintln!("warning: {w}"), |_| {}).unwrap();
     let r = eval::load(&fused, 0.01, |w| eprintln!("warning: {w}")).unwrap();
     println!(
         "{name}: {summary}\n  from the first fix: rms {:.3} / {:.3} / {:.3}°, max rotation {:.2}°; inside 1σ {:.0} / {:.0} / {:.0} %, 2σ {:.0} / {:.0} / {:.0} %",
@@ -163,7 +167,7 @@ fn fuse_and_eval(raw: &Path, name: &str, noise: NoiseModel) -> Report {
         100.0 * r.within_2sigma.pitch,
         100.0 * r.within_2sigma.roll,
     );
-    r
+    (summary.counters, r)
 }
 
 #[test]
@@ -204,6 +208,32 @@ fn the_real_gyro_log_fuses_against_its_reference() {
     ] {
         assert!(f > 0.8, "{:?}", r.within_2sigma);
     }
+    // The `mems` profile (datasheet noise, 1 % motion noise), nothing sized for this log.
+    let (c, _) = fuse_and_eval_with(
+        &raw,
+        "mems profile",
+        &FilterOptions {
+            profile: Some(GyroProfile::Mems),
+            ..FilterOptions::default()
+        },
+    );
+    // Its 1 % motion noise is too small for this log (the fitted model's is five times
+    // the `mems` gyro's noise): fixes are gated and the filter resets. Adapting the noise,
+    // the motion noise with it, takes back part of it within the log's 19 s.
+    let (adapted, _) = fuse_and_eval_with(
+        &raw,
+        "mems profile, adapting",
+        &FilterOptions {
+            profile: Some(GyroProfile::Mems),
+            adaptive_noise: true,
+            ..FilterOptions::default()
+        },
+    );
+    assert!(
+        adapted.gps_accepted > c.gps_accepted + 5 && adapted.resets < c.resets,
+        "adapting {adapted:?}, not {c:?}"
+    );
+
     // The mismatched model's 1σ is far too small and its gate throws good fixes away.
     assert!(horizon.after_first_fix.rotation_rms_deg > 2.0 * r.after_first_fix.rotation_rms_deg);
     assert!(

@@ -76,7 +76,8 @@ pub struct Config {
     pub estimate_delay: bool,
     /// Adapt the gyro noise to the fixes (`--adaptive-noise`): when the innovations' test
     /// ratio per degree of freedom, averaged over about 20 fixes, says the filter is too
-    /// sure of itself (over 1.4), the gyro's noise density and random walk are scaled up,
+    /// sure of itself (over 1.4), the gyro's noise density, random walk and
+    /// [`Config::motion_noise`] are scaled up,
     /// a factor 2^¼ on the variance a fix, up to 10⁴; when it says too unsure (under 0.7),
     /// down to 0.01. The gain is designed again for the scaled noise at each step. Off:
     /// the profile's noise as designed.

@@ -1042,7 +1042,8 @@ impl Ahrs {
             Some(false) => Vector3::repeat(total) - sq,
             Some(true) => return None,
         };
-        let var = self.cfg.motion_noise * self.cfg.motion_noise;
+        // Adapted with the rest of the gyro's noise (1 without `adaptive_noise`).
+        let var = self.cfg.motion_noise * self.cfg.motion_noise * self.noise_scale;
         Some(Matrix3::from_diagonal(&(per_axis * var)))
     }
 
