@@ -206,6 +206,22 @@ fn timing_table(flight: &[Ev], gyro_hz: f64) {
             },
         ),
         (
+            "quaternion, `mems` motion noise, adaptive noise and the online delay estimate",
+            Config {
+                motion_noise: 0.01,
+                adaptive_noise: true,
+                estimate_delay: true,
+                ..Config::default()
+            },
+        ),
+        (
+            "quaternion, the online delay estimate alone",
+            Config {
+                estimate_delay: true,
+                ..Config::default()
+            },
+        ),
+        (
             "quaternion, scale-factor states",
             Config {
                 rate_map_states: Some(glass_core::RateMapStates::mems(false)),

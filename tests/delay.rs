@@ -28,11 +28,13 @@ fn flight(dir: &Path, delay_ms: f64) -> std::path::PathBuf {
     path
 }
 
-/// Fused with the filter told `told_ms`: its counters and its aided rms per axis.
-fn fused(dir: &Path, input: &Path, told_ms: f64) -> (Counters, [f64; 3]) {
-    let out = dir.join(format!("fused-{told_ms}.mcap"));
+/// Fused with the filter told `told_ms` (and, with `estimate`, estimating it from there,
+/// as the `mems` profile does by default): its counters and its aided rms per axis.
+fn fused(dir: &Path, input: &Path, told_ms: f64, estimate: bool) -> (Counters, [f64; 3]) {
+    let out = dir.join(format!("fused-{told_ms}-{estimate}.mcap"));
     let options = FilterOptions {
         gps_delay_secs: told_ms * 1e-3,
+        estimate_delay: Some(estimate),
         ..FilterOptions::default()
     };
     let summary = fuse(input, &out, &options, |w| panic!("{w}"), |_| {}).unwrap();
@@ -58,7 +60,7 @@ fn a_late_gps_is_measured_to_within_10_ms_and_then_fused_whole() {
         );
         assert!(found.rms_at_delay_deg < found.rms_at_zero_deg);
 
-        let (c, rms) = fused(dir.path(), &input, found.delay_ms);
+        let (c, rms) = fused(dir.path(), &input, found.delay_ms, true);
         eprintln!("{delay_ms} ms: found {found:?}; told it, {c:?}, rms {rms:?}");
         assert!(fused_fraction(&c) >= 0.95, "{delay_ms} ms, told: {c:?}");
         assert_eq!(c.resets, 0, "{delay_ms} ms, told: {c:?}");
@@ -70,7 +72,7 @@ fn a_late_gps_is_measured_to_within_10_ms_and_then_fused_whole() {
 
         // Told 20 ms wrong, either way: still every fix after the outage, no reset.
         for wrong in [-20.0, 20.0] {
-            let (c, rms) = fused(dir.path(), &input, delay_ms + wrong);
+            let (c, rms) = fused(dir.path(), &input, delay_ms + wrong, true);
             eprintln!("{delay_ms} ms told {wrong} off: {c:?}, rms {rms:?}");
             assert!(
                 fused_fraction(&c) >= 0.95,
@@ -83,9 +85,9 @@ fn a_late_gps_is_measured_to_within_10_ms_and_then_fused_whole() {
             );
         }
     }
-    // Not told at all, the 150 ms flight: what the delay alone does.
+    // Not told at all and not estimating, the 150 ms flight: what the delay alone does.
     let input = flight(dir.path(), 150.0);
-    let (c, rms) = fused(dir.path(), &input, 0.0);
+    let (c, rms) = fused(dir.path(), &input, 0.0, false);
     eprintln!("150 ms not told: {c:?}, rms {rms:?}");
     assert!(c.gps_gated > 20 && c.resets > 0, "{c:?}");
     assert!(
@@ -94,18 +96,16 @@ fn a_late_gps_is_measured_to_within_10_ms_and_then_fused_whole() {
     );
 }
 
-/// `--estimate-delay`: the filter, told nothing, finds the delay from its own fixes and
-/// gyro while it flies, and weighs the fixes with it.
+/// The `mems` profile's default `--estimate-delay`: the filter, told nothing, finds the
+/// delay from its own fixes and gyro while it flies, and weighs the fixes with it.
 #[test]
 fn the_filter_finds_the_delay_itself_while_it_flies() {
     let dir = common::scratch();
     for delay_ms in [60.0, 150.0] {
         let input = flight(dir.path(), delay_ms);
         let out = dir.path().join(format!("estimated-{delay_ms}.mcap"));
-        let options = FilterOptions {
-            estimate_delay: true,
-            ..FilterOptions::default()
-        };
+        // The recording names the `mems` profile, which estimates the delay by default.
+        let options = FilterOptions::default();
         let summary = fuse(&input, &out, &options, |w| panic!("{w}"), |_| {}).unwrap();
         let r = eval::load(&out, 0.01, |w| panic!("{w}")).unwrap();
         let rms = r.aided.rms_deg;

@@ -242,8 +242,9 @@ pub struct FilterOptions {
     pub gps_delay_secs: f64,
     /// The gyro's latency, s (see [`Config::gyro_lag_secs`]).
     pub gyro_lag_secs: f64,
-    /// Estimate the GPS's delay while running (see [`Config::estimate_delay`]).
-    pub estimate_delay: bool,
+    /// Estimate the GPS's delay while running (see [`Config::estimate_delay`]); `None`:
+    /// the profile's default ([`GyroProfile::estimates_delay`]).
+    pub estimate_delay: Option<bool>,
     /// Adapt the gyro noise to the fixes (see [`Config::adaptive_noise`]).
     pub adaptive_noise: bool,
     /// Scale-factor (and misalignment) states (see [`Config::rate_map_states`]).
@@ -284,7 +285,9 @@ impl FilterOptions {
         cfg.gyro_range_rad_per_sec = self.gyro_range_rad_per_sec;
         cfg.gps_delay_secs = self.gps_delay_secs;
         cfg.gyro_lag_secs = self.gyro_lag_secs;
-        cfg.estimate_delay = self.estimate_delay;
+        cfg.estimate_delay = self
+            .estimate_delay
+            .unwrap_or_else(|| profile.estimates_delay());
         cfg.adaptive_noise = self.adaptive_noise;
         cfg.rate_map_states = self.rate_map_states;
         cfg.motion_noise = self.motion_noise.unwrap_or_else(|| profile.motion_noise());

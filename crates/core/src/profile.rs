@@ -88,6 +88,15 @@ impl GyroProfile {
             GyroProfile::Mems => 0.01,
         }
     }
+
+    /// Whether the filter estimates the GPS's delay by default
+    /// ([`crate::Config::estimate_delay`]): with a MEMS gyro, whose box a builder puts
+    /// together with a receiver of unknown latency; not with the paper's gyros (the paper's
+    /// results are kept).
+    #[must_use]
+    pub fn estimates_delay(self) -> bool {
+        matches!(self, GyroProfile::Mems)
+    }
 }
 
 #[cfg(test)]

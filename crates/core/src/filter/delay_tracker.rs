@@ -9,7 +9,7 @@
 //! per pair (Δχ² = 1). A wrong delay shows only where the rate changes between the two
 //! fixes of a pair (a steady turn moves both ends alike), so the filter takes the estimate
 //! once it is known to [`ESTIMATE_SIGMA_SECS`], or sooner when it says the delay in use is
-//! more than 3σ wrong. The gyro here is the filter's bias-corrected
+//! more than 3σ wrong. From then on only the candidates within 20 ms of it are summed. The gyro here is the filter's bias-corrected
 //! rate, integrated into a rotation that no fix ever corrects.
 
 use super::history::{History, secs_between};
@@ -23,8 +23,6 @@ const MIN_DELAY_SECS: f64 = -0.1;
 const STEP_SECS: f64 = 0.001;
 /// Number of candidates: −100 to 400 ms.
 const CANDIDATES: usize = 501;
-/// The largest candidate delay, s.
-const MAX_DELAY_SECS: f64 = MIN_DELAY_SECS + (CANDIDATES - 1) as f64 * STEP_SECS;
 /// Fix pairs further apart than this, s, are not compared (an outage between them).
 const MAX_PAIR_SECS: f64 = 1.0;
 /// Pairs before an estimate is taken.
@@ -34,6 +32,10 @@ pub(super) const ESTIMATE_SIGMA_SECS: f64 = 0.003;
 /// Gyro samples kept: 2 s at 1 kHz, the interval and the candidates' 0.5 s at any rate up
 /// to that.
 const RING: usize = 2048;
+/// Once the estimate is known to [`ESTIMATE_SIGMA_SECS`], only the candidates this many
+/// steps either side of it go on being summed (their sums so far are the full scan's, so
+/// they stay comparable): a twelfth of the work per pair.
+const WINDOW_HALF: usize = 20;
 
 /// One pair of consecutive fixes waiting for the gyro to pass its end plus the largest
 /// negative delay.
@@ -54,6 +56,8 @@ pub(super) struct DelayTracker {
     last_fix: Option<(u64, UnitQuaternion<f64>)>,
     pending: VecDeque<Pair>,
     cost: Box<[f64; CANDIDATES]>,
+    /// The candidates still summed, first and last.
+    window: (usize, usize),
     pairs: u32,
     estimate: Option<(f64, f64)>,
 }
@@ -66,6 +70,7 @@ impl DelayTracker {
             last_fix: None,
             pending: VecDeque::new(),
             cost: Box::new([0.0; CANDIDATES]),
+            window: (0, CANDIDATES - 1),
             pairs: 0,
             estimate: None,
         }
@@ -115,11 +120,13 @@ impl DelayTracker {
     }
 
     /// Whether the filter should move from the delay `current` it weighs fixes with to the
-    /// estimate: once it is known to [`ESTIMATE_SIGMA_SECS`], or sooner when it says
-    /// `current` is wrong (more than 3σ away).
-    pub(super) fn better_than(&self, current: f64) -> Option<(f64, f64)> {
+    /// estimate: once it is known to [`ESTIMATE_SIGMA_SECS`], or sooner when the fixes are
+    /// being gated (`rejecting`) and the estimate says `current` is more than 3σ wrong. A
+    /// rough estimate's 1σ is too small (neighbouring pairs share a fix, and the gyro's own
+    /// errors turn with the motion): while the fixes are fused, waiting costs nothing.
+    pub(super) fn better_than(&self, current: f64, rejecting: bool) -> Option<(f64, f64)> {
         let (delay, sigma) = self.estimate?;
-        (sigma <= ESTIMATE_SIGMA_SECS || (delay - current).abs() > 3.0 * sigma)
+        (sigma <= ESTIMATE_SIGMA_SECS || (rejecting && (delay - current).abs() > 3.0 * sigma))
             .then_some((delay, sigma))
     }
 
@@ -131,21 +138,37 @@ impl DelayTracker {
         };
         let shifted = |t_ns: u64, s: f64| t_ns as f64 * 1e-9 - s;
         let (first, last) = (first_ns as f64 * 1e-9, last_ns as f64 * 1e-9);
-        if shifted(pair.t0_ns, MAX_DELAY_SECS) < first || shifted(pair.t1_ns, MIN_DELAY_SECS) > last
-        {
+        let (lo, hi) = self.window;
+        if shifted(pair.t0_ns, candidate(hi)) < first || shifted(pair.t1_ns, candidate(lo)) > last {
             return false;
         }
         let inv_turn = pair.turn.inverse();
-        for (j, cost) in self.cost.iter_mut().enumerate() {
-            let s = MIN_DELAY_SECS + j as f64 * STEP_SECS;
-            let a = rotation_at(&self.ring, shifted(pair.t0_ns, s));
-            let b = rotation_at(&self.ring, shifted(pair.t1_ns, s));
-            let miss = (inv_turn * (a.inverse() * b)).angle();
-            *cost += miss * miss;
+        // From the largest candidate down, the shifted times only grow: two cursors walk
+        // the ring instead of searching it for each candidate.
+        let mut at0 = Cursor::new(&self.ring, shifted(pair.t0_ns, candidate(hi)));
+        let mut at1 = Cursor::new(&self.ring, shifted(pair.t1_ns, candidate(hi)));
+        for j in (lo..=hi).rev() {
+            let s = candidate(j);
+            let a = at0.rotation(&self.ring, shifted(pair.t0_ns, s));
+            let b = at1.rotation(&self.ring, shifted(pair.t1_ns, s));
+            // 4 sin²(θ/2) = 2 (1 − cos θ): the squared angle θ² where it is small, and
+            // growing with it everywhere, without a trigonometric call.
+            let miss = inv_turn.into_inner() * (a.inverse() * b).into_inner();
+            self.cost[j] += 4.0 * miss.imag().norm_squared();
         }
         self.pairs += 1;
         let before = self.estimate;
         self.estimate = self.pinned();
+        if let Some((delay, sigma)) = self.estimate
+            && sigma <= ESTIMATE_SIGMA_SECS
+            && self.window == (0, CANDIDATES - 1)
+        {
+            let j = ((delay - MIN_DELAY_SECS) / STEP_SECS).round() as usize;
+            self.window = (
+                j.saturating_sub(WINDOW_HALF),
+                (j + WINDOW_HALF).min(CANDIDATES - 1),
+            );
+        }
         self.estimate != before
     }
 
@@ -155,14 +178,17 @@ impl DelayTracker {
         if self.pairs < MIN_PAIRS {
             return None;
         }
+        let (lo, hi) = self.window;
         let (j, c0) = self
             .cost
             .iter()
             .copied()
             .enumerate()
+            .take(hi + 1)
+            .skip(lo)
             .min_by(|a, b| a.1.total_cmp(&b.1))?;
-        if j == 0 || j == CANDIDATES - 1 {
-            // At the edge of the range: the least may lie beyond it.
+        if j == lo || j == hi {
+            // At the edge of the range (or of the window): the least may lie beyond it.
             return None;
         }
         let (cm, cp) = (self.cost[j - 1], self.cost[j + 1]);
@@ -175,23 +201,53 @@ impl DelayTracker {
         // The residual per pair is the noise of one comparison; Δχ² = 1 is a rise of it.
         let per_pair = least.max(0.0) / f64::from(self.pairs);
         let sigma = (per_pair / curvature).sqrt();
-        let delay = MIN_DELAY_SECS + j as f64 * STEP_SECS + offset;
+        let delay = candidate(j) + offset;
         sigma.is_finite().then_some((delay, sigma))
     }
 }
 
-/// The ring's rotation at `t` s, interpolated between its samples.
-fn rotation_at(ring: &History<RING>, t: f64) -> UnitQuaternion<f64> {
-    let t_ns = (t * 1e9).round().max(0.0) as u64;
-    let idx = ring.count_at_or_before(t_ns);
-    match (idx.checked_sub(1).and_then(|i| ring.get(i)), ring.get(idx)) {
-        (Some((t0, q0)), Some((t1, q1))) => {
-            let frac = secs_between(t_ns, t0) / secs_between(t1, t0).max(1e-9);
-            q0.nlerp(&q1, frac.clamp(0.0, 1.0))
+/// The `j`-th candidate delay, s.
+fn candidate(j: usize) -> f64 {
+    MIN_DELAY_SECS + j as f64 * STEP_SECS
+}
+
+/// A place in the ring, for times that only grow.
+struct Cursor {
+    /// Entries at or before the latest time asked.
+    idx: usize,
+}
+
+impl Cursor {
+    fn new(ring: &History<RING>, t: f64) -> Self {
+        Self {
+            idx: ring.count_at_or_before(to_ns(t)),
         }
-        (Some((_, q)), None) | (None, Some((_, q))) => q,
-        (None, None) => UnitQuaternion::identity(),
     }
+
+    /// The ring's rotation at `t` s (not before the last time asked), interpolated between
+    /// its samples.
+    fn rotation(&mut self, ring: &History<RING>, t: f64) -> UnitQuaternion<f64> {
+        let t_ns = to_ns(t);
+        while ring.get(self.idx).is_some_and(|(ti, _)| ti <= t_ns) {
+            self.idx += 1;
+        }
+        match (
+            self.idx.checked_sub(1).and_then(|i| ring.get(i)),
+            ring.get(self.idx),
+        ) {
+            (Some((t0, q0)), Some((t1, q1))) => {
+                let frac = secs_between(t_ns, t0) / secs_between(t1, t0).max(1e-9);
+                q0.nlerp(&q1, frac.clamp(0.0, 1.0))
+            }
+            (Some((_, q)), None) | (None, Some((_, q))) => q,
+            (None, None) => UnitQuaternion::identity(),
+        }
+    }
+}
+
+/// Seconds to ns, not before 0.
+fn to_ns(t: f64) -> u64 {
+    (t * 1e9).round().max(0.0) as u64
 }
 
 #[cfg(test)]
@@ -272,7 +328,7 @@ mod tests {
         let (d, sigma) = tracked(delay_ms, 0.15, 60.0)?;
         let mut t = DelayTracker::new();
         t.estimate = Some((d, sigma));
-        t.better_than(current)
+        t.better_than(current, true)
     }
 
     #[test]
@@ -281,12 +337,13 @@ mod tests {
     }
 
     #[test]
-    fn a_rough_estimate_moves_the_delay_only_when_it_says_it_is_wrong() {
+    fn a_rough_estimate_moves_the_delay_only_while_fixes_are_gated_and_it_says_it_is_wrong() {
         let mut t = DelayTracker::new();
         t.estimate = Some((0.06, 0.01));
-        assert_eq!(t.better_than(0.0), Some((0.06, 0.01)));
-        assert_eq!(t.better_than(0.04), None);
+        assert_eq!(t.better_than(0.0, true), Some((0.06, 0.01)));
+        assert_eq!(t.better_than(0.0, false), None);
+        assert_eq!(t.better_than(0.04, true), None);
         t.estimate = Some((0.06, 0.002));
-        assert_eq!(t.better_than(0.059), Some((0.06, 0.002)));
+        assert_eq!(t.better_than(0.059, false), Some((0.06, 0.002)));
     }
 }

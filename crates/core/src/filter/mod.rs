@@ -296,7 +296,8 @@ impl Ahrs {
         }
         if let Some(tracker) = &mut self.delay_tracker
             && tracker.push(t_ns, &omega, dt_secs)
-            && let Some((delay, sigma)) = tracker.better_than(self.delay_secs)
+            && let Some((delay, sigma)) =
+                tracker.better_than(self.delay_secs, self.consecutive_rejections > 0)
         {
             self.delay_secs = delay;
             // A rough estimate weighs the fixes better than a wrong delay, but the display
