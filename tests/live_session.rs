@@ -1,7 +1,7 @@
 //! The live session end to end without ports: a simulated flight encoded as the bytes a
 //! mounted gyro unit (`$GYRO`) and antenna array (`$PASHR`) would send, fed to
 //! `sensor::live::Session`. The mounting file must undo the mounting, and a mounting file
-//! that contradicts the data must be reported.
+//! that contradicts the data must be reported; a late receiver's delay is found and said.
 
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
@@ -337,4 +337,68 @@ fn a_gyro_temperature_corrects_the_bias_and_is_recorded_once_a_second() {
         })
         .collect();
     assert_eq!(temps, vec![30.0, 31.0, 32.0, 33.0, 34.0], "{temps:?}");
+}
+
+/// The live box estimates its receiver's delay itself (`Config::estimate_delay`, on by
+/// default with the `mems` profile) and says so: the aerobatic sequence's array attitudes
+/// arrive 60 ms after the instant they describe, the session is told nothing.
+#[test]
+fn a_live_box_finds_its_receivers_delay_and_says_so() {
+    use glass_core::GyroProfile;
+    let mut opts = SimOptions::new(Scenario::Aerobatic, 2);
+    opts.gyro = GyroProfile::Mems;
+    opts.gyro_hz = 100.0;
+    let delay_ns = 60_000_000;
+    // (arrival, bytes), in order of arrival.
+    let mut lines: Vec<(u64, String)> = Vec::new();
+    Simulator::new(opts).unwrap().run(|t, ev| match ev {
+        SimEvent::Gyro(rate) => {
+            let d = rate.map(f64::to_degrees);
+            let line = format!("GYRO,{},{:.6},{:.6},{:.6}", t / 1000, d.x, d.y, d.z);
+            lines.push((t, nmea_line(&line)));
+        }
+        SimEvent::Gps(g) => {
+            let a = g.attitude.to_degrees_normalized();
+            let line = format!(
+                "PASHR,120000.000,{:.3},T,{:+.3},{:+.3},+0.00,0.150,0.100,0.200,{},1",
+                a[0],
+                a[2],
+                a[1],
+                u8::from(g.valid)
+            );
+            lines.push((t + delay_ns, nmea_line(&line)));
+        }
+        _ => {}
+    });
+    lines.sort_by_key(|(t, _)| *t);
+    let config = Config {
+        noise: GyroProfile::Mems.noise_model(),
+        motion_noise: GyroProfile::Mems.motion_noise(),
+        estimate_delay: GyroProfile::Mems.estimates_delay(),
+        ..Config::default()
+    };
+    let mut session =
+        Session::new(Aircraft::default(), config, &["/dev/fake".to_owned()], None).unwrap();
+    session.on_connected(0, 0).unwrap();
+    for (t, line) in &lines {
+        session.on_bytes(0, *t, line.as_bytes()).unwrap();
+    }
+    let snap = session.snapshot(lines.last().unwrap().0);
+    let said: Vec<f64> = snap
+        .warnings
+        .iter()
+        .filter_map(|w| {
+            let rest = w.strip_prefix("GPS attitude delay estimated ")?;
+            rest.split_once(" ±")?.0.parse().ok()
+        })
+        .collect();
+    let c = snap.counters;
+    eprintln!("said {said:?}; {c:?}");
+    let last = *said.last().unwrap_or_else(|| panic!("{:?}", snap.warnings));
+    assert!((last - 60.0).abs() <= 10.0, "{said:?}");
+    assert_eq!(c.resets, 0, "{c:?}");
+    assert!(
+        c.gps_accepted as f64 >= 0.95 * (c.gps_accepted + c.gps_gated) as f64,
+        "{c:?}"
+    );
 }

@@ -89,6 +89,8 @@ pub struct Session {
     controls: Option<Inbox>,
     /// A level measurement under way.
     level_run: Option<LevelRun>,
+    /// The GPS delay the box last said it weighs fixes with, s.
+    said_delay_secs: f64,
 }
 
 /// A level measurement of a running session.
@@ -174,6 +176,7 @@ impl Session {
             .collect();
         Ok(Self {
             aircraft,
+            said_delay_secs: config.gps_delay_secs,
             filter: Ahrs::new(config)?,
             sources,
             recorder,
@@ -240,6 +243,23 @@ impl Session {
             self.warn_again(t_ns, source, text)?;
         }
         Ok(())
+    }
+
+    /// With the delay estimated online: says (display, recording) the delay the filter
+    /// weighs fixes with when it has moved 1 ms or more from the one last said.
+    fn say_delay(&mut self, t_ns: u64, source: usize) -> Result<(), RecordError> {
+        let delay = self.filter.gps_delay_secs();
+        if (delay - self.said_delay_secs).abs() < 1e-3 {
+            return Ok(());
+        }
+        self.said_delay_secs = delay;
+        let sigma = self.filter.delay_estimate().map_or(f64::NAN, |(_, s)| s);
+        let text = format!(
+            "GPS attitude delay estimated {:.1} ± {:.1} ms: fixes weighed with it",
+            delay * 1e3,
+            sigma * 1e3
+        );
+        self.warn_again(t_ns, source, text)
     }
 
     /// A warning for the display: the newest [`MAX_WARNINGS`] are kept.
@@ -535,6 +555,7 @@ impl Session {
             );
             self.warn_again(host_ns, source, text)?;
         }
+        self.say_delay(t, source)?;
         let est = self.filter.estimate();
         self.check.gyro(t, &rate, &est.attitude);
         self.last_gyro_ns = Some(host_ns);
