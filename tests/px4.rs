@@ -177,6 +177,33 @@ fn the_px4_sample_flight_fuses_with_the_mems_profile() {
             .all(|(_, m)| *m == glass_core::Mode::Aided),
         "not aided throughout after {aided_at} s"
     );
+    // Adapting the noise (off by default): the 1σ covers the reference more often on
+    // every axis, but with the noise scaled up the biases are not learnt well enough for
+    // `aided` within the log (docs/fusion.md).
+    let adapted_path = scratch.path().join("px4-adapted.mcap");
+    let adapting = FilterOptions {
+        adaptive_noise: true,
+        ..options
+    };
+    let adapted_summary = fuse(&raw, &adapted_path, &adapting, |w| panic!("{w}"), |_| {}).unwrap();
+    let adapted = eval::load(&adapted_path, 0.01, |w| panic!("{w}")).unwrap();
+    println!(
+        "adapting: {adapted_summary}\n  rotation rms {:.3}°, max {:.2}°; inside 1σ {:.0} / {:.0} / {:.0} %; modes {:?}",
+        adapted.after_first_fix.rotation_rms_deg,
+        adapted.after_first_fix.rotation_max_deg,
+        100.0 * adapted.within_1sigma.yaw,
+        100.0 * adapted.within_1sigma.pitch,
+        100.0 * adapted.within_1sigma.roll,
+        adapted.modes,
+    );
+    assert!(
+        adapted.within_1sigma.yaw > r.within_1sigma.yaw
+            && adapted.within_1sigma.pitch > r.within_1sigma.pitch
+            && adapted.within_1sigma.roll > r.within_1sigma.roll,
+        "{:?} against {:?}",
+        adapted.within_1sigma,
+        r.within_1sigma
+    );
     // Against the EKF's own attitude (which also moves with its accelerometer and
     // magnetometer corrections): the gyro between 2 Hz fixes stays within half a degree.
     assert!(
