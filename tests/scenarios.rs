@@ -341,6 +341,55 @@ fn the_loop_and_the_vertical_stay_finite_and_accurate() {
     );
 }
 
+/// Steep turns, 45° and 60° of bank (the issue "today's gyros" saw the 1σ of a JSBSim
+/// Cessna cover the truth only half the time above 35°): the filter keeps its accuracy and,
+/// over the whole run, an honest 1σ; the yaw 1σ in the steep part is printed (docs/fusion.md
+/// says what it shows).
+#[test]
+fn steep_turns_keep_the_accuracy_and_an_honest_sigma() {
+    let r = run(Scenario::SteepTurns, 1, &Config::default());
+    assert!(r.truth.iter().any(|t| t.attitude_deg[2].abs() > 59.0));
+    let c = r.counters;
+    assert!(
+        c.gps_accepted as f64 >= 0.95 * (c.gps_accepted + c.gps_gated) as f64,
+        "{c:?}"
+    );
+    assert_eq!(c.resets, 0, "{c:?}");
+    let rep = r.report();
+    assert!(rep.aided.rms_deg.max() < 0.2, "{:?}", rep.aided);
+    for f in [
+        rep.within_1sigma.yaw,
+        rep.within_1sigma.pitch,
+        rep.within_1sigma.roll,
+    ] {
+        assert!((0.55..=0.8).contains(&f), "{:?}", rep.within_1sigma);
+    }
+    // Yaw inside its 1σ, aided samples, by bank.
+    let (mut steep, mut steep_in, mut level, mut level_in) = (0, 0, 0, 0);
+    for t in &r.truth {
+        let i = r.fused.partition_point(|f| f.t_ns <= t.t_ns);
+        let Some(f) = i.checked_sub(1).and_then(|i| r.fused.get(i)) else {
+            continue;
+        };
+        if f.mode != Mode::Aided {
+            continue;
+        }
+        let inside =
+            usize::from(wrap_deg(f.attitude_deg[0] - t.attitude_deg[0]).abs() <= f.sigma_deg[0]);
+        if t.attitude_deg[2].abs() > 35.0 {
+            steep += 1;
+            steep_in += inside;
+        } else if t.attitude_deg[2].abs() < 5.0 {
+            level += 1;
+            level_in += inside;
+        }
+    }
+    println!(
+        "yaw inside 1σ: banked over 35° {steep_in} of {steep}, within 5° of level {level_in} of {level}"
+    );
+    assert!(steep > 1000 && level > 1000);
+}
+
 #[test]
 fn fog_coasts_five_times_slower_than_horizon() {
     let mut opts = SimOptions::new(Scenario::Outage, 7);

@@ -23,6 +23,9 @@ pub enum Scenario {
     Outage,
     /// Loop, aileron roll and a vertical up-line through ±90° pitch.
     Aerobatic,
+    /// Steep turns after 200 s of straight flight: 360° at 45° of bank each way, then at
+    /// 60°, with straight legs between (for the filter's 1σ in steep banks).
+    SteepTurns,
     /// On a rate table, for `characterize rate-table`: about each gyro axis in turn, steps
     /// of ±10, ±30, ±100 and ±300 °/s, 20 s each, with 10 s at rest before each.
     RateTable,
@@ -41,6 +44,7 @@ impl Scenario {
             Scenario::Flight => "flight",
             Scenario::Outage => "outage",
             Scenario::Aerobatic => "aerobatic",
+            Scenario::SteepTurns => "steep-turns",
             Scenario::RateTable => "rate-table",
             Scenario::Tumble => "tumble",
         }
@@ -118,12 +122,14 @@ impl Scenario {
                 "the {} scenario lasts at least {base:.0} s; --duration {want} is shorter",
                 self.name()
             )),
-            Scenario::Taxi | Scenario::Aerobatic | Scenario::RateTable | Scenario::Tumble => {
-                Err(format!(
-                    "the {} scenario has a fixed length ({base:.0} s): --duration applies to static, flight and outage",
-                    self.name()
-                ))
-            }
+            Scenario::Taxi
+            | Scenario::Aerobatic
+            | Scenario::SteepTurns
+            | Scenario::RateTable
+            | Scenario::Tumble => Err(format!(
+                "the {} scenario has a fixed length ({base:.0} s): --duration applies to static, flight and outage",
+                self.name()
+            )),
         }
     }
 
@@ -187,6 +193,22 @@ impl Scenario {
             }
             Scenario::RateTable => rate_table_segments(),
             Scenario::Tumble => tumble_segments(),
+            Scenario::SteepTurns => {
+                // At 70 m/s a coordinated turn is g·tan φ / V: 8.0 °/s at 45°, 13.9 °/s at 60°.
+                let full_turn =
+                    |bank: f64| 360.0 / (G * bank.to_radians().tan() / 70.0).to_degrees();
+                vec![
+                    fly(200.0, 0.0, 0.0, 70.0),
+                    fly(full_turn(45.0), 45.0, 0.0, 70.0),
+                    fly(30.0, 0.0, 0.0, 70.0),
+                    fly(full_turn(45.0), -45.0, 0.0, 70.0),
+                    fly(30.0, 0.0, 0.0, 70.0),
+                    fly(full_turn(60.0), 60.0, 0.0, 70.0),
+                    fly(30.0, 0.0, 0.0, 70.0),
+                    fly(full_turn(60.0), -60.0, 0.0, 70.0),
+                    fly(60.0, 0.0, 0.0, 70.0),
+                ]
+            }
             Scenario::Aerobatic => vec![
                 fly(60.0, 0.0, 0.0, 70.0),
                 fly(60.0, 30.0, 0.0, 70.0),
