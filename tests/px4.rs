@@ -6,13 +6,13 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use flate2::read::GzDecoder;
 use glass_ahrs::eval;
 use glass_ahrs::pass::fuse;
 use glass_core::{Euler, FilterOptions, GyroProfile};
-use glass_format::{
-    AttitudeMsg, GpsAttitudeMsg, GyroMsg, Message, Reader, TruthMsg, Writer, round_dp,
-};
+use glass_format::{AttitudeMsg, GyroMsg, Message, Reader, Writer};
 use glass_sim::rng::Rng;
 use nalgebra::{Quaternion, UnitQuaternion};
 use std::collections::BTreeMap;
@@ -55,7 +55,6 @@ fn load() -> Vec<(u64, Line)> {
 fn write_recording(log: &[(u64, Line)], path: &Path) {
     let mut w = Writer::create(path, &BTreeMap::new()).unwrap();
     let mut rng = Rng::new(4);
-    let sigma_deg = [0.2, 0.1, 0.15];
     let t0 = log[0].0;
     let mut next_fix_us = None;
     for (t_us, line) in log {
@@ -75,38 +74,10 @@ fn write_recording(log: &[(u64, Line)], path: &Path) {
             }
             Line::Attitude(q) => {
                 let r = Euler::from_quaternion(q).to_degrees_normalized();
-                w.write(
-                    t_ns,
-                    &Message::Truth(TruthMsg {
-                        yaw_deg: round_dp(r[0], 5),
-                        pitch_deg: round_dp(r[1], 5),
-                        roll_deg: round_dp(r[2], 5),
-                        bias_p_dps: None,
-                        bias_q_dps: None,
-                        bias_r_dps: None,
-                    }),
-                )
-                .unwrap();
+                common::write_reference(&mut w, t_ns, r);
                 if next_fix_us.is_none_or(|next| *t_us >= next) {
                     next_fix_us = Some(next_fix_us.unwrap_or(*t_us) + 500_000);
-                    let e = Euler::from_degrees(
-                        r[0] + rng.gaussian() * sigma_deg[0],
-                        r[1] + rng.gaussian() * sigma_deg[1],
-                        r[2] + rng.gaussian() * sigma_deg[2],
-                    )
-                    .to_degrees_normalized();
-                    w.write(
-                        t_ns,
-                        &Message::GpsAttitude(GpsAttitudeMsg {
-                            yaw_deg: round_dp(e[0], 3),
-                            pitch_deg: round_dp(e[1], 3),
-                            roll_deg: round_dp(e[2], 3),
-                            valid: true,
-                            sigma_deg: None,
-                            slow_sigma_deg: None,
-                        }),
-                    )
-                    .unwrap();
+                    common::write_fix_from_reference(&mut w, t_ns, r, &mut rng);
                 }
             }
         }

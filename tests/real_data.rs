@@ -5,13 +5,15 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use glass_ahrs::eval;
 use glass_ahrs::eval::Report;
 use glass_ahrs::pass::fuse;
 use glass_core::GyroProfile;
 use glass_core::{Counters, FilterOptions};
 use glass_core::{Euler, NoiseModel};
-use glass_format::{GpsAttitudeMsg, GyroMsg, Message, TruthMsg, Writer, round_dp};
+use glass_format::{GyroMsg, Message, Writer};
 use glass_sim::rng::Rng;
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
@@ -91,7 +93,6 @@ fn the_real_gyro_agrees_with_its_reference_over_short_spans() {
 fn write_recording(log: &[Sample], path: &Path) {
     let mut w = Writer::create(path, &BTreeMap::new()).unwrap();
     let mut rng = Rng::new(2016);
-    let sigma_deg = [0.2, 0.1, 0.15];
     for (i, s) in log.iter().enumerate() {
         let d = s.rate.map(f64::to_degrees);
         w.write(
@@ -105,38 +106,10 @@ fn write_recording(log: &[Sample], path: &Path) {
         .unwrap();
         let r = Euler::from_quaternion(&s.reference).to_degrees_normalized();
         if i % 5 == 4 {
-            w.write(
-                s.t_ns,
-                &Message::Truth(TruthMsg {
-                    yaw_deg: round_dp(r[0], 5),
-                    pitch_deg: round_dp(r[1], 5),
-                    roll_deg: round_dp(r[2], 5),
-                    bias_p_dps: None,
-                    bias_q_dps: None,
-                    bias_r_dps: None,
-                }),
-            )
-            .unwrap();
+            common::write_reference(&mut w, s.t_ns, r);
         }
         if i % 25 == 24 {
-            let e = Euler::from_degrees(
-                r[0] + rng.gaussian() * sigma_deg[0],
-                r[1] + rng.gaussian() * sigma_deg[1],
-                r[2] + rng.gaussian() * sigma_deg[2],
-            )
-            .to_degrees_normalized();
-            w.write(
-                s.t_ns,
-                &Message::GpsAttitude(GpsAttitudeMsg {
-                    yaw_deg: round_dp(e[0], 3),
-                    pitch_deg: round_dp(e[1], 3),
-                    roll_deg: round_dp(e[2], 3),
-                    valid: true,
-                    sigma_deg: None,
-                    slow_sigma_deg: None,
-                }),
-            )
-            .unwrap();
+            common::write_fix_from_reference(&mut w, s.t_ns, r, &mut rng);
         }
     }
     w.finish().unwrap();

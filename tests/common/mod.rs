@@ -63,3 +63,58 @@ pub fn served(child: &mut std::process::Child, with_code: bool) -> (String, Opti
     });
     (addr, code)
 }
+
+/// A real log's reference attitude `r` (`[yaw, pitch, roll]`, °) at `t_ns`, as the
+/// recording's `/truth/attitude`.
+///
+/// # Panics
+/// If the recording cannot be written.
+pub fn write_reference(w: &mut glass_format::Writer, t_ns: u64, r: [f64; 3]) {
+    use glass_format::{Message, TruthMsg, round_dp};
+    w.write(
+        t_ns,
+        &Message::Truth(TruthMsg {
+            yaw_deg: round_dp(r[0], 5),
+            pitch_deg: round_dp(r[1], 5),
+            roll_deg: round_dp(r[2], 5),
+            bias_p_dps: None,
+            bias_q_dps: None,
+            bias_r_dps: None,
+        }),
+    )
+    .unwrap();
+}
+
+/// A GPS attitude made from a real log's reference `r` (°) plus the simulator's GPS
+/// noise (0.2 / 0.1 / 0.15° 1σ, yaw / pitch / roll), as the recording's `/gps/attitude`.
+///
+/// # Panics
+/// If the recording cannot be written.
+pub fn write_fix_from_reference(
+    w: &mut glass_format::Writer,
+    t_ns: u64,
+    r: [f64; 3],
+    rng: &mut glass_sim::rng::Rng,
+) {
+    use glass_core::Euler;
+    use glass_format::{GpsAttitudeMsg, Message, round_dp};
+    let sigma_deg = [0.2, 0.1, 0.15];
+    let e = Euler::from_degrees(
+        r[0] + rng.gaussian() * sigma_deg[0],
+        r[1] + rng.gaussian() * sigma_deg[1],
+        r[2] + rng.gaussian() * sigma_deg[2],
+    )
+    .to_degrees_normalized();
+    w.write(
+        t_ns,
+        &Message::GpsAttitude(GpsAttitudeMsg {
+            yaw_deg: round_dp(e[0], 3),
+            pitch_deg: round_dp(e[1], 3),
+            roll_deg: round_dp(e[2], 3),
+            valid: true,
+            sigma_deg: None,
+            slow_sigma_deg: None,
+        }),
+    )
+    .unwrap();
+}
