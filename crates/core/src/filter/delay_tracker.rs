@@ -9,7 +9,8 @@
 //! per pair (Δχ² = 1). A wrong delay shows only where the rate changes between the two
 //! fixes of a pair (a steady turn moves both ends alike), so the filter takes the estimate
 //! once it is known to [`ESTIMATE_SIGMA_SECS`], or sooner when it says the delay in use is
-//! more than 3σ wrong. From then on only the candidates within 20 ms of it are summed. The gyro here is the filter's bias-corrected
+//! more than 3σ wrong. From then on only the candidates within 20 ms of it are summed; should
+//! the least reach the window's end, every sum starts again over the whole range. The gyro here is the filter's bias-corrected
 //! rate, integrated into a rotation that no fix ever corrects.
 
 use super::history::{History, secs_between};
@@ -159,6 +160,15 @@ impl DelayTracker {
         self.pairs += 1;
         let before = self.estimate;
         self.estimate = self.pinned();
+        if self.estimate.is_none()
+            && self.window != (0, CANDIDATES - 1)
+            && self.least_at_window_edge()
+        {
+            // The least has left the window: it was narrowed too soon. Start again over
+            // the whole range (the sums outside the window are behind the rest).
+            self.restart();
+            return before.is_some();
+        }
         if let Some((delay, sigma)) = self.estimate
             && sigma <= ESTIMATE_SIGMA_SECS
             && self.window == (0, CANDIDATES - 1)
@@ -170,6 +180,28 @@ impl DelayTracker {
             );
         }
         self.estimate != before
+    }
+
+    /// Whether the least sum of the window is at one of its ends.
+    fn least_at_window_edge(&self) -> bool {
+        let (lo, hi) = self.window;
+        let least = self
+            .cost
+            .iter()
+            .enumerate()
+            .take(hi + 1)
+            .skip(lo)
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(j, _)| j);
+        least.is_some_and(|j| j == lo || j == hi)
+    }
+
+    /// Forgets every sum: the whole range again, from no pairs.
+    fn restart(&mut self) {
+        self.cost.fill(0.0);
+        self.window = (0, CANDIDATES - 1);
+        self.pairs = 0;
+        self.estimate = None;
     }
 
     /// The least sum's delay and 1σ, once there are pairs enough and a least inside the
@@ -329,6 +361,22 @@ mod tests {
         let mut t = DelayTracker::new();
         t.estimate = Some((d, sigma));
         t.better_than(current, true)
+    }
+
+    #[test]
+    fn a_window_whose_least_reaches_its_edge_starts_again_over_the_whole_range() {
+        let mut t = DelayTracker::new();
+        t.window = (100, 140);
+        t.pairs = 50;
+        // Falling towards the window's upper end: the least lies beyond it.
+        for (j, c) in t.cost.iter_mut().enumerate() {
+            *c = 1000.0 - j as f64;
+        }
+        assert!(t.least_at_window_edge());
+        t.restart();
+        assert_eq!(t.window, (0, super::CANDIDATES - 1));
+        assert_eq!(t.pairs, 0);
+        assert!(t.cost.iter().all(|c| *c == 0.0));
     }
 
     #[test]
