@@ -259,6 +259,24 @@ fn the_commands_measure_and_refuse_what_is_out_of_range() {
         .map_or_else(|| panic!("{out}"), |(v, _)| v.parse().unwrap());
     assert!((ms - 80.0).abs() <= 10.0, "{out}");
     assert!(out.contains("--gps-delay-ms"), "{out}");
+    // `fuse` estimates the delay when asked (the Horizon recording does not by default)
+    // and says what it found; `--estimate-delay=false` switches it off.
+    for (flag, says) in [
+        (None, false),
+        (Some("--estimate-delay"), true),
+        (Some("--estimate-delay=false"), false),
+    ] {
+        let mut cmd = common::bin();
+        cmd.arg("fuse")
+            .arg(&rec)
+            .arg("-o")
+            .arg(dir.path().join("fused.mcap"));
+        cmd.args(flag);
+        let run = cmd.output().unwrap();
+        assert!(run.status.success(), "{flag:?}");
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(stderr.contains("GPS delay"), says, "{flag:?}: {stderr}");
+    }
     for (args, says) in [
         (
             vec!["sim", "--scenario", "flight", "--gps-delay-ms", "1500"],
