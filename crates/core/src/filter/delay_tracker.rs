@@ -9,9 +9,10 @@
 //! per pair (Δχ² = 1). A wrong delay shows only where the rate changes between the two
 //! fixes of a pair (a steady turn moves both ends alike), so the filter takes the estimate
 //! once it is known to [`ESTIMATE_SIGMA_SECS`], or sooner when it says the delay in use is
-//! more than 3σ wrong. From then on only the candidates within 20 ms of it are summed; should
-//! the least reach the window's end, every sum starts again over the whole range. The gyro here is the filter's bias-corrected
-//! rate, integrated into a rotation that no fix ever corrects.
+//! more than 3σ wrong. From then on only the candidates within 20 ms of it are summed;
+//! should the least reach the window's end, every sum starts again over the whole range.
+//! The gyro here is the filter's bias-corrected rate, integrated into a rotation that no
+//! fix ever corrects.
 
 use super::history::{History, secs_between};
 use crate::attitude::quat_exp;
@@ -182,18 +183,22 @@ impl DelayTracker {
         self.estimate != before
     }
 
-    /// Whether the least sum of the window is at one of its ends.
-    fn least_at_window_edge(&self) -> bool {
+    /// The window's least sum: its candidate and the sum.
+    fn least(&self) -> Option<(usize, f64)> {
         let (lo, hi) = self.window;
-        let least = self
-            .cost
+        self.cost
             .iter()
+            .copied()
             .enumerate()
             .take(hi + 1)
             .skip(lo)
-            .min_by(|a, b| a.1.total_cmp(b.1))
-            .map(|(j, _)| j);
-        least.is_some_and(|j| j == lo || j == hi)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// Whether the least sum of the window is at one of its ends.
+    fn least_at_window_edge(&self) -> bool {
+        let (lo, hi) = self.window;
+        self.least().is_some_and(|(j, _)| j == lo || j == hi)
     }
 
     /// Forgets every sum: the whole range again, from no pairs.
@@ -211,14 +216,7 @@ impl DelayTracker {
             return None;
         }
         let (lo, hi) = self.window;
-        let (j, c0) = self
-            .cost
-            .iter()
-            .copied()
-            .enumerate()
-            .take(hi + 1)
-            .skip(lo)
-            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        let (j, c0) = self.least()?;
         if j == lo || j == hi {
             // At the edge of the range (or of the window): the least may lie beyond it.
             return None;

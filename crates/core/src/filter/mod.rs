@@ -278,20 +278,12 @@ impl Ahrs {
             // The true rate may be anything beyond the range: integrating the clipped one
             // would show a wrong attitude with a small 1σ.
             self.counters.gyro_saturated += 1;
-            self.failed = true;
-            self.history.clear();
-            if let Some(tracker) = &mut self.delay_tracker {
-                tracker.break_gyro();
-            }
+            self.break_gyro();
             return;
         }
         if dt_secs > self.cfg.max_gyro_gap_secs {
             self.counters.gyro_gaps += 1;
-            self.failed = true;
-            self.history.clear();
-            if let Some(tracker) = &mut self.delay_tracker {
-                tracker.break_gyro();
-            }
+            self.break_gyro();
             return;
         }
         if let Some(tracker) = &mut self.delay_tracker
@@ -343,6 +335,16 @@ impl Ahrs {
                 self.fold_covariance(t_ns);
             }
             self.update_coast_failure(t_ns);
+        }
+    }
+
+    /// The gyro's motion is no longer known (a gap, a saturated sample): `failed`, and
+    /// nothing integrated before it is joined to what comes after.
+    fn break_gyro(&mut self) {
+        self.failed = true;
+        self.history.clear();
+        if let Some(tracker) = &mut self.delay_tracker {
+            tracker.break_gyro();
         }
     }
 
