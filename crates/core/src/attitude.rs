@@ -143,18 +143,21 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     let (ay, ax) = (y.abs(), x.abs());
     let steep = ay > ax;
     let (lo, hi) = if steep { (ax, ay) } else { (ay, ax) };
-    let t = lo / hi;
-    if hi == 0.0 || !t.is_finite() {
-        // Both zero (the signs pick 0 or π), NaN, or infinite: as the platform does.
+    let sum = ay + ax;
+    if hi == 0.0 || sum.is_nan() || sum > 1e300 {
+        // Both zero (the signs pick 0 or π), NaN, infinite, or so large that `2·hi` below
+        // could overflow: as the platform does.
         return y.atan2(x);
     }
-    // atan(t), t in [0, 1]: reduced about 1/2 or 1 from 7/16 up, then the polynomial.
-    let (k, u) = if t < 0.4375 {
-        (None, t)
-    } else if t < 0.6875 {
-        (Some(0), (2.0 * t - 1.0) / (2.0 + t))
+    // atan(lo/hi), lo/hi in [0, 1]: reduced about 1/2 or 1 from 7/16 up, then the
+    // polynomial. fdlibm reduces t = lo/hi to (2t − 1)/(2 + t) or (t − 1)/(t + 1); the
+    // same quotients written over lo and hi take one division, not two.
+    let (k, u) = if lo < 0.4375 * hi {
+        (None, lo / hi)
+    } else if lo < 0.6875 * hi {
+        (Some(0), (2.0 * lo - hi) / (2.0 * hi + lo))
     } else {
-        (Some(1), (t - 1.0) / (t + 1.0))
+        (Some(1), (lo - hi) / (lo + hi))
     };
     let z = u * u;
     let w = z * z;
@@ -393,6 +396,17 @@ mod tests {
             let ulp = theirs.abs().next_up() - theirs.abs();
             worst_ulps = worst_ulps.max((ours - theirs).abs() / ulp.max(f64::MIN_POSITIVE));
         }
+        // Large and tiny magnitudes take the same one-division reduction.
+        for (y, x) in [
+            (1e300, 6e299),
+            (6e299, -1e300),
+            (-3e-300, 4e-300),
+            (5e-320, 7e-320),
+        ] {
+            let (ours, theirs) = (atan2(y, x), y.atan2(x));
+            let ulp = theirs.abs().next_up() - theirs.abs();
+            worst_ulps = worst_ulps.max((ours - theirs).abs() / ulp);
+        }
         assert!(worst_ulps <= 2.0, "{worst_ulps} ulp");
         for (y, x) in [
             (0.0, 0.0),
@@ -405,6 +419,8 @@ mod tests {
             (-1.0, -0.0),
             (-1.0, -1.0),
             (0.5, f64::INFINITY),
+            (1e308, 6e307),
+            (-6e307, -1e308),
         ] {
             assert_eq!(atan2(y, x).to_bits(), y.atan2(x).to_bits(), "{y} {x}");
         }
