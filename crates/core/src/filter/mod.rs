@@ -646,16 +646,12 @@ impl Ahrs {
     /// The current attitude, biases, mode and 1σ.
     #[must_use]
     pub fn estimate(&self) -> Estimate {
-        let (attitude, s, heading_rate) = self.euler_and_sigma();
+        let (attitude, var, heading_rate) = self.euler_and_variance();
         let mode = self.mode();
         // Written out, not `[0, 1, 2].map(…)`: this runs once per gyro sample.
         let sigma_rad = if self.initialized {
             let v = &self.slow_var;
-            [
-                (s[0] * s[0] + v[0]).sqrt(),
-                (s[1] * s[1] + v[1]).sqrt(),
-                (s[2] * s[2] + v[2]).sqrt(),
-            ]
+            sigma_of([var[0] + v[0], var[1] + v[1], var[2] + v[2]])
         } else {
             [PI, FRAC_PI_2, PI]
         };
@@ -737,7 +733,7 @@ impl Ahrs {
         // The 1σ grows smoothly: look at it once a second of coasting.
         if now_ns >= self.next_sigma_check_ns {
             self.next_sigma_check_ns = now_ns + 1_000_000_000;
-            let (_, sigma, _) = self.euler_and_sigma();
+            let sigma = sigma_of(self.euler_and_variance().1);
             if sigma.iter().any(|s| *s > self.cfg.max_sigma_rad) {
                 self.failed = true;
             }
@@ -1061,12 +1057,14 @@ impl Ahrs {
             })
     }
 
-    /// The attitude, its 1σ `[yaw, pitch, roll]` and the heading's rate (rad/s) at the
-    /// latest gyro time (the attitude carried forward by the gyro's lag, `lead_secs`),
-    /// without touching the state. The quaternion's angles and Euler-rate map come from one
-    /// rotation matrix, with no trigonometry beyond the angles' own `atan2`s.
+    /// The attitude, its variances `[yaw, pitch, roll]` (rad²) and the heading's rate
+    /// (rad/s) at the latest gyro time (the attitude carried forward by the gyro's lag,
+    /// `lead_secs`), without touching the state. The quaternion's angles and Euler-rate map
+    /// come from one rotation matrix, with no trigonometry beyond the angles' own `atan2`s.
+    /// Variances, not 1σ: the caller adds the slow states' share before its one square
+    /// root.
     #[inline]
-    fn euler_and_sigma(&self) -> (Euler, [f64; 3], Option<f64>) {
+    fn euler_and_variance(&self) -> (Euler, [f64; 3], Option<f64>) {
         match &self.att {
             Attitude::Euler(e) => {
                 let f = euler_rate_matrix(e[1], e[2]);
@@ -1086,7 +1084,7 @@ impl Ahrs {
                 let heading_rate = (f.row(0) * self.rate)[(0, 0)];
                 (
                     euler,
-                    sigma_of([a[(0, 0)], a[(1, 1)], a[(2, 2)]]),
+                    [a[(0, 0)], a[(1, 1)], a[(2, 2)]],
                     heading_rate.is_finite().then_some(heading_rate),
                 )
             }
@@ -1118,7 +1116,7 @@ impl Ahrs {
                 // ψ̇ = (q sin φ + r cos φ) / cos θ, from the same entries; not near the
                 // vertical, where the heading itself is not defined.
                 let heading_rate = (c2 > 1e-6).then(|| (cs * self.rate.y + cc * self.rate.z) / c2);
-                (euler, sigma_of(var), heading_rate)
+                (euler, var, heading_rate)
             }
         }
     }
