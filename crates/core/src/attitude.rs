@@ -85,6 +85,15 @@ impl Euler {
         // Not nalgebra's `euler_angles`: its `asin` pitch and yaw/roll ratios turn to noise
         // within a few ulps of ±90° (seen: a 3° error on an exactly vertical up-line).
         // The entries are at most 1: no `hypot` is needed against overflow.
+        // Below 30° of pitch `asin` of the entry is as exact and needs no square root (the
+        // angles come once per gyro sample, and the pitch's is the longest chain).
+        if m[(2, 0)].abs() <= 0.5 {
+            return Self::wrapped(
+                atan2(m[(1, 0)], m[(0, 0)]),
+                asin_small(-m[(2, 0)]),
+                atan2(m[(2, 1)], m[(2, 2)]),
+            );
+        }
         let cos_pitch = (m[(0, 0)] * m[(0, 0)] + m[(1, 0)] * m[(1, 0)]).sqrt();
         let pitch = atan2(-m[(2, 0)], cos_pitch);
         let (yaw, roll) = if cos_pitch > 1e-7 {
@@ -96,9 +105,15 @@ impl Euler {
             // Nose straight down: only φ + ψ is defined.
             (0.0, atan2(-m[(0, 1)], -m[(0, 2)]))
         };
-        // atan2 gives (−π, π] (−π for a −0 numerator); pitch, from a non-negative
-        // denominator, is already within ±π/2: only the signs need a turn, not a `fmod`.
-        // `+ 0.0` turns a −0 (atan2 of −0) into 0, as the wrapping always did.
+        Self::wrapped(yaw, pitch, roll)
+    }
+
+    /// The angles from `atan2`'s (−π, π] (−π for a −0 numerator) into their ranges; pitch,
+    /// from a non-negative denominator or `asin`, is already within ±π/2: only the signs
+    /// need a turn, not a `fmod`. `+ 0.0` turns a −0 (atan2 of −0) into 0, as the wrapping
+    /// always did.
+    #[inline]
+    fn wrapped(yaw: f64, pitch: f64, roll: f64) -> Self {
         let yaw = if yaw < 0.0 { yaw + TAU } else { yaw + 0.0 };
         Self {
             yaw_rad: if yaw >= TAU { 0.0 } else { yaw },
@@ -174,6 +189,34 @@ pub fn atan2(y: f64, x: f64) -> f64 {
         a = PI - a;
     }
     if y.is_sign_negative() { -a } else { a }
+}
+
+/// `asin(x)` for `|x| ≤ 0.5`: fdlibm's rational approximation there (`e_asin.c`, notice
+/// below), within 1 ulp of the platform's, with no square root.
+#[inline]
+fn asin_small(x: f64) -> f64 {
+    // From fdlibm's e_asin.c: "Copyright (C) 1993 by Sun Microsystems, Inc. All rights
+    // reserved. Developed at SunPro, a Sun Microsystems, Inc. business. Permission to use,
+    // copy, modify, and distribute this software is freely granted, provided that this
+    // notice is preserved."
+    const PS: [f64; 6] = [
+        0.166_666_666_666_666_66,
+        -0.325_565_818_622_400_9,
+        0.201_212_532_134_862_93,
+        -4.005_553_450_067_941e-2,
+        7.915_349_942_898_145e-4,
+        3.479_331_075_960_212e-5,
+    ];
+    const QS: [f64; 4] = [
+        -2.403_394_911_734_414,
+        2.020_945_760_233_505_7,
+        -0.688_283_971_605_453_3,
+        7.703_815_055_590_194e-2,
+    ];
+    let t = x * x;
+    let p = t * (PS[0] + t * (PS[1] + t * (PS[2] + t * (PS[3] + t * (PS[4] + t * PS[5])))));
+    let q = 1.0 + t * (QS[0] + t * (QS[1] + t * (QS[2] + t * QS[3])));
+    x + x * (p / q)
 }
 
 /// Wraps an angle to (−π, π]; used for every yaw or roll difference.
@@ -374,6 +417,41 @@ mod tests {
                 .iter()
                 .all(|x| x.is_finite())
         );
+    }
+
+    #[test]
+    fn asin_below_a_half_is_within_one_ulp_of_the_platform() {
+        let mut worst_ulps: f64 = 0.0;
+        for k in -200_000..=200_000 {
+            for x in [
+                f64::from(k) / 400_000.0,
+                f64::from(k) * 1e-9,
+                f64::from(k) * 1e-300,
+            ] {
+                let (ours, theirs) = (asin_small(x), x.asin());
+                let ulp = theirs.abs().next_up() - theirs.abs();
+                worst_ulps = worst_ulps.max((ours - theirs).abs() / ulp);
+            }
+        }
+        assert!(worst_ulps <= 1.0, "{worst_ulps} ulp");
+        assert_eq!(asin_small(-0.0).to_bits(), (-0.0f64).to_bits());
+        // Either side of the switch to `atan2` at 30°, the angles agree with the exact ones.
+        for pitch_deg in [
+            -30.000_001,
+            -29.999_999,
+            29.999_999,
+            30.000_001,
+            30.0,
+            -30.0,
+        ] {
+            let e =
+                Euler::from_rotation_matrix(&(rz(1.0) * ry(f64::to_radians(pitch_deg)) * rx(-2.0)));
+            assert!(
+                (e.pitch_rad.to_degrees() - pitch_deg).abs() < 1e-12,
+                "{pitch_deg}"
+            );
+            assert!((e.yaw_rad - 1.0).abs() < 1e-12 && (e.roll_rad + 2.0).abs() < 1e-12);
+        }
     }
 
     #[test]
