@@ -72,6 +72,31 @@ impl WallWatch {
     }
 }
 
+/// The session's monotonic time (`mono`, ns) and the wall clock ([`wall_secs`]) read
+/// together, for [`WallWatch`]: a delay between the two reads (the thread descheduled on
+/// a busy host) would count as a step of the wall clock and change the step the box
+/// reports. A pair whose monotonic reads either side of the wall clock's are more than
+/// 1 ms apart is read again, three times at most, and the closest pair kept; the time
+/// given is the middle of its two reads.
+#[must_use]
+pub fn clocks_together(mono: impl Fn() -> u64, wall: impl Fn() -> f64) -> (u64, f64) {
+    const CLOSE_NS: u64 = 1_000_000;
+    let mut best: Option<(u64, (u64, f64))> = None;
+    for _ in 0..3 {
+        let before = mono();
+        let wall_s = wall();
+        let spread = mono().saturating_sub(before);
+        let pair = (before + spread / 2, wall_s);
+        if spread <= CLOSE_NS {
+            return pair;
+        }
+        if best.is_none_or(|(s, _)| spread < s) {
+            best = Some((spread, pair));
+        }
+    }
+    best.map_or_else(|| (mono(), wall()), |(_, pair)| pair)
+}
+
 /// The wall clock, s since the Unix epoch (0 before it).
 #[must_use]
 pub fn wall_secs() -> f64 {
@@ -99,6 +124,43 @@ mod tests {
         // Suspend and resume: 30 s forward.
         let fwd = w.look(103_000_000_000, 1_131.0).unwrap();
         assert!((fwd - 30.0).abs() < 1e-9, "{fwd}");
+    }
+
+    #[test]
+    fn the_clocks_are_read_together_or_again() {
+        use std::cell::Cell;
+        // Monotonic reads 5 ms, then 3 ms, then 0.5 ms either side of the wall clock's: the
+        // third pair is taken, its time the middle of its reads.
+        let reads = [0, 5_000_000, 10_000_000, 13_000_000, 20_000_000, 20_500_000];
+        let (k, w) = (Cell::new(0), Cell::new(0.0));
+        let mono = || {
+            k.set(k.get() + 1);
+            reads[k.get() - 1]
+        };
+        let wall = || {
+            w.set(w.get() + 1.0);
+            w.get()
+        };
+        assert_eq!(clocks_together(mono, wall), (20_250_000, 3.0));
+        // Never close: the closest of the three.
+        let reads = [0, 5_000_000, 10_000_000, 12_000_000, 20_000_000, 24_000_000];
+        let (k, w) = (Cell::new(0), Cell::new(0.0));
+        let mono = || {
+            k.set(k.get() + 1);
+            reads[k.get() - 1]
+        };
+        let wall = || {
+            w.set(w.get() + 1.0);
+            w.get()
+        };
+        assert_eq!(clocks_together(mono, wall), (11_000_000, 2.0));
+        // The real clocks, back to back, agree with themselves.
+        let start = std::time::Instant::now();
+        let (t, wall_s) = clocks_together(
+            || u64::try_from(start.elapsed().as_nanos()).unwrap_or(u64::MAX),
+            wall_secs,
+        );
+        assert!(t < 1_000_000_000 && (wall_s - wall_secs()).abs() < 1.0);
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! The ports' threads driving a live session ([`drive`]), and the `level` measurement over
 //! the same threads ([`measure_level`]).
 
-use super::clock::{WallWatch, wall_secs};
+use super::clock::{WallWatch, clocks_together, wall_secs};
 use super::decode::{Reading, decode};
 use super::framing::Framer;
 pub use super::level::LevelMeasure;
@@ -93,7 +93,8 @@ pub fn drive(
     let mut last_byte = ports.clock.now_ns();
     let mut next_flush = last_byte + FLUSH_EVERY_NS;
     let mut next_publish = 0;
-    let mut wall = WallWatch::new(last_byte, wall_secs());
+    let (mono, wall_s) = clocks_together(|| ports.clock.now_ns(), wall_secs);
+    let mut wall = WallWatch::new(mono, wall_s);
     let mut next_wall_look = last_byte + 1_000_000_000;
     assert!(!glass_format::fail_point("live"), "fail point `live`");
     loop {
@@ -127,7 +128,9 @@ pub fn drive(
         // the fusion never waits for them.
         session.poll_controls(now)?;
         if now >= next_wall_look {
-            if let Some(step) = wall.look(now, wall_secs()) {
+            // Not `now`: the controls may have taken a while since it was read.
+            let (mono, wall_s) = clocks_together(|| ports.clock.now_ns(), wall_secs);
+            if let Some(step) = wall.look(mono, wall_s) {
                 session.on_wall_clock_step(now, step)?;
             }
             next_wall_look = now + 1_000_000_000;
