@@ -126,34 +126,30 @@ mod tests {
         assert!((fwd - 30.0).abs() < 1e-9, "{fwd}");
     }
 
+    /// [`clocks_together`] over monotonic reads `reads` and a wall clock counting 1, 2, 3 s.
+    fn scripted(reads: &[u64]) -> (u64, f64) {
+        use std::cell::Cell;
+        let (k, w) = (Cell::new(0), Cell::new(0.0));
+        let mono = || {
+            k.set(k.get() + 1);
+            reads[k.get() - 1]
+        };
+        let wall = || {
+            w.set(w.get() + 1.0);
+            w.get()
+        };
+        clocks_together(mono, wall)
+    }
+
     #[test]
     fn the_clocks_are_read_together_or_again() {
-        use std::cell::Cell;
         // Monotonic reads 5 ms, then 3 ms, then 0.5 ms either side of the wall clock's: the
         // third pair is taken, its time the middle of its reads.
         let reads = [0, 5_000_000, 10_000_000, 13_000_000, 20_000_000, 20_500_000];
-        let (k, w) = (Cell::new(0), Cell::new(0.0));
-        let mono = || {
-            k.set(k.get() + 1);
-            reads[k.get() - 1]
-        };
-        let wall = || {
-            w.set(w.get() + 1.0);
-            w.get()
-        };
-        assert_eq!(clocks_together(mono, wall), (20_250_000, 3.0));
-        // Never close: the closest of the three.
+        assert_eq!(scripted(&reads), (20_250_000, 3.0));
+        // Never close: the closest of the three, and no fourth read.
         let reads = [0, 5_000_000, 10_000_000, 12_000_000, 20_000_000, 24_000_000];
-        let (k, w) = (Cell::new(0), Cell::new(0.0));
-        let mono = || {
-            k.set(k.get() + 1);
-            reads[k.get() - 1]
-        };
-        let wall = || {
-            w.set(w.get() + 1.0);
-            w.get()
-        };
-        assert_eq!(clocks_together(mono, wall), (11_000_000, 2.0));
+        assert_eq!(scripted(&reads), (11_000_000, 2.0));
         // The real clocks, back to back, agree with themselves.
         let start = std::time::Instant::now();
         let (t, wall_s) = clocks_together(
