@@ -81,7 +81,7 @@ impl WallWatch {
 #[must_use]
 pub fn clocks_together(mono: impl Fn() -> u64, wall: impl Fn() -> f64) -> (u64, f64) {
     const CLOSE_NS: u64 = 1_000_000;
-    let mut best: Option<(u64, (u64, f64))> = None;
+    let mut best = (u64::MAX, (0, 0.0));
     for _ in 0..3 {
         let before = mono();
         let wall_s = wall();
@@ -90,11 +90,11 @@ pub fn clocks_together(mono: impl Fn() -> u64, wall: impl Fn() -> f64) -> (u64, 
         if spread <= CLOSE_NS {
             return pair;
         }
-        if best.is_none_or(|(s, _)| spread < s) {
-            best = Some((spread, pair));
+        if spread <= best.0 {
+            best = (spread, pair);
         }
     }
-    best.map_or_else(|| (mono(), wall()), |(_, pair)| pair)
+    best.1
 }
 
 /// The wall clock, s since the Unix epoch (0 before it).
