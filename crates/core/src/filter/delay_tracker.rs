@@ -139,9 +139,13 @@ impl DelayTracker {
             return false;
         };
         let shifted = |t_ns: u64, s: f64| t_ns as f64 * 1e-9 - s;
-        let (first, last) = (first_ns as f64 * 1e-9, last_ns as f64 * 1e-9);
         let (lo, hi) = self.window;
-        if shifted(pair.t0_ns, candidate(hi)) < first || shifted(pair.t1_ns, candidate(lo)) > last {
+        // In integer ns: in f64 seconds the gyro sample exactly 100 ms after a fix could
+        // fall short of it by a rounding, and the pair was lost.
+        let shifted_ns = |t_ns: u64, s: f64| i128::from(t_ns) - (s * 1e9).round() as i128;
+        if shifted_ns(pair.t0_ns, candidate(hi)) < i128::from(first_ns)
+            || shifted_ns(pair.t1_ns, candidate(lo)) > i128::from(last_ns)
+        {
             return false;
         }
         let inv_turn = pair.turn.inverse();
@@ -375,6 +379,26 @@ mod tests {
         assert_eq!(t.window, (0, super::CANDIDATES - 1));
         assert_eq!(t.pairs, 0);
         assert!(t.cost.iter().all(|c| *c == 0.0));
+    }
+
+    /// Fixes every 0.5 s on the gyro's own 10 ms grid, far into a flight (where f64
+    /// seconds round): every pair the gyro has passed is compared, none lost.
+    #[test]
+    fn no_pair_is_lost_to_rounding() {
+        let mut t = DelayTracker::new();
+        let start_ns = 1_000_000_000_000u64;
+        let w = Vector3::new(0.1, -0.05, 0.2);
+        let mut fixes = 0u32;
+        for k in 0..30_000u64 {
+            let t_ns = start_ns + k * 10_000_000;
+            t.push(t_ns, &w, 0.01);
+            if k % 50 == 0 {
+                t.fix(t_ns, quat_exp(&(w * (k as f64 * 0.01))));
+                fixes += 1;
+            }
+        }
+        // The last pair waits for the gyro to pass its end by 100 ms.
+        assert_eq!(t.pairs, fixes - 2);
     }
 
     #[test]
