@@ -3,20 +3,23 @@
 //!
 //! Each pair of consecutive fixes turns the body by `F = q₀⁻¹ q₁`; the gyro, read over the
 //! same interval moved back by a candidate delay `s`, turns it by `G(s)`. The mismatch
-//! `|F⁻¹ G(s)|²` is summed per candidate, every 1 ms from −100 to 400 ms, over all the
-//! pairs seen; the sum's least, refined by a parabola through its neighbours, is the
-//! estimate, and its 1σ comes from the parabola's curvature and the least sum's residual
-//! per pair (Δχ² = 1). A wrong delay shows only where the rate changes between the two
-//! fixes of a pair (a steady turn moves both ends alike), so the filter takes the estimate
-//! once it is known to [`ESTIMATE_SIGMA_SECS`], or sooner when it says the delay in use is
-//! more than 3σ wrong. From then on only the candidates within 20 ms of it are summed;
-//! should the least reach the window's end, every sum starts again over the whole range.
-//! The gyro here is the filter's bias-corrected rate, integrated into a rotation that no
-//! fix ever corrects.
+//! `F⁻¹ G(s)` (a rotation vector) is summed per candidate, every 1 ms from −100 to 400 ms,
+//! over all the pairs seen, as squares and as moments about each pair's length: the gyro's
+//! constant bias turns every pair by bias × length, and the bias that fits best is taken
+//! out at each candidate, as `delay` does. The gyro is the calibrated one without the
+//! filter's bias estimate, which fixes weighed with a wrong delay would move. The sum's
+//! least, refined by a parabola fitted over ±20 ms about it, is the estimate, and its 1σ
+//! comes from that parabola's curvature and the least sum's residual per pair (Δχ² = 1).
+//! A wrong delay shows only where the rate changes between the two fixes of a pair (a
+//! steady turn moves both ends alike), so the filter takes the estimate once it is known
+//! to [`ESTIMATE_SIGMA_SECS`], or sooner when it says the delay in use is more than 3σ
+//! wrong (see [`DelayTracker::better_than`]). From then on only the candidates within
+//! 20 ms of it are summed; should the least reach the window's end, every sum starts again
+//! over the whole range.
 
 use super::history::{History, secs_between};
 use crate::attitude::quat_exp;
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use std::collections::VecDeque;
 
 /// The smallest candidate delay, s (a gyro 100 ms later than the fixes).
@@ -30,7 +33,7 @@ const MAX_PAIR_SECS: f64 = 1.0;
 /// Pairs before an estimate is taken.
 const MIN_PAIRS: u32 = 10;
 /// The estimate's 1σ, s, at which it is taken.
-pub(super) const ESTIMATE_SIGMA_SECS: f64 = 0.003;
+pub(super) const ESTIMATE_SIGMA_SECS: f64 = 0.01;
 /// Gyro samples kept: 2 s at 1 kHz, the interval and the candidates' 0.5 s at any rate up
 /// to that.
 const RING: usize = 2048;
@@ -38,6 +41,8 @@ const RING: usize = 2048;
 /// steps either side of it go on being summed (their sums so far are the full scan's, so
 /// they stay comparable): a twelfth of the work per pair.
 const WINDOW_HALF: usize = 20;
+/// The candidates either side of the least that the parabola is fitted to.
+const FIT_HALF: usize = 20;
 
 /// One pair of consecutive fixes waiting for the gyro to pass its end plus the largest
 /// negative delay.
@@ -57,7 +62,15 @@ pub(super) struct DelayTracker {
     gyro: UnitQuaternion<f64>,
     last_fix: Option<(u64, UnitQuaternion<f64>)>,
     pending: VecDeque<Pair>,
+    /// Per candidate: the least sum of squared mismatches over the pairs seen, with the
+    /// gyro's constant bias that fits them best taken out (`squares − |moments|²/lengths`).
     cost: Box<[f64; CANDIDATES]>,
+    /// Per candidate: the sum of the squared mismatches.
+    squares: Box<[f64; CANDIDATES]>,
+    /// Per candidate: the sum of each pair's length times its mismatch (rotation vector).
+    moments: Box<[Vector3<f64>; CANDIDATES]>,
+    /// The sum of the pairs' squared lengths, s².
+    lengths: f64,
     /// The candidates still summed, first and last.
     window: (usize, usize),
     pairs: u32,
@@ -72,6 +85,9 @@ impl DelayTracker {
             last_fix: None,
             pending: VecDeque::new(),
             cost: Box::new([0.0; CANDIDATES]),
+            squares: Box::new([0.0; CANDIDATES]),
+            moments: Box::new([Vector3::zeros(); CANDIDATES]),
+            lengths: 0.0,
             window: (0, CANDIDATES - 1),
             pairs: 0,
             estimate: None,
@@ -122,13 +138,16 @@ impl DelayTracker {
     }
 
     /// Whether the filter should move from the delay `current` it weighs fixes with to the
-    /// estimate: once it is known to [`ESTIMATE_SIGMA_SECS`], or sooner when the fixes are
-    /// being gated (`rejecting`) and the estimate says `current` is more than 3σ wrong. A
-    /// rough estimate's 1σ is too small (neighbouring pairs share a fix, and the gyro's own
-    /// errors turn with the motion): while the fixes are fused, waiting costs nothing.
+    /// estimate: once it is known to [`ESTIMATE_SIGMA_SECS`]; sooner when it says `current`
+    /// is more than 3σ wrong and it is known to twice that, or the fixes are being gated
+    /// (`rejecting`). An estimate from the first turn or two can be far out (one turn's
+    /// entry and exit are a few pairs): until then the filter weighs each fix with the
+    /// delay's uncertainty instead (`Ahrs::delay_covariance`).
     pub(super) fn better_than(&self, current: f64, rejecting: bool) -> Option<(f64, f64)> {
         let (delay, sigma) = self.estimate?;
-        (sigma <= ESTIMATE_SIGMA_SECS || (rejecting && (delay - current).abs() > 3.0 * sigma))
+        let wrong = (delay - current).abs() > 3.0 * sigma;
+        (sigma <= ESTIMATE_SIGMA_SECS
+            || (wrong && (rejecting || sigma <= 2.0 * ESTIMATE_SIGMA_SECS)))
             .then_some((delay, sigma))
     }
 
@@ -149,6 +168,8 @@ impl DelayTracker {
             return false;
         }
         let inv_turn = pair.turn.inverse();
+        let length = secs_between(pair.t1_ns, pair.t0_ns);
+        self.lengths += length * length;
         // From the largest candidate down, the shifted times only grow: two cursors walk
         // the ring instead of searching it for each candidate.
         let mut at0 = Cursor::new(&self.ring, shifted(pair.t0_ns, candidate(hi)));
@@ -157,10 +178,16 @@ impl DelayTracker {
             let s = candidate(j);
             let a = at0.rotation(&self.ring, shifted(pair.t0_ns, s));
             let b = at1.rotation(&self.ring, shifted(pair.t1_ns, s));
-            // 4 sin²(θ/2) = 2 (1 − cos θ): the squared angle θ² where it is small, and
-            // growing with it everywhere, without a trigonometric call.
+            // 2 sin(θ/2)·axis: the rotation vector where the angle is small, without a
+            // trigonometric call (|·|² = 4 sin²(θ/2), growing with θ everywhere).
             let miss = inv_turn.into_inner() * (a.inverse() * b).into_inner();
-            self.cost[j] += 4.0 * miss.imag().norm_squared();
+            let m = miss.imag() * (2.0 * miss.w.signum());
+            self.squares[j] += m.norm_squared();
+            self.moments[j] += m * length;
+            // The gyro's bias turns every pair by bias × length: the one that fits best is
+            // taken out at each candidate (the gyro here is not corrected by the filter's
+            // bias estimate, which fixes weighed with a wrong delay would move).
+            self.cost[j] = self.squares[j] - self.moments[j].norm_squared() / self.lengths;
         }
         self.pairs += 1;
         let before = self.estimate;
@@ -208,6 +235,9 @@ impl DelayTracker {
     /// Forgets every sum: the whole range again, from no pairs.
     fn restart(&mut self) {
         self.cost.fill(0.0);
+        self.squares.fill(0.0);
+        self.moments.fill(Vector3::zeros());
+        self.lengths = 0.0;
         self.window = (0, CANDIDATES - 1);
         self.pairs = 0;
         self.estimate = None;
@@ -220,18 +250,32 @@ impl DelayTracker {
             return None;
         }
         let (lo, hi) = self.window;
-        let (j, c0) = self.least()?;
+        let (j, _) = self.least()?;
         if j == lo || j == hi {
             // At the edge of the range (or of the window): the least may lie beyond it.
             return None;
         }
-        let (cm, cp) = (self.cost[j - 1], self.cost[j + 1]);
-        let curvature = (cm + cp - 2.0 * c0) / (2.0 * STEP_SECS * STEP_SECS);
+        // A parabola fitted over ±FIT_HALF candidates, not through the least's two
+        // neighbours: between gyro samples the sums bend at every sample, and that local
+        // curvature is no measure of what the pairs know of the delay.
+        let (from, to) = (j.saturating_sub(FIT_HALF).max(lo), (j + FIT_HALF).min(hi));
+        let (mut normal, mut rhs) = (Matrix3::zeros(), Vector3::zeros());
+        for k in from..=to {
+            let x = (k as f64 - j as f64) * STEP_SECS;
+            let row = Vector3::new(1.0, x, x * x);
+            normal += row * row.transpose();
+            rhs += row * self.cost[k];
+        }
+        let coef = normal.lu().solve(&rhs)?;
+        let curvature = coef[2];
         if curvature <= 0.0 || !curvature.is_finite() {
             return None;
         }
-        let offset = ((cm - cp) / (4.0 * curvature * STEP_SECS)).clamp(-STEP_SECS, STEP_SECS);
-        let least = c0 - curvature * offset * offset;
+        let offset = -coef[1] / (2.0 * curvature);
+        if offset.abs() > FIT_HALF as f64 * STEP_SECS {
+            return None;
+        }
+        let least = coef[0] - curvature * offset * offset;
         // The residual per pair is the noise of one comparison; Δχ² = 1 is a rise of it.
         let per_pair = least.max(0.0) / f64::from(self.pairs);
         let sigma = (per_pair / curvature).sqrt();
@@ -407,13 +451,19 @@ mod tests {
     }
 
     #[test]
-    fn a_rough_estimate_moves_the_delay_only_while_fixes_are_gated_and_it_says_it_is_wrong() {
+    fn a_rough_estimate_moves_the_delay_only_when_it_says_it_is_wrong() {
         let mut t = DelayTracker::new();
-        t.estimate = Some((0.06, 0.01));
-        assert_eq!(t.better_than(0.0, true), Some((0.06, 0.01)));
+        // Known to 50 ms: only while fixes are gated, and only if 3σ wrong.
+        t.estimate = Some((0.2, 0.05));
+        assert_eq!(t.better_than(0.0, true), Some((0.2, 0.05)));
         assert_eq!(t.better_than(0.0, false), None);
-        assert_eq!(t.better_than(0.04, true), None);
-        t.estimate = Some((0.06, 0.002));
-        assert_eq!(t.better_than(0.059, false), Some((0.06, 0.002)));
+        assert_eq!(t.better_than(0.1, true), None);
+        // Known to 15 ms: also while every fix is fused, if 3σ wrong.
+        t.estimate = Some((0.06, 0.015));
+        assert_eq!(t.better_than(0.0, false), Some((0.06, 0.015)));
+        assert_eq!(t.better_than(0.04, false), None);
+        // Known to 10 ms: taken.
+        t.estimate = Some((0.06, 0.008));
+        assert_eq!(t.better_than(0.059, false), Some((0.06, 0.008)));
     }
 }

@@ -286,14 +286,15 @@ impl Ahrs {
             self.break_gyro();
             return;
         }
+        let calibrated = self.calibrated_rate(rate_rad_per_sec);
         if let Some(tracker) = &mut self.delay_tracker
-            && tracker.push(t_ns, &omega, dt_secs)
+            && tracker.push(t_ns, &calibrated, dt_secs)
             && let Some((delay, sigma)) =
                 tracker.better_than(self.delay_secs, self.consecutive_rejections > 0)
         {
             self.delay_secs = delay;
             // A rough estimate weighs the fixes better than a wrong delay, but the display
-            // is carried forward only by a gyro lag known to a few ms.
+            // is carried forward only by a gyro lag known to 10 ms.
             if sigma <= delay_tracker::ESTIMATE_SIGMA_SECS {
                 self.lead_secs = lead_secs(&self.cfg, delay);
             }
@@ -558,6 +559,16 @@ impl Ahrs {
     /// rate-map estimate with its states.
     fn corrected_rate(&self, rate: &Vector3<f64>) -> Vector3<f64> {
         let r = rate - self.bias - self.thermal_bias - self.g_bias;
+        match &self.gyro_map {
+            Some(rm) => rm.corrected(&r),
+            None => r,
+        }
+    }
+
+    /// The gyro's rate with its calibrations (temperature, g-sensitivity, rate map) but
+    /// not the estimated bias: what the delay tracker compares with the fixes.
+    fn calibrated_rate(&self, rate: &Vector3<f64>) -> Vector3<f64> {
+        let r = rate - self.thermal_bias - self.g_bias;
         match &self.gyro_map {
             Some(rm) => rm.corrected(&r),
             None => r,
