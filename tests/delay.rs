@@ -97,7 +97,8 @@ fn a_late_gps_is_measured_to_within_10_ms_and_then_fused_whole() {
 }
 
 /// The `mems` profile's default `--estimate-delay`: the filter, told nothing, finds the
-/// delay from its own fixes and gyro while it flies, and weighs the fixes with it.
+/// delay from its own fixes and gyro while it flies, and weighs the fixes with it: within
+/// 10 ms, ≥ 95 % fused, no reset and ≤ 0.1° rms per axis.
 #[test]
 fn the_filter_finds_the_delay_itself_while_it_flies() {
     let dir = common::scratch();
@@ -125,6 +126,11 @@ fn the_filter_finds_the_delay_itself_while_it_flies() {
         );
         assert!(fused_fraction(&c) >= 0.95, "{delay_ms} ms: {c:?}");
         assert_eq!(c.resets, 0, "{delay_ms} ms: {c:?}");
+        // The issue's ≤ 0.1° per axis, told nothing.
+        assert!(
+            [rms.yaw, rms.pitch, rms.roll].iter().all(|x| *x <= 0.1),
+            "{delay_ms} ms: {rms:?}"
+        );
     }
 }
 

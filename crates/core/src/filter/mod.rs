@@ -65,6 +65,10 @@ const KNOWN_BIAS_COAST_SECS: f64 = 10.0;
 
 /// A gyro sample this close to the range (a fraction of it) is saturated.
 const SATURATED: f64 = 0.995;
+/// The 1σ of the delay in use before the tracker has an estimate, s
+/// ([`Ahrs::delay_covariance`]): receivers' delays are tens of ms, and the tracker looks
+/// from −100 ms.
+const DELAY_PRIOR_SIGMA_SECS: f64 = 0.1;
 
 /// The quaternion's gyro steps between renormalisations (rounding moves its norm by about
 /// 1e-16 a step: 64 steps stay within 1e-14 of 1).
@@ -388,7 +392,8 @@ impl Ahrs {
             self.slow_var = fix.slow_sigma_rad.map_or([0.0; 3], |s| s.map(|x| x * x));
             return Ok(self.reset_to(t_ns, fix, &r_euler));
         }
-        let r = self.measurement_covariance(&r_euler);
+        let delay_r = self.delay_covariance();
+        let r = self.measurement_covariance(&r_euler) + delay_r;
         let innovation = self.innovation(t_ns, &fix.attitude);
 
         // Prior covariance at the fix: the steady state when on schedule, else propagated.
@@ -397,6 +402,7 @@ impl Ahrs {
             let t = self.steady.interval_secs;
             (since - t).abs() <= 0.25 * t
                 && (fix.sigma_rad.is_none() || (r_euler - design_r).norm() <= 0.1 * design_r.norm())
+                && delay_r.norm() <= 0.1 * design_r.norm()
         };
         let s = if on_schedule {
             self.steady_prior_attitude + r
@@ -787,6 +793,29 @@ impl Ahrs {
                     + Vector3::x() * Vector3::x().transpose() * r_euler[(2, 2)]
             }
         }
+    }
+
+    /// What a wrong delay adds to a fix's error, in the error frame: while the delay is
+    /// being estimated ([`Config::estimate_delay`]), the fix weighed against the attitude of
+    /// the wrong instant is off by the rate times the delay's error. A considered state
+    /// (Schmidt): its variance `σ_d²·(Mω)(Mω)ᵀ`, with `M` the rate's map into the error
+    /// frame (identity in body axes, the Euler-rate matrix for the paper's form) and `σ_d²`
+    /// the squared distance of the delay in use from the tracker's estimate plus that
+    /// estimate's variance ([`DELAY_PRIOR_SIGMA_SECS`] before it has one). Told the delay
+    /// and not estimating it, nothing.
+    fn delay_covariance(&self) -> Matrix3<f64> {
+        let Some(tracker) = &self.delay_tracker else {
+            return Matrix3::zeros();
+        };
+        let var = tracker.estimate().map_or(
+            DELAY_PRIOR_SIGMA_SECS * DELAY_PRIOR_SIGMA_SECS,
+            |(delay, sigma)| (delay - self.delay_secs).powi(2) + sigma * sigma,
+        );
+        let rate = match &self.att {
+            Attitude::Euler(e) => euler_rate_matrix(e[1], e[2]) * self.rate,
+            Attitude::Quat(_) => self.rate,
+        };
+        rate * rate.transpose() * var
     }
 
     /// Innovation in the error frame: fix minus prediction at the fix's time.
@@ -1262,6 +1291,49 @@ mod gyro_lag_tests {
                 (late_gps - plain).abs() < 1e-9,
                 "{formulation:?}: {late_gps}"
             );
+        }
+    }
+}
+
+#[cfg(test)]
+mod delay_covariance_tests {
+    use super::Ahrs;
+    use crate::config::Config;
+    use crate::types::Formulation;
+    use nalgebra::{Matrix3, Vector3};
+
+    /// Estimating the delay, a fix is weighed with the rate times the delay's 1σ (100 ms
+    /// before the tracker has an estimate); told the delay, with nothing more. Level and
+    /// turning about z, both forms see the turn rate on the yaw axis alone: body z for the
+    /// quaternion, the first Euler angle for the paper's form.
+    #[test]
+    fn a_fix_carries_the_delays_uncertainty_times_the_rate() {
+        let rate = Vector3::new(0.0, 0.0, 0.17);
+        for formulation in [Formulation::Quaternion, Formulation::Paper] {
+            for estimate_delay in [true, false] {
+                let mut f = Ahrs::new(Config {
+                    formulation,
+                    estimate_delay,
+                    ..Config::default()
+                })
+                .unwrap();
+                for k in 1..=100 {
+                    f.propagate(k * 10_000_000, &rate);
+                }
+                let got = f.delay_covariance();
+                let mut want = Matrix3::zeros();
+                let yaw = match formulation {
+                    Formulation::Quaternion => 2,
+                    Formulation::Paper => 0,
+                };
+                if estimate_delay {
+                    want[(yaw, yaw)] = (0.1f64 * 0.17).powi(2);
+                }
+                assert!(
+                    (got - want).norm() <= 1e-15,
+                    "{formulation:?} {estimate_delay}: {got} against {want}"
+                );
+            }
         }
     }
 }
