@@ -271,11 +271,15 @@ impl DelayTracker {
         if curvature <= 0.0 || !curvature.is_finite() {
             return None;
         }
-        let offset = -coef[1] / (2.0 * curvature);
-        if offset.abs() > FIT_HALF as f64 * STEP_SECS {
-            return None;
-        }
-        let least = coef[0] - curvature * offset * offset;
+        let least = coef[0] - coef[1] * coef[1] / (4.0 * curvature);
+        // The least itself refined by the parabola through its two neighbours.
+        let (cm, c0, cp) = (self.cost[j - 1], self.cost[j], self.cost[j + 1]);
+        let local = (cm + cp - 2.0 * c0) / (2.0 * STEP_SECS * STEP_SECS);
+        let offset = if local > 0.0 {
+            ((cm - cp) / (4.0 * local * STEP_SECS)).clamp(-STEP_SECS, STEP_SECS)
+        } else {
+            0.0
+        };
         // The residual per pair is the noise of one comparison; Δχ² = 1 is a rise of it.
         let per_pair = least.max(0.0) / f64::from(self.pairs);
         let sigma = (per_pair / curvature).sqrt();

@@ -290,8 +290,11 @@ impl Ahrs {
             self.break_gyro();
             return;
         }
-        let calibrated = self.calibrated_rate(rate_rad_per_sec);
-        if let Some(tracker) = &mut self.delay_tracker
+        let calibrated = self
+            .delay_tracker
+            .is_some()
+            .then(|| self.calibrated_rate(rate_rad_per_sec));
+        if let (Some(tracker), Some(calibrated)) = (&mut self.delay_tracker, calibrated)
             && tracker.push(t_ns, &calibrated, dt_secs)
             && let Some((delay, sigma)) =
                 tracker.better_than(self.delay_secs, self.consecutive_rejections > 0)
