@@ -149,8 +149,7 @@ fn the_px4_sample_flight_fuses_with_the_mems_profile() {
         "not aided throughout after {aided_at} s"
     );
     // Adapting the noise (off by default): the 1σ covers the reference more often on
-    // every axis, but with the noise scaled up the biases are not learnt well enough for
-    // `aided` within the log (docs/fusion.md).
+    // every axis (docs/fusion.md).
     let adapted_path = scratch.path().join("px4-adapted.mcap");
     let adapting = FilterOptions {
         adaptive_noise: true,
