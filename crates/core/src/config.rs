@@ -70,9 +70,10 @@ pub struct Config {
     /// Estimate [`Config::gps_delay_secs`] while running (`--estimate-delay`;
     /// `crate::filter` module `delay_tracker`): each pair of consecutive fixes' rotation
     /// against the gyro's over the same interval moved back by each candidate delay, −100 to
-    /// 400 ms; once they pin it to 3 ms (1σ), or sooner when they say the delay in use is
+    /// 400 ms; once they pin it to 10 ms (1σ), or sooner when they say the delay in use is
     /// more than 3σ wrong, the fixes are weighed with the estimate
-    /// ([`crate::Ahrs::gps_delay_secs`]). `gps_delay_secs` is the value until then.
+    /// ([`crate::Ahrs::gps_delay_secs`]). `gps_delay_secs` is the value until then, and
+    /// meanwhile each fix carries the delay's uncertainty times the rate.
     pub estimate_delay: bool,
     /// Adapt the gyro noise to the fixes (`--adaptive-noise`): when the innovations' test
     /// ratio per degree of freedom, averaged over about 20 fixes, says the filter is too
