@@ -80,8 +80,11 @@ pub struct Config {
     /// sure of itself (over 1.4), the gyro's noise density, random walk and
     /// [`Config::motion_noise`] are scaled up,
     /// a factor 2^¼ on the variance a fix, up to 10⁴; when it says too unsure (under 0.7),
-    /// down to 0.01. The gain is designed again for the scaled noise at each step. Off:
-    /// the profile's noise as designed.
+    /// down to 0.01. That factor multiplies what the gyro's own samples say: their white
+    /// noise (from second differences, after 1000 samples) against the profile's angle
+    /// random walk. The gain is designed again for the scaled noise at each step, and when
+    /// the measured noise has moved the scale by half a step. Off: the profile's noise as
+    /// designed.
     pub adaptive_noise: bool,
     /// States for the gyro's scale-factor errors (and, with `misalignment`, its cross-axis
     /// couplings), estimated from the fixes while the body turns (`--scale-states`,

@@ -23,6 +23,7 @@ mod delay_tracker;
 mod history;
 mod partial;
 mod rate_map;
+mod white_noise;
 
 use super::attitude::{
     Euler, euler_rate_matrix, quat_exp, renormalized, rotate_by, rotation_vector,
@@ -41,6 +42,7 @@ use crate::types::{
 use delay_tracker::DelayTracker;
 use history::{History, secs_between};
 use rate_map::RateMap;
+use white_noise::WhiteNoise;
 
 /// Fixes the running mean of the NIS is taken over (about 10 s at 2 Hz).
 const NIS_WINDOW_FIXES: f64 = 20.0;
@@ -110,6 +112,10 @@ pub struct Ahrs {
     /// fixes' NIS over its 3 degrees of freedom.
     noise_scale: f64,
     nis_mean: f64,
+    /// The factor the NIS's mean steps, on top of what the gyro's own white noise says.
+    nis_factor: f64,
+    /// [`Config::adaptive_noise`]'s measurement of the gyro's white noise.
+    white: WhiteNoise,
     att: Attitude,
     bias: Vector3<f64>,
     cov: Covariance,
@@ -183,6 +189,8 @@ impl Ahrs {
             noise: cfg.noise,
             noise_scale: 1.0,
             nis_mean: 1.0,
+            nis_factor: 1.0,
+            white: WhiteNoise::default(),
             att,
             bias: Vector3::zeros(),
             cov: Covariance {
@@ -290,6 +298,9 @@ impl Ahrs {
             self.break_gyro();
             return;
         }
+        if self.cfg.adaptive_noise {
+            self.white.push(rate_rad_per_sec, dt_secs);
+        }
         let calibrated = self
             .delay_tracker
             .is_some()
@@ -351,6 +362,7 @@ impl Ahrs {
     fn break_gyro(&mut self) {
         self.failed = true;
         self.history.clear();
+        self.white.break_gyro();
         if let Some(tracker) = &mut self.delay_tracker {
             tracker.break_gyro();
         }
@@ -1002,20 +1014,35 @@ impl Ahrs {
             25.0
         };
         self.nis_mean += (ratio - self.nis_mean) / NIS_WINDOW_FIXES;
-        let step = if self.nis_mean > NIS_BAND.1 && self.noise_scale < NOISE_SCALE_MAX {
-            NOISE_STEP
-        } else if self.nis_mean < NIS_BAND.0 && self.noise_scale > NOISE_SCALE_MIN {
-            1.0 / NOISE_STEP
+        let stepped = if self.nis_mean > NIS_BAND.1 && self.nis_factor < NOISE_SCALE_MAX {
+            Some(NOISE_STEP)
+        } else if self.nis_mean < NIS_BAND.0 && self.nis_factor > NOISE_SCALE_MIN {
+            Some(1.0 / NOISE_STEP)
         } else {
-            return;
+            None
         };
-        let scale = (self.noise_scale * step).clamp(NOISE_SCALE_MIN, NOISE_SCALE_MAX);
+        let factor = stepped.map_or(self.nis_factor, |step| {
+            (self.nis_factor * step).clamp(NOISE_SCALE_MIN, NOISE_SCALE_MAX)
+        });
+        // The gyro's own white noise against the profile's, times what the fixes say.
+        let white = self.white.density_squared().map_or(1.0, |d2| {
+            let arw = &self.cfg.noise.gyro_arw_rad_per_sqrt_sec;
+            let profile = arw.iter().map(|n| n * n).sum::<f64>() / 3.0;
+            if profile > 0.0 { d2 / profile } else { 1.0 }
+        });
+        let scale = (white * factor).clamp(NOISE_SCALE_MIN, NOISE_SCALE_MAX);
+        // Designed again on a step, or once the measured noise has moved the scale by
+        // more than half a step.
+        if stepped.is_none() && (scale / self.noise_scale).ln().abs() < 0.5 * NOISE_STEP.ln() {
+            return;
+        }
         let noise = self.cfg.noise.with_gyro_scaled(scale.sqrt());
         // A scale the design cannot take is not taken.
         let Ok(steady) = gain::design(&noise, self.frame) else {
             return;
         };
         self.noise_scale = scale;
+        self.nis_factor = factor;
         self.noise = noise;
         self.rrw = noise.design_rrw();
         self.steady = steady;
