@@ -293,13 +293,15 @@ pub struct FilterArgs {
     pub gyro_lag_ms: f64,
     /// Estimate the GPS attitude's delay while running (as `delay` does over a recording,
     /// from the fixes' rotations against the gyro's) and weigh the fixes with it once it
-    /// is known to 3 ms; `--gps-delay-ms` is the value until then. On by default with the
-    /// `mems` profile; `--estimate-delay=false` switches it off.
+    /// is known to 10 ms; `--gps-delay-ms` is the value until then, each fix carrying the
+    /// delay's uncertainty times the rate. On by default with the `mems` profile;
+    /// `--estimate-delay=false` switches it off.
     #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
     pub estimate_delay: Option<bool>,
-    /// Adapt the gyro's noise to what the fixes say of it (the innovations' statistics
-    /// over about 20 fixes), instead of trusting the profile's numbers: for a gyro whose
-    /// noise in motion the profile does not know. The factor shows on `/ahrs/attitude`
+    /// Adapt the gyro's noise to what its own samples say of it (their white noise) and
+    /// what the fixes say (the innovations' statistics over about 20 fixes), instead of
+    /// trusting the profile's numbers: for a gyro whose noise, at rest or in motion, the
+    /// profile does not know. The factor shows on `/ahrs/attitude`
     /// (`noise_scale`) and in the display's status line.
     #[arg(long)]
     pub adaptive_noise: bool,
