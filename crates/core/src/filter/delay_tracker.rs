@@ -8,8 +8,9 @@
 //! constant bias turns every pair by bias × length, and the bias that fits best is taken
 //! out at each candidate, as `delay` does. The gyro is the calibrated one without the
 //! filter's bias estimate, which fixes weighed with a wrong delay would move. The sum's
-//! least, refined by a parabola fitted over ±20 ms about it, is the estimate, and its 1σ
-//! comes from that parabola's curvature and the least sum's residual per pair (Δχ² = 1).
+//! least, refined by the parabola through its two neighbours, is the estimate; its 1σ
+//! comes from the curvature of a parabola fitted over ±20 ms about it and the least sum's
+//! residual per pair (Δχ² = 1).
 //! A wrong delay shows only where the rate changes between the two fixes of a pair (a
 //! steady turn moves both ends alike), so the filter takes the estimate once it is known
 //! to [`ESTIMATE_SIGMA_SECS`], or sooner when it says the delay in use is more than 3σ
@@ -62,9 +63,6 @@ pub(super) struct DelayTracker {
     gyro: UnitQuaternion<f64>,
     last_fix: Option<(u64, UnitQuaternion<f64>)>,
     pending: VecDeque<Pair>,
-    /// Per candidate: the least sum of squared mismatches over the pairs seen, with the
-    /// gyro's constant bias that fits them best taken out (`squares − |moments|²/lengths`).
-    cost: Box<[f64; CANDIDATES]>,
     /// Per candidate: the sum of the squared mismatches.
     squares: Box<[f64; CANDIDATES]>,
     /// Per candidate: the sum of each pair's length times its mismatch (rotation vector).
@@ -84,7 +82,6 @@ impl DelayTracker {
             gyro: UnitQuaternion::identity(),
             last_fix: None,
             pending: VecDeque::new(),
-            cost: Box::new([0.0; CANDIDATES]),
             squares: Box::new([0.0; CANDIDATES]),
             moments: Box::new([Vector3::zeros(); CANDIDATES]),
             lengths: 0.0,
@@ -184,10 +181,6 @@ impl DelayTracker {
             let m = miss.imag() * (2.0 * miss.w.signum());
             self.squares[j] += m.norm_squared();
             self.moments[j] += m * length;
-            // The gyro's bias turns every pair by bias × length: the one that fits best is
-            // taken out at each candidate (the gyro here is not corrected by the filter's
-            // bias estimate, which fixes weighed with a wrong delay would move).
-            self.cost[j] = self.squares[j] - self.moments[j].norm_squared() / self.lengths;
         }
         self.pairs += 1;
         let before = self.estimate;
@@ -214,15 +207,23 @@ impl DelayTracker {
         self.estimate != before
     }
 
+    /// The `j`-th candidate's least sum of squared mismatches over the pairs seen: the
+    /// gyro's bias turns every pair by bias × length, and the bias that fits them best is
+    /// taken out (`squares − |moments|²/lengths`). Comparable between the candidates of the
+    /// window, which have all seen the same pairs.
+    fn cost(&self, j: usize) -> f64 {
+        if self.lengths > 0.0 {
+            self.squares[j] - self.moments[j].norm_squared() / self.lengths
+        } else {
+            self.squares[j]
+        }
+    }
+
     /// The window's least sum: its candidate and the sum.
     fn least(&self) -> Option<(usize, f64)> {
         let (lo, hi) = self.window;
-        self.cost
-            .iter()
-            .copied()
-            .enumerate()
-            .take(hi + 1)
-            .skip(lo)
+        (lo..=hi)
+            .map(|j| (j, self.cost(j)))
             .min_by(|a, b| a.1.total_cmp(&b.1))
     }
 
@@ -234,7 +235,6 @@ impl DelayTracker {
 
     /// Forgets every sum: the whole range again, from no pairs.
     fn restart(&mut self) {
-        self.cost.fill(0.0);
         self.squares.fill(0.0);
         self.moments.fill(Vector3::zeros());
         self.lengths = 0.0;
@@ -264,7 +264,7 @@ impl DelayTracker {
             let x = (k as f64 - j as f64) * STEP_SECS;
             let row = Vector3::new(1.0, x, x * x);
             normal += row * row.transpose();
-            rhs += row * self.cost[k];
+            rhs += row * self.cost(k);
         }
         let coef = normal.lu().solve(&rhs)?;
         let curvature = coef[2];
@@ -273,7 +273,7 @@ impl DelayTracker {
         }
         let least = coef[0] - coef[1] * coef[1] / (4.0 * curvature);
         // The least itself refined by the parabola through its two neighbours.
-        let (cm, c0, cp) = (self.cost[j - 1], self.cost[j], self.cost[j + 1]);
+        let (cm, c0, cp) = (self.cost(j - 1), self.cost(j), self.cost(j + 1));
         let local = (cm + cp - 2.0 * c0) / (2.0 * STEP_SECS * STEP_SECS);
         let offset = if local > 0.0 {
             ((cm - cp) / (4.0 * local * STEP_SECS)).clamp(-STEP_SECS, STEP_SECS)
@@ -419,14 +419,14 @@ mod tests {
         t.window = (100, 140);
         t.pairs = 50;
         // Falling towards the window's upper end: the least lies beyond it.
-        for (j, c) in t.cost.iter_mut().enumerate() {
+        for (j, c) in t.squares.iter_mut().enumerate() {
             *c = 1000.0 - j as f64;
         }
         assert!(t.least_at_window_edge());
         t.restart();
         assert_eq!(t.window, (0, super::CANDIDATES - 1));
         assert_eq!(t.pairs, 0);
-        assert!(t.cost.iter().all(|c| *c == 0.0));
+        assert!((0..super::CANDIDATES).all(|j| t.cost(j) == 0.0));
     }
 
     /// Fixes every 0.5 s on the gyro's own 10 ms grid, far into a flight (where f64
