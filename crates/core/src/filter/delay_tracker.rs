@@ -154,13 +154,12 @@ impl DelayTracker {
         let (Some((first_ns, _)), Some((last_ns, _))) = (self.ring.get(0), self.ring.back()) else {
             return false;
         };
-        let shifted = |t_ns: u64, s: f64| t_ns as f64 * 1e-9 - s;
         let (lo, hi) = self.window;
         // In integer ns: in f64 seconds the gyro sample exactly 100 ms after a fix could
         // fall short of it by a rounding, and the pair was lost.
-        let shifted_ns = |t_ns: u64, s: f64| i128::from(t_ns) - (s * 1e9).round() as i128;
-        if shifted_ns(pair.t0_ns, candidate(hi)) < i128::from(first_ns)
-            || shifted_ns(pair.t1_ns, candidate(lo)) > i128::from(last_ns)
+        let shifted = |t_ns: u64, j: usize| i128::from(t_ns) - candidate_ns(j);
+        if shifted(pair.t0_ns, hi) < i128::from(first_ns)
+            || shifted(pair.t1_ns, lo) > i128::from(last_ns)
         {
             return false;
         }
@@ -169,12 +168,11 @@ impl DelayTracker {
         self.lengths += length * length;
         // From the largest candidate down, the shifted times only grow: two cursors walk
         // the ring instead of searching it for each candidate.
-        let mut at0 = Cursor::new(&self.ring, shifted(pair.t0_ns, candidate(hi)));
-        let mut at1 = Cursor::new(&self.ring, shifted(pair.t1_ns, candidate(hi)));
+        let mut at0 = Cursor::new(&self.ring, shifted(pair.t0_ns, hi));
+        let mut at1 = Cursor::new(&self.ring, shifted(pair.t1_ns, hi));
         for j in (lo..=hi).rev() {
-            let s = candidate(j);
-            let a = at0.rotation(&self.ring, shifted(pair.t0_ns, s));
-            let b = at1.rotation(&self.ring, shifted(pair.t1_ns, s));
+            let a = at0.rotation(&self.ring, shifted(pair.t0_ns, j));
+            let b = at1.rotation(&self.ring, shifted(pair.t1_ns, j));
             // 2 sin(θ/2)·axis: the rotation vector where the angle is small, without a
             // trigonometric call (|·|² = 4 sin²(θ/2), growing with θ everywhere).
             let miss = inv_turn.into_inner() * (a.inverse() * b).into_inner();
@@ -300,16 +298,16 @@ struct Cursor {
 }
 
 impl Cursor {
-    fn new(ring: &History<RING>, t: f64) -> Self {
+    fn new(ring: &History<RING>, t_ns: i128) -> Self {
         Self {
-            idx: ring.count_at_or_before(to_ns(t)),
+            idx: ring.count_at_or_before(not_before_zero(t_ns)),
         }
     }
 
-    /// The ring's rotation at `t` s (not before the last time asked), interpolated between
-    /// its samples.
-    fn rotation(&mut self, ring: &History<RING>, t: f64) -> UnitQuaternion<f64> {
-        let t_ns = to_ns(t);
+    /// The ring's rotation at `t_ns` (not before the last time asked), interpolated
+    /// between its samples.
+    fn rotation(&mut self, ring: &History<RING>, t_ns: i128) -> UnitQuaternion<f64> {
+        let t_ns = not_before_zero(t_ns);
         while ring.get(self.idx).is_some_and(|(ti, _)| ti <= t_ns) {
             self.idx += 1;
         }
@@ -327,9 +325,14 @@ impl Cursor {
     }
 }
 
-/// Seconds to ns, not before 0.
-fn to_ns(t: f64) -> u64 {
-    (t * 1e9).round().max(0.0) as u64
+/// The `j`-th candidate delay, ns.
+fn candidate_ns(j: usize) -> i128 {
+    (candidate(j) * 1e9).round() as i128
+}
+
+/// A shifted time as a ring time: not before 0.
+fn not_before_zero(t_ns: i128) -> u64 {
+    u64::try_from(t_ns.max(0)).unwrap_or(u64::MAX)
 }
 
 #[cfg(test)]
