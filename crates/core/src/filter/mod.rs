@@ -579,11 +579,7 @@ impl Ahrs {
     /// A gyro sample's rate less the bias estimate (with the temperature's part), and the
     /// rate-map estimate with its states.
     fn corrected_rate(&self, rate: &Vector3<f64>) -> Vector3<f64> {
-        let r = rate - self.bias - self.thermal_bias - self.g_bias;
-        match &self.gyro_map {
-            Some(rm) => rm.corrected(&r),
-            None => r,
-        }
+        self.calibrated_rate(&(rate - self.bias))
     }
 
     /// The gyro's rate with its calibrations (temperature, g-sensitivity, rate map) but

@@ -14,8 +14,9 @@ const MIN_SAMPLES: u64 = 1000;
 /// See the module's text.
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct WhiteNoise {
-    /// The two latest raw rates, the newest last.
-    last: Option<(Vector3<f64>, Option<Vector3<f64>>)>,
+    /// The latest raw rate and the one before it.
+    newest: Option<Vector3<f64>>,
+    older: Option<Vector3<f64>>,
     /// Sum of the squared second differences over the three axes, (rad/s)².
     squares: f64,
     /// Sum of the sample intervals, s.
@@ -26,22 +27,20 @@ pub(super) struct WhiteNoise {
 impl WhiteNoise {
     /// One raw gyro sample, `dt_secs` after the previous one.
     pub(super) fn push(&mut self, rate: &Vector3<f64>, dt_secs: f64) {
-        self.last = match self.last {
-            None => Some((*rate, None)),
-            Some((newest, None)) => Some((*rate, Some(newest))),
-            Some((newest, Some(older))) => {
-                let d = rate - newest * 2.0 + older;
-                self.squares += d.norm_squared();
-                self.secs += dt_secs;
-                self.samples += 1;
-                Some((*rate, Some(newest)))
-            }
-        };
+        if let (Some(newest), Some(older)) = (self.newest, self.older) {
+            let d = rate - newest * 2.0 + older;
+            self.squares += d.norm_squared();
+            self.secs += dt_secs;
+            self.samples += 1;
+        }
+        self.older = self.newest;
+        self.newest = Some(*rate);
     }
 
     /// A gap or a saturated sample: the next differences start afresh.
     pub(super) fn break_gyro(&mut self) {
-        self.last = None;
+        self.newest = None;
+        self.older = None;
     }
 
     /// The measured white noise's density squared, (rad/√s)² per axis, once there are
