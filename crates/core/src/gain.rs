@@ -60,6 +60,16 @@ impl NoiseModel {
         }
     }
 
+    /// This model with the gyro's white noise density `factor` times as large; its rate
+    /// random walk, the GPS's and the turn-on bias as they are.
+    #[must_use]
+    pub fn with_white_noise_scaled(&self, factor: f64) -> Self {
+        Self {
+            gyro_arw_rad_per_sqrt_sec: self.gyro_arw_rad_per_sqrt_sec.map(|n| n * factor),
+            ..*self
+        }
+    }
+
     /// Rate random walk as used in the design (floored).
     #[must_use]
     pub fn design_rrw(&self) -> Vector3<f64> {

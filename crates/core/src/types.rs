@@ -357,8 +357,10 @@ pub struct Estimate {
     /// within the aiding timeout): all three with a full attitude source, yaw alone with a
     /// heading source. An axis not aided coasts on the gyros, its 1σ growing.
     pub aided: [bool; 3],
-    /// With `Config::adaptive_noise`, the factor the gyro noise's variance is scaled by
-    /// now (1: as the profile says); `None` without.
+    /// With `Config::adaptive_noise`, the factor the gyro's white noise's variance is
+    /// scaled by now (1: as the profile says; the random walk and the motion noise take
+    /// the NIS's part of it, and the measured noise's only when above the profile's);
+    /// `None` without.
     pub noise_scale: Option<f64>,
     /// With `Config::rate_map_states`, the estimated scale-factor error of each gyro axis
     /// `[p, q, r]`, a fraction (measured rate = (1 + it) × true rate); `None` without.

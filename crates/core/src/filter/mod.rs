@@ -114,6 +114,9 @@ pub struct Ahrs {
     nis_mean: f64,
     /// The factor the NIS's mean steps, on top of what the gyro's own white noise says.
     nis_factor: f64,
+    /// The variance factor on the gyro's random walk and the motion noise (see
+    /// `adapt_noise`).
+    walk_scale: f64,
     /// [`Config::adaptive_noise`]'s measurement of the gyro's white noise.
     white: WhiteNoise,
     att: Attitude,
@@ -190,6 +193,7 @@ impl Ahrs {
             noise_scale: 1.0,
             nis_mean: 1.0,
             nis_factor: 1.0,
+            walk_scale: 1.0,
             white: WhiteNoise::default(),
             att,
             bias: Vector3::zeros(),
@@ -1027,17 +1031,26 @@ impl Ahrs {
             if profile > 0.0 { d2 / profile } else { 1.0 }
         });
         let scale = (white * factor).clamp(NOISE_SCALE_MIN, NOISE_SCALE_MAX);
+        // The random walk and the motion noise, of which the samples say nothing directly:
+        // a gyro noisier than its profile is taken as worse in them too (as the simulator's
+        // noisier gyro is); a quieter one is not taken as better.
+        let walk = (white.max(1.0) * factor).clamp(NOISE_SCALE_MIN, NOISE_SCALE_MAX);
         // Designed again on a step, or once the measured noise has moved the scale by
         // more than half a step.
         if stepped.is_none() && (scale / self.noise_scale).ln().abs() < 0.5 * NOISE_STEP.ln() {
             return;
         }
-        let noise = self.cfg.noise.with_gyro_scaled(scale.sqrt());
+        let noise = self
+            .cfg
+            .noise
+            .with_gyro_scaled(walk.sqrt())
+            .with_white_noise_scaled((scale / walk).sqrt());
         // A scale the design cannot take is not taken.
         let Ok(steady) = gain::design(&noise, self.frame) else {
             return;
         };
         self.noise_scale = scale;
+        self.walk_scale = walk;
         self.nis_factor = factor;
         self.noise = noise;
         self.rrw = noise.design_rrw();
@@ -1107,8 +1120,8 @@ impl Ahrs {
             Some(false) => Vector3::repeat(total) - sq,
             Some(true) => return None,
         };
-        // Adapted with the rest of the gyro's noise (1 without `adaptive_noise`).
-        let var = self.cfg.motion_noise * self.cfg.motion_noise * self.noise_scale;
+        // Adapted with the gyro's random walk (1 without `adaptive_noise`).
+        let var = self.cfg.motion_noise * self.cfg.motion_noise * self.walk_scale;
         Some(Matrix3::from_diagonal(&(per_axis * var)))
     }
 
