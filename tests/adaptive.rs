@@ -65,10 +65,9 @@ fn a_gyro_five_times_noisier_or_quieter_than_its_profile_is_fused_honestly() {
             ("pitch", inside.pitch),
             ("roll", inside.roll),
         ] {
-            // Never too sure of itself. Too unsure is the miss for the quieter gyro
-            // (its fixes say little about so small a noise, and the fixes' NIS still moves
-            // the gyro's own measured noise up: 66 / 76 / 82 % inside 1σ, docs/fusion.md);
-            // the noisier gyro meets 55–80 %.
+            // Never too sure of itself. Too unsure is the miss for the quieter gyro,
+            // by a little (64 / 68 / 80.4 % inside 1σ; its random walk stays the profile's,
+            // docs/fusion.md); the noisier gyro meets 55–80 %.
             assert!(frac >= 0.55, "×{factor}: {axis} inside 1σ {frac}");
             if factor > 1.0 {
                 assert!(frac <= 0.80, "×{factor}: {axis} inside 1σ {frac}");

@@ -157,8 +157,12 @@ fn the_px4_sample_flight_fuses_with_the_mems_profile() {
     };
     let adapted_summary = fuse(&raw, &adapted_path, &adapting, |w| panic!("{w}"), |_| {}).unwrap();
     let adapted = eval::load(&adapted_path, 0.01, |w| panic!("{w}")).unwrap();
+    let adapted_aided_at = self::modes(&adapted_path)
+        .iter()
+        .find(|(_, m)| *m == glass_core::Mode::Aided)
+        .map(|(t, _)| *t);
     println!(
-        "adapting: {adapted_summary}\n  rotation rms {:.3}°, max {:.2}°; inside 1σ {:.0} / {:.0} / {:.0} %; modes {:?}",
+        "adapting: {adapted_summary}\n  aided from {adapted_aided_at:?} s; rotation rms {:.3}°, max {:.2}°; inside 1σ {:.0} / {:.0} / {:.0} %; modes {:?}",
         adapted.after_first_fix.rotation_rms_deg,
         adapted.after_first_fix.rotation_max_deg,
         100.0 * adapted.within_1sigma.yaw,

@@ -382,8 +382,8 @@ pub struct AttitudeMsg {
     pub mode: Mode,
     /// The filter's 1σ `[yaw, pitch, roll]`, °.
     pub sigma_deg: [f64; 3],
-    /// With `--adaptive-noise`: the factor on the gyro noise's variance the filter runs
-    /// with now (1: the profile's); absent without.
+    /// With `--adaptive-noise`: the factor on the gyro's white-noise variance the filter
+    /// runs with now (1: the profile's); absent without.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise_scale: Option<f64>,
     /// With `--scale-states`: each gyro axis' estimated scale-factor error `[p, q, r]`, a
