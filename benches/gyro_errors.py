@@ -4,10 +4,12 @@ buy on the simulator. The aerobatic sequence and the 20-minute flight with a 100
 gyro (seed 1): ideal (noise and bias only), `--scale-error-pct 1` (each axis' scale factor
 off by a draw of 1σ 1 %) and `--realistic` (scale factor, cross-axis, g-sensitivity,
 range, vibration), each fused with `--profile mems` as it is (its motion noise, 1 %), with
-`--motion-noise 0`, `--scale-states` and `--misalignment-states`. Prints Markdown for
-docs/fusion.md. Needs a release build.
+`--motion-noise 0`, `--scale-states` and `--misalignment-states`; each `--fuse-arg ARG`
+is passed to every `fuse` too (`--fuse-arg=--adaptive-noise=false`: the profile without
+its adaptive noise). Prints Markdown for docs/fusion.md. Needs a release build.
 """
 
+import argparse
 import json
 import tempfile
 from pathlib import Path
@@ -17,6 +19,9 @@ from broad import fuse, run
 
 
 def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--fuse-arg", action="append", default=[], help="passed to every fuse")
+    args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="glass-gyro-errors-"))
     print("| scenario | gyro | filter | fixes fused | resets | aligned at, s | rms after the first fix ° (yaw / pitch / roll) | truth inside 1σ (yaw / pitch / roll) |")
     print("|---|---|---|---|---|---|---|---|")
@@ -31,7 +36,7 @@ def main():
                                ("+ `--scale-states`", ["--scale-states"]),
                                ("+ `--misalignment-states`", ["--misalignment-states"])]:
                 fused = work / "fused.mcap"
-                accepted, gated, resets = fuse(rec, fused, "--profile", "mems", *opts)
+                accepted, gated, resets = fuse(rec, fused, "--profile", "mems", *opts, *args.fuse_arg)
                 rep = json.loads(run("eval", fused, "--json").stdout)
                 rms = rep["after_first_fix"]["rms_deg"]
                 inside = rep["within_1sigma"]

@@ -8,8 +8,11 @@
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use glass_ahrs::eval::{Report, fuse_simulation};
 use glass_core::{Config, Counters, GyroProfile};
+use glass_format::{AttitudeMsg, Message, Reader};
 use glass_sim::{Scenario, SimOptions};
 
 /// The flight with a MEMS gyro `factor` times as noisy as the profile, fused by a filter
@@ -81,5 +84,51 @@ fn a_gyro_five_times_noisier_or_quieter_than_its_profile_is_fused_honestly() {
                 rms(&right)
             );
         }
+    }
+}
+
+/// The `mems` profile adapts its noise by default (`noise_scale` on every `/ahrs/attitude`),
+/// `--adaptive-noise=false` switches that off; the Horizon profile adapts only when asked.
+#[test]
+fn the_mems_profile_adapts_its_noise_by_default() {
+    let dir = common::scratch();
+    let rec = dir.path().join("static.mcap");
+    common::ok(
+        &common::bin()
+            .args(["sim", "--scenario", "static", "--duration", "30"])
+            .args(["--gyro", "mems", "--gyro-hz", "100", "-o"])
+            .arg(&rec)
+            .output()
+            .unwrap(),
+    );
+    for (args, adapts) in [
+        (vec![], true),
+        (vec!["--adaptive-noise=false"], false),
+        (vec!["--profile", "horizon"], false),
+        (vec!["--profile", "horizon", "--adaptive-noise"], true),
+    ] {
+        let out = dir.path().join("fused.mcap");
+        common::ok(
+            &common::bin()
+                .arg("fuse")
+                .arg(&rec)
+                .arg("-o")
+                .arg(&out)
+                .args(&args)
+                .output()
+                .unwrap(),
+        );
+        let scales: Vec<Option<f64>> = Reader::open(&out)
+            .unwrap()
+            .filter_map(|rec| match rec.unwrap().decode() {
+                Ok(Some(Message::Attitude(AttitudeMsg { noise_scale, .. }))) => Some(noise_scale),
+                _ => None,
+            })
+            .collect();
+        assert!(scales.len() > 2000, "{args:?}: {}", scales.len());
+        assert!(
+            scales.iter().all(|s| s.is_some() == adapts),
+            "{args:?}: adapting {adapts}"
+        );
     }
 }

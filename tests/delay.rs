@@ -28,13 +28,15 @@ fn flight(dir: &Path, delay_ms: f64) -> std::path::PathBuf {
     path
 }
 
-/// Fused with the filter told `told_ms` (and, with `estimate`, estimating it from there,
-/// as the `mems` profile does by default): its counters and its aided rms per axis.
-fn fused(dir: &Path, input: &Path, told_ms: f64, estimate: bool) -> (Counters, [f64; 3]) {
-    let out = dir.join(format!("fused-{told_ms}-{estimate}.mcap"));
+/// Fused with the filter told `told_ms` (and, with `helped`, estimating it from there and
+/// adapting its noise, as the `mems` profile does by default; without, neither): its
+/// counters and its aided rms per axis.
+fn fused(dir: &Path, input: &Path, told_ms: f64, helped: bool) -> (Counters, [f64; 3]) {
+    let out = dir.join(format!("fused-{told_ms}-{helped}.mcap"));
     let options = FilterOptions {
         gps_delay_secs: told_ms * 1e-3,
-        estimate_delay: Some(estimate),
+        estimate_delay: Some(helped),
+        adaptive_noise: (!helped).then_some(false),
         ..FilterOptions::default()
     };
     let summary = fuse(input, &out, &options, |w| panic!("{w}"), |_| {}).unwrap();
@@ -85,7 +87,8 @@ fn a_late_gps_is_measured_to_within_10_ms_and_then_fused_whole() {
             );
         }
     }
-    // Not told at all and not estimating, the 150 ms flight: what the delay alone does.
+    // Not told at all, neither estimating nor adapting, the 150 ms flight: what the delay
+    // alone does.
     let input = flight(dir.path(), 150.0);
     let (c, rms) = fused(dir.path(), &input, 0.0, false);
     eprintln!("150 ms not told: {c:?}, rms {rms:?}");

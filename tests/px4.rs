@@ -109,8 +109,10 @@ fn the_px4_sample_flight_fuses_with_the_mems_profile() {
     let raw = scratch.path().join("px4.mcap");
     write_recording(&log, &raw);
     let fused = scratch.path().join("px4-fused.mcap");
+    // Not adapting the noise first (the `mems` profile's default adapts it, below).
     let options = FilterOptions {
         profile: Some(GyroProfile::Mems),
+        adaptive_noise: Some(false),
         ..FilterOptions::default()
     };
     let summary = fuse(&raw, &fused, &options, |w| panic!("{w}"), |_| {}).unwrap();
@@ -137,7 +139,7 @@ fn the_px4_sample_flight_fuses_with_the_mems_profile() {
     assert!(offered > 130, "{c:?}");
     assert!(c.gps_accepted as f64 >= 0.95 * offered as f64, "{c:?}");
     assert_eq!(c.resets, 0, "{c:?}");
-    // It leaves `aligning` (the target is 30 s; docs/fusion.md says where it is)
+    // It leaves `aligning` (not within the 30 s without adapting; docs/fusion.md)
     // and stays `aided`: no outage, nothing fails.
     let aided_at = aided_at.unwrap();
     assert!(aided_at < 40.0, "aided at {aided_at} s");
@@ -148,11 +150,11 @@ fn the_px4_sample_flight_fuses_with_the_mems_profile() {
             .all(|(_, m)| *m == glass_core::Mode::Aided),
         "not aided throughout after {aided_at} s"
     );
-    // Adapting the noise (off by default): the 1σ covers the reference more often on
-    // every axis (docs/fusion.md).
+    // The `mems` profile as it comes, adapting the noise: the 1σ covers the reference more
+    // often on every axis, and it is `aided` within the 30 s and stays so.
     let adapted_path = scratch.path().join("px4-adapted.mcap");
     let adapting = FilterOptions {
-        adaptive_noise: true,
+        adaptive_noise: None,
         ..options
     };
     let adapted_summary = fuse(&raw, &adapted_path, &adapting, |w| panic!("{w}"), |_| {}).unwrap();
@@ -178,6 +180,22 @@ fn the_px4_sample_flight_fuses_with_the_mems_profile() {
         adapted.within_1sigma,
         r.within_1sigma
     );
+    let adapted_modes = self::modes(&adapted_path);
+    let adapted_aided_at = adapted_aided_at.unwrap();
+    assert!(
+        adapted_aided_at <= 30.0,
+        "adapting: aided at {adapted_aided_at} s"
+    );
+    assert!(
+        adapted_modes
+            .iter()
+            .filter(|(t, _)| *t >= adapted_aided_at)
+            .all(|(_, m)| *m == glass_core::Mode::Aided),
+        "adapting: not aided throughout after {adapted_aided_at} s"
+    );
+    let ac = adapted_summary.counters;
+    assert!(ac.gps_accepted as f64 >= 0.95 * offered as f64, "{ac:?}");
+    assert_eq!(ac.resets, 0, "{ac:?}");
     // Against the EKF's own attitude (which also moves with its accelerometer and
     // magnetometer corrections): the gyro between 2 Hz fixes stays within half a degree.
     assert!(

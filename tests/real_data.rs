@@ -184,9 +184,10 @@ fn the_real_gyro_log_fuses_against_its_reference() {
     // The `mems` profile (datasheet noise, 1 % motion noise), nothing sized for this log.
     let (c, _) = fuse_and_eval_with(
         &raw,
-        "mems profile",
+        "mems profile, not adapting",
         &FilterOptions {
             profile: Some(GyroProfile::Mems),
+            adaptive_noise: Some(false),
             ..FilterOptions::default()
         },
     );
@@ -195,10 +196,9 @@ fn the_real_gyro_log_fuses_against_its_reference() {
     // the motion noise with it, takes back part of it within the log's 19 s.
     let (adapted, _) = fuse_and_eval_with(
         &raw,
-        "mems profile, adapting",
+        "mems profile (adapting by default)",
         &FilterOptions {
             profile: Some(GyroProfile::Mems),
-            adaptive_noise: true,
             ..FilterOptions::default()
         },
     );

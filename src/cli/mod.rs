@@ -302,9 +302,10 @@ pub struct FilterArgs {
     /// what the fixes say (the innovations' statistics over about 20 fixes), instead of
     /// trusting the profile's numbers: for a gyro whose noise, at rest or in motion, the
     /// profile does not know. The factor shows on `/ahrs/attitude`
-    /// (`noise_scale`) and in the display's status line.
-    #[arg(long)]
-    pub adaptive_noise: bool,
+    /// (`noise_scale`) and in the display's status line. On by default with the `mems`
+    /// profile; `--adaptive-noise=false` switches it off.
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+    pub adaptive_noise: Option<bool>,
     /// Estimate each gyro axis' scale-factor error (three more filter states, learnt while
     /// the aircraft turns: aerobatics, a hand-held box), 1σ 1 % at the start. The
     /// estimates show on `/ahrs/attitude` (`gyro_scale_error`). Not with `--paper`.

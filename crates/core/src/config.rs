@@ -251,8 +251,9 @@ pub struct FilterOptions {
     /// Estimate the GPS's delay while running (see [`Config::estimate_delay`]); `None`:
     /// the profile's default ([`GyroProfile::estimates_delay`]).
     pub estimate_delay: Option<bool>,
-    /// Adapt the gyro noise to the fixes (see [`Config::adaptive_noise`]).
-    pub adaptive_noise: bool,
+    /// Adapt the gyro noise (see [`Config::adaptive_noise`]); `None`: the profile's
+    /// default ([`GyroProfile::adapts_noise`]), never with the paper's filter.
+    pub adaptive_noise: Option<bool>,
     /// Scale-factor (and misalignment) states (see [`Config::rate_map_states`]).
     pub rate_map_states: Option<RateMapStates>,
     /// See [`Config::motion_noise`]; `None`: the profile's ([`GyroProfile::motion_noise`]).
@@ -294,7 +295,9 @@ impl FilterOptions {
         cfg.estimate_delay = self
             .estimate_delay
             .unwrap_or_else(|| profile.estimates_delay());
-        cfg.adaptive_noise = self.adaptive_noise;
+        cfg.adaptive_noise = self
+            .adaptive_noise
+            .unwrap_or_else(|| profile.adapts_noise() && !self.paper);
         cfg.rate_map_states = self.rate_map_states;
         cfg.motion_noise = self.motion_noise.unwrap_or_else(|| profile.motion_noise());
         cfg.temperature = self.temperature;

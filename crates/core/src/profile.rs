@@ -97,6 +97,16 @@ impl GyroProfile {
     pub fn estimates_delay(self) -> bool {
         matches!(self, GyroProfile::Mems)
     }
+
+    /// Whether the filter adapts the gyro's noise by default
+    /// ([`crate::Config::adaptive_noise`]): with a MEMS gyro, whose part's noise the
+    /// profile's datasheet numbers only bound (and whose output filter, vibration and
+    /// rate-map errors they leave out); not with the paper's gyros (the paper's results
+    /// are kept).
+    #[must_use]
+    pub fn adapts_noise(self) -> bool {
+        matches!(self, GyroProfile::Mems)
+    }
 }
 
 #[cfg(test)]
