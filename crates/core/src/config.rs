@@ -75,18 +75,18 @@ pub struct Config {
     /// ([`crate::Ahrs::gps_delay_secs`]). `gps_delay_secs` is the value until then, and
     /// meanwhile each fix carries the delay's uncertainty times the rate.
     pub estimate_delay: bool,
-    /// Adapt the gyro noise to the fixes (`--adaptive-noise`): when the innovations' test
-    /// ratio per degree of freedom, averaged over about 20 fixes, says the filter is too
-    /// sure of itself (over 1.4), a factor on the gyro's noise density, random walk and
-    /// [`Config::motion_noise`] is stepped up,
-    /// a factor 2^¼ on the variance a fix, up to 10⁴; when it says too unsure (under 0.7),
-    /// down to 0.01. On the noise density that factor multiplies what the gyro's own
-    /// samples say: their white noise (the Hadamard variance of 50 ms means at two
-    /// intervals, gusts taken out, over one-second blocks, after 10) against the
-    /// profile's angle random walk; the random walk and the motion noise take it too when
-    /// it is above the profile's, not when below. The gain is designed again for the scaled noise at each step, and when
-    /// the measured noise has moved the scale by half a step. Off: the profile's noise as
-    /// designed.
+    /// Adapt the gyro noise to the fixes (`--adaptive-noise`; the `mems` profile's
+    /// default, [`crate::GyroProfile::adapts_noise`]): when the innovations' test ratio per
+    /// degree of freedom, averaged over about 20 fixes, says the filter is too sure of
+    /// itself (over 1.4), a factor on the gyro's noise density, random walk and
+    /// [`Config::motion_noise`] is stepped up, 2^¼ on the variance a fix, up to 10⁴; when
+    /// it says too unsure (under 0.7), down to 0.01. On the noise density that factor
+    /// multiplies what the gyro's own samples say: their white noise (the Hadamard
+    /// variance of 50 ms means at two intervals, gusts taken out, over one-second blocks,
+    /// after 10) against the profile's angle random walk; the random walk and the motion
+    /// noise take that too when it is above the profile's, not when below. The gain is
+    /// designed again for the scaled noise at each step, and when the measured noise has
+    /// moved the scale by half a step. Off: the profile's noise as designed.
     pub adaptive_noise: bool,
     /// States for the gyro's scale-factor errors (and, with `misalignment`, its cross-axis
     /// couplings), estimated from the fixes while the body turns (`--scale-states`,
