@@ -85,6 +85,17 @@ fn write_recording(log: &[(u64, Line)], path: &Path) {
     w.finish().unwrap();
 }
 
+/// When the fused file is first `aided`, s from the start, and whether it stays so.
+fn aided_from(path: &Path) -> Option<(f64, bool)> {
+    let modes = modes(path);
+    let (at, _) = modes.iter().find(|(_, m)| *m == glass_core::Mode::Aided)?;
+    let stays = modes
+        .iter()
+        .filter(|(t, _)| t >= at)
+        .all(|(_, m)| *m == glass_core::Mode::Aided);
+    Some((*at, stays))
+}
+
 /// The fused file's modes in order, with their times from the start, s.
 fn modes(path: &Path) -> Vec<(f64, glass_core::Mode)> {
     Reader::open(path)
@@ -117,11 +128,8 @@ fn the_px4_sample_flight_fuses_with_the_mems_profile() {
     };
     let summary = fuse(&raw, &fused, &options, |w| panic!("{w}"), |_| {}).unwrap();
     let r = eval::load(&fused, 0.01, |w| panic!("{w}")).unwrap();
-    let modes = modes(&fused);
-    let aided_at = modes
-        .iter()
-        .find(|(_, m)| *m == glass_core::Mode::Aided)
-        .map(|(t, _)| *t);
+    let aided = aided_from(&fused);
+    let aided_at = aided.map(|(t, _)| t);
     let c = summary.counters;
     let a = &r.after_first_fix;
     println!(
@@ -141,15 +149,9 @@ fn the_px4_sample_flight_fuses_with_the_mems_profile() {
     assert_eq!(c.resets, 0, "{c:?}");
     // It leaves `aligning` (not within the 30 s without adapting; docs/fusion.md)
     // and stays `aided`: no outage, nothing fails.
-    let aided_at = aided_at.unwrap();
+    let (aided_at, stays) = aided.unwrap();
     assert!(aided_at < 40.0, "aided at {aided_at} s");
-    assert!(
-        modes
-            .iter()
-            .filter(|(t, _)| *t >= aided_at)
-            .all(|(_, m)| *m == glass_core::Mode::Aided),
-        "not aided throughout after {aided_at} s"
-    );
+    assert!(stays, "not aided throughout after {aided_at} s");
     // The `mems` profile as it comes, adapting the noise: the 1σ covers the reference more
     // often on every axis, and it is `aided` within the 30 s and stays so.
     let adapted_path = scratch.path().join("px4-adapted.mcap");
@@ -159,10 +161,8 @@ fn the_px4_sample_flight_fuses_with_the_mems_profile() {
     };
     let adapted_summary = fuse(&raw, &adapted_path, &adapting, |w| panic!("{w}"), |_| {}).unwrap();
     let adapted = eval::load(&adapted_path, 0.01, |w| panic!("{w}")).unwrap();
-    let adapted_aided_at = self::modes(&adapted_path)
-        .iter()
-        .find(|(_, m)| *m == glass_core::Mode::Aided)
-        .map(|(t, _)| *t);
+    let adapted_aided = aided_from(&adapted_path);
+    let adapted_aided_at = adapted_aided.map(|(t, _)| t);
     println!(
         "adapting: {adapted_summary}\n  aided from {adapted_aided_at:?} s; rotation rms {:.3}°, max {:.2}°; inside 1σ {:.0} / {:.0} / {:.0} %; modes {:?}",
         adapted.after_first_fix.rotation_rms_deg,
@@ -180,17 +180,13 @@ fn the_px4_sample_flight_fuses_with_the_mems_profile() {
         adapted.within_1sigma,
         r.within_1sigma
     );
-    let adapted_modes = self::modes(&adapted_path);
-    let adapted_aided_at = adapted_aided_at.unwrap();
+    let (adapted_aided_at, adapted_stays) = adapted_aided.unwrap();
     assert!(
         adapted_aided_at <= 30.0,
         "adapting: aided at {adapted_aided_at} s"
     );
     assert!(
-        adapted_modes
-            .iter()
-            .filter(|(t, _)| *t >= adapted_aided_at)
-            .all(|(_, m)| *m == glass_core::Mode::Aided),
+        adapted_stays,
         "adapting: not aided throughout after {adapted_aided_at} s"
     );
     let ac = adapted_summary.counters;
