@@ -87,6 +87,46 @@ fn a_gyro_five_times_noisier_or_quieter_than_its_profile_is_fused_honestly() {
     }
 }
 
+/// One flight's 1σ coverage is a rough figure for the quieter gyro (its error is the fixes'
+/// noise averaged over tens of seconds: some tens of independent samples in 20 minutes), so
+/// five flights: on each, ≥ 95 % fused, no resets, rms within 1.5× of the right profile's
+/// and the truth inside 1σ ≥ 55 % per axis; on average 55–80 % per axis (on single flights
+/// the quieter gyro's seed 1 roll, 80.4 %, and seed 3 yaw, 82 %, are above 80 %:
+/// docs/fusion.md).
+#[test]
+fn over_five_flights_the_adapted_1sigma_is_honest() {
+    for factor in [5.0, 0.2] {
+        let mut sum = [0.0; 3];
+        for seed in 1..=5 {
+            let (_, right) = run(factor, factor, false, seed);
+            let (c, r) = run(factor, 1.0, true, seed);
+            let i = r.within_1sigma;
+            let inside = [i.yaw, i.pitch, i.roll];
+            eprintln!(
+                "×{factor} seed {seed}: {c:?}; inside 1σ {inside:?}; rms {:?} (right {:?})",
+                rms(&r),
+                rms(&right)
+            );
+            assert!(fused_fraction(&c) >= 0.95, "×{factor} seed {seed}: {c:?}");
+            assert_eq!(c.resets, 0, "×{factor} seed {seed}: {c:?}");
+            for k in 0..3 {
+                assert!(
+                    rms(&r)[k] <= 1.5 * rms(&right)[k],
+                    "×{factor} seed {seed}: {:?} against {:?}",
+                    rms(&r),
+                    rms(&right)
+                );
+                assert!(inside[k] >= 0.55, "×{factor} seed {seed}: {inside:?}");
+                sum[k] += inside[k] / 5.0;
+            }
+        }
+        eprintln!("×{factor}: inside 1σ on average {sum:?}");
+        for mean in sum {
+            assert!((0.55..=0.80).contains(&mean), "×{factor}: {sum:?}");
+        }
+    }
+}
+
 /// The `mems` profile adapts its noise by default (`noise_scale` on every `/ahrs/attitude`),
 /// `--adaptive-noise=false` switches that off; the Horizon profile adapts only when asked.
 #[test]
