@@ -36,6 +36,18 @@ fn fused_fraction(c: &Counters) -> f64 {
     c.gps_accepted as f64 / (c.gps_accepted + c.gps_gated) as f64
 }
 
+/// The figures but the 1σ: ≥ 95 % fused, no resets, and the aided rms within 1.5×
+/// of the right profile's on every axis.
+fn fused_well(what: &str, c: &Counters, r: &Report, right: &Report) {
+    assert!(fused_fraction(c) >= 0.95, "{what}: {c:?}");
+    assert_eq!(c.resets, 0, "{what}: {c:?}");
+    let (got, best) = (rms(r), rms(right));
+    assert!(
+        got.iter().zip(&best).all(|(g, b)| *g <= 1.5 * b),
+        "{what}: {got:?} against the right profile's {best:?}"
+    );
+}
+
 fn rms(r: &Report) -> [f64; 3] {
     let a = r.aided.rms_deg;
     [a.yaw, a.pitch, a.roll]
@@ -61,8 +73,7 @@ fn a_gyro_five_times_noisier_or_quieter_than_its_profile_is_fused_honestly() {
             rms(&r),
             rms(&right)
         );
-        assert!(fused_fraction(&c) >= 0.95, "×{factor}: {c:?}");
-        assert_eq!(c.resets, 0, "×{factor}: {c:?}");
+        fused_well(&format!("×{factor}"), &c, &r, &right);
         for (axis, frac) in [
             ("yaw", inside.yaw),
             ("pitch", inside.pitch),
@@ -75,14 +86,6 @@ fn a_gyro_five_times_noisier_or_quieter_than_its_profile_is_fused_honestly() {
             if factor > 1.0 {
                 assert!(frac <= 0.80, "×{factor}: {axis} inside 1σ {frac}");
             }
-        }
-        for k in 0..3 {
-            assert!(
-                rms(&r)[k] <= 1.5 * rms(&right)[k],
-                "×{factor}: {:?} against the right profile's {:?}",
-                rms(&r),
-                rms(&right)
-            );
         }
     }
 }
@@ -107,15 +110,8 @@ fn over_five_flights_the_adapted_1sigma_is_honest() {
                 rms(&r),
                 rms(&right)
             );
-            assert!(fused_fraction(&c) >= 0.95, "×{factor} seed {seed}: {c:?}");
-            assert_eq!(c.resets, 0, "×{factor} seed {seed}: {c:?}");
+            fused_well(&format!("×{factor} seed {seed}"), &c, &r, &right);
             for k in 0..3 {
-                assert!(
-                    rms(&r)[k] <= 1.5 * rms(&right)[k],
-                    "×{factor} seed {seed}: {:?} against {:?}",
-                    rms(&r),
-                    rms(&right)
-                );
                 assert!(inside[k] >= 0.55, "×{factor} seed {seed}: {inside:?}");
                 sum[k] += inside[k] / 5.0;
             }
