@@ -160,6 +160,11 @@ mod tests {
         }
     }
 
+    /// Three draws of `gauss`, one per axis, times `sigma`.
+    fn draws(gauss: &mut impl FnMut() -> f64, sigma: f64) -> Vector3<f64> {
+        Vector3::new(gauss(), gauss(), gauss()) * sigma
+    }
+
     /// A gyro turning ever faster (a rate ramp), with a bias and white noise of a known
     /// density: the density comes back, the ramp and the bias do not count.
     #[test]
@@ -172,8 +177,7 @@ mod tests {
         for k in 0..20_000u32 {
             let t = f64::from(k) * dt;
             let truth = Vector3::new(0.2 * t, -0.1 * t, 0.05) + Vector3::new(0.01, 0.02, -0.03);
-            let noise = Vector3::new(gauss(), gauss(), gauss()) * sigma;
-            w.push(&(truth + noise), dt);
+            w.push(&(truth + draws(&mut gauss, sigma)), dt);
             if k == 500 {
                 assert!(w.density_squared().is_none());
             }
@@ -194,6 +198,14 @@ mod tests {
     }
 
     impl Flight {
+        /// Still air to start with, its gusts drawn from `seed`.
+        fn new(seed: u64) -> Self {
+            Self {
+                gust: Vector3::zeros(),
+                gauss: Box::new(gaussian(seed)),
+            }
+        }
+
         fn rate(&mut self, k: u32, dt: f64) -> Vector3<f64> {
             let steps = (dt / 0.001).round().max(1.0) as u32;
             let h = dt / f64::from(steps);
@@ -201,8 +213,7 @@ mod tests {
             let drive = 0.5_f64.to_radians() * (1.0 - a * a).sqrt();
             let mut mean = Vector3::zeros();
             for _ in 0..steps {
-                let g = &mut self.gauss;
-                self.gust = self.gust * a + Vector3::new(g(), g(), g()) * drive;
+                self.gust = self.gust * a + draws(&mut self.gauss, drive);
                 mean += self.gust / f64::from(steps);
             }
             // A roll rate of 10°/s for 2 s, rising and falling as a cosine over 0.5 s.
@@ -232,10 +243,7 @@ mod tests {
         let dt: f64 = 0.01;
         let sigma = density / dt.sqrt();
         let mut noise = gaussian(5);
-        let mut flight = Flight {
-            gust: Vector3::zeros(),
-            gauss: Box::new(gaussian(6)),
-        };
+        let mut flight = Flight::new(6);
         let mut w = WhiteNoise::default();
         let mut airborne = Vec::new();
         for k in 0..63_000u32 {
@@ -244,7 +252,7 @@ mod tests {
             } else {
                 flight.rate(k, dt)
             };
-            let rate = truth + Vector3::new(noise(), noise(), noise()) * sigma;
+            let rate = truth + draws(&mut noise, sigma);
             if k >= 3000 {
                 airborne.push(rate);
             }
@@ -270,13 +278,10 @@ mod tests {
         let dt: f64 = 0.01;
         let sigma = density / dt.sqrt();
         let mut noise = gaussian(7);
-        let mut flight = Flight {
-            gust: Vector3::zeros(),
-            gauss: Box::new(gaussian(8)),
-        };
+        let mut flight = Flight::new(8);
         let mut w = WhiteNoise::default();
         for k in 0..30_000u32 {
-            let rate = flight.rate(k, dt) + Vector3::new(noise(), noise(), noise()) * sigma;
+            let rate = flight.rate(k, dt) + draws(&mut noise, sigma);
             w.push(&rate, dt);
         }
         let got = w.density_squared().unwrap().sqrt();
@@ -297,7 +302,7 @@ mod tests {
         let mut w = WhiteNoise::default();
         let mut rates = Vec::new();
         for _ in 0..120_000u32 {
-            let white = Vector3::new(noise(), noise(), noise()) * sigma;
+            let white = draws(&mut noise, sigma);
             filtered = filtered * a + white * (1.0 - a);
             rates.push(filtered);
             w.push(&filtered, dt);
