@@ -15,7 +15,8 @@ holds what happened.
 M minutes of faults follow the first `aided` (about 110 s after the start with the
 default profile).
 Prints a Markdown report (counts, recoveries, memory and CPU); exits 1 when a check
-failed. `tests/python/test_soak.py` runs it for 3 minutes; the 2-hour run is
+failed. A failed check says what the states showed; one that failed while the generator's
+own thread stood still (the host paused under both) is reported and not counted. `tests/python/test_soak.py` runs it for 3 minutes; the 2-hour run is
 `python3 tests/python/soak.py --minutes 120 --chart docs/soak.png`.
 """
 
@@ -56,6 +57,14 @@ RECOVERY_SECS = {
     "clock-back": 3.0,
     "suspend": 5.0,
 }
+# A pause of the generator's thread this long (s) is the host's: the box's ATT FAIL for
+# stale data (STALE_SECS, 0.3 s, in crates/display/src/ui/mod.rs) can follow it.
+HOST_PAUSE_SECS = 0.2
+
+
+def fmt_s(secs):
+    """Seconds for the report: two decimals, or "never"."""
+    return "never" if secs is None else f"{secs:.2f} s"
 
 
 def checksum_line(body):
@@ -124,6 +133,9 @@ class Generator(threading.Thread):
         self.gyro_sent = 0
         self.gps_sent = 0
         self.t0 = time.monotonic()
+        # The generator's own pauses longer than HOST_PAUSE_SECS (monotonic start, length):
+        # when the thread that writes the sensors did not run, the host stalled, not the box.
+        self.pauses = []
 
     @staticmethod
     def yaw_deg(t):
@@ -148,11 +160,23 @@ class Generator(threading.Thread):
                   "+00.00", "0.100", "0.100", "0.100", "1", "1"]
         return (str(ash.ASHRATT("ASH", fields)) + "\r\n").encode()
 
+    def paused_during(self, t0, t1):
+        """The longest of the generator's pauses that overlap [t0, t1], s (0 if none)."""
+        with self.lock:
+            return max((d for (s, d) in self.pauses if s < t1 and s + d > t0), default=0.0)
+
     def run(self):
         n_gyro = 0
         next_gps = 0.0
+        last = time.monotonic()
         while not self.stop:
-            t = time.monotonic() - self.t0
+            now = time.monotonic()
+            if now - last > HOST_PAUSE_SECS:
+                with self.lock:
+                    self.pauses.append((last, now - last))
+                    del self.pauses[:-1000]
+            last = now
+            t = now - self.t0
             with self.lock:
                 if self.half_line:
                     # What a reconnect leaves: the tail of a line cut off mid-write.
@@ -182,7 +206,9 @@ class StateClient(threading.Thread):
         import websocket  # websocket-client, installed with selenium
 
         self.ws = websocket.create_connection(url.replace("http://", "ws://") + "state", timeout=5)
-        self.states = []  # (monotonic s, mode, failed, counters, warnings, sources down)
+        # (monotonic s, mode, failed, counters, warnings, sources down, attitude, the
+        # estimate's age at the box in ms or None)
+        self.states = []
         self.stop = False
 
     def run(self):
@@ -194,7 +220,7 @@ class StateClient(threading.Thread):
             down = tuple(x["name"] for x in s.get("sources", []) if x.get("down"))
             self.states.append((time.monotonic(), s["mode"], s["failed"], s.get("counters") or {},
                                 tuple(s.get("warnings", [])), down,
-                                (s["yaw_deg"], s["pitch_deg"], s["roll_deg"])))
+                                (s["yaw_deg"], s["pitch_deg"], s["roll_deg"]), s.get("estimate_age_ms")))
             # Keep memory flat on long runs: the checks need the last few minutes only.
             if len(self.states) > 20 * 600:
                 del self.states[: 20 * 60]
@@ -249,8 +275,11 @@ class Soak:
         self.clock_file.write_text("+0\n")
         self.clock_offset = 0.0
         self.gen = Generator(str(work / "imu"), str(work / "gps"), seed=7)
-        self.results = []  # (fault, ok, recovered_s or None, what the state said)
+        # (fault, ok (None: the host paused, not counted), recovered_s or None, what the
+        # state said)
+        self.results = []
         self.failures = []
+        self.host_paused = []
 
     def start_box(self):
         env = dict(os.environ)
@@ -322,13 +351,34 @@ class Soak:
                 break
             time.sleep(0.2)
         ok = verdict is True and recovered is not None
-        self.results.append((name, ok, recovered, verdict if verdict is not True else "said"))
+        what = verdict if verdict is not True else "said"
+        paused = self.gen.paused_during(t0, time.monotonic())
+        if not ok and paused > HOST_PAUSE_SECS:
+            # The sensors' own writer stood still: the host stalled under the box and the
+            # test alike. Reported, not counted; `report` fails a fault that no run checked.
+            self.results.append((name, None, recovered, what))
+            self.host_paused.append(f"{name}: {what}; recovered: {fmt_s(recovered)}; the generator paused "
+                                    f"{paused * 1e3:.0f} ms; {self.diagnosis(seen, before, t0)}")
+            return
+        self.results.append((name, ok, recovered, what))
         if not ok:
-            self.failures.append(f"{name}: {verdict if verdict is not True else 'said'}; "
-                                 f"recovered: {recovered}")
+            self.failures.append(f"{name}: {what}; recovered: {fmt_s(recovered)}; {self.diagnosis(seen, before, t0)}")
         if recovered is None:
             # Give it time so that one failure does not cascade into the next fault.
             self.wait_aided(60)
+
+    def diagnosis(self, seen, before, t0):
+        """What the states during a fault say of an ATT FAIL: how old the box's estimate was
+        (stale above 300 ms: no gyro data reached the filter), the counters that moved, the
+        sources shown down, and the generator's longest pause."""
+        failed = [s for s in seen if s[2]]
+        ages = [s[7] for s in failed if s[7] is not None]
+        moved = {k: self.counter(k) - v for k, v in before.items() if self.counter(k) != v}
+        down = sorted({d for s in seen for d in s[5]})
+        return (f"{len(failed)} of {len(seen)} states ATT FAIL"
+                + (f" (estimate {min(ages):.0f}–{max(ages):.0f} ms old)" if ages else "")
+                + f", modes {sorted({s[1] for s in seen})}, counters moved {moved}, down {down}, "
+                f"generator's longest pause {self.gen.paused_during(t0, time.monotonic()) * 1e3:.0f} ms")
 
     def cycle(self):
         g = self.gen
@@ -519,16 +569,23 @@ def main():
     print(f"First `aided` {getattr(soak, 'aligned_s', float('nan')):.1f} s after the start; "
           f"{soak.gen.gyro_sent} gyro lines and {soak.gen.gps_sent} GPS lines sent, "
           f"{soak.gen.gyro.dropped + soak.gen.gps.dropped} bytes dropped by full ptys.\n")
-    print("| fault | runs | said what happened | back to aided, s (median / worst) | limit, s |")
-    print("|---|---|---|---|---|")
+    print("| fault | runs | said what happened | back to aided, s (median / worst) | limit, s "
+          "| host paused, not counted |")
+    print("|---|---|---|---|---|---|")
     for name, limit in RECOVERY_SECS.items():
-        runs = [r for r in soak.results if r[0] == name]
-        if not runs:
+        every = [r for r in soak.results if r[0] == name]
+        runs = [r for r in every if r[1] is not None]
+        if not every:
             continue
+        if not runs:
+            soak.failures.append(f"{name}: the host paused in each of its {len(every)} runs; none was checked")
         rec_s = [r[2] for r in runs if r[2] is not None]
-        worst = "never" if len(rec_s) < len(runs) else f"{max(rec_s):.2f}"
+        worst = "never" if len(rec_s) < len(runs) else f"{max(rec_s):.2f}" if rec_s else "-"
         med = f"{statistics.median(rec_s):.2f}" if rec_s else "-"
-        print(f"| {name} | {len(runs)} | {sum(1 for r in runs if r[3] == 'said')} | {med} / {worst} | {limit:g} |")
+        print(f"| {name} | {len(runs)} | {sum(1 for r in runs if r[3] == 'said')} | {med} / {worst} | {limit:g} "
+              f"| {len(every) - len(runs)} |")
+    for h in soak.host_paused:
+        print(f"\nNot counted (the host paused): {h}")
     if rec:
         print(f"\nThe recording: {rec['events']} sensor events ({rec['lost']} ports lost), "
               f"{rec['clock_steps']} clock steps, modes {', '.join(rec['modes'])}.")
