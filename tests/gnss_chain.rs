@@ -113,6 +113,8 @@ fn calibration_halves_the_phase_error_and_each_step_improves_the_attitude() {
         solve_json(&day, &cal, &["--no-map"]),
         solve_json(&day, &cal, &[]),
         solve_json(&day, &cal, &["--track-line-bias", "4"]),
+        // As a box must in flight: from the epochs before each alone, the last hour's.
+        solve_json(&day, &cal, &["--track-line-bias", "1", "--causal"]),
     ];
     let rms: Vec<[f64; 3]> = steps.iter().map(|s| triple(&s["rms_deg"])).collect();
     for (k, s) in steps.iter().enumerate() {
@@ -137,6 +139,15 @@ fn calibration_halves_the_phase_error_and_each_step_improves_the_attitude() {
         assert!(rms[2][i] < rms[1][i], "{rms:?}");
         assert!(rms[3][i] <= rms[2][i], "{rms:?}");
     }
+    // Followed causally the drift is worth most of what the centred window gives: pitch
+    // and roll well under the map step's (measured 0.71× and 0.75×), none worse.
+    for i in 0..3 {
+        assert!(rms[4][i] <= rms[2][i], "{rms:?}");
+    }
+    assert!(
+        rms[4][1] < 0.85 * rms[2][1] && rms[4][2] < 0.85 * rms[2][2],
+        "{rms:?}"
+    );
     // The end of the chain: 0.15–0.25° (the paper: 0.1–0.2°; docs/gnss.md has the table).
     assert!(rms[3].iter().all(|r| *r < 0.25), "{rms:?}");
 }
@@ -275,6 +286,15 @@ fn gnss_solve_names_what_it_lacks() {
         .output()
         .unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("two numbers"));
+    // `--causal` says how to track; without tracking it is refused, not ignored.
+    let out = bin()
+        .args(["gnss", "solve"])
+        .arg(&raw)
+        .args(["--line-bias-mm", "0,0", "--causal"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--track-line-bias"));
     let junk = tmp("junk.json");
     std::fs::write(&junk, "{\"format\": 1}").unwrap();
     let out = bin()

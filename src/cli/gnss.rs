@@ -36,6 +36,7 @@ pub enum GnssCommand {
 }
 
 /// `gnss solve` arguments.
+#[allow(clippy::struct_excessive_bools, reason = "command-line switches")]
 #[derive(Debug, Args)]
 pub struct SolveArgs {
     /// Recording with `/gnss/phase`.
@@ -56,6 +57,11 @@ pub struct SolveArgs {
     /// this many hours (a second pass; needs the whole recording).
     #[arg(long, value_name = "HOURS", value_parser = super::finite_f64)]
     pub track_line_bias: Option<f64>,
+    /// With --track-line-bias: follow the drift as the epochs come, from those before each
+    /// alone (a straight line fitted to the last H hours), as a box must in flight; until
+    /// they span H/2, the calibration's bias.
+    #[arg(long, requires = "track_line_bias")]
+    pub causal: bool,
     /// Known line bias per baseline when there is no calibration, mm.
     #[arg(
         long,
@@ -184,6 +190,7 @@ fn solve(a: &SolveArgs) -> Result<()> {
         calibration,
         line_bias_m,
         track_hours: a.track_line_bias,
+        causal: a.causal,
         sigma_m: a.phase_sigma_mm.map(|s| s * 1e-3),
     };
     let results = pipeline::solve_all(&rec.epochs, &opts);

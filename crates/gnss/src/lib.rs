@@ -10,6 +10,7 @@
 
 pub mod calibrate;
 pub mod constellation;
+pub mod line_bias;
 pub mod pipeline;
 pub mod solve;
 

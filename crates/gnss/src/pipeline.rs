@@ -3,6 +3,7 @@
 //! solution, and optionally the line-bias drift followed through the recording.
 
 use super::calibrate::Calibration;
+use super::line_bias::LineBiasFollower;
 use super::solve::{self, Invalid, LineBias, Solution, Tracker};
 use super::{Array, L1_WAVELENGTH_M, Sight};
 
@@ -20,6 +21,10 @@ pub struct SolveOptions {
     /// Follow the line-bias drift: the unknown-bias solutions' biases averaged over a
     /// centred window of this many hours, then used as the known bias (a second pass).
     pub track_hours: Option<f64>,
+    /// With `track_hours`: follow the drift as the epochs come instead, from the epochs
+    /// before each alone ([`LineBiasFollower`]); until they span half the window, the
+    /// line bias as without tracking (the calibration's, a prior when it drifts).
+    pub causal: bool,
     /// Phase error 1σ, m; `None`: the calibration's for the steps applied, else 5 mm.
     pub sigma_m: Option<f64>,
 }
@@ -41,7 +46,7 @@ impl SolveOptions {
 
     /// The line bias of the first pass.
     fn bias(&self) -> LineBias {
-        if self.unknown_bias || self.track_hours.is_some() {
+        if self.unknown_bias || (self.track_hours.is_some() && !self.causal) {
             return LineBias::Unknown;
         }
         match &self.calibration {
@@ -134,8 +139,12 @@ pub fn solve_all(epochs: &[(f64, Array, Vec<Sight>)], opts: &SolveOptions) -> Ve
         None => sigma,
     };
     let mut tracker: Option<(Array, Tracker)> = None;
+    let mut follower = opts
+        .track_hours
+        .filter(|_| opts.causal)
+        .map(|h| LineBiasFollower::new(known, h));
     let mut first: Vec<EpochResult> = Vec::with_capacity(epochs.len());
-    for (_, array, sights) in epochs {
+    for (t_secs, array, sights) in epochs {
         let t = match &mut tracker {
             Some((a, t)) if a == array => t,
             _ => {
@@ -145,6 +154,22 @@ pub fn solve_all(epochs: &[(f64, Array, Vec<Sight>)], opts: &SolveOptions) -> Ve
             }
         };
         let fixed = t.epoch(sights);
+        if let Some(f) = &mut follower {
+            // The bias from the epochs before this one, then this one's own measurement.
+            let bias = f
+                .bias_at(*t_secs)
+                .map_or_else(|| opts.bias(), LineBias::Known);
+            let out = fixed.and_then(|sol| {
+                if let Ok(Some(b)) = refine(array, cal, sights, &sol, LineBias::Unknown, sigma)
+                    .map(|u| u.line_bias_m)
+                {
+                    f.add(*t_secs, b);
+                }
+                refine(array, cal, sights, &sol, bias, sigma)
+            });
+            first.push(out);
+            continue;
+        }
         let bias = opts.bias();
         // The tracker's own fix is already the known-bias solution without a map.
         let out = fixed.and_then(|sol| {
@@ -156,7 +181,7 @@ pub fn solve_all(epochs: &[(f64, Array, Vec<Sight>)], opts: &SolveOptions) -> Ve
         });
         first.push(out);
     }
-    let Some(hours) = opts.track_hours else {
+    let Some(hours) = opts.track_hours.filter(|_| follower.is_none()) else {
         return first;
     };
     // The unknown-bias solutions' biases (whole cycles taken out against the known one),
