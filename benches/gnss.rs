@@ -101,6 +101,10 @@ fn main() {
             "`gnss solve --calibration --track-line-bias 4`",
             vec!["--track-line-bias", "4"],
         ),
+        (
+            "`gnss solve --calibration --track-line-bias 1 --causal`",
+            vec!["--track-line-bias", "1", "--causal"],
+        ),
     ] {
         let t = Instant::now();
         let out = Command::new(bin)
