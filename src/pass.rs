@@ -47,6 +47,9 @@ pub struct PassSummary {
     /// With `--estimate-delay`: the GPS attitude's delay estimated at the end and its 1σ,
     /// s (`Some(None)`: not pinned by the recording's turning).
     pub delay_estimate: Option<Option<(f64, f64)>>,
+    /// With the g-sensitivity states: the `G` learnt by the end, rad/s per m/s² (row: gyro
+    /// axis, column: specific-force axis).
+    pub g_sensitivity: Option<[[f64; 3]; 3]>,
 }
 
 impl std::fmt::Display for PassSummary {
@@ -82,6 +85,25 @@ impl std::fmt::Display for PassSummary {
             )?,
             Some(None) => write!(f, "; GPS delay not estimated (too little turning)")?,
             None => {}
+        }
+        if let Some(g) = &self.g_sensitivity {
+            let dps_per_g = |x: f64| x.to_degrees() * glass_core::STANDARD_GRAVITY_MPS2;
+            let rows: Vec<String> = g
+                .iter()
+                .map(|row| {
+                    format!(
+                        "{:.3} {:.3} {:.3}",
+                        dps_per_g(row[0]),
+                        dps_per_g(row[1]),
+                        dps_per_g(row[2])
+                    )
+                })
+                .collect();
+            write!(
+                f,
+                "; g-sensitivity learnt, °/s/g (rows p, q, r): {}",
+                rows.join(" / ")
+            )?;
         }
         if self.replaced_attitude > 0 {
             write!(
@@ -143,6 +165,7 @@ pub fn pass<W: FnMut(String)>(
     if let Some(f) = &filter {
         summary.counters = *f.counters();
         summary.delay_estimate = f.config().estimate_delay.then(|| f.delay_estimate());
+        summary.g_sensitivity = f.g_sensitivity_estimate();
     }
     Ok(summary)
 }

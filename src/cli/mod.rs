@@ -315,6 +315,13 @@ pub struct FilterArgs {
     /// (`gyro_cross_axis`): nine states.
     #[arg(long)]
     pub misalignment_states: bool,
+    /// `--scale-states` (or `--misalignment-states`) and the gyro's g-sensitivity too: its
+    /// bias per g of specific force, nine more states (1σ 0.1 °/s/g at the start), learnt
+    /// in flight from the accelerometer (`/imu/accel`) while the specific force changes
+    /// (pull-ups, turns): for a gyro nobody has tumbled (`characterize tumble`). `fuse`
+    /// prints what they learnt. Not with `--paper`.
+    #[arg(long)]
+    pub g_sensitivity_states: bool,
     /// The gyro's error in motion the filter does not estimate, 1σ in % of the rotation
     /// (scale factor and cross-axis coupling: a datasheet's sensitivity tolerance): the
     /// attitude's 1σ grows by this share of each turn. 0 to 20.
@@ -368,8 +375,17 @@ impl FilterArgs {
             .as_ref()
             .and_then(|g| g.g_sensitivity.as_ref())
             .map(glass_core::gains::GSensitivitySection::to_model);
-        let rate_map_states = (self.scale_states || self.misalignment_states)
-            .then(|| glass_core::RateMapStates::mems(self.misalignment_states));
+        let rate_map_states = (self.scale_states
+            || self.misalignment_states
+            || self.g_sensitivity_states)
+            .then(|| {
+                let states = glass_core::RateMapStates::mems(self.misalignment_states);
+                if self.g_sensitivity_states {
+                    states.with_mems_g_sensitivity()
+                } else {
+                    states
+                }
+            });
         if let Some(pct) = self.motion_noise
             && !(0.0..=20.0).contains(&pct)
         {
@@ -377,7 +393,7 @@ impl FilterArgs {
         }
         if rate_map_states.is_some() && self.paper {
             bail!(
-                "--scale-states and --misalignment-states need the quaternion filter: the paper's (--paper) has no such states"
+                "--scale-states, --misalignment-states and --g-sensitivity-states need the quaternion filter: the paper's (--paper) has no such states"
             );
         }
         Ok(FilterOptions {

@@ -164,6 +164,13 @@ pub struct RateMapStates {
     pub initial_sigma: f64,
     /// Each term's random walk, fraction per √s (a drift with temperature).
     pub random_walk_per_sqrt_sec: f64,
+    /// States for the gyro's g-sensitivity too, its bias per unit of specific force (the
+    /// nine terms of `G` in `ω_m = … + G f`, learnt in flight with the accelerometer,
+    /// [`crate::Ahrs::set_specific_force`]; `--g-sensitivity-states`): 1σ of each term
+    /// before any fix, rad/s per m/s². `None`: no such states.
+    pub g_sensitivity_sigma: Option<f64>,
+    /// Each g-sensitivity term's random walk, rad/s per m/s² per √s.
+    pub g_sensitivity_random_walk_per_sqrt_sec: f64,
 }
 
 impl RateMapStates {
@@ -176,6 +183,21 @@ impl RateMapStates {
             misalignment,
             initial_sigma: 0.01,
             random_walk_per_sqrt_sec: 1e-5,
+            g_sensitivity_sigma: None,
+            g_sensitivity_random_walk_per_sqrt_sec: 0.0,
+        }
+    }
+
+    /// These states with today's MEMS gyro's g-sensitivity too: each term 0.1 °/s/g (the
+    /// BMI088's g-sensitivity, BST-BMI088-DS001, taken as 1σ), drifting 1 % of that in an
+    /// hour.
+    #[must_use]
+    pub fn with_mems_g_sensitivity(self) -> Self {
+        let sigma = 0.1_f64.to_radians() / crate::STANDARD_GRAVITY_MPS2;
+        Self {
+            g_sensitivity_sigma: Some(sigma),
+            g_sensitivity_random_walk_per_sqrt_sec: 0.01 * sigma / 60.0,
+            ..self
         }
     }
 }

@@ -153,6 +153,9 @@ pub struct Ahrs {
     thermal_bias: Vector3<f64>,
     /// [`Config::g_sensitivity`]'s correction at the latest specific force.
     g_bias: Vector3<f64>,
+    /// The latest specific force less level rest's, `f − (0, 0, −g)`, m/s² (zero before
+    /// any): what the g-sensitivity states see.
+    force_off_level: Vector3<f64>,
     next_sigma_check_ns: u64,
     /// [`Config::aiding_timeout_secs`] in ns, for the per-sample check.
     aiding_timeout_ns: u64,
@@ -222,6 +225,7 @@ impl Ahrs {
                 .map(RateMap::new),
             thermal_bias: Vector3::zeros(),
             g_bias: Vector3::zeros(),
+            force_off_level: Vector3::zeros(),
             next_sigma_check_ns: 0,
             aiding_timeout_ns: (cfg.aiding_timeout_secs.max(0.0) * 1e9) as u64,
             lead_secs: lead_secs(&cfg, cfg.gps_delay_secs),
@@ -243,6 +247,15 @@ impl Ahrs {
     #[must_use]
     pub fn delay_estimate(&self) -> Option<(f64, f64)> {
         self.delay_tracker.as_ref().and_then(|t| t.estimate())
+    }
+
+    /// With the g-sensitivity states ([`crate::RateMapStates::g_sensitivity_sigma`]), the
+    /// gyro's g-sensitivity they have learnt, `G` (row: gyro axis `[p, q, r]`; column:
+    /// specific-force axis `[x, y, z]`), rad/s per m/s²; `None` without them. Not on
+    /// [`Estimate`], which is made once per sample.
+    #[must_use]
+    pub fn g_sensitivity_estimate(&self) -> Option<[[f64; 3]; 3]> {
+        self.gyro_map.as_ref().and_then(RateMap::g_sensitivity)
     }
 
     /// The settings this filter runs with.
@@ -347,6 +360,7 @@ impl Ahrs {
                     rm.accumulate(
                         &next,
                         &(rate_rad_per_sec - self.bias - self.thermal_bias - self.g_bias),
+                        &self.force_off_level,
                         dt_secs,
                     );
                 }
@@ -573,11 +587,17 @@ impl Ahrs {
     /// [`Config::g_sensitivity`], the samples from here on are corrected by the model's bias
     /// at it. A value that is not finite is ignored (the last good one stands).
     pub fn set_specific_force(&mut self, f_mps2: [f64; 3]) {
-        if let Some(model) = self.cfg.g_sensitivity
-            && f_mps2.iter().all(|x| x.is_finite())
-        {
+        if !f_mps2.iter().all(|x| x.is_finite()) {
+            return;
+        }
+        if let Some(model) = self.cfg.g_sensitivity {
             self.g_bias = Vector3::from(model.bias_at(f_mps2));
         }
+        self.force_off_level = Vector3::new(
+            f_mps2[0],
+            f_mps2[1],
+            f_mps2[2] + crate::STANDARD_GRAVITY_MPS2,
+        );
     }
 
     /// A gyro sample's rate less the bias estimate (with the temperature's part), and the
@@ -591,7 +611,7 @@ impl Ahrs {
     fn calibrated_rate(&self, rate: &Vector3<f64>) -> Vector3<f64> {
         let r = rate - self.thermal_bias - self.g_bias;
         match &self.gyro_map {
-            Some(rm) => rm.corrected(&r),
+            Some(rm) => rm.corrected(&r, &self.force_off_level),
             None => r,
         }
     }
@@ -1006,6 +1026,13 @@ impl Ahrs {
     /// [`Config::adaptive_noise`]: one fix's NIS into the running mean, and a step of the
     /// noise scale when the mean is out of its band. The fix itself is then weighed as the
     /// gain stood (the step acts from the next one on).
+    ///
+    /// With the g-sensitivity states the fixes' word is left out (the factor stays 1; the
+    /// gyro's own white noise still counts): the NIS rule stands in for the gyro's errors
+    /// in motion, which those states, with the rate map's, now model. Measured on the
+    /// `--realistic` 20-minute flight (`--misalignment-states --g-sensitivity-states`,
+    /// seeds 1–2): with the rule the pitch 1σ held the truth 46 and 49 % of the time
+    /// (it stepped the noise down to 0.07 of the profile's), without it 69 and 74 %.
     fn adapt_noise(&mut self, nis: f64) {
         // One wild fix (a wrong integer, 5–10°) counts as 25, not as its thousands.
         let ratio = if nis.is_finite() {
@@ -1014,7 +1041,10 @@ impl Ahrs {
             25.0
         };
         self.nis_mean += (ratio - self.nis_mean) / NIS_WINDOW_FIXES;
-        let stepped = if self.nis_mean > NIS_BAND.1 && self.nis_factor < NOISE_SCALE_MAX {
+        let fixes_count = !self.gyro_map.as_ref().is_some_and(RateMap::has_g);
+        let stepped = if !fixes_count {
+            None
+        } else if self.nis_mean > NIS_BAND.1 && self.nis_factor < NOISE_SCALE_MAX {
             Some(NOISE_STEP)
         } else if self.nis_mean < NIS_BAND.0 && self.nis_factor > NOISE_SCALE_MIN {
             Some(1.0 / NOISE_STEP)

@@ -1,5 +1,6 @@
 //! Optional states for the gyro's rate-map error ([`Config::rate_map_states`]): each axis'
-//! scale-factor error and, with `misalignment`, the six cross-axis couplings.
+//! scale-factor error and, with `misalignment`, the six cross-axis couplings; optionally
+//! also the nine terms of its g-sensitivity `G`.
 //!
 //! The gyro reads `ω_m = (I + E) ω + b`: `E`'s diagonal is the scale-factor error, its
 //! off-diagonal terms the cross-axis coupling. The filter corrects each sample with its
@@ -18,14 +19,26 @@
 //! fold uses `Φ = [[A, B], [0, I]]` (`B`'s bias rows are zero) and the update a measurement
 //! of the attitude alone, `H = [H_a 0]`, so neither forms the whole matrix.
 //!
+//! The g-sensitivity is the same algebra with the specific force in place of the rate: the
+//! gyro reads `… + G d` (`d = f − (0, 0, −g)`, the specific force less level rest's, so a
+//! level, unaccelerated body shows none of it and the bias states keep the rest), the
+//! filter corrects by `Ĝ d`, and `δG` drives `δθ̇ = … − δG d`: its columns of the running
+//! integral are `C[:, i] d_j` (`Ω` over the 18 columns `[E; G]`). `G` shows only while the
+//! specific force changes (pull-ups, turns, a tumble).
+//!
 //! [`Config::rate_map_states`]: crate::Config::rate_map_states
 
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
 
-/// Which of `E`'s terms are states (`e`, in this order): the diagonal, or all nine row by
-/// row.
+/// Which terms are states (`e`, in this order), as columns of the 18 of `[E; G]`: `E`'s
+/// diagonal, or all nine of `E` row by row, then (with the g-sensitivity) `G`'s nine row
+/// by row (columns 9–17).
 const SCALE: [usize; 3] = [0, 4, 8];
 const FULL: [usize; 9] = [0, 1, 2, 3, 4, 5, 6, 7, 8];
+const SCALE_G: [usize; 12] = [0, 4, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17];
+const FULL_G: [usize; 18] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17];
+/// The first of `G`'s columns.
+const G0: usize = 9;
 
 /// A measurement of the attitude alone: `K` rows `h3` of d(measured)/d(attitude error)
 /// (`H = [h3 0]`), the innovation `z`, its noise covariance `r` and the inverse innovation
@@ -47,23 +60,23 @@ pub(super) struct Blocks<const M: usize> {
 }
 
 impl<const M: usize> Blocks<M> {
-    fn new(var: f64) -> Self {
+    fn new(var: &SVector<f64, M>) -> Self {
         Self {
             pxe: SMatrix::zeros(),
-            pee: SMatrix::identity() * var,
+            pee: SMatrix::from_diagonal(var),
         }
     }
 
     /// Folds over an interval: `phi` and `q` the 6-state model's, `b3` the attitude rows of
-    /// `Φ_xe` (its bias rows are zero), `qe` the states' random-walk variance added. Returns
-    /// the new `P_xx`.
+    /// `Φ_xe` (its bias rows are zero), `qe` each state's random-walk variance added.
+    /// Returns the new `P_xx`.
     fn fold(
         &mut self,
         pxx: &Matrix6<f64>,
         phi: &Matrix6<f64>,
         q: &Matrix6<f64>,
         b3: &SMatrix<f64, 3, M>,
-        qe: f64,
+        qe: &SVector<f64, M>,
     ) -> Matrix6<f64> {
         let mut b = SMatrix::<f64, 6, M>::zeros();
         b.fixed_rows_mut::<3>(0).copy_from(b3);
@@ -74,7 +87,7 @@ impl<const M: usize> Blocks<M> {
         let p = phi * pxx * phi.transpose() + b * u.transpose() + t * b.transpose() + q;
         self.pxe = t;
         for i in 0..M {
-            self.pee[(i, i)] += qe;
+            self.pee[(i, i)] += qe[i];
         }
         self.pee = (self.pee + self.pee.transpose()) * 0.5;
         (p + p.transpose()) * 0.5
@@ -119,10 +132,10 @@ impl<const M: usize> Blocks<M> {
 
     /// After a reset of the attitude: no correlation with it; `e`'s own covariance kept, or
     /// its initial one.
-    fn reset(&mut self, initial_var: Option<f64>) {
+    fn reset(&mut self, initial_var: Option<&SVector<f64, M>>) {
         self.pxe = SMatrix::zeros();
         if let Some(v) = initial_var {
-            self.pee = SMatrix::identity() * v;
+            self.pee = SMatrix::from_diagonal(v);
         }
     }
 }
@@ -133,71 +146,174 @@ pub(super) fn update_6<const K: usize>(
     pxx: &Matrix6<f64>,
     m: &Measurement<K>,
 ) -> (Vector6<f64>, Matrix6<f64>) {
-    let (dx, _, p) = Blocks::<0>::new(0.0).update(pxx, m);
+    let (dx, _, p) = Blocks::<0>::new(&SVector::zeros()).update(pxx, m);
     (dx, p)
 }
 
 /// The columns `terms` of `phi_ae`.
-fn columns<const M: usize>(phi_ae: &SMatrix<f64, 3, 9>, terms: &[usize; M]) -> SMatrix<f64, 3, M> {
+fn columns<const M: usize>(phi_ae: &SMatrix<f64, 3, 18>, terms: &[usize; M]) -> SMatrix<f64, 3, M> {
     SMatrix::<f64, 3, M>::from_fn(|i, k| phi_ae[(i, terms[k])])
 }
 
-/// The blocks of the scale-factor states, or of all nine.
+/// Per state of `terms`: `rate` for a term of `E`, `g` for one of `G`.
+fn per_state<const M: usize>(terms: &[usize; M], rate: f64, g: f64) -> SVector<f64, M> {
+    SVector::<f64, M>::from_fn(|k, _| if terms[k] < G0 { rate } else { g })
+}
+
+/// The blocks of the scale-factor states, of all nine of `E`, and of either with `G`'s.
 #[derive(Clone, Debug)]
 enum Cov {
     Scale(Box<Blocks<3>>),
     Full(Box<Blocks<9>>),
+    ScaleG(Box<Blocks<12>>),
+    FullG(Box<Blocks<18>>),
+}
+
+/// `f(blocks, terms)` on whichever blocks `cov` holds, with their terms.
+macro_rules! with_blocks {
+    ($cov:expr, |$c:ident, $terms:ident| $body:expr) => {
+        match $cov {
+            Cov::Scale($c) => {
+                let $terms = &SCALE;
+                $body
+            }
+            Cov::Full($c) => {
+                let $terms = &FULL;
+                $body
+            }
+            Cov::ScaleG($c) => {
+                let $terms = &SCALE_G;
+                $body
+            }
+            Cov::FullG($c) => {
+                let $terms = &FULL_G;
+                $body
+            }
+        }
+    };
 }
 
 /// The rate-map states and their covariance with the rest of the state.
 #[derive(Clone, Debug)]
 pub(super) struct RateMap {
-    /// Row-major indices into `E` of the states.
+    /// Columns of `[E; G]` of the states.
     terms: &'static [usize],
     /// The estimate `Ê`.
     e: Matrix3<f64>,
+    /// The estimate `Ĝ` (zero without its states), rad/s per m/s².
+    g_map: Matrix3<f64>,
     /// Their covariance with `[attitude error; bias error]` and with themselves; the 6 × 6
     /// block is the filter's own `Covariance::p`.
     cov: Cov,
-    /// `∫ C(τ) Ω(r(τ)) dτ` since the covariance's time; column `3i + j` is `C[:, i] r_j`.
-    g: SMatrix<f64, 3, 9>,
-    initial_var: f64,
-    rw_var_per_sec: f64,
+    /// `∫ C(τ) Ω(τ) dτ` since the covariance's time; column `3i + j` is `C[:, i] r_j`,
+    /// column `9 + 3i + j` `C[:, i] d_j`.
+    g: SMatrix<f64, 3, 18>,
+    /// Each state's initial variance.
+    initial_var: Cov0,
+    /// Each state's random-walk variance per second (`E`'s and `G`'s).
+    rw_var_per_sec: (f64, f64),
+}
+
+/// The initial variances, per state, of the blocks `Cov` holds.
+#[derive(Clone, Debug)]
+enum Cov0 {
+    Scale(SVector<f64, 3>),
+    Full(SVector<f64, 9>),
+    ScaleG(SVector<f64, 12>),
+    FullG(Box<SVector<f64, 18>>),
 }
 
 impl RateMap {
     pub(super) fn new(cfg: crate::config::RateMapStates) -> Self {
-        let initial_var = cfg.initial_sigma * cfg.initial_sigma;
-        let (terms, cov): (&'static [usize], Cov) = if cfg.misalignment {
-            (&FULL, Cov::Full(Box::new(Blocks::new(initial_var))))
-        } else {
-            (&SCALE, Cov::Scale(Box::new(Blocks::new(initial_var))))
-        };
+        let var = cfg.initial_sigma * cfg.initial_sigma;
+        let g_var = cfg.g_sensitivity_sigma.map(|s| s * s);
+        let gv = g_var.unwrap_or(0.0);
+        let (terms, cov, initial_var): (&'static [usize], Cov, Cov0) =
+            match (cfg.misalignment, g_var.is_some()) {
+                (false, false) => {
+                    let v = per_state(&SCALE, var, gv);
+                    (
+                        &SCALE,
+                        Cov::Scale(Box::new(Blocks::new(&v))),
+                        Cov0::Scale(v),
+                    )
+                }
+                (true, false) => {
+                    let v = per_state(&FULL, var, gv);
+                    (&FULL, Cov::Full(Box::new(Blocks::new(&v))), Cov0::Full(v))
+                }
+                (false, true) => {
+                    let v = per_state(&SCALE_G, var, gv);
+                    (
+                        &SCALE_G,
+                        Cov::ScaleG(Box::new(Blocks::new(&v))),
+                        Cov0::ScaleG(v),
+                    )
+                }
+                (true, true) => {
+                    let v = per_state(&FULL_G, var, gv);
+                    (
+                        &FULL_G,
+                        Cov::FullG(Box::new(Blocks::new(&v))),
+                        Cov0::FullG(Box::new(v)),
+                    )
+                }
+            };
+        let g_rw = cfg.g_sensitivity_random_walk_per_sqrt_sec;
         Self {
             terms,
             e: Matrix3::zeros(),
+            g_map: Matrix3::zeros(),
             cov,
             g: SMatrix::zeros(),
             initial_var,
-            rw_var_per_sec: cfg.random_walk_per_sqrt_sec * cfg.random_walk_per_sqrt_sec,
+            rw_var_per_sec: (
+                cfg.random_walk_per_sqrt_sec * cfg.random_walk_per_sqrt_sec,
+                g_rw * g_rw,
+            ),
         }
     }
 
-    /// The rate of a bias-corrected sample `r`, corrected for `Ê`.
-    pub(super) fn corrected(&self, r: &Vector3<f64>) -> Vector3<f64> {
-        r - self.e * r
+    /// The g-sensitivity terms are states.
+    pub(super) fn has_g(&self) -> bool {
+        self.terms.len() > 9
     }
 
-    /// One gyro sample's term of the running integral: `r` over `dt` at attitude `q`.
-    pub(super) fn accumulate(&mut self, q: &UnitQuaternion<f64>, r: &Vector3<f64>, dt: f64) {
+    /// The rate of a bias-corrected sample `r`, corrected for `Ê` and, with its states,
+    /// for `Ĝ` at the specific force less level rest's, `d`.
+    pub(super) fn corrected(&self, r: &Vector3<f64>, d: &Vector3<f64>) -> Vector3<f64> {
+        if self.has_g() {
+            r - self.e * r - self.g_map * d
+        } else {
+            r - self.e * r
+        }
+    }
+
+    /// One gyro sample's term of the running integral: `r` over `dt` at attitude `q`, the
+    /// specific force less level rest's `d`.
+    pub(super) fn accumulate(
+        &mut self,
+        q: &UnitQuaternion<f64>,
+        r: &Vector3<f64>,
+        d: &Vector3<f64>,
+        dt: f64,
+    ) {
         let c = q.to_rotation_matrix();
         let c = c.matrix();
+        let with_g = self.has_g();
         for i in 0..3 {
             let col = c.column(i);
             for j in 0..3 {
                 let w = r[j] * dt;
                 let mut g = self.g.column_mut(3 * i + j);
                 g += col * w;
+            }
+            if with_g {
+                for j in 0..3 {
+                    let w = d[j] * dt;
+                    let mut g = self.g.column_mut(G0 + 3 * i + j);
+                    g += col * w;
+                }
             }
         }
     }
@@ -213,55 +329,60 @@ impl RateMap {
         now: &UnitQuaternion<f64>,
         dt: f64,
     ) -> Matrix6<f64> {
-        let qe = self.rw_var_per_sec * dt;
+        let (rw, g_rw) = self.rw_var_per_sec;
         // The attitude rows of Φ_xe: −C(t₁)ᵀ ∫ C Ω dτ, the states' columns of it.
         let phi_ae = -(now.to_rotation_matrix().matrix().transpose() * self.g);
-        let p = match &mut self.cov {
-            Cov::Scale(c) => c.fold(pxx, phi, q, &columns(&phi_ae, &SCALE), qe),
-            Cov::Full(c) => c.fold(pxx, phi, q, &columns(&phi_ae, &FULL), qe),
-        };
+        let p = with_blocks!(&mut self.cov, |c, terms| c.fold(
+            pxx,
+            phi,
+            q,
+            &columns(&phi_ae, terms),
+            &per_state(terms, rw * dt, g_rw * dt)
+        ));
         self.g = SMatrix::zeros();
         p
     }
 
     /// The Kalman update of the whole state by a measurement `m` of the attitude (see
-    /// [`Blocks::update`]): `Ê` corrected here; the `[attitude; bias]` correction and the
-    /// new 6 × 6 block for the filter.
+    /// [`Blocks::update`]): `Ê` (and `Ĝ`) corrected here; the `[attitude; bias]`
+    /// correction and the new 6 × 6 block for the filter.
     pub(super) fn update<const K: usize>(
         &mut self,
         pxx: &Matrix6<f64>,
         m: &Measurement<K>,
     ) -> (Vector6<f64>, Matrix6<f64>) {
-        let (dx, p) = match &mut self.cov {
-            Cov::Scale(c) => {
-                let (dx, de, p) = c.update(pxx, m);
-                for (k, &term) in SCALE.iter().enumerate() {
-                    self.e[(term / 3, term % 3)] += de[k];
+        let (e, g_map) = (&mut self.e, &mut self.g_map);
+        with_blocks!(&mut self.cov, |c, terms| {
+            let (dx, de, p) = c.update(pxx, m);
+            for (k, &term) in terms.iter().enumerate() {
+                if term < G0 {
+                    e[(term / 3, term % 3)] += de[k];
+                } else {
+                    g_map[((term - G0) / 3, (term - G0) % 3)] += de[k];
                 }
-                (dx, p)
             }
-            Cov::Full(c) => {
-                let (dx, de, p) = c.update(pxx, m);
-                for (k, &term) in FULL.iter().enumerate() {
-                    self.e[(term / 3, term % 3)] += de[k];
-                }
-                (dx, p)
-            }
-        };
-        (dx, p)
+            (dx, p)
+        })
     }
 
     /// A reset of the attitude (the filter sets its new 6 × 6 block): what was learnt of
-    /// `E` is kept (the reset is about the attitude), its correlation with the rest
-    /// forgotten; the first one starts `E` again.
+    /// `E` and `G` is kept (the reset is about the attitude), its correlation with the rest
+    /// forgotten; the first one starts them again.
     pub(super) fn reset(&mut self, first: bool) {
-        let initial = first.then_some(self.initial_var);
-        match &mut self.cov {
-            Cov::Scale(c) => c.reset(initial),
-            Cov::Full(c) => c.reset(initial),
+        match (&mut self.cov, &self.initial_var) {
+            (Cov::Scale(c), Cov0::Scale(v)) => c.reset(first.then_some(v)),
+            (Cov::Full(c), Cov0::Full(v)) => c.reset(first.then_some(v)),
+            (Cov::ScaleG(c), Cov0::ScaleG(v)) => c.reset(first.then_some(v)),
+            (Cov::FullG(c), Cov0::FullG(v)) => c.reset(first.then_some(&**v)),
+            // `new` pairs them; a mismatch would forget the correlations all the same.
+            (Cov::Scale(c), _) => c.reset(None),
+            (Cov::Full(c), _) => c.reset(None),
+            (Cov::ScaleG(c), _) => c.reset(None),
+            (Cov::FullG(c), _) => c.reset(None),
         }
         if first {
             self.e = Matrix3::zeros();
+            self.g_map = Matrix3::zeros();
         }
         self.g = SMatrix::zeros();
     }
@@ -269,15 +390,12 @@ impl RateMap {
     /// The covariance of `[attitude; bias]` (`pxx`) given the rate map (the Schur
     /// complement of its block); `None` if that block cannot be inverted.
     pub(super) fn given_rate_map(&self, pxx: &Matrix6<f64>) -> Option<Matrix6<f64>> {
-        match &self.cov {
-            Cov::Scale(c) => c.given(pxx),
-            Cov::Full(c) => c.given(pxx),
-        }
+        with_blocks!(&self.cov, |c, _terms| c.given(pxx))
     }
 
     /// The cross-axis couplings are states too.
     pub(super) fn misalignment(&self) -> bool {
-        self.terms.len() == 9
+        self.terms.len() == 9 || self.terms.len() == 18
     }
 
     /// The estimated scale-factor errors `[p, q, r]` (fractions).
@@ -285,6 +403,12 @@ impl RateMap {
         [self.e[(0, 0)], self.e[(1, 1)], self.e[(2, 2)]]
     }
 
+    /// The estimated g-sensitivity `G` (row: gyro axis; column: specific-force axis), rad/s
+    /// per m/s², with its states.
+    pub(super) fn g_sensitivity(&self) -> Option<[[f64; 3]; 3]> {
+        self.has_g()
+            .then(|| [0, 1, 2].map(|i| [0, 1, 2].map(|j| self.g_map[(i, j)])))
+    }
     /// The estimated cross-axis couplings `[xy, xz, yx, yz, zx, zy]` (row axis reads that
     /// fraction of the column axis' rate), with misalignment states.
     pub(super) fn cross_axis(&self) -> Option<[f64; 6]> {
@@ -376,7 +500,7 @@ mod tests {
             q[(6 + k, 6 + k)] = qe;
         }
         let want = &phi * &p * phi.transpose() + q;
-        let pxx = b.fold(&pxx, &a, &q6, &b3, qe);
+        let pxx = b.fold(&pxx, &a, &q6, &b3, &SVector::repeat(qe));
         let got = whole(&pxx, &b);
         assert!(close(&got, &want), "fold, m = {M}");
 
@@ -414,5 +538,7 @@ mod tests {
         the_blocks_are_the_whole_matrix::<0>();
         the_blocks_are_the_whole_matrix::<3>();
         the_blocks_are_the_whole_matrix::<9>();
+        the_blocks_are_the_whole_matrix::<12>();
+        the_blocks_are_the_whole_matrix::<18>();
     }
 }
