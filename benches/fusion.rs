@@ -235,6 +235,15 @@ fn timing_table(flight: &[Ev], gyro_hz: f64) {
                 ..Config::default()
             },
         ),
+        (
+            "quaternion, scale-factor, cross-axis and g-sensitivity states",
+            Config {
+                rate_map_states: Some(
+                    glass_core::RateMapStates::mems(true).with_mems_g_sensitivity(),
+                ),
+                ..Config::default()
+            },
+        ),
     ] {
         println!(
             "| {name} | {:.1} | {:.1} |",
