@@ -4,7 +4,8 @@ buy on the simulator. The aerobatic sequence and the 20-minute flight with a 100
 gyro (seed 1): ideal (noise and bias only), `--scale-error-pct 1` (each axis' scale factor
 off by a draw of 1σ 1 %) and `--realistic` (scale factor, cross-axis, g-sensitivity,
 range, vibration), each fused with `--profile mems` as it is (its motion noise, 1 %), with
-`--motion-noise 0`, `--scale-states` and `--misalignment-states`; each `--fuse-arg ARG`
+`--motion-noise 0`, `--scale-states`, `--misalignment-states` and those with
+`--g-sensitivity-states`; each `--fuse-arg ARG`
 is passed to every `fuse` too (`--fuse-arg=--adaptive-noise=false`: the profile without
 its adaptive noise). Prints Markdown for docs/fusion.md. Needs a release build.
 """
@@ -34,7 +35,9 @@ def main():
             for name, opts in [("no motion noise", ["--motion-noise", "0"]),
                                ("`mems` (motion noise 1 %)", []),
                                ("+ `--scale-states`", ["--scale-states"]),
-                               ("+ `--misalignment-states`", ["--misalignment-states"])]:
+                               ("+ `--misalignment-states`", ["--misalignment-states"]),
+                               ("+ `--misalignment-states --g-sensitivity-states`",
+                                ["--misalignment-states", "--g-sensitivity-states"])]:
                 fused = work / "fused.mcap"
                 accepted, gated, resets = fuse(rec, fused, "--profile", "mems", *opts, *args.fuse_arg)
                 rep = json.loads(run("eval", fused, "--json").stdout)
