@@ -4,7 +4,7 @@ IMU, optical truth; Laidig et al., Data 6(7):72, 2021, CC BY 4.0) through `fuse`
 with every gyro profile. Prints Markdown for docs/fusion.md's table of real logs.
 
 Each trial becomes a recording (the official Python `mcap` writer, our schemas):
-`/imu/gyro` at the IMU's 285.7 Hz; `/truth/attitude` from the optical reference (rows where
+`/imu/gyro` and `/imu/accel` at the IMU's 285.7 Hz; `/truth/attitude` from the optical reference (rows where
 the cameras lost the markers left out); `/gps/attitude` at 2 Hz made from that reference
 plus the simulator's GPS noise (0.2 / 0.1 / 0.15° 1σ, seeded), as tests/real_data.rs does
 for the Xsens log. `--adaptive` fuses with `--adaptive-noise`; each `--fuse-arg` is passed
@@ -62,14 +62,15 @@ def convert(trial, out, outage):
     rng = random.Random(1)
     with h5py.File(DATA / f"{trial}.hdf5", "r") as h:
         gyr = h["imu_gyr"][:]
+        acc = h["imu_acc"][:]
         quat = h["opt_quat"][:]
         rate = float(h.attrs["sampling_rate"])
     with open(out, "wb") as f:
         w = Writer(f, compression=CompressionType.ZSTD)
         w.start(profile="", library="glass-ahrs benches/broad.py")
         ids = {}
-        for topic, name in [("/imu/gyro", "Gyro"), ("/gps/attitude", "GpsAttitude"),
-                            ("/truth/attitude", "Truth")]:
+        for topic, name in [("/imu/gyro", "Gyro"), ("/imu/accel", "Accel"),
+                            ("/gps/attitude", "GpsAttitude"), ("/truth/attitude", "Truth")]:
             sid = w.register_schema(f"glass_ahrs.{name}", "jsonschema", (schemas / f"{name}.json").read_bytes())
             ids[topic] = w.register_channel(topic, "json", sid)
         next_gps = 0.5
@@ -80,6 +81,11 @@ def convert(trial, out, outage):
             seq += 1
             p, q, r = (math.degrees(v) for v in (gyr[k][0], -gyr[k][1], -gyr[k][2]))
             w.add_message(ids["/imu/gyro"], t, json.dumps({"p_dps": p, "q_dps": q, "r_dps": r}).encode(), t, seq)
+            if all(math.isfinite(v) for v in acc[k]):
+                # The same turn of the axes as the gyro's: level at rest reads -9.81 on z.
+                fx, fy, fz = acc[k][0], -acc[k][1], -acc[k][2]
+                w.add_message(ids["/imu/accel"], t, json.dumps(
+                    {"x_mps2": float(fx), "y_mps2": float(fy), "z_mps2": float(fz)}).encode(), t, seq)
             good = all(math.isfinite(v) for v in quat[k])
             if good and k % 3 == 0:
                 yaw, pitch, roll = euler_deg(ned_frd(quat[k]))

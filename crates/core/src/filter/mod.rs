@@ -153,9 +153,9 @@ pub struct Ahrs {
     thermal_bias: Vector3<f64>,
     /// [`Config::g_sensitivity`]'s correction at the latest specific force.
     g_bias: Vector3<f64>,
-    /// The latest specific force less level rest's, `f − (0, 0, −g)`, m/s² (zero before
-    /// any): what the g-sensitivity states see.
-    force_off_level: Vector3<f64>,
+    /// The latest specific force less level rest's, `f − (0, 0, −g)`, m/s² (`None` before
+    /// any came, [`Ahrs::set_specific_force`]): what the g-sensitivity states see.
+    force_off_level: Option<Vector3<f64>>,
     next_sigma_check_ns: u64,
     /// [`Config::aiding_timeout_secs`] in ns, for the per-sample check.
     aiding_timeout_ns: u64,
@@ -225,7 +225,7 @@ impl Ahrs {
                 .map(RateMap::new),
             thermal_bias: Vector3::zeros(),
             g_bias: Vector3::zeros(),
-            force_off_level: Vector3::zeros(),
+            force_off_level: None,
             next_sigma_check_ns: 0,
             aiding_timeout_ns: (cfg.aiding_timeout_secs.max(0.0) * 1e9) as u64,
             lead_secs: lead_secs(&cfg, cfg.gps_delay_secs),
@@ -360,7 +360,7 @@ impl Ahrs {
                     rm.accumulate(
                         &next,
                         &(rate_rad_per_sec - self.bias - self.thermal_bias - self.g_bias),
-                        &self.force_off_level,
+                        &self.force_off_level.unwrap_or_default(),
                         dt_secs,
                     );
                 }
@@ -593,11 +593,11 @@ impl Ahrs {
         if let Some(model) = self.cfg.g_sensitivity {
             self.g_bias = Vector3::from(model.bias_at(f_mps2));
         }
-        self.force_off_level = Vector3::new(
+        self.force_off_level = Some(Vector3::new(
             f_mps2[0],
             f_mps2[1],
             f_mps2[2] + crate::STANDARD_GRAVITY_MPS2,
-        );
+        ));
     }
 
     /// A gyro sample's rate less the bias estimate (with the temperature's part), and the
@@ -611,7 +611,7 @@ impl Ahrs {
     fn calibrated_rate(&self, rate: &Vector3<f64>) -> Vector3<f64> {
         let r = rate - self.thermal_bias - self.g_bias;
         match &self.gyro_map {
-            Some(rm) => rm.corrected(&r, &self.force_off_level),
+            Some(rm) => rm.corrected(&r, &self.force_off_level.unwrap_or_default()),
             None => r,
         }
     }
@@ -1027,12 +1027,16 @@ impl Ahrs {
     /// noise scale when the mean is out of its band. The fix itself is then weighed as the
     /// gain stood (the step acts from the next one on).
     ///
-    /// With the g-sensitivity states the fixes' word is left out (the factor stays 1; the
-    /// gyro's own white noise still counts): the NIS rule stands in for the gyro's errors
-    /// in motion, which those states, with the rate map's, now model. Measured on the
+    /// With the g-sensitivity states, once an accelerometer has fed them, the fixes may
+    /// raise the noise but not lower it below the profile's (the factor stays ≥ 1): the
+    /// rule's step down stands in for errors in motion that those states, with the rate
+    /// map's, now model, and it made the filter too sure of itself. Measured on the
     /// `--realistic` 20-minute flight (`--misalignment-states --g-sensitivity-states`,
-    /// seeds 1–2): with the rule the pitch 1σ held the truth 46 and 49 % of the time
-    /// (it stepped the noise down to 0.07 of the profile's), without it 69 and 74 %.
+    /// seeds 1–2): with the whole rule the pitch 1σ held the truth 46 and 49 % of the time
+    /// (it stepped the noise down to 0.07 of the profile's), with its step up alone 70 and
+    /// 74 %; leaving the fixes out altogether was as good there but too sure on BROAD's real
+    /// IMU (31–34 % inside 1σ), where errors no state models remain. (With no specific
+    /// force the states learn nothing and the whole rule stays.)
     fn adapt_noise(&mut self, nis: f64) {
         // One wild fix (a wrong integer, 5–10°) counts as 25, not as its thousands.
         let ratio = if nis.is_finite() {
@@ -1041,18 +1045,22 @@ impl Ahrs {
             25.0
         };
         self.nis_mean += (ratio - self.nis_mean) / NIS_WINDOW_FIXES;
-        let fixes_count = !self.gyro_map.as_ref().is_some_and(RateMap::has_g);
-        let stepped = if !fixes_count {
-            None
-        } else if self.nis_mean > NIS_BAND.1 && self.nis_factor < NOISE_SCALE_MAX {
+        let least = if self.force_off_level.is_some()
+            && self.gyro_map.as_ref().is_some_and(RateMap::has_g)
+        {
+            1.0
+        } else {
+            NOISE_SCALE_MIN
+        };
+        let stepped = if self.nis_mean > NIS_BAND.1 && self.nis_factor < NOISE_SCALE_MAX {
             Some(NOISE_STEP)
-        } else if self.nis_mean < NIS_BAND.0 && self.nis_factor > NOISE_SCALE_MIN {
+        } else if self.nis_mean < NIS_BAND.0 && self.nis_factor > least {
             Some(1.0 / NOISE_STEP)
         } else {
             None
         };
         let factor = stepped.map_or(self.nis_factor, |step| {
-            (self.nis_factor * step).clamp(NOISE_SCALE_MIN, NOISE_SCALE_MAX)
+            (self.nis_factor * step).clamp(least, NOISE_SCALE_MAX)
         });
         // The gyro's own white noise against the profile's, times what the fixes say.
         let white = self.white.density_squared().map_or(1.0, |d2| {
