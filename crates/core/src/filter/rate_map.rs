@@ -330,8 +330,18 @@ impl RateMap {
         dt: f64,
     ) -> Matrix6<f64> {
         let (rw, g_rw) = self.rw_var_per_sec;
-        // The attitude rows of Φ_xe: −C(t₁)ᵀ ∫ C Ω dτ, the states' columns of it.
-        let phi_ae = -(now.to_rotation_matrix().matrix().transpose() * self.g);
+        // The attitude rows of Φ_xe: −C(t₁)ᵀ ∫ C Ω dτ, the states' columns of it (`G`'s
+        // half only with its states).
+        let ct = now.to_rotation_matrix().matrix().transpose();
+        let mut phi_ae = SMatrix::<f64, 3, 18>::zeros();
+        phi_ae
+            .fixed_columns_mut::<9>(0)
+            .copy_from(&(-(ct * self.g.fixed_columns::<9>(0))));
+        if self.has_g() {
+            phi_ae
+                .fixed_columns_mut::<9>(G0)
+                .copy_from(&(-(ct * self.g.fixed_columns::<9>(G0))));
+        }
         let p = with_blocks!(&mut self.cov, |c, terms| c.fold(
             pxx,
             phi,
