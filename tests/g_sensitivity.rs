@@ -108,18 +108,18 @@ fn bench_gains(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf, std::path
     )
     .unwrap();
     let plain = dir.join("plain.toml");
-    common::ok(
-        &common::bin()
-            .arg("tune")
-            .arg(&allan)
-            .arg("--gps-static")
-            .arg(&bench)
-            .arg("-o")
-            .arg(&plain)
-            .output()
-            .unwrap(),
-    );
+    tune(&allan, &bench, None, &plain);
     (allan, plain, bench)
+}
+
+/// `tune ALLAN --gps-static BENCH [--tumble TUMBLE] -o OUT`.
+fn tune(allan: &Path, bench: &Path, tumble: Option<&Path>, out: &Path) {
+    let mut c = common::bin();
+    c.arg("tune").arg(allan).arg("--gps-static").arg(bench);
+    if let Some(t) = tumble {
+        c.arg("--tumble").arg(t);
+    }
+    common::ok(&c.arg("-o").arg(out).output().unwrap());
 }
 
 #[test]
@@ -128,20 +128,12 @@ fn a_tumble_calibration_and_the_cross_axis_states_keep_a_realistic_gyro_honest()
     let dir = scratch.path();
     // One noise model for every run: a 20-minute static bench of the gyro type.
     let (allan, plain, bench) = bench_gains(dir);
-    let tune = |tumble: Option<&Path>, out: &Path| {
-        let mut c = common::bin();
-        c.arg("tune").arg(&allan).arg("--gps-static").arg(&bench);
-        if let Some(t) = tumble {
-            c.arg("--tumble").arg(t);
-        }
-        common::ok(&c.arg("-o").arg(out).output().unwrap());
-    };
     let mut without_failed = 0;
     for seed in 1..=3 {
         let tumble = dir.join(format!("tumble-{seed}.mcap"));
         sim("tumble", seed, &["--realistic"], &tumble);
         let gains = dir.join(format!("gains-{seed}.toml"));
-        tune(Some(&tumble), &gains);
+        tune(&allan, &bench, Some(&tumble), &gains);
         let text = std::fs::read_to_string(&gains).unwrap();
         assert!(text.contains("[g_sensitivity]"), "{text}");
         let flight = dir.join(format!("aerobatic-{seed}.mcap"));
