@@ -1035,7 +1035,7 @@ impl Ahrs {
     /// seeds 1–2): with the whole rule the pitch 1σ held the truth 46 and 49 % of the time
     /// (it stepped the noise down to 0.07 of the profile's), with its step up alone 70 and
     /// 74 %; leaving the fixes out altogether was as good there but too sure on BROAD's real
-    /// IMU (31–34 % inside 1σ), where errors no state models remain. (With no specific
+    /// IMU (23–34 % inside 1σ), where errors no state models remain. (With no specific
     /// force the states learn nothing and the whole rule stays.)
     fn adapt_noise(&mut self, nis: f64) {
         // One wild fix (a wrong integer, 5–10°) counts as 25, not as its thousands.
@@ -1059,9 +1059,9 @@ impl Ahrs {
         } else {
             None
         };
-        let factor = stepped.map_or(self.nis_factor, |step| {
-            (self.nis_factor * step).clamp(least, NOISE_SCALE_MAX)
-        });
+        let factor = stepped
+            .map_or(self.nis_factor, |step| self.nis_factor * step)
+            .clamp(least, NOISE_SCALE_MAX);
         // The gyro's own white noise against the profile's, times what the fixes say.
         let white = self.white.density_squared().map_or(1.0, |d2| {
             let arw = &self.cfg.noise.gyro_arw_rad_per_sqrt_sec;
