@@ -208,56 +208,27 @@ pub(super) struct RateMap {
     /// `∫ C(τ) Ω(τ) dτ` since the covariance's time; column `3i + j` is `C[:, i] r_j`,
     /// column `9 + 3i + j` `C[:, i] d_j`.
     g: SMatrix<f64, 3, 18>,
-    /// Each state's initial variance.
-    initial_var: Cov0,
+    /// Each state's initial variance (`E`'s and `G`'s).
+    initial_var: (f64, f64),
     /// Each state's random-walk variance per second (`E`'s and `G`'s).
     rw_var_per_sec: (f64, f64),
 }
 
-/// The initial variances, per state, of the blocks `Cov` holds.
-#[derive(Clone, Debug)]
-enum Cov0 {
-    Scale(SVector<f64, 3>),
-    Full(SVector<f64, 9>),
-    ScaleG(SVector<f64, 12>),
-    FullG(Box<SVector<f64, 18>>),
+/// Blocks for `terms` with their initial variances, `rate` for `E`'s and `g` for `G`'s.
+fn boxed<const M: usize>(terms: &[usize; M], rate: f64, g: f64) -> Box<Blocks<M>> {
+    Box::new(Blocks::new(&per_state(terms, rate, g)))
 }
 
 impl RateMap {
     pub(super) fn new(cfg: crate::config::RateMapStates) -> Self {
         let var = cfg.initial_sigma * cfg.initial_sigma;
-        let g_var = cfg.g_sensitivity_sigma.map(|s| s * s);
-        let gv = g_var.unwrap_or(0.0);
-        let (terms, cov, initial_var): (&'static [usize], Cov, Cov0) =
-            match (cfg.misalignment, g_var.is_some()) {
-                (false, false) => {
-                    let v = per_state(&SCALE, var, gv);
-                    (
-                        &SCALE,
-                        Cov::Scale(Box::new(Blocks::new(&v))),
-                        Cov0::Scale(v),
-                    )
-                }
-                (true, false) => {
-                    let v = per_state(&FULL, var, gv);
-                    (&FULL, Cov::Full(Box::new(Blocks::new(&v))), Cov0::Full(v))
-                }
-                (false, true) => {
-                    let v = per_state(&SCALE_G, var, gv);
-                    (
-                        &SCALE_G,
-                        Cov::ScaleG(Box::new(Blocks::new(&v))),
-                        Cov0::ScaleG(v),
-                    )
-                }
-                (true, true) => {
-                    let v = per_state(&FULL_G, var, gv);
-                    (
-                        &FULL_G,
-                        Cov::FullG(Box::new(Blocks::new(&v))),
-                        Cov0::FullG(Box::new(v)),
-                    )
-                }
+        let gv = cfg.g_sensitivity_sigma.map_or(0.0, |s| s * s);
+        let (terms, cov): (&'static [usize], Cov) =
+            match (cfg.misalignment, cfg.g_sensitivity_sigma.is_some()) {
+                (false, false) => (&SCALE, Cov::Scale(boxed(&SCALE, var, gv))),
+                (true, false) => (&FULL, Cov::Full(boxed(&FULL, var, gv))),
+                (false, true) => (&SCALE_G, Cov::ScaleG(boxed(&SCALE_G, var, gv))),
+                (true, true) => (&FULL_G, Cov::FullG(boxed(&FULL_G, var, gv))),
             };
         let g_rw = cfg.g_sensitivity_random_walk_per_sqrt_sec;
         Self {
@@ -266,7 +237,7 @@ impl RateMap {
             g_map: Matrix3::zeros(),
             cov,
             g: SMatrix::zeros(),
-            initial_var,
+            initial_var: (var, gv),
             rw_var_per_sec: (
                 cfg.random_walk_per_sqrt_sec * cfg.random_walk_per_sqrt_sec,
                 g_rw * g_rw,
@@ -379,17 +350,9 @@ impl RateMap {
     /// `E` and `G` is kept (the reset is about the attitude), its correlation with the rest
     /// forgotten; the first one starts them again.
     pub(super) fn reset(&mut self, first: bool) {
-        match (&mut self.cov, &self.initial_var) {
-            (Cov::Scale(c), Cov0::Scale(v)) => c.reset(first.then_some(v)),
-            (Cov::Full(c), Cov0::Full(v)) => c.reset(first.then_some(v)),
-            (Cov::ScaleG(c), Cov0::ScaleG(v)) => c.reset(first.then_some(v)),
-            (Cov::FullG(c), Cov0::FullG(v)) => c.reset(first.then_some(&**v)),
-            // `new` pairs them; a mismatch would forget the correlations all the same.
-            (Cov::Scale(c), _) => c.reset(None),
-            (Cov::Full(c), _) => c.reset(None),
-            (Cov::ScaleG(c), _) => c.reset(None),
-            (Cov::FullG(c), _) => c.reset(None),
-        }
+        let (var, gv) = self.initial_var;
+        with_blocks!(&mut self.cov, |c, terms| c
+            .reset(first.then(|| per_state(terms, var, gv)).as_ref()));
         if first {
             self.e = Matrix3::zeros();
             self.g_map = Matrix3::zeros();
