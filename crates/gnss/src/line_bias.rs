@@ -15,6 +15,17 @@
 use super::L1_WAVELENGTH_M;
 use std::collections::VecDeque;
 
+/// Measured line biases `bias_m` with the whole cycles that set them apart from `known`
+/// taken out (an unknown-bias solution's integers may differ from the tracker's by
+/// whole cycles), m.
+#[must_use]
+pub fn nearest_cycle(bias_m: [f64; 2], known: [f64; 2]) -> [f64; 2] {
+    [0, 1].map(|i| {
+        let d = bias_m[i] - known[i];
+        known[i] + d - (d / L1_WAVELENGTH_M).round() * L1_WAVELENGTH_M
+    })
+}
+
 /// The line bias of each baseline, followed through the epochs so far.
 #[derive(Clone, Debug)]
 pub struct LineBiasFollower {
@@ -47,10 +58,7 @@ impl LineBiasFollower {
         if self.points.back().is_some_and(|(last, _)| t_secs < *last) {
             return;
         }
-        let v = [0, 1].map(|i| {
-            let d = bias_m[i] - self.known[i];
-            self.known[i] + d - (d / L1_WAVELENGTH_M).round() * L1_WAVELENGTH_M
-        });
+        let v = nearest_cycle(bias_m, self.known);
         for (sum, x) in self.sum.iter_mut().zip(v) {
             *sum += x;
         }

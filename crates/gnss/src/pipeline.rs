@@ -3,9 +3,9 @@
 //! solution, and optionally the line-bias drift followed through the recording.
 
 use super::calibrate::Calibration;
-use super::line_bias::LineBiasFollower;
+use super::line_bias::{LineBiasFollower, nearest_cycle};
 use super::solve::{self, Invalid, LineBias, Solution, Tracker};
-use super::{Array, L1_WAVELENGTH_M, Sight};
+use super::{Array, Sight};
 
 /// How the attitude is solved.
 #[derive(Clone, Debug, PartialEq)]
@@ -181,7 +181,7 @@ pub fn solve_all(epochs: &[(f64, Array, Vec<Sight>)], opts: &SolveOptions) -> Ve
         });
         first.push(out);
     }
-    let Some(hours) = opts.track_hours.filter(|_| follower.is_none()) else {
+    let Some(hours) = opts.track_hours.filter(|_| !opts.causal) else {
         return first;
     };
     // The unknown-bias solutions' biases (whole cycles taken out against the known one),
@@ -191,13 +191,7 @@ pub fn solve_all(epochs: &[(f64, Array, Vec<Sight>)], opts: &SolveOptions) -> Ve
         .zip(&first)
         .filter_map(|((t, _, _), r)| {
             let b = r.as_ref().ok()?.line_bias_m?;
-            Some((
-                *t,
-                [0, 1].map(|i| {
-                    let d = b[i] - known[i];
-                    known[i] + d - (d / L1_WAVELENGTH_M).round() * L1_WAVELENGTH_M
-                }),
-            ))
+            Some((*t, nearest_cycle(b, known)))
         })
         .collect();
     let half = hours * 1800.0;
