@@ -357,8 +357,7 @@ class Soak:
             # The sensors' own writer stood still: the host stalled under the box and the
             # test alike. Reported, not counted; `report` fails a fault that no run checked.
             self.results.append((name, None, recovered, what))
-            self.host_paused.append(f"{name}: {what}; recovered: {fmt_s(recovered)}; the generator paused "
-                                    f"{paused * 1e3:.0f} ms; {self.diagnosis(seen, before, t0)}")
+            self.host_paused.append(f"{name}: {what}; recovered: {fmt_s(recovered)}; {self.diagnosis(seen, before, t0)}")
             return
         self.results.append((name, ok, recovered, what))
         if not ok:
