@@ -126,61 +126,102 @@ fn refine(
     }
 }
 
-/// Solves every epoch `(time s, array, sights)` of a recording.
-#[must_use]
-pub fn solve_all(epochs: &[(f64, Array, Vec<Sight>)], opts: &SolveOptions) -> Vec<EpochResult> {
-    let sigma = opts.sigma_m();
-    let known = opts.line_bias();
-    let cal = opts.calibration.as_ref().filter(|_| opts.use_map);
-    // With a map, the integers are found on the phases as they come (the map needs the
-    // attitude), so the tracker allows for the whole uncalibrated error.
-    let track_sigma = match cal {
-        Some(c) => c.sigma_raw_m.max(sigma),
-        None => sigma,
-    };
-    let mut tracker: Option<(Array, Tracker)> = None;
-    let mut follower = opts
-        .track_hours
-        .filter(|_| opts.causal)
-        .map(|h| LineBiasFollower::new(known, h));
-    let mut first: Vec<EpochResult> = Vec::with_capacity(epochs.len());
-    for (t_secs, array, sights) in epochs {
-        let t = match &mut tracker {
+/// The chain epoch by epoch, as the phases come (`glass-ahrs live` with a calibration, and
+/// the first pass of [`solve_all`]): the tracker's integers, then the solution with the line
+/// bias these options give, the causal follower's (`track_hours` with `causal`) once it has
+/// enough, or unknown (`track_hours` without `causal`: the centred window's first pass).
+#[derive(Clone, Debug)]
+pub struct Solver {
+    opts: SolveOptions,
+    sigma: f64,
+    known: [f64; 2],
+    track_sigma: f64,
+    tracker: Option<(Array, Tracker)>,
+    follower: Option<LineBiasFollower>,
+}
+
+impl Solver {
+    /// A solver that has seen no epoch.
+    #[must_use]
+    pub fn new(opts: SolveOptions) -> Self {
+        let sigma = opts.sigma_m();
+        let known = opts.line_bias();
+        // With a map, the integers are found on the phases as they come (the map needs the
+        // attitude), so the tracker allows for the whole uncalibrated error.
+        let track_sigma = match opts.calibration.as_ref().filter(|_| opts.use_map) {
+            Some(c) => c.sigma_raw_m.max(sigma),
+            None => sigma,
+        };
+        let follower = opts
+            .track_hours
+            .filter(|_| opts.causal)
+            .map(|h| LineBiasFollower::new(known, h));
+        Self {
+            opts,
+            sigma,
+            known,
+            track_sigma,
+            tracker: None,
+            follower,
+        }
+    }
+
+    /// The options it solves with.
+    #[must_use]
+    pub fn options(&self) -> &SolveOptions {
+        &self.opts
+    }
+
+    /// Solves the epoch at `t_secs` (in time order; a new array starts a new tracker).
+    pub fn epoch(&mut self, t_secs: f64, array: &Array, sights: &[Sight]) -> EpochResult {
+        let (opts, sigma) = (&self.opts, self.sigma);
+        let cal = opts.calibration.as_ref().filter(|_| opts.use_map);
+        let t = match &mut self.tracker {
             Some((a, t)) if a == array => t,
             _ => {
-                &mut tracker
-                    .insert((*array, Tracker::new(*array, known, track_sigma)))
+                &mut self
+                    .tracker
+                    .insert((*array, Tracker::new(*array, self.known, self.track_sigma)))
                     .1
             }
         };
         let fixed = t.epoch(sights);
-        if let Some(f) = &mut follower {
+        if let Some(f) = &mut self.follower {
             // The bias from the epochs before this one, then this one's own measurement.
             let bias = f
-                .bias_at(*t_secs)
+                .bias_at(t_secs)
                 .map_or_else(|| opts.bias(), LineBias::Known);
-            let out = fixed.and_then(|sol| {
+            return fixed.and_then(|sol| {
                 if let Ok(Some(b)) = refine(array, cal, sights, &sol, LineBias::Unknown, sigma)
                     .map(|u| u.line_bias_m)
                 {
-                    f.add(*t_secs, b);
+                    f.add(t_secs, b);
                 }
                 refine(array, cal, sights, &sol, bias, sigma)
             });
-            first.push(out);
-            continue;
         }
         let bias = opts.bias();
         // The tracker's own fix is already the known-bias solution without a map.
-        let out = fixed.and_then(|sol| {
+        fixed.and_then(|sol| {
             if cal.is_none() && matches!(bias, LineBias::Known(_)) {
                 Ok(sol)
             } else {
                 refine(array, cal, sights, &sol, bias, sigma)
             }
-        });
-        first.push(out);
+        })
     }
+}
+
+/// Solves every epoch `(time s, array, sights)` of a recording.
+#[must_use]
+pub fn solve_all(epochs: &[(f64, Array, Vec<Sight>)], opts: &SolveOptions) -> Vec<EpochResult> {
+    let mut solver = Solver::new(opts.clone());
+    let first: Vec<EpochResult> = epochs
+        .iter()
+        .map(|(t, array, sights)| solver.epoch(*t, array, sights))
+        .collect();
+    let (sigma, known) = (solver.sigma, solver.known);
+    let cal = opts.calibration.as_ref().filter(|_| opts.use_map);
     let Some(hours) = opts.track_hours.filter(|_| !opts.causal) else {
         return first;
     };
