@@ -12,6 +12,7 @@ use crate::serve::live_source;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use glass_format::{Writer, WriterOptions};
+use glass_gnss::calibrate::Calibration;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -61,10 +62,35 @@ pub struct LiveArgs {
     /// its recording is finished).
     #[arg(long, value_parser = super::finite_f64)]
     pub quit_after: Option<f64>,
+    /// Solve the ports' raw carrier phases (`$PHASE` lines, docs/sensors.md) for the GPS
+    /// attitude with this calibration (`gnss calibrate`: the array's baselines, line bias and
+    /// phase map), as `gnss solve --calibration` does.
+    #[arg(long, value_name = "FILE.json")]
+    pub gnss_calibration: Option<PathBuf>,
+    /// With --gnss-calibration: follow the line bias's drift over the last H hours of
+    /// epochs (the causal follower of `gnss solve --track-line-bias H --causal`; 0.1 suits
+    /// a flight).
+    #[arg(long, value_name = "HOURS", requires = "gnss_calibration", value_parser = super::finite_f64)]
+    pub track_line_bias: Option<f64>,
     #[command(flatten)]
     pub filter: FilterArgs,
     #[command(flatten)]
     pub serve: ServeArgs,
+}
+
+/// The calibration `live --gnss-calibration` solves phases with.
+fn load_gnss_calibration(a: &LiveArgs) -> Result<Option<Calibration>> {
+    let Some(p) = &a.gnss_calibration else {
+        return Ok(None);
+    };
+    if let Some(h) = a.track_line_bias
+        && h <= 0.0
+    {
+        bail!("live --track-line-bias {h}: a positive number of hours");
+    }
+    let text =
+        std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?;
+    Ok(Some(Calibration::parse(&text, &p.display().to_string())?))
 }
 
 /// `level` arguments.
@@ -258,10 +284,14 @@ pub fn live(a: &LiveArgs) -> Result<()> {
     }
     let specs = specs(&a.ports)?;
     let aircraft = load_aircraft(a.aircraft.as_deref())?;
+    let gnss_calibration = load_gnss_calibration(a)?;
     let record_dir = record_dir(a)?;
     let (record, recorder) = open_record(a)?;
     let names: Vec<String> = specs.iter().map(|s| s.path.clone()).collect();
     let mut session = Session::new(aircraft, a.filter.options()?.config(None), &names, recorder)?;
+    if let Some(c) = gnss_calibration {
+        session.solve_phases(c, a.track_line_bias);
+    }
     let (controls, code) = attach_controls(a, record.as_deref(), record_dir, &mut session)?;
     let ports = Ports::open(&specs)?;
     let stop = Arc::new(AtomicBool::new(false));

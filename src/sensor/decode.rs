@@ -13,6 +13,7 @@
 use super::fix::Position;
 use super::framing::Frame;
 use glass_core::{FixKind, GpsFix};
+use glass_format::SatellitePhase;
 
 /// One decoded measurement, in the source's axes and units (SI).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -72,6 +73,16 @@ pub enum Reading {
         track_deg: Option<f64>,
         /// The receiver's verdict (RMC's status `A`, a mode indicator other than `N`).
         valid: bool,
+    },
+    /// One satellite's carrier phases of an epoch (`$PHASE`): the box solves the epoch's
+    /// attitude itself once all `count` have come (`live --gnss-calibration`).
+    Phase {
+        /// The receiver's time of the epoch, µs (the same on every line of the epoch).
+        time_us: u64,
+        /// How many satellites the epoch has.
+        count: u8,
+        /// The satellite: its id, azimuth and elevation, and single differences.
+        satellite: SatellitePhase,
     },
     /// A whole fix in one message (UBX NAV-PVT).
     Fix {
@@ -159,6 +170,7 @@ fn decode_nmea(body: &str, line: &str) -> Result<Reading, DecodeError> {
         "$PASHR" => decode_pashr_rt300(&fields),
         "$GYRO" => decode_gyro_line(&fields),
         "$ACCEL" => decode_accel_line(&fields),
+        "$PHASE" => decode_phase_line(&fields),
         _ => Err(DecodeError::Unknown(
             head.trim_start_matches('$').to_owned(),
         )),
@@ -467,6 +479,69 @@ fn decode_gyro_line(f: &[&str]) -> Result<Reading, DecodeError> {
     })
 }
 
+/// `$PHASE,t_us,n,id,az,el,phase_a,phase_b*hh`: one satellite of a carrier-phase epoch
+/// (docs/sensors.md): the receiver's time of the epoch in µs, the epoch's number of
+/// satellites (1–64), the satellite's id, azimuth (0–360°) and elevation (−90–90°), and the
+/// single differences of the two baselines in L1 cycles (a `/gnss/phase` satellite).
+fn decode_phase_line(f: &[&str]) -> Result<Reading, DecodeError> {
+    const KIND: &str = "PHASE";
+    if f.len() != 8 {
+        return Err(malformed(
+            KIND,
+            format!(
+                "{} fields, expected t_us,n,id,azimuth,elevation,phase_a,phase_b",
+                f.len() - 1
+            ),
+        ));
+    }
+    let time_us = micros(KIND, f)?;
+    let small = |i: usize, what: &str, range: std::ops::RangeInclusive<u8>| {
+        field(f, i)
+            .trim()
+            .parse::<u8>()
+            .ok()
+            .filter(|v| range.contains(v))
+            .ok_or_else(|| {
+                malformed(
+                    KIND,
+                    format!(
+                        "{what} {:?} is not a whole number from {} to {}",
+                        field(f, i),
+                        range.start(),
+                        range.end()
+                    ),
+                )
+            })
+    };
+    let count = small(2, "satellite count", 1..=64)?;
+    let id = small(3, "satellite id", 0..=255)?;
+    let azimuth = num(KIND, f, 4, "azimuth")?;
+    let elevation = num(KIND, f, 5, "elevation")?;
+    if !(0.0..=360.0).contains(&azimuth) {
+        return Err(malformed(
+            KIND,
+            format!("azimuth {azimuth}° is outside 0 to 360"),
+        ));
+    }
+    if !(-90.0..=90.0).contains(&elevation) {
+        return Err(malformed(
+            KIND,
+            format!("elevation {elevation}° is outside -90 to 90"),
+        ));
+    }
+    let phase_cycles = [num(KIND, f, 6, "phase_a")?, num(KIND, f, 7, "phase_b")?];
+    Ok(Reading::Phase {
+        time_us,
+        count,
+        satellite: SatellitePhase {
+            id,
+            azimuth_deg: azimuth,
+            elevation_deg: elevation,
+            phase_cycles,
+        },
+    })
+}
+
 /// `$ACCEL,t_us,x,y,z*hh`: the accelerometer beside `$GYRO` (docs/sensors.md): microseconds
 /// of the sensor's clock (the gyro's own) and the specific force along its x, y, z axes in
 /// m/s² (at rest, level: 0, 0, −9.81).
@@ -765,6 +840,45 @@ mod tests {
         ] {
             let e = one(nmea_line(bad).as_bytes()).unwrap_err().to_string();
             assert!(e.contains(what), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn phase_lines_decode_or_say_what_is_wrong() {
+        let r = one(nmea_line("PHASE,1234567,9,31,359.123456,-1.5,-1234567.12345,0.25").as_bytes())
+            .unwrap();
+        assert_eq!(
+            r,
+            vec![Reading::Phase {
+                time_us: 1_234_567,
+                count: 9,
+                satellite: SatellitePhase {
+                    id: 31,
+                    azimuth_deg: 359.123_456,
+                    elevation_deg: -1.5,
+                    phase_cycles: [-1_234_567.123_45, 0.25],
+                },
+            }]
+        );
+        // The longest line a receiver would send fits a frame.
+        let long = nmea_line(
+            "PHASE,18446744073709551615,64,255,359.999999,-89.999999,-12345678.12345,-12345678.12345",
+        );
+        assert!(one(long.as_bytes()).is_ok(), "{long}");
+        for (bad, what) in [
+            ("PHASE,1,9,31,10,20,0.5", "fields"),
+            ("PHASE,1,9,31,10,20,0.5,0.5,1", "fields"),
+            ("PHASE,-1,9,31,10,20,0.5,0.5", "microseconds"),
+            ("PHASE,1,0,31,10,20,0.5,0.5", "satellite count"),
+            ("PHASE,1,65,31,10,20,0.5,0.5", "satellite count"),
+            ("PHASE,1,9,256,10,20,0.5,0.5", "satellite id"),
+            ("PHASE,1,9,31,361,20,0.5,0.5", "azimuth"),
+            ("PHASE,1,9,31,10,91,0.5,0.5", "elevation"),
+            ("PHASE,1,9,31,10,20,x,0.5", "phase_a"),
+            ("PHASE,1,9,31,10,20,0.5,nan", "not finite"),
+        ] {
+            let e = one(nmea_line(bad).as_bytes()).unwrap_err().to_string();
+            assert!(e.contains(what) && e.contains("PHASE"), "{bad}: {e}");
         }
     }
 

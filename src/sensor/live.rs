@@ -16,8 +16,11 @@ use super::framing::Framer;
 use super::mount::Aircraft;
 use glass_core::{AccelReading, Ahrs, BaselineFix, Config, Euler, GpsAttitude, GpsFix, Rejection};
 use glass_format::{
-    AttitudeMsg, GpsAttitudeMsg, GpsBaselineMsg, GyroMsg, Message, RecordError, Writer,
+    AttitudeMsg, GnssPhaseMsg, GpsAttitudeMsg, GpsBaselineMsg, GyroMsg, Message, RecordError,
+    SatellitePhase, Writer,
 };
+use glass_gnss::calibrate::Calibration;
+use glass_gnss::pipeline::{SolveOptions, Solver};
 use std::collections::BTreeSet;
 
 use super::clock::ClockMap;
@@ -63,6 +66,25 @@ struct Source {
     gyro_clock_start: Option<(u64, u64)>,
     /// NMEA position and velocity, paired into fixes.
     fix: Assembler,
+    /// The receiver clock of its `$PHASE` epochs.
+    phase_clock: ClockMap,
+    /// The `$PHASE` epoch whose satellites are coming.
+    phase_epoch: Option<PhaseEpoch>,
+}
+
+/// A `$PHASE` epoch still being assembled.
+struct PhaseEpoch {
+    time_us: u64,
+    count: u8,
+    satellites: Vec<SatellitePhase>,
+}
+
+/// The carrier-phase chain of a box given a calibration (`live --gnss-calibration`).
+struct PhaseSolve {
+    solver: Solver,
+    baselines_m: [[f64; 3]; 2],
+    /// The white part of the phase error, m: what the fixes' slow 1σ leaves out.
+    white_m: Option<f64>,
 }
 
 /// One live session.
@@ -91,6 +113,8 @@ pub struct Session {
     level_run: Option<LevelRun>,
     /// The GPS delay the box last said it weighs fixes with, s.
     said_delay_secs: f64,
+    /// Raw carrier phases solved here, when given a calibration.
+    phases: Option<PhaseSolve>,
 }
 
 /// A level measurement of a running session.
@@ -171,6 +195,8 @@ impl Session {
                     last_full_itow: None,
                     gyro_clock_start: None,
                     fix: Assembler::default(),
+                    phase_clock: ClockMap::default(),
+                    phase_epoch: None,
                 }
             })
             .collect();
@@ -192,7 +218,32 @@ impl Session {
             too_frequent: Episode::after_quiet(10_000_000_000),
             controls: None,
             level_run: None,
+            phases: None,
         })
+    }
+
+    /// Solves the `$PHASE` epochs of every port for the array's attitude (instead of
+    /// ignoring them), with `calibration`'s baselines, line bias and phase map, the line
+    /// bias followed over the last `track_hours` (the causal follower) when given; the
+    /// solutions are fused and recorded as `/gps/attitude`, the phases as `/gnss/phase`
+    /// (`glass-ahrs gnss solve --track-line-bias H --causal` on the recording gives the
+    /// same fixes).
+    pub fn solve_phases(&mut self, calibration: Calibration, track_hours: Option<f64>) {
+        let baselines_m = calibration.baselines_m;
+        let opts = SolveOptions {
+            unknown_bias: false,
+            calibration: Some(calibration),
+            use_map: true,
+            line_bias_m: [0.0; 2],
+            track_hours,
+            causal: true,
+            sigma_m: None,
+        };
+        self.phases = Some(PhaseSolve {
+            white_m: opts.white_m(),
+            solver: Solver::new(opts),
+            baselines_m,
+        });
     }
 
     fn event(
@@ -426,17 +477,13 @@ impl Session {
                 let t = self.gps_time(source, itow_ms, t_arrival);
                 if valid {
                     self.sources[source].last_full_itow = itow_ms;
-                    if let Some(run) = &mut self.level_run {
-                        // The array's own attitude: what `glass-ahrs level` averages.
-                        run.average.attitude(euler_rad);
-                    }
                 }
                 let array = Euler {
                     yaw_rad: euler_rad[0],
                     pitch_rad: euler_rad[1],
                     roll_rad: euler_rad[2],
                 };
-                self.attitude(source, t, host_ns, &array, sigma_rad, valid)
+                self.attitude(source, t, host_ns, &array, (sigma_rad, None), valid)
             }
             Reading::Baseline {
                 heading_rad,
@@ -495,6 +542,14 @@ impl Session {
                 src.fix
                     .velocity(host_ns, ground_speed_mps, track_deg, valid);
                 Ok(())
+            }
+            Reading::Phase {
+                time_us,
+                count,
+                satellite,
+            } => {
+                self.sources[source].status.sends.insert("phase");
+                self.phase(source, t_arrival, host_ns, (time_us, count), satellite)
             }
             Reading::Fix { fix, itow_ms } => {
                 self.sources[source].status.sends.insert("position");
@@ -659,15 +714,22 @@ impl Session {
         Ok(())
     }
 
+    /// The antenna array's attitude at `t`, with its 1σ and slow 1σ when known: fused,
+    /// checked against the mounting, averaged by a level run, recorded.
     fn attitude(
         &mut self,
         source: usize,
         t: u64,
         host_ns: u64,
         array: &Euler,
-        sigma_rad: Option<[f64; 3]>,
+        (sigma_rad, slow_sigma_rad): (Option<[f64; 3]>, Option<[f64; 3]>),
         valid: bool,
     ) -> Result<(), RecordError> {
+        if valid && let Some(run) = &mut self.level_run {
+            // The array's own attitude: what `glass-ahrs level` averages.
+            run.average
+                .attitude([array.yaw_rad, array.pitch_rad, array.roll_rad]);
+        }
         let body = self.aircraft.attitude_to_body(array);
         // A rejected fix is counted by the filter.
         let fused = self.filter.correct(
@@ -676,7 +738,7 @@ impl Session {
                 attitude: body,
                 valid,
                 sigma_rad,
-                slow_sigma_rad: None,
+                slow_sigma_rad,
             },
         );
         if matches!(fused, Err(Rejection::TooFrequent { .. })) && self.too_frequent.starts(host_ns)
@@ -706,11 +768,96 @@ impl Session {
                     roll_deg: d[2],
                     valid,
                     sigma_deg: sigma_rad.map(|s| s.map(f64::to_degrees)),
-                    slow_sigma_deg: None,
+                    slow_sigma_deg: slow_sigma_rad.map(|s| s.map(f64::to_degrees)),
                 }),
             )?;
         }
         Ok(())
+    }
+
+    /// One satellite of a `$PHASE` epoch; the epoch solved and fused once all its
+    /// satellites have come. An epoch left incomplete (a line lost, or one of another
+    /// count) is counted `unpaired` and dropped whole.
+    fn phase(
+        &mut self,
+        source: usize,
+        t_arrival: u64,
+        host_ns: u64,
+        (time_us, count): (u64, u8),
+        sat: SatellitePhase,
+    ) -> Result<(), RecordError> {
+        if self.phases.is_none() {
+            let text = format!(
+                "{} sends carrier phases ($PHASE): give --gnss-calibration FILE.json (gnss calibrate) to solve them",
+                self.sources[source].status.port
+            );
+            return self.warn(host_ns, source, text);
+        }
+        let src = &mut self.sources[source];
+        let t = src.phase_clock.map(i128::from(time_us) * 1000, t_arrival);
+        let epoch = match src.phase_epoch.take() {
+            Some(e) if e.time_us == time_us && e.count == count => e,
+            other => {
+                if other.is_some() {
+                    src.status.counters.unpaired += 1;
+                }
+                PhaseEpoch {
+                    time_us,
+                    count,
+                    satellites: Vec::with_capacity(usize::from(count)),
+                }
+            }
+        };
+        let mut epoch = epoch;
+        if epoch.satellites.iter().any(|s| s.id == sat.id) {
+            // The same satellite twice in one epoch: the line is not used.
+            src.status.counters.malformed += 1;
+        } else {
+            epoch.satellites.push(sat);
+        }
+        if epoch.satellites.len() < usize::from(count) {
+            src.phase_epoch = Some(epoch);
+            return Ok(());
+        }
+        self.solve_epoch(source, t, host_ns, epoch.satellites)
+    }
+
+    /// A whole `$PHASE` epoch at `t`: recorded, solved, and its attitude fused.
+    fn solve_epoch(
+        &mut self,
+        source: usize,
+        t: u64,
+        host_ns: u64,
+        satellites: Vec<SatellitePhase>,
+    ) -> Result<(), RecordError> {
+        let Some(p) = &mut self.phases else {
+            return Ok(());
+        };
+        let msg = GnssPhaseMsg {
+            baselines_m: p.baselines_m,
+            satellites,
+        };
+        let (array, sights) = crate::convert::phase_epoch(&msg);
+        let solved = p.solver.epoch(t as f64 * 1e-9, &array, &sights);
+        let white_m = p.white_m;
+        if let Some(w) = &mut self.recorder {
+            w.write(t, &Message::GnssPhase(msg))?;
+        }
+        match solved {
+            Ok(sol) => {
+                let sigma = sol.sigma_euler();
+                let slow = white_m.map(|w| sol.slow_sigma_euler(w));
+                self.attitude(source, t, host_ns, &sol.euler(), (Some(sigma), slow), true)
+            }
+            Err(_) => self.attitude(
+                source,
+                t,
+                host_ns,
+                &Euler::from_degrees(0.0, 0.0, 0.0),
+                (None, None),
+                false,
+            ),
+        }
     }
 
     #[allow(clippy::type_complexity, reason = "the fields of Reading::Baseline")]

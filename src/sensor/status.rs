@@ -30,7 +30,8 @@ pub struct SourceCounters {
     /// Times the port was lost.
     pub lost: u64,
     /// NMEA GGAs that made no `/gps/fix`: no RMC or VTG with them, or the first of a run
-    /// (its vertical speed not known yet; see [`crate::sensor::fix`]).
+    /// (its vertical speed not known yet; see [`crate::sensor::fix`]); and `$PHASE` epochs
+    /// dropped incomplete (a satellite's line lost).
     pub unpaired: u64,
 }
 
@@ -46,7 +47,7 @@ pub struct SourceStatus {
     /// Host time of its latest byte, ns.
     pub last_byte_ns: Option<u64>,
     /// What it has sent: `gyro`, `attitude`, `baseline`, `heading`, `position`,
-    /// `velocity`.
+    /// `velocity`, `phase`.
     pub sends: BTreeSet<&'static str>,
 }
 

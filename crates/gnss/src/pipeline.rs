@@ -173,6 +173,9 @@ impl Solver {
     }
 
     /// Solves the epoch at `t_secs` (in time order; a new array starts a new tracker).
+    ///
+    /// # Errors
+    /// [`Invalid`]: no integers fixed, or a solution that fails the integrity test.
     pub fn epoch(&mut self, t_secs: f64, array: &Array, sights: &[Sight]) -> EpochResult {
         let (opts, sigma) = (&self.opts, self.sigma);
         let cal = opts.calibration.as_ref().filter(|_| opts.use_map);
