@@ -402,3 +402,24 @@ fn a_live_box_finds_its_receivers_delay_and_says_so() {
         "{c:?}"
     );
 }
+
+#[test]
+fn raw_phases_without_a_calibration_are_said_once_and_not_solved() {
+    let mut session = fake_port_session(Aircraft::default());
+    session.on_connected(0, 0).unwrap();
+    for k in 0..4u64 {
+        let t = 1_000_000_000 * (k + 1);
+        let line = nmea_line(&format!("PHASE,{},1,7,120.5,45.25,0.125,-3.5", t / 1000));
+        session.on_bytes(0, t, line.as_bytes()).unwrap();
+    }
+    let snap = session.snapshot(5_000_000_000);
+    let said: Vec<&String> = snap
+        .warnings
+        .iter()
+        .filter(|w| w.contains("$PHASE") && w.contains("--gnss-calibration"))
+        .collect();
+    assert_eq!(said.len(), 1, "{:?}", snap.warnings);
+    assert!(snap.sources[0].sends.contains("phase"));
+    let c = snap.counters;
+    assert_eq!(c.gps_accepted + c.gps_invalid + c.gps_gated, 0, "{c:?}");
+}

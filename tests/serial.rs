@@ -1020,3 +1020,194 @@ fn live_sends_gdl90_from_a_real_pty_and_invalid_fields_once_the_gyro_stops() {
         "{after:?}"
     );
 }
+
+type Timed<T> = Vec<(u64, T)>;
+
+/// The `/gps/attitude` and `/gnss/phase` messages of a recording, `(log time, body)`.
+fn attitudes_and_phases(
+    path: &Path,
+) -> (
+    Timed<glass_format::GpsAttitudeMsg>,
+    Timed<glass_format::GnssPhaseMsg>,
+) {
+    let (mut att, mut phases) = (Vec::new(), Vec::new());
+    for rec in Reader::open(path).unwrap() {
+        let rec = rec.unwrap();
+        let t = rec.log_time_ns();
+        match rec.decode().unwrap() {
+            Some(Message::GpsAttitude(a)) => att.push((t, a)),
+            Some(Message::GnssPhase(p)) => phases.push((t, p)),
+            _ => {}
+        }
+    }
+    (att, phases)
+}
+
+/// `dir/cal.json`, a calibration from an hour at each of three headings, and
+/// `dir/taxi.mcap`, a simulated taxi's phases.
+fn calibration_and_taxi(dir: &Path) {
+    let statics: Vec<Child> = [0u32, 120, 240]
+        .iter()
+        .map(|h| {
+            common::bin()
+                .args(["sim", "--scenario", "static", "--gps", "carrier-phase"])
+                .args(["--duration", "3600", "--gps-hz", "0.5", "--gyro-hz", "10"])
+                .args(["--no-accel", "--heading-deg", &h.to_string()])
+                .args(["--seed", &(h + 1).to_string(), "-o"])
+                .arg(dir.join(format!("s{h}.mcap")))
+                .stdout(Stdio::null())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    common::ok(
+        &common::bin()
+            .args(["sim", "--scenario", "taxi", "--gps", "carrier-phase", "-o"])
+            .arg(dir.join("taxi.mcap"))
+            .output()
+            .unwrap(),
+    );
+    for s in statics {
+        wait(s, 120, "sim static");
+    }
+    common::ok(
+        &common::bin()
+            .args(["gnss", "calibrate"])
+            .args(["s0.mcap", "s120.mcap", "s240.mcap"].map(|f| dir.join(f)))
+            .arg("-o")
+            .arg(dir.join("cal.json"))
+            .output()
+            .unwrap(),
+    );
+}
+
+/// The largest difference between two fixes' angles and 1σ (full and slow), °.
+fn fix_difference(a: &glass_format::GpsAttitudeMsg, b: &glass_format::GpsAttitudeMsg) -> f64 {
+    let v = |m: &glass_format::GpsAttitudeMsg| {
+        let (s, w) = (m.sigma_deg.unwrap(), m.slow_sigma_deg.unwrap());
+        [
+            m.yaw_deg,
+            m.pitch_deg,
+            m.roll_deg,
+            s[0],
+            s[1],
+            s[2],
+            w[0],
+            w[1],
+            w[2],
+        ]
+    };
+    let (x, y) = (v(a), v(b));
+    (0..9)
+        .map(|i| {
+            let d = x[i] - y[i];
+            if i == 0 { wrap(d) } else { d }.abs()
+        })
+        .fold(0.0f64, f64::max)
+}
+
+/// A box given raw carrier phases over a real pty (`$PHASE` lines from a simulated taxi,
+/// read and sent by the Python peer with the official MCAP reader) solves them itself, with
+/// the causal line-bias follower: its recorded phases are every complete epoch sent (one
+/// left incomplete is dropped whole; a satellite sent twice in one epoch keeps its first
+/// line), and `gnss solve --causal` on its recording gives its
+/// fixes back (to the 1e-4° `gnss solve` writes).
+#[test]
+fn live_solves_raw_phases_from_a_real_pty_as_gnss_solve_causal_does() {
+    let scratch = common::scratch();
+    let dir = scratch.path().to_path_buf();
+    let tmp = |name: &str| dir.join(name);
+    calibration_and_taxi(&dir);
+    // A 36 s window: the follower takes over after 18 s of the 30 sent.
+    let hours = "0.01";
+    let program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
+        .arg("live")
+        .arg("--port")
+        .arg(format!("{}:921600", tmp("gps").display()))
+        .args(["--headless", "--exit-when-idle", "2", "--record"])
+        .arg(tmp("live.mcap"))
+        .arg("--gnss-calibration")
+        .arg(tmp("cal.json"))
+        .args(["--track-line-bias", hours])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let mcap = tmp("taxi.mcap");
+    let generator = peer(
+        "phases",
+        &dir,
+        &[
+            "--secs",
+            "30",
+            "--drop-epoch",
+            "7",
+            "--duplicate-epoch",
+            "9",
+            "--mcap",
+            mcap.to_str().unwrap(),
+        ],
+    );
+    wait(generator, 90, "the generator");
+    let stderr = wait(program, 30, "glass-ahrs live");
+
+    let expect: Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp("expect.json")).unwrap()).unwrap();
+    let want = expect["/gnss/phase"].as_array().unwrap();
+    assert_eq!(expect["dropped"].as_array().unwrap().len(), 1);
+    assert!(expect["duplicated"].is_u64());
+    let (att, phases) = attitudes_and_phases(&tmp("live.mcap"));
+    // Every complete epoch, its satellites to the digit, and a fix for each.
+    assert!(want.len() >= 55, "{} epochs sent", want.len());
+    assert_eq!(phases.len(), want.len(), "{stderr}");
+    for ((_, got), w) in phases.iter().zip(want) {
+        let sats: Vec<glass_format::SatellitePhase> =
+            serde_json::from_value(w["satellites"].clone()).unwrap();
+        assert_eq!(got.satellites, sats);
+    }
+    assert_eq!(att.len(), phases.len());
+    assert!(att.iter().zip(&phases).all(|((a, _), (p, _))| a == p));
+    assert!(att.iter().all(|(_, a)| a.valid), "{stderr}");
+
+    // The same recording solved offline, causally, and without following the bias.
+    let solve = |out: &str, extra: &[&str]| {
+        common::ok(
+            &common::bin()
+                .args(["gnss", "solve"])
+                .arg(tmp("live.mcap"))
+                .arg("--calibration")
+                .arg(tmp("cal.json"))
+                .args(extra)
+                .arg("-o")
+                .arg(tmp(out))
+                .output()
+                .unwrap(),
+        );
+        attitudes_and_phases(&tmp(out)).0
+    };
+    let causal = solve("causal.mcap", &["--track-line-bias", hours, "--causal"]);
+    let plain = solve("plain.mcap", &[]);
+    assert_eq!(causal.len(), att.len());
+    assert!(att.iter().zip(&causal).all(|((a, _), (c, _))| a == c));
+    let worst = att
+        .iter()
+        .zip(&causal)
+        .map(|((_, a), (_, c))| fix_difference(a, c))
+        .fold(0.0f64, f64::max);
+    // gnss solve rounds to 1e-4° (and a 1σ up to 1e-4° at least).
+    assert!(
+        worst <= 0.5e-4 + 1e-9,
+        "live against gnss solve --causal: {worst}°"
+    );
+    // The follower took over: those fixes are not the untracked ones.
+    let moved = att
+        .iter()
+        .zip(&plain)
+        .filter(|((_, a), (_, p))| fix_difference(a, p) > 1e-3)
+        .count();
+    eprintln!(
+        "{} epochs; live against gnss solve --causal at most {worst}°; {moved} moved by the follower",
+        att.len()
+    );
+    assert!(moved >= 10, "{moved} fixes moved by the line-bias follower");
+}

@@ -9,6 +9,15 @@ removed and made again to pull and replug the "cable".
     sensor_peer.py script --link PATH --out DIR     the decoding test stream
     sensor_peer.py rate --link PATH --out DIR --secs S
                                                     1 kHz gyro + 10 Hz GPS for S seconds
+    sensor_peer.py phases --link PATH --out DIR --secs S --mcap FILE [--drop-epoch K]
+                          [--duplicate-epoch J]
+                                                    a carrier-phase recording's first S
+                                                    seconds in real time: its /imu/gyro as
+                                                    $GYRO lines, its /gnss/phase epochs as
+                                                    $PHASE lines (one per satellite; epoch
+                                                    K's last satellite left out, epoch J's
+                                                    first sent twice), read with
+                                                    the official mcap reader
     sensor_peer.py level --link PATH --out DIR --secs S [--garbage N]
                                                     at rest (1 g on $ACCEL), array pitched
                                                     1.5°, rolled -0.8°
@@ -550,6 +559,53 @@ def level(args):
     finish(args, s.expect, sent, {"garbage": args.garbage})
 
 
+def phases(args):
+    """The recording's gyro and raw phases, paced by their log times."""
+    from mcap.reader import make_reader
+
+    lines = []
+    with open(args.mcap, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(topics=["/imu/gyro", "/gnss/phase"]):
+            lines.append((message.log_time, channel.topic, json.loads(message.data)))
+    lines.sort(key=lambda x: x[0])
+    t0 = lines[0][0]
+    expect = {"/gnss/phase": [], "dropped": []}
+    dev = Device(args.link)
+    time.sleep(args.settle)
+    start = time.monotonic()
+    epoch = 0
+    for t, topic, body in lines:
+        if t - t0 > args.secs * 1e9:
+            break
+        wait = start + (t - t0) * 1e-9 - time.monotonic()
+        if wait > 0:
+            time.sleep(wait)
+        t_us = t // 1000
+        if topic == "/imu/gyro":
+            dev.write(nmea_checksum_line("GYRO,%d,%r,%r,%r" % (t_us, body["p_dps"], body["q_dps"], body["r_dps"])))
+            continue
+        sats = body["satellites"]
+        sent = sats[:-1] if epoch == args.drop_epoch else sats
+        if epoch == args.duplicate_epoch:
+            # Its first satellite again, a cycle off: the box keeps the first.
+            again = dict(sats[0], phase_cycles=[p + 1.0 for p in sats[0]["phase_cycles"]])
+            sent = [sats[0], again] + sats[1:]
+            expect["duplicated"] = t_us
+        chunk = bytearray()
+        for s in sent:
+            chunk += nmea_checksum_line("PHASE,%d,%d,%d,%r,%r,%r,%r" % (
+                t_us, len(sats), s["id"], s["azimuth_deg"], s["elevation_deg"],
+                s["phase_cycles"][0], s["phase_cycles"][1]))
+        dev.write(bytes(chunk))
+        (expect["dropped"] if epoch == args.drop_epoch else expect["/gnss/phase"]).append(
+            {"t_us": t_us, "satellites": sats})
+        epoch += 1
+    time.sleep(0.05)
+    sent = [bytes(dev.sent)]
+    dev.pull()
+    finish(args, expect, sent, {"secs": args.secs})
+
+
 def finish(args, expect, sent, timeline):
     os.makedirs(args.out, exist_ok=True)
     for i, b in enumerate(sent):
@@ -563,7 +619,7 @@ def finish(args, expect, sent, timeline):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("mode", choices=["script", "rate", "level"])
+    ap.add_argument("mode", choices=["script", "rate", "level", "phases"])
     ap.add_argument("--link", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--secs", type=float, default=10.0)
@@ -571,8 +627,13 @@ def main():
     ap.add_argument("--gap", type=float, default=1.0)
     ap.add_argument("--garbage", type=int, default=0,
                     help="level: this many bad-checksum and this many undecodable lines")
+    ap.add_argument("--mcap", help="phases: the carrier-phase recording to send")
+    ap.add_argument("--drop-epoch", type=int, default=-1,
+                    help="phases: this epoch (from 0) goes without its last satellite")
+    ap.add_argument("--duplicate-epoch", type=int, default=-1,
+                    help="phases: this epoch's first satellite is sent twice, the second a cycle off")
     args = ap.parse_args()
-    {"script": script, "rate": rate, "level": level}[args.mode](args)
+    {"script": script, "rate": rate, "level": level, "phases": phases}[args.mode](args)
 
 
 if __name__ == "__main__":
