@@ -58,8 +58,9 @@ pub struct SolveArgs {
     #[arg(long, value_name = "HOURS", value_parser = super::finite_f64)]
     pub track_line_bias: Option<f64>,
     /// With --track-line-bias: follow the drift as the epochs come, from those before each
-    /// alone (a straight line fitted to the last H hours), as a box must in flight; until
-    /// they span H/2, the calibration's bias.
+    /// alone (the mean of the last H hours' per-epoch biases), as a box must in flight
+    /// (`live --gnss-calibration` does the same); until they span H/2, the calibration's
+    /// bias.
     #[arg(long, requires = "track_line_bias")]
     pub causal: bool,
     /// Known line bias per baseline when there is no calibration, mm.
