@@ -1,5 +1,6 @@
 //! Any printable sentence body with a correct checksum reaches the NMEA decoders
-//! (HDT, both PASHR layouts, $GYRO, GGA, RMC, VTG of several talkers): they never panic.
+//! (HDT, both PASHR layouts, $GYRO, $ACCEL, $PHASE, GGA, RMC, VTG of several talkers): they
+//! never panic.
 #![no_main]
 
 mod sensor;
@@ -7,7 +8,7 @@ mod sensor;
 use libfuzzer_sys::fuzz_target;
 use sensor::framing::{Frame, nmea_checksum};
 
-const HEADS: [&str; 11] = [
+const HEADS: [&str; 13] = [
     "$GPHDT,",
     "$HEHDT,",
     "$PASHR,",
@@ -19,6 +20,8 @@ const HEADS: [&str; 11] = [
     "$GARMC,",
     "$GPVTG,",
     "$GLVTG,",
+    "$ACCEL,",
+    "$PHASE,",
 ];
 
 fuzz_target!(|data: &[u8]| {
