@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""`python3 benches/broad.py [--outage] [--adaptive] [--fuse-arg ARG ...]`: the two BROAD trials in shared/data/broad (real MEMS
+"""`python3 benches/broad.py [--outage] [--adaptive] [--fuse-arg ARG ...] [--consistency]`: the two BROAD trials in shared/data/broad (real MEMS
 IMU, optical truth; Laidig et al., Data 6(7):72, 2021, CC BY 4.0) through `fuse` and `eval`,
 with every gyro profile. Prints Markdown for docs/fusion.md's table of real logs.
 
@@ -11,6 +11,9 @@ for the Xsens log. `--adaptive` fuses with `--adaptive-noise`; each `--fuse-arg`
 to `fuse` too (`--fuse-arg=--scale-states`). Frames (shared/data/broad/README.md): the body turned 180° about x
 (F = diag(1, −1, −1)), ENU to NED. `--outage` leaves the fixes out from 60 s to 90 s and
 adds a column: how long after the fixes return the filter is `aided` again.
+`--consistency` instead says how well the gyro and the optical truth agree with each other,
+no filter: from each truth sample, the gyro integrated (shifted by the delay that fits
+best) over a span, against the truth at its end, per span and rate.
 
 Needs h5py (pip) and a release build.
 """
@@ -140,12 +143,87 @@ def aided_again_s(fused):
     return None
 
 
+def rotations(quats):
+    """NED ← FRD rotation matrices of the trial's quaternions, (N, 3, 3) (rows with a NaN
+    stay NaN)."""
+    import numpy as np
+    w, x, y, z = (quats[:, i] for i in range(4))
+    r = np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+    ned = np.stack([r[:, 1], r[:, 0], -r[:, 2]], -2)
+    return ned * np.array([1.0, -1.0, -1.0])
+
+
+def expm_batch(v):
+    """Rodrigues: the rotation matrices of rotation vectors (N, 3)."""
+    import numpy as np
+    th = np.linalg.norm(v, axis=1)
+    k = v / np.where(th > 1e-15, th, 1.0)[:, None]
+    kx = np.zeros((len(v), 3, 3))
+    kx[:, 0, 1], kx[:, 0, 2], kx[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    kx = kx - kx.transpose(0, 2, 1)
+    s, c = np.sin(th)[:, None, None], (1 - np.cos(th))[:, None, None]
+    return np.eye(3) + s * kx + c * (kx @ kx)
+
+
+def discrepancy(gyr, rot, rate, shift_s, span, starts):
+    """From each start index: the truth turned by the gyro (its rate at t + shift_s, each
+    sample's rate over the interval before it) for `span` samples, against the truth
+    there: the angle, °, and the mean rate over the span, °/s."""
+    import numpy as np
+    t = np.arange(len(gyr)) / rate
+    g = np.stack([np.interp(t + shift_s, t, gyr[:, a]) for a in range(3)], 1)
+    r = rot[starts]
+    for k in range(1, span + 1):
+        r = r @ expm_batch(g[starts + k] / rate)
+    e = np.einsum("nji,njk->nik", rot[starts + span], r)
+    angle = np.degrees(np.arccos(np.clip((np.trace(e, axis1=1, axis2=2) - 1) / 2, -1, 1)))
+    speed = np.degrees(np.mean([np.linalg.norm(g[starts + k], axis=1) for k in range(span + 1)], 0))
+    return angle, speed
+
+
+def consistency():
+    import h5py
+    import numpy as np
+    print("| trial | gyro shift that fits best | span | gyro against the truth, rms ° (all / above 300 °/s / below 50 °/s) |")
+    print("|---|---|---|---|")
+    for trial in TRIALS:
+        with h5py.File(DATA / f"{trial}.hdf5", "r") as h:
+            g = h["imu_gyr"][:]
+            quat = h["opt_quat"][:]
+            rate = float(h.attrs["sampling_rate"])
+        gyr = np.stack([g[:, 0], -g[:, 1], -g[:, 2]], 1)
+        rot = rotations(quat)
+        good = np.isfinite(rot).all(axis=(1, 2))
+        # From 12 s on (after the filter's start), every 7th sample.
+        def starts(span):
+            s = np.arange(int(12 * rate), len(gyr) - span - 1, 7)
+            return s[good[s] & good[s + span]]
+        spans = [3, 15, 30, 60, 143]
+        scan = [round(0.1 * k, 1) for k in range(0, 51)]
+        fit = {d: np.sqrt(np.mean(discrepancy(gyr, rot, rate, d * 1e-3, 15, starts(15))[0] ** 2))
+               for d in scan}
+        best = min(fit, key=fit.get)
+        for span in spans:
+            angle, speed = discrepancy(gyr, rot, rate, best * 1e-3, span, starts(span))
+            rms = lambda m: np.sqrt(np.mean(angle[m] ** 2)) if m.any() else float("nan")
+            print(f"| {trial[:2]} | {best:.1f} ms | {1000 * span / rate:.0f} ms | "
+                  f"{rms(speed >= 0):.3f} / {rms(speed > 300):.3f} / {rms(speed < 50):.3f} |")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--outage", action="store_true")
     ap.add_argument("--adaptive", action="store_true", help="fuse with --adaptive-noise")
     ap.add_argument("--fuse-arg", action="append", default=[], help="one more argument for fuse")
+    ap.add_argument("--consistency", action="store_true",
+                    help="the gyro against the truth, no filter (see the module's text)")
     args = ap.parse_args()
+    if args.consistency:
+        consistency()
+        return
     work = Path(tempfile.mkdtemp(prefix="glass-broad-"))
     again = " aided again after the outage |" if args.outage else ""
     print("| trial | profile | fixes fused | resets | modes (share of samples) | rotation rms / max ° | inside 1σ (yaw/pitch/roll) |" + again)
