@@ -35,6 +35,9 @@ pub struct Player {
     controls: Sender<Control>,
     thread: Option<JoinHandle<()>>,
     stop: Arc<std::sync::atomic::AtomicBool>,
+    /// Set by the thread once it runs, or once it has failed: the state published is then
+    /// the thread's to change, not only the one published before it started.
+    running: Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl Player {
@@ -59,12 +62,14 @@ impl Player {
         let shared = Arc::new(Mutex::new(playback.snapshot().clone()));
         let (controls, rx) = channel();
         let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
-        let (shared2, stop2) = (Arc::clone(&shared), Arc::clone(&stop));
+        let running = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (shared2, stop2, running2) =
+            (Arc::clone(&shared), Arc::clone(&stop), Arc::clone(&running));
         let thread = std::thread::Builder::new()
             .name("glass-ahrs replay".to_owned())
             .spawn(move || {
                 let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    run(playback, &rx, &shared2, &stop2, &on_update);
+                    run(playback, &rx, &shared2, (&stop2, &running2), &on_update);
                 }));
                 if let Err(p) = ran {
                     // Never a frozen horizon: the display shows ATT FAIL and why.
@@ -75,6 +80,7 @@ impl Player {
                     ));
                     snap.playing = false;
                     drop(snap);
+                    running2.store(true, std::sync::atomic::Ordering::Release);
                     on_update();
                 }
             })
@@ -89,6 +95,7 @@ impl Player {
             controls,
             thread: Some(thread),
             stop,
+            running,
         })
     }
 
@@ -103,6 +110,13 @@ impl Player {
     #[must_use]
     pub fn snapshot(&self) -> Snapshot {
         SnapshotReader(Arc::clone(&self.shared)).get()
+    }
+
+    /// Whether its thread has started (or failed): a window's `--screenshot` waits for it,
+    /// so that a thread that fails at once is shown failed, however busy the host.
+    #[must_use]
+    pub fn running(&self) -> bool {
+        self.running.load(std::sync::atomic::Ordering::Acquire)
     }
 
     /// Why the player stopped working (its thread panicked), if it did.
@@ -131,10 +145,14 @@ fn run(
     mut playback: Playback<FileSource>,
     controls: &Receiver<Control>,
     shared: &Mutex<Snapshot>,
-    stop: &std::sync::atomic::AtomicBool,
+    (stop, running): (
+        &std::sync::atomic::AtomicBool,
+        &std::sync::atomic::AtomicBool,
+    ),
     on_update: &dyn Fn(),
 ) {
     assert!(!glass_format::fail_point("player"), "fail point `player`");
+    running.store(true, std::sync::atomic::Ordering::Release);
     let mut last = Instant::now();
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {
         loop {

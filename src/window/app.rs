@@ -199,6 +199,8 @@ pub fn app_ui(ui: &mut egui::Ui, c: &Controls) -> Requests {
 
 impl eframe::App for CockpitApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        // Read before the state: once set, the state read after it is the thread's.
+        let player_running = self.player.running();
         let controls = Controls {
             snap: self.player.snapshot(),
             night: self.night,
@@ -222,7 +224,9 @@ impl eframe::App for CockpitApp {
         let mut close = self.quit_at.is_some_and(|t| Instant::now() >= t);
         if let Some(shot) = &mut self.screenshot {
             shot.frames += 1;
-            if !shot.asked && shot.frames >= SCREENSHOT_AFTER_FRAMES {
+            // Once the player's thread runs (or has failed): never the state from before
+            // it started, on a busy host.
+            if !shot.asked && shot.frames >= SCREENSHOT_AFTER_FRAMES && player_running {
                 shot.asked = true;
                 let (path, result, ctx2) =
                     (shot.path.clone(), Arc::clone(&shot.result), ctx.clone());
