@@ -795,7 +795,7 @@ impl Session {
         }
         let src = &mut self.sources[source];
         let t = src.phase_clock.map(i128::from(time_us) * 1000, t_arrival);
-        let epoch = match src.phase_epoch.take() {
+        let mut epoch = match src.phase_epoch.take() {
             Some(e) if e.time_us == time_us && e.count == count => e,
             other => {
                 if other.is_some() {
@@ -808,7 +808,6 @@ impl Session {
                 }
             }
         };
-        let mut epoch = epoch;
         if epoch.satellites.iter().any(|s| s.id == sat.id) {
             // The same satellite twice in one epoch: the line is not used.
             src.status.counters.malformed += 1;
