@@ -1211,3 +1211,94 @@ fn live_solves_raw_phases_from_a_real_pty_as_gnss_solve_causal_does() {
     );
     assert!(moved >= 10, "{moved} fixes moved by the line-bias follower");
 }
+
+/// `glass-ahrs level` on a box that gets raw phases: without a calibration it says what it
+/// needs; with one it solves the epochs (a simulated bench, east and level, over a real pty)
+/// and its offsets are means of those solutions (each within the solutions' own range over
+/// the epochs sent, and near level).
+#[test]
+fn level_solves_raw_phases_with_a_calibration_and_asks_for_one_without() {
+    let scratch = common::scratch();
+    let dir = scratch.path().to_path_buf();
+    let tmp = |name: &str| dir.join(name);
+    calibration_and_taxi(&dir);
+    common::ok(
+        &common::bin()
+            .args(["sim", "--scenario", "static", "--gps", "carrier-phase"])
+            .args(["--duration", "30", "--gps-hz", "2", "--heading-deg", "90"])
+            .args(["--seed", "9", "-o"])
+            .arg(tmp("bench.mcap"))
+            .output()
+            .unwrap(),
+    );
+    let sent_secs = 12.0;
+    let level = |extra: &[&std::ffi::OsStr]| {
+        let program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
+            .arg("level")
+            .arg("--port")
+            .arg(tmp("gps"))
+            .arg("--aircraft")
+            .arg(tmp("plane.toml"))
+            .args(["--secs", "8", "--heading", "90"])
+            .args(extra)
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mcap = tmp("bench.mcap");
+        let generator = peer(
+            "phases",
+            &dir,
+            &[
+                "--secs",
+                &sent_secs.to_string(),
+                "--settle",
+                "0.3",
+                "--mcap",
+                mcap.to_str().unwrap(),
+            ],
+        );
+        wait(generator, 60, "the generator");
+        program.wait_with_output().unwrap()
+    };
+    let out = level(&[]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("give --gnss-calibration"), "{stderr}");
+    assert!(!tmp("plane.toml").exists());
+
+    let cal = tmp("cal.json");
+    let out = level(&["--gnss-calibration".as_ref(), cal.as_os_str()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let a = glass_ahrs::sensor::mount::Aircraft::load(&tmp("plane.toml")).unwrap();
+    // The same epochs solved offline: every mean of some of them lies within their range.
+    common::ok(
+        &common::bin()
+            .args(["gnss", "solve"])
+            .arg(tmp("bench.mcap"))
+            .arg("--calibration")
+            .arg(&cal)
+            .arg("-o")
+            .arg(tmp("solved.mcap"))
+            .output()
+            .unwrap(),
+    );
+    let (att, _) = attitudes_and_phases(&tmp("solved.mcap"));
+    let first = att[0].0;
+    let sent: Vec<[f64; 3]> = att
+        .iter()
+        .filter(|(t, a)| a.valid && (t - first) as f64 * 1e-9 <= sent_secs)
+        .map(|(_, a)| [wrap(a.yaw_deg - 90.0), a.pitch_deg, a.roll_deg])
+        .collect();
+    assert!(sent.len() >= 20, "{} solutions", sent.len());
+    for (i, what) in ["heading", "pitch", "roll"].iter().enumerate() {
+        let lo = sent.iter().map(|v| v[i]).fold(f64::INFINITY, f64::min);
+        let hi = sent.iter().map(|v| v[i]).fold(f64::NEG_INFINITY, f64::max);
+        let got = a.antenna.offset_deg[i];
+        eprintln!("{what} offset {got}° (the solutions {lo}..{hi}°)");
+        assert!(
+            got >= lo - 1e-3 && got <= hi + 1e-3 && got.abs() < 0.8,
+            "{what} offset {got}° outside the solutions' {lo}..{hi}°\n{stderr}"
+        );
+    }
+}

@@ -6,6 +6,7 @@ use crate::sensor::control::{self, ControlSetup, Controls};
 use crate::sensor::drive::{Ports, drive, measure_level, process_cpu_secs};
 use crate::sensor::live::{LiveSnapshot, Session};
 use crate::sensor::mount::Aircraft;
+use crate::sensor::phase::PhaseSolve;
 use crate::sensor::port::{self, PortSpec};
 use crate::serve::control::{BoxAccess, pairing_code};
 use crate::serve::live_source;
@@ -78,16 +79,11 @@ pub struct LiveArgs {
     pub serve: ServeArgs,
 }
 
-/// The calibration `live --gnss-calibration` solves phases with.
-fn load_gnss_calibration(a: &LiveArgs) -> Result<Option<Calibration>> {
-    let Some(p) = &a.gnss_calibration else {
+/// The calibration `--gnss-calibration` names (`live`, `level`), read.
+fn load_gnss_calibration(path: Option<&Path>) -> Result<Option<Calibration>> {
+    let Some(p) = path else {
         return Ok(None);
     };
-    if let Some(h) = a.track_line_bias
-        && h <= 0.0
-    {
-        bail!("live --track-line-bias {h}: a positive number of hours");
-    }
     let text =
         std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?;
     Ok(Some(Calibration::parse(&text, &p.display().to_string())?))
@@ -109,6 +105,10 @@ pub struct LevelArgs {
     /// line), degrees: the antenna array's heading offset is measured too.
     #[arg(long, allow_hyphen_values = true, value_parser = super::finite_f64)]
     pub heading: Option<f64>,
+    /// Solve the ports' raw carrier phases (`$PHASE` lines) with this calibration (`gnss
+    /// calibrate`) for the array's attitude, as `live --gnss-calibration` does.
+    #[arg(long, value_name = "FILE.json")]
+    pub gnss_calibration: Option<PathBuf>,
 }
 
 fn load_aircraft(path: Option<&Path>) -> Result<Aircraft> {
@@ -284,7 +284,12 @@ pub fn live(a: &LiveArgs) -> Result<()> {
     }
     let specs = specs(&a.ports)?;
     let aircraft = load_aircraft(a.aircraft.as_deref())?;
-    let gnss_calibration = load_gnss_calibration(a)?;
+    if let Some(h) = a.track_line_bias
+        && h <= 0.0
+    {
+        bail!("live --track-line-bias {h}: a positive number of hours");
+    }
+    let gnss_calibration = load_gnss_calibration(a.gnss_calibration.as_deref())?;
     let record_dir = record_dir(a)?;
     let (record, recorder) = open_record(a)?;
     let names: Vec<String> = specs.iter().map(|s| s.path.clone()).collect();
@@ -383,8 +388,16 @@ pub fn level(a: &LevelArgs) -> Result<()> {
     if !(a.secs.is_finite() && a.secs >= 5.0) {
         bail!("level: --secs must be at least 5");
     }
+    let phases =
+        load_gnss_calibration(a.gnss_calibration.as_deref())?.map(|c| PhaseSolve::new(c, None));
     eprintln!("level: hold still for {:.0} s…", a.secs);
-    let (m, input) = measure_level(&specs, &aircraft, a.secs)?;
+    let (m, input) = measure_level(&specs, &aircraft, a.secs, phases)?;
+    if input.phase_epochs_unused > 0 {
+        warn(format!(
+            "level: {} carrier-phase epochs did not solve or came incomplete",
+            input.phase_epochs_unused
+        ));
+    }
     if input.bad_checksum + input.undecodable > 0 {
         warn(format!(
             "level: {} frames ignored ({} with a bad checksum, {} that did not decode)",

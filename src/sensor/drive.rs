@@ -8,6 +8,7 @@ pub use super::level::LevelMeasure;
 use super::level::{LevelAverage, LevelError};
 use super::live::{LiveSnapshot, Session};
 use super::mount::Aircraft;
+use super::phase::{PhaseAssembler, PhaseSolve};
 use super::port::{self, Clock, PortEvent, PortSpec};
 use glass_format::RecordError;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -27,6 +28,12 @@ pub enum DriveError {
     /// `level` measured nothing usable: too few GPS attitudes, or the aircraft moved.
     #[error(transparent)]
     Level(#[from] LevelError),
+    /// `level` had too few attitudes, and the ports sent raw phases it had no calibration
+    /// for.
+    #[error(
+        "{0}; the ports sent carrier phases ($PHASE lines): give --gnss-calibration FILE.json to solve them"
+    )]
+    PhasesUnsolved(LevelError),
 }
 
 /// The ports' threads and their events.
@@ -176,10 +183,15 @@ pub struct LevelInput {
     pub bad_checksum: u64,
     /// Frames with a good checksum that did not decode (a malformed sentence or message).
     pub undecodable: u64,
+    /// `$PHASE` lines, which need a calibration to be solved.
+    pub phase_lines: u64,
+    /// `$PHASE` epochs that did not solve, or came incomplete.
+    pub phase_epochs_unused: u64,
 }
 
-/// Averages `secs` of the ports' GPS attitudes and gyro rates at rest; also counts the
-/// frames that could not be used, so that `level` can say how many it ignored.
+/// Averages `secs` of the ports' GPS attitudes and gyro rates at rest (`$PHASE` epochs
+/// solved by `phases` when given: attitudes too); also counts the frames that could not be
+/// used, so that `level` can say how many it ignored.
 ///
 /// # Errors
 /// [`DriveError`] when the ports cannot be read, too few attitudes came, or the gyros
@@ -188,9 +200,11 @@ pub fn measure_level(
     specs: &[PortSpec],
     aircraft: &Aircraft,
     secs: f64,
+    mut phases: Option<PhaseSolve>,
 ) -> Result<(LevelMeasure, LevelInput), DriveError> {
     let ports = Ports::open(specs)?;
     let mut framers: Vec<Framer> = specs.iter().map(|_| Framer::new()).collect();
+    let mut epochs: Vec<PhaseAssembler> = specs.iter().map(|_| PhaseAssembler::default()).collect();
     let mut average = LevelAverage::new();
     let mut input = LevelInput::default();
     let until = (secs * 1e9) as u64;
@@ -217,6 +231,26 @@ pub fn measure_level(
                     Reading::Gyro {
                         rate_rad_per_sec, ..
                     } => average.gyro(&aircraft.gyro_to_body(&rate_rad_per_sec)),
+                    Reading::Phase {
+                        time_us,
+                        count,
+                        satellite,
+                    } => {
+                        input.phase_lines += 1;
+                        let Some(p) = &mut phases else {
+                            continue;
+                        };
+                        let pushed = epochs[source].push(time_us, count, satellite);
+                        input.phase_epochs_unused += u64::from(pushed.dropped);
+                        if let Some((_, sats)) = pushed.complete {
+                            match p.epoch(ports.clock.now_ns(), sats).1 {
+                                Some((e, _, _)) => {
+                                    average.attitude([e.yaw_rad, e.pitch_rad, e.roll_rad]);
+                                }
+                                None => input.phase_epochs_unused += 1,
+                            }
+                        }
+                    }
                     _ => {}
                 }
             }
@@ -224,5 +258,12 @@ pub fn measure_level(
     }
     ports.close();
     input.bad_checksum = framers.iter().map(|f| f.counters().bad_checksum).sum();
-    Ok((average.finish(secs)?, input))
+    match average.finish(secs) {
+        Err(e @ LevelError::TooFewAttitudes { .. })
+            if phases.is_none() && input.phase_lines > 0 =>
+        {
+            Err(DriveError::PhasesUnsolved(e))
+        }
+        m => Ok((m?, input)),
+    }
 }

@@ -14,13 +14,13 @@ use super::decode::{DecodeError, Reading, decode};
 use super::fix::Assembler;
 use super::framing::Framer;
 use super::mount::Aircraft;
+use super::phase::{PhaseAssembler, PhaseSolve};
 use glass_core::{AccelReading, Ahrs, BaselineFix, Config, Euler, GpsAttitude, GpsFix, Rejection};
 use glass_format::{
-    AttitudeMsg, GnssPhaseMsg, GpsAttitudeMsg, GpsBaselineMsg, GyroMsg, Message, RecordError,
-    SatellitePhase, Writer,
+    AttitudeMsg, GpsAttitudeMsg, GpsBaselineMsg, GyroMsg, Message, RecordError, SatellitePhase,
+    Writer,
 };
 use glass_gnss::calibrate::Calibration;
-use glass_gnss::pipeline::{SolveOptions, Solver};
 use std::collections::BTreeSet;
 
 use super::clock::ClockMap;
@@ -69,22 +69,7 @@ struct Source {
     /// The receiver clock of its `$PHASE` epochs.
     phase_clock: ClockMap,
     /// The `$PHASE` epoch whose satellites are coming.
-    phase_epoch: Option<PhaseEpoch>,
-}
-
-/// A `$PHASE` epoch still being assembled.
-struct PhaseEpoch {
-    time_us: u64,
-    count: u8,
-    satellites: Vec<SatellitePhase>,
-}
-
-/// The carrier-phase chain of a box given a calibration (`live --gnss-calibration`).
-struct PhaseSolve {
-    solver: Solver,
-    baselines_m: [[f64; 3]; 2],
-    /// The white part of the phase error, m: what the fixes' slow 1σ leaves out.
-    white_m: Option<f64>,
+    phase_epoch: PhaseAssembler,
 }
 
 /// One live session.
@@ -196,7 +181,7 @@ impl Session {
                     gyro_clock_start: None,
                     fix: Assembler::default(),
                     phase_clock: ClockMap::default(),
-                    phase_epoch: None,
+                    phase_epoch: PhaseAssembler::default(),
                 }
             })
             .collect();
@@ -229,21 +214,7 @@ impl Session {
     /// (`glass-ahrs gnss solve --track-line-bias H --causal` on the recording gives the
     /// same fixes).
     pub fn solve_phases(&mut self, calibration: Calibration, track_hours: Option<f64>) {
-        let baselines_m = calibration.baselines_m;
-        let opts = SolveOptions {
-            unknown_bias: false,
-            calibration: Some(calibration),
-            use_map: true,
-            line_bias_m: [0.0; 2],
-            track_hours,
-            causal: true,
-            sigma_m: None,
-        };
-        self.phases = Some(PhaseSolve {
-            white_m: opts.white_m(),
-            solver: Solver::new(opts),
-            baselines_m,
-        });
+        self.phases = Some(PhaseSolve::new(calibration, track_hours));
     }
 
     fn event(
@@ -795,30 +766,14 @@ impl Session {
         }
         let src = &mut self.sources[source];
         let t = src.phase_clock.map(i128::from(time_us) * 1000, t_arrival);
-        let mut epoch = match src.phase_epoch.take() {
-            Some(e) if e.time_us == time_us && e.count == count => e,
-            other => {
-                if other.is_some() {
-                    src.status.counters.unpaired += 1;
-                }
-                PhaseEpoch {
-                    time_us,
-                    count,
-                    satellites: Vec::with_capacity(usize::from(count)),
-                }
-            }
-        };
-        if epoch.satellites.iter().any(|s| s.id == sat.id) {
-            // The same satellite twice in one epoch: the line is not used.
-            src.status.counters.malformed += 1;
-        } else {
-            epoch.satellites.push(sat);
+        let pushed = src.phase_epoch.push(time_us, count, sat);
+        src.status.counters.unpaired += u64::from(pushed.dropped);
+        // The same satellite twice in one epoch: the line is not used.
+        src.status.counters.malformed += u64::from(pushed.duplicate);
+        match pushed.complete {
+            Some((_, satellites)) => self.solve_epoch(source, t, host_ns, satellites),
+            None => Ok(()),
         }
-        if epoch.satellites.len() < usize::from(count) {
-            src.phase_epoch = Some(epoch);
-            return Ok(());
-        }
-        self.solve_epoch(source, t, host_ns, epoch.satellites)
     }
 
     /// A whole `$PHASE` epoch at `t`: recorded, solved, and its attitude fused.
@@ -832,23 +787,15 @@ impl Session {
         let Some(p) = &mut self.phases else {
             return Ok(());
         };
-        let msg = GnssPhaseMsg {
-            baselines_m: p.baselines_m,
-            satellites,
-        };
-        let (array, sights) = crate::convert::phase_epoch(&msg);
-        let solved = p.solver.epoch(t as f64 * 1e-9, &array, &sights);
-        let white_m = p.white_m;
+        let (msg, solved) = p.epoch(t, satellites);
         if let Some(w) = &mut self.recorder {
             w.write(t, &Message::GnssPhase(msg))?;
         }
         match solved {
-            Ok(sol) => {
-                let sigma = sol.sigma_euler();
-                let slow = white_m.map(|w| sol.slow_sigma_euler(w));
-                self.attitude(source, t, host_ns, &sol.euler(), (Some(sigma), slow), true)
+            Some((euler, sigma, slow)) => {
+                self.attitude(source, t, host_ns, &euler, (Some(sigma), slow), true)
             }
-            Err(_) => self.attitude(
+            None => self.attitude(
                 source,
                 t,
                 host_ns,

@@ -17,5 +17,6 @@ pub mod level;
 pub mod live;
 pub mod mount;
 mod mount_check;
+pub mod phase;
 pub mod port;
 pub mod status;
