@@ -1,6 +1,7 @@
 //! `cargo bench --bench gnss`: the carrier-phase solver's cost per epoch (tracked, and
-//! resolved from scratch as at switch-on), and `gnss calibrate` / `gnss solve` on day-long
-//! static recordings. Prints Markdown for docs/gnss.md.
+//! resolved from scratch as at switch-on), `gnss calibrate` / `gnss solve` on day-long
+//! static recordings, and the live session's `$PHASE` epochs (decoded, assembled, solved and
+//! fused as a box does). Prints Markdown for docs/gnss.md.
 
 // Bench code may unwrap: a panic is a broken bench set-up.
 #![allow(clippy::unwrap_used)]
@@ -28,6 +29,64 @@ fn epochs(n: u32) -> Vec<Vec<Sight>> {
             sky.epoch(t, &truth).0
         })
         .collect()
+}
+
+/// The held-out day's first 2000 epochs as `$PHASE` lines (and a `$GYRO` line each) through
+/// `live`'s session with the calibration, in memory: µs per epoch, without and with the
+/// causal line-bias follower.
+fn session_epochs(day: &std::path::Path, cal: &std::path::Path) {
+    use glass_ahrs::sensor::framing::nmea_line;
+    use glass_ahrs::sensor::live::Session;
+    let rec = glass_ahrs::carrier::read_phases(day, |w| eprintln!("warning: {w}")).unwrap();
+    let lines: Vec<String> = rec
+        .epochs
+        .iter()
+        .take(2000)
+        .map(|(t, _, sights)| {
+            let us = (t * 1e6).round() as u64;
+            let mut text = nmea_line(&format!("GYRO,{us},0,0,0"));
+            for s in sights {
+                let p = glass_ahrs::convert::satellite_phase(s);
+                text += &nmea_line(&format!(
+                    "PHASE,{us},{},{},{},{},{},{}",
+                    sights.len(),
+                    p.id,
+                    p.azimuth_deg,
+                    p.elevation_deg,
+                    p.phase_cycles[0],
+                    p.phase_cycles[1]
+                ));
+            }
+            text
+        })
+        .collect();
+    let text = std::fs::read_to_string(cal).unwrap();
+    for track in [None, Some(0.1)] {
+        let calibration = glass_gnss::calibrate::Calibration::parse(&text, "cal").unwrap();
+        let mut session = Session::new(
+            glass_ahrs::sensor::mount::Aircraft::default(),
+            glass_core::Config::default(),
+            &["/dev/bench".to_owned()],
+            None,
+        )
+        .unwrap();
+        session.solve_phases(calibration, track);
+        session.on_connected(0, 0).unwrap();
+        let t = Instant::now();
+        for (k, l) in lines.iter().enumerate() {
+            session
+                .on_bytes(0, (k as u64 + 1) * 2_000_000_000, l.as_bytes())
+                .unwrap();
+        }
+        let us = t.elapsed().as_secs_f64() * 1e6 / lines.len() as f64;
+        let c = session.snapshot(0).counters;
+        println!(
+            "| `live --gnss-calibration{}`: a `$PHASE` epoch through the session (decoded, assembled, solved, fused; {} of {} fused) | {us:.0} µs |",
+            track.map_or(String::new(), |h| format!(" --track-line-bias {h}")),
+            c.gps_accepted,
+            lines.len()
+        );
+    }
 }
 
 fn main() {
@@ -95,6 +154,7 @@ fn main() {
         "| `gnss calibrate`, 3 days (3 × 43 200 epochs, with leave-one-out) | {:.1} s in all |",
         t.elapsed().as_secs_f64()
     );
+    session_epochs(&days[3], &cal);
     for (name, extra) in [
         ("`gnss solve --calibration`", vec![]),
         (
