@@ -60,6 +60,8 @@ fn session_epochs(day: &std::path::Path, cal: &std::path::Path) {
             text
         })
         .collect();
+    let sats: usize = rec.epochs.iter().take(2000).map(|e| e.2.len()).sum();
+    let sats = sats as f64 / lines.len() as f64;
     let text = std::fs::read_to_string(cal).unwrap();
     for track in [None, Some(0.1)] {
         let calibration = glass_gnss::calibrate::Calibration::parse(&text, "cal").unwrap();
@@ -81,7 +83,7 @@ fn session_epochs(day: &std::path::Path, cal: &std::path::Path) {
         let us = t.elapsed().as_secs_f64() * 1e6 / lines.len() as f64;
         let c = session.snapshot(0).counters;
         println!(
-            "| `live --gnss-calibration{}`: a `$PHASE` epoch through the session (decoded, assembled, solved, fused; {} of {} fused) | {us:.0} µs |",
+            "| `live --gnss-calibration{}`: a `$PHASE` epoch ({sats:.1} satellites on average) through the session (decoded, assembled, solved, fused; {} of {} fused) | {us:.0} µs |",
             track.map_or(String::new(), |h| format!(" --track-line-bias {h}")),
             c.gps_accepted,
             lines.len()
