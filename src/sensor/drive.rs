@@ -242,7 +242,7 @@ pub fn measure_level(
                         };
                         let pushed = epochs[source].push(time_us, count, satellite);
                         input.phase_epochs_unused += u64::from(pushed.dropped);
-                        if let Some((_, sats)) = pushed.complete {
+                        if let Some(sats) = pushed.complete {
                             match p.epoch(ports.clock.now_ns(), sats).1 {
                                 Some((e, _, _)) => {
                                     average.attitude([e.yaw_rad, e.pitch_rad, e.roll_rad]);

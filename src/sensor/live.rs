@@ -771,7 +771,7 @@ impl Session {
         // The same satellite twice in one epoch: the line is not used.
         src.status.counters.malformed += u64::from(pushed.duplicate);
         match pushed.complete {
-            Some((_, satellites)) => self.solve_epoch(source, t, host_ns, satellites),
+            Some(satellites) => self.solve_epoch(source, t, host_ns, satellites),
             None => Ok(()),
         }
     }

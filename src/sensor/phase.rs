@@ -73,8 +73,8 @@ pub struct Pushed {
     pub dropped: bool,
     /// This line's satellite was already in the epoch: the line is not used.
     pub duplicate: bool,
-    /// The epoch this line completed: its receiver time, µs, and satellites as they came.
-    pub complete: Option<(u64, Vec<SatellitePhase>)>,
+    /// The satellites, as they came, of the epoch this line completed.
+    pub complete: Option<Vec<SatellitePhase>>,
 }
 
 /// The epoch whose satellites are coming.
@@ -102,7 +102,7 @@ impl PhaseAssembler {
         if sats.len() < usize::from(n) {
             self.pending = Some((t, n, sats));
         } else {
-            out.complete = Some((t, sats));
+            out.complete = Some(sats);
         }
         out
     }
@@ -128,13 +128,13 @@ mod tests {
         // The same satellite again: not used; then the second completes the epoch.
         assert!(a.push(1, 2, sat(3)).duplicate);
         let done = a.push(1, 2, sat(5));
-        assert_eq!(done.complete, Some((1, vec![sat(3), sat(5)])));
+        assert_eq!(done.complete, Some(vec![sat(3), sat(5)]));
         assert!(!done.dropped);
         // A line of the next epoch after one of two: the first is dropped whole.
         assert_eq!(a.push(2, 2, sat(3)), Pushed::default());
         let next = a.push(3, 1, sat(7));
         assert!(next.dropped);
-        assert_eq!(next.complete, Some((3, vec![sat(7)])));
+        assert_eq!(next.complete, Some(vec![sat(7)]));
         // Another count at the same time is another epoch too.
         assert_eq!(a.push(4, 3, sat(1)), Pushed::default());
         assert!(a.push(4, 2, sat(2)).dropped);

@@ -166,12 +166,6 @@ impl Solver {
         }
     }
 
-    /// The options it solves with.
-    #[must_use]
-    pub fn options(&self) -> &SolveOptions {
-        &self.opts
-    }
-
     /// Solves the epoch at `t_secs` (in time order; a new array starts a new tracker).
     ///
     /// # Errors
