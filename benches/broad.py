@@ -35,17 +35,6 @@ TRIALS = ["05_undisturbed_slow_rotation_with_breaks_B", "07_undisturbed_fast_rot
 GPS_SIGMA_DEG = (0.2, 0.1, 0.15)
 
 
-def ned_frd(q):
-    """The rotation matrix NED ← FRD of BROAD's body-to-ENU quaternion (w, x, y, z)."""
-    w, x, y, z = q
-    r = [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
-    # NED from ENU: N = y, E = x, D = -z; the body's F = diag(1, -1, -1) on the right.
-    ned = [r[1], r[0], [-v for v in r[2]]]
-    return [[row[0], -row[1], -row[2]] for row in ned]
-
-
 def euler_deg(m):
     yaw = math.degrees(math.atan2(m[1][0], m[0][0])) % 360.0
     pitch = math.degrees(-math.asin(max(-1.0, min(1.0, m[2][0]))))
@@ -68,6 +57,7 @@ def convert(trial, out, outage):
         acc = h["imu_acc"][:]
         quat = h["opt_quat"][:]
         rate = float(h.attrs["sampling_rate"])
+    rot = rotations(quat)
     with open(out, "wb") as f:
         w = Writer(f, compression=CompressionType.ZSTD)
         w.start(profile="", library="glass-ahrs benches/broad.py")
@@ -91,14 +81,14 @@ def convert(trial, out, outage):
                     {"x_mps2": float(fx), "y_mps2": float(fy), "z_mps2": float(fz)}).encode(), t, seq)
             good = all(math.isfinite(v) for v in quat[k])
             if good and k % 3 == 0:
-                yaw, pitch, roll = euler_deg(ned_frd(quat[k]))
+                yaw, pitch, roll = euler_deg(rot[k])
                 w.add_message(ids["/truth/attitude"], t, json.dumps(
                     {"yaw_deg": yaw, "pitch_deg": pitch, "roll_deg": roll}).encode(), t, seq)
             if t_s >= next_gps:
                 next_gps += 0.5
                 in_outage = outage and 60.0 <= t_s < OUTAGE_END_S
                 if good and not in_outage:
-                    yaw, pitch, roll = euler_deg(ned_frd(quat[k]))
+                    yaw, pitch, roll = euler_deg(rot[k])
                     n = [rng.gauss(0.0, s) for s in GPS_SIGMA_DEG]
                     pitch = max(-90.0, min(90.0, pitch + n[1]))
                     body = {"yaw_deg": (yaw + n[0]) % 360.0, "pitch_deg": pitch,
@@ -144,8 +134,9 @@ def aided_again_s(fused):
 
 
 def rotations(quats):
-    """NED ← FRD rotation matrices of the trial's quaternions, (N, 3, 3) (rows with a NaN
-    stay NaN)."""
+    """NED ← FRD rotation matrices of BROAD's body-to-ENU quaternions (w, x, y, z), (N, 3, 3)
+    (rows with a NaN stay NaN): NED from ENU is N = y, E = x, D = -z, and the body's
+    F = diag(1, -1, -1) on the right."""
     import numpy as np
     w, x, y, z = (quats[:, i] for i in range(4))
     r = np.stack([
