@@ -139,17 +139,23 @@ fn a_live_recording_killed_mid_write_loses_at_most_a_second() {
     let tmp = |name: &str| scratch.path().join(name);
     let path = tmp("live.mcap");
     let mut w = Writer::create_with(&path, &BTreeMap::new(), WriterOptions::live()).unwrap();
+    // Written at the pace of a live session (the writer hands chunks to the disk without
+    // waiting for it, so a crash also loses what the disk has not yet taken: in real time,
+    // the few milliseconds of a write).
     let period_ns = 50_000_000u64;
-    let n = 200u64; // 10 s
+    let n = 80u64; // 4 s
+    let start = std::time::Instant::now();
     for k in 1..=n {
         let msg = Message::Gyro(GyroMsg {
             p_dps: 0.1,
             q_dps: -0.2,
             r_dps: 0.3,
         });
+        let due = std::time::Duration::from_nanos(k * period_ns);
+        std::thread::sleep(due.saturating_sub(start.elapsed()));
         w.write(k * period_ns, &msg).unwrap();
     }
-    // The power goes: the file on disk is whatever the writer had made durable.
+    // The power goes: the file on disk is whatever the writer had written.
     let snapshot = tmp("live-crashed.mcap");
     std::fs::copy(&path, &snapshot).unwrap();
     std::mem::forget(w);

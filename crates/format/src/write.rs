@@ -15,7 +15,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 
 /// How a [`Writer`] cuts its chunks.
@@ -49,6 +49,11 @@ impl WriterOptions {
         }
     }
 }
+
+/// How big a live recording's open chunk may grow while the disk is too slow to take it
+/// before [`Writer::sync_soon`] waits: a live session with a 1 kHz gyro records about
+/// 420 kB a second (raw bytes, samples, attitudes), so about 2.5 minutes of it.
+pub const LIVE_STALL_BYTES: usize = 64 << 20;
 
 mod op {
     pub const HEADER: u8 = 0x01;
@@ -282,6 +287,8 @@ struct Sink {
     /// the rename over the target.
     atomic: bool,
     sync: bool,
+    /// The fail point `slow-disk` is set.
+    slow_disk: bool,
     offset: u64,
     crc: crc32fast::Hasher,
     chunks: u64,
@@ -316,6 +323,12 @@ impl Sink {
     fn flush(&mut self) -> std::io::Result<()> {
         self.file.flush()?;
         if self.sync {
+            if self.slow_disk {
+                // The fail point `slow-disk`: a disk that takes 1.5 s to make data durable
+                // (a busy SD card, a loaded CI machine), for the test that the session
+                // thread never waits for it.
+                std::thread::sleep(std::time::Duration::from_millis(1500));
+            }
             self.file.get_ref().sync_data()?;
         }
         Ok(())
@@ -430,23 +443,41 @@ impl Sink {
 
 fn compressor(mut sink: Sink, jobs: &Receiver<Job>) -> std::io::Result<()> {
     let fail = crate::fail_point("compressor");
-    for job in jobs {
-        match job {
-            Job::Chunk(_) if fail => panic!("fail point `compressor`"),
-            Job::Chunk(c) => sink.chunk(&c)?,
-            Job::Flush(done) => {
-                let r = sink.flush();
-                let failed = r.is_err();
-                let _ = done.send(r);
-                if failed {
-                    return Err(std::io::Error::other("flush failed"));
+    // Flush requests waiting for the next sync.
+    let mut waiting: Vec<SyncSender<std::io::Result<()>>> = Vec::new();
+    while let Ok(first) = jobs.recv() {
+        // Everything queued meanwhile goes out with one sync: a slow disk makes the
+        // writes bigger, not later.
+        let mut next = Some(first);
+        let mut wrote = false;
+        while let Some(job) = next.take() {
+            match job {
+                Job::Chunk(_) if fail => panic!("fail point `compressor`"),
+                Job::Chunk(c) => {
+                    sink.chunk(&c)?;
+                    wrote = true;
                 }
+                Job::Flush(done) => waiting.push(done),
+                Job::Finish(s) => return sink.finish(&s),
             }
-            Job::Finish(s) => return sink.finish(&s),
+            next = jobs.try_recv().ok();
+        }
+        // Live, each chunk is made durable as it is written; offline, only on request.
+        if (wrote && sink.sync) || !waiting.is_empty() {
+            let r = sink.flush();
+            for done in waiting.drain(..) {
+                let _ = done.send(r.as_ref().copied().map_err(clone_error));
+            }
+            r?;
         }
     }
     // The writer was dropped without `finish`: leave the file as a crash would.
     sink.flush()
+}
+
+/// An I/O error for a second reader: its kind and text.
+fn clone_error(e: &std::io::Error) -> std::io::Error {
+    std::io::Error::new(e.kind(), e.to_string())
 }
 
 /// Writes a recording: zstd chunks, JSON messages, one channel per topic.
@@ -522,6 +553,7 @@ impl Writer {
             file: BufWriter::with_capacity(1 << 16, file),
             atomic,
             sync: options.live_chunk_ns.is_some(),
+            slow_disk: crate::fail_point("slow-disk"),
             offset: 0,
             crc: crc32fast::Hasher::new(),
             chunks: 0,
@@ -646,7 +678,7 @@ impl Writer {
         if let (Some(limit), Some(start)) = (self.options.live_chunk_ns, self.chunk_start_ns)
             && log_time.saturating_sub(start) >= limit
         {
-            self.flush()?;
+            self.sync_soon()?;
         }
         self.sequence = self.sequence.wrapping_add(1);
         let seq = self.sequence;
@@ -665,7 +697,7 @@ impl Writer {
         self.start_ns = Some(self.start_ns.map_or(log_time, |s| s.min(log_time)));
         self.end_ns = self.end_ns.max(log_time);
         if self.chunk.len() as u64 >= self.options.chunk_bytes {
-            self.end_chunk()?;
+            self.sync_soon()?;
         }
         Ok(())
     }
@@ -675,14 +707,50 @@ impl Writer {
         if self.chunk.is_empty() {
             return Ok(());
         }
+        let chunk = self.take_chunk();
+        self.send(Job::Chunk(chunk))
+    }
+
+    /// The open chunk, a new empty one open in its place.
+    fn take_chunk(&mut self) -> Chunk {
         let cap = self.chunk.capacity();
-        let records = std::mem::replace(&mut self.chunk, Vec::with_capacity(cap));
-        let chunk = Chunk {
-            records,
+        Chunk {
+            records: std::mem::replace(&mut self.chunk, Vec::with_capacity(cap)),
             start_ns: self.chunk_start_ns.take().unwrap_or(0),
             end_ns: std::mem::take(&mut self.chunk_end_ns),
-        };
-        self.send(Job::Chunk(chunk))
+        }
+    }
+
+    /// Live: hands the open chunk to the compressor, which writes it and makes it durable,
+    /// without waiting for the disk (a live session calls this twice a second, and a
+    /// busy disk's `fsync` can take longer than that: the gyro must not wait for it).
+    /// When the compressor is still busy with earlier chunks, the open chunk stays open
+    /// and grows until the next call, up to [`LIVE_STALL_BYTES`]; past that, this waits
+    /// for the disk. Nothing is dropped either way. Offline, the same as ending a chunk.
+    ///
+    /// # Errors
+    /// [`RecordError`] when an earlier chunk could not be written (the compressor
+    /// stopped): a write error shows within a chunk of it.
+    pub fn sync_soon(&mut self) -> Result<(), RecordError> {
+        if self.options.live_chunk_ns.is_none() || self.chunk.len() >= LIVE_STALL_BYTES {
+            return self.end_chunk();
+        }
+        if self.chunk.is_empty() {
+            return Ok(());
+        }
+        let chunk = self.take_chunk();
+        let sent = self.jobs.as_ref().map(|j| j.try_send(Job::Chunk(chunk)));
+        match sent {
+            Some(Ok(())) => Ok(()),
+            Some(Err(TrySendError::Full(Job::Chunk(c)))) => {
+                // Busy: the chunk stays open, as it was.
+                self.chunk = c.records;
+                self.chunk_start_ns = Some(c.start_ns);
+                self.chunk_end_ns = c.end_ns;
+                Ok(())
+            }
+            _ => Err(self.stopped()),
+        }
     }
 
     /// Writes one message at `log_time_ns` (also its publish time).
@@ -823,7 +891,7 @@ impl Writer {
     }
 
     /// Ends the open chunk and waits until it is written (and, live, on disk). A live
-    /// recorder calls this on a one-second timer too, for when messages stop arriving.
+    /// session does not wait: it calls [`Writer::sync_soon`].
     ///
     /// # Errors
     /// [`RecordError`] on an I/O failure.
