@@ -105,6 +105,9 @@ pub fn drive(
     let mut next_wall_look = last_byte + 1_000_000_000;
     assert!(!glass_format::fail_point("live"), "fail point `live`");
     loop {
+        // Idle means nothing waiting, not an old byte processed late (after the session
+        // was held up, the bytes that came meanwhile are still queued).
+        let mut nothing_waiting = false;
         match ports.rx.recv_timeout(Duration::from_millis(50)) {
             Ok(PortEvent::Bytes {
                 source,
@@ -125,10 +128,13 @@ pub fn drive(
                 warn(format!("port {}: {reason}", session.port(source)));
                 session.on_lost(source, host_ns, &reason)?;
             }
-            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Timeout) => nothing_waiting = true,
             // Every reader thread has ended (each failure was reported as a lost port): the
             // session goes on, so the display keeps saying so, until stopped or idle.
-            Err(RecvTimeoutError::Disconnected) => std::thread::sleep(Duration::from_millis(50)),
+            Err(RecvTimeoutError::Disconnected) => {
+                nothing_waiting = true;
+                std::thread::sleep(Duration::from_millis(50));
+            }
         }
         let now = ports.clock.now_ns();
         // The page's commands (level, recording): taken here, between port events, so
@@ -157,7 +163,9 @@ pub fn drive(
         if stop.load(Ordering::Relaxed) {
             break;
         }
-        if exit_when_idle.is_some_and(|secs| now.saturating_sub(last_byte) as f64 * 1e-9 > secs) {
+        if nothing_waiting
+            && exit_when_idle.is_some_and(|secs| now.saturating_sub(last_byte) as f64 * 1e-9 > secs)
+        {
             break;
         }
     }
