@@ -243,7 +243,16 @@ fn recordings_start_and_stop_on_command_and_read_back_closed() {
     at_rest(&mut session, 7.0, 7.5, poll);
     let v = status.view(7_500_000_000);
     assert_eq!(v.recording, None);
-    assert_eq!(v.record_note, Some(format!("stopped: {name} finished")));
+    // Finished on a thread of its own (the session does not wait for the disk): said
+    // at once, and its outcome at the first poll after it ends.
+    let mut note = v.record_note;
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    while note == Some(format!("stopping: finishing {name}")) && std::time::Instant::now() < until {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        session.poll_controls(7_500_000_000).unwrap();
+        note = status.view(7_500_000_000).record_note;
+    }
+    assert_eq!(note, Some(format!("stopped: {name} finished")));
     // Closed: our reader finds the summary and footer, nothing to warn about, and the
     // level's event inside.
     let mut reader = glass_format::Reader::open(&dir.path().join(&name)).unwrap();

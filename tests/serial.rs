@@ -133,6 +133,18 @@ fn read_recording(path: &Path) -> Recorded {
     }
 }
 
+/// Each recorded gyro sample against the generator's sample at its place, to the digit.
+fn check_gyro(got: &[glass_format::GyroMsg], want: &[Value]) {
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        for (v, key) in [(g.p_dps, "p_dps"), (g.q_dps, "q_dps"), (g.r_dps, "r_dps")] {
+            assert!(
+                close(v, w[key].as_f64().unwrap(), 1e-9),
+                "gyro {i} {key}: {v} vs {w}"
+            );
+        }
+    }
+}
+
 /// Every `/gps/fix` against what pynmea2 and pyubx2 read back from the bytes they made:
 /// values to the recorded digits (1e-7°, 1 mm, 1 mm/s, 1e-4° of track), and a Foxglove
 /// location beside each fix that has a position.
@@ -297,14 +309,7 @@ fn every_value_decoded_from_real_ptys_matches_the_generator() {
     // Gyro: every $GYRO line and ESF-RAW triple, in order, to the digit.
     let want = expect["/imu/gyro"].as_array().unwrap();
     assert_eq!(gyro.len(), want.len(), "gyro samples");
-    for (i, (g, w)) in gyro.iter().zip(want).enumerate() {
-        for (got, key) in [(g.p_dps, "p_dps"), (g.q_dps, "q_dps"), (g.r_dps, "r_dps")] {
-            assert!(
-                close(got, w[key].as_f64().unwrap(), 1e-9),
-                "gyro {i} {key}: {got} vs {w}"
-            );
-        }
-    }
+    check_gyro(&gyro, want);
     // Accelerometer: every $ACCEL line and ESF-RAW triple, in order, to the digit.
     let want = expect["/imu/accel"].as_array().unwrap();
     assert_eq!(accel.len(), want.len(), "accelerometer samples");
@@ -498,6 +503,112 @@ fn live_serves_the_cockpit_page_state_and_shows_att_fail_when_the_gyro_stops() {
     // The gyro stopped: ATT FAIL on the state stream, not the last good attitude.
     let last = states.last().unwrap();
     assert!(last.failed, "the stream never went to ATT FAIL: {last:?}");
+}
+
+#[test]
+fn a_slow_disk_never_holds_the_attitude_back_and_loses_nothing() {
+    // The fail point `slow-disk` makes each sync of the live recording take 1.5 s (a busy
+    // SD card): the session thread must not wait for it, so the page never goes to ATT
+    // FAIL while the gyro streams, not even while the recording is stopped from the page
+    // and finished, and the recording still holds every sample up to the stop.
+    let scratch = common::scratch();
+    let dir = scratch.path().to_path_buf();
+    let out = dir.join("live.mcap");
+    let mut program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
+        .arg("live")
+        .arg("--port")
+        .arg(format!("{}:921600", dir.join("gps").display()))
+        .args([
+            "--headless",
+            "--exit-when-idle",
+            "2",
+            "--serve",
+            "127.0.0.1:0",
+            "--record",
+        ])
+        .arg(&out)
+        .env("GLASS_AHRS_FAIL_POINT", "slow-disk")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (addr, code) = common::served(&mut program, true);
+    let code = code.unwrap();
+    let program = Reaped(Some(program));
+    let mut generator = Reaped(Some(peer("rate", &dir, &["--secs", "6"])));
+    let mut ws = state_socket(&addr);
+    // (state, whether the generator was still sending when it came)
+    let mut states: Vec<(glass_display::wire::State, bool)> = Vec::new();
+    let mut stop_sent = None;
+    let until = Instant::now() + Duration::from_secs(20);
+    while Instant::now() < until {
+        let sending = generator.0.as_mut().unwrap().try_wait().unwrap().is_none();
+        let Ok(tungstenite::Message::Text(t)) = ws.read() else {
+            break;
+        };
+        let state: glass_display::wire::State = serde_json::from_str(&t).unwrap();
+        let live = !state.failed;
+        states.push((state, sending));
+        // Stopped from the page after 3 s of live states (20 a second), the gyro going on.
+        let first_live = states.iter().position(|(s, _)| !s.failed);
+        if stop_sent.is_none() && live && first_live.is_some_and(|i| states.len() - i > 60) {
+            assert_eq!(control(&addr, "/api/record/stop", &code).0, 202);
+            stop_sent = Some(states.len());
+        }
+        if !sending && states.last().is_some_and(|(s, _)| s.failed) {
+            break;
+        }
+    }
+    wait(generator.take(), 30, "the generator");
+    let stderr = wait(program.take(), 60, "glass-ahrs live");
+    let first_live = states
+        .iter()
+        .position(|(s, _)| !s.failed)
+        .unwrap_or_else(|| panic!("no live state in {} states\n{stderr}", states.len()));
+    let streaming: Vec<_> = states[first_live..]
+        .iter()
+        .filter(|(_, sending)| *sending)
+        .map(|(s, _)| s)
+        .collect();
+    let failed = streaming.iter().filter(|s| s.failed).count();
+    let oldest = streaming
+        .iter()
+        .filter_map(|s| s.estimate_age_ms)
+        .fold(0.0, f64::max);
+    assert!(
+        streaming.len() >= 80 && failed == 0,
+        "{failed} of {} states while the gyro streamed were ATT FAIL (estimate up to {oldest} ms old)\n{stderr}",
+        streaming.len()
+    );
+    // The page said the stop, then the finished file, both while the gyro streamed.
+    let stop_sent = stop_sent.expect("the recording was never stopped");
+    let notes: Vec<(String, bool)> = states[stop_sent..]
+        .iter()
+        .filter_map(|(s, sending)| {
+            s.controls
+                .as_ref()
+                .and_then(|c| c.record_note.clone())
+                .map(|n| (n, *sending))
+        })
+        .collect();
+    let said = |text: &str| notes.iter().position(|(n, _)| n == text);
+    let stopping = said("stopping: finishing live.mcap").expect("no stopping note");
+    let finished = said("stopped: live.mcap finished")
+        .unwrap_or_else(|| panic!("the stop never finished: {:?}", notes.last()));
+    assert!(stopping < finished && notes[finished].1, "{notes:?}");
+    // Every sample up to the stop, in order, to the digit.
+    let expect: Value =
+        serde_json::from_slice(&std::fs::read(dir.join("expect.json")).unwrap()).unwrap();
+    let want = expect["/imu/gyro"].as_array().unwrap();
+    let got = read_recording(&out).gyro;
+    let (counts, _) = read_closed(&out);
+    assert!(
+        got.len() > 1500 && got.len() < want.len(),
+        "{} of {} samples recorded: {counts:?}",
+        got.len(),
+        want.len()
+    );
+    check_gyro(&got, want);
 }
 
 /// A process killed when the test ends early (a failed assertion): a generator left alone

@@ -78,6 +78,9 @@ pub struct Session {
     filter: Ahrs,
     sources: Vec<Source>,
     recorder: Option<Writer>,
+    /// Recordings stopped from the page, being finished on threads of their own (a slow
+    /// disk's last sync must not hold the attitude back): the name and the thread.
+    finishing: Vec<(String, std::thread::JoinHandle<Result<(), RecordError>>)>,
     gyro_source: Option<usize>,
     last_gyro_ns: Option<u64>,
     /// When `/imu/temperature` was last recorded.
@@ -191,6 +194,7 @@ impl Session {
             filter: Ahrs::new(config)?,
             sources,
             recorder,
+            finishing: Vec::new(),
             gyro_source: None,
             last_gyro_ns: None,
             last_temperature_ns: None,
@@ -913,7 +917,37 @@ impl Session {
         if due {
             self.end_level(now_ns)?;
         }
+        // A stopped recording's error is said on the page and the display; the session
+        // goes on.
+        let _ = self.finished_recordings(false);
         Ok(())
+    }
+
+    /// Says how the recordings being finished ended: those done (all, waiting for them,
+    /// when `wait`). The first error, when `wait`.
+    fn finished_recordings(&mut self, wait: bool) -> Result<(), RecordError> {
+        let mut first_error = None;
+        let mut k = 0;
+        while k < self.finishing.len() {
+            if !wait && !self.finishing[k].1.is_finished() {
+                k += 1;
+                continue;
+            }
+            let (name, thread) = self.finishing.swap_remove(k);
+            let result = thread.join().unwrap_or_else(|p| {
+                Err(RecordError::Io {
+                    path: name.clone().into(),
+                    source: std::io::Error::other(format!(
+                        "its finishing thread panicked: {}",
+                        glass_format::panic_message(&*p)
+                    )),
+                })
+            });
+            if let Err(e) = self.say_finished(&name, result) {
+                first_error.get_or_insert(e);
+            }
+        }
+        first_error.map_or(Ok(()), Err)
     }
 
     /// Starts averaging `secs` of GPS attitudes and gyro rates at rest (as `glass-ahrs
@@ -1041,18 +1075,54 @@ impl Session {
         }) else {
             return;
         };
-        let note = match self.recorder.take().map(Writer::finish) {
-            None => None,
-            Some(Ok(())) => Some(format!("stopped: {name} finished")),
-            Some(Err(e)) => {
+        let Some(w) = self.recorder.take() else {
+            if let Some(c) = &self.controls {
+                c.set_recording(None, None);
+            }
+            return;
+        };
+        // Finished beside the session: its summary and last sync take the disk's time.
+        // The writer goes over once the thread runs, so that it stays ours if none can be
+        // made.
+        let (hand, take) = std::sync::mpsc::sync_channel::<Writer>(1);
+        let thread = std::thread::Builder::new()
+            .name("mcap-finish".to_owned())
+            .spawn(move || match take.recv() {
+                Ok(w) => w.finish(),
+                Err(_) => Ok(()),
+            });
+        if let Ok(thread) = thread {
+            let _ = hand.send(w);
+            self.finishing.push((name.clone(), thread));
+            if let Some(c) = &self.controls {
+                c.set_recording(None, Some(format!("stopping: finishing {name}")));
+            }
+        } else {
+            // No thread to be had: finished here, the session waiting for it.
+            let result = w.finish();
+            let _ = self.say_finished(&name, result);
+        }
+    }
+
+    /// Says on the page (and, failed, on the display) how finishing `name` ended; its
+    /// error, if any.
+    fn say_finished(
+        &mut self,
+        name: &str,
+        result: Result<(), RecordError>,
+    ) -> Result<(), RecordError> {
+        let note = match &result {
+            Ok(()) => format!("stopped: {name} finished"),
+            Err(e) => {
                 let text = format!("recording {name} could not be finished: {e}");
                 self.note(text.clone());
-                Some(text)
+                text
             }
         };
         if let Some(c) = &self.controls {
-            c.set_recording(None, note);
+            c.set_recording(c.recording_name(), Some(note));
         }
+        result
     }
 
     /// The path of source `source`.
@@ -1077,26 +1147,31 @@ impl Session {
         }
     }
 
-    /// Writes the open chunk out (call twice a second: a live recording loses at most that).
+    /// Hands the open chunk to the recording's writer, to be written and made durable
+    /// without waiting for the disk (call twice a second: a live recording loses at most
+    /// that, and the time the disk takes).
     ///
     /// # Errors
     /// [`RecordError`] when the recording cannot be written.
     pub fn flush(&mut self) -> Result<(), RecordError> {
         match &mut self.recorder {
-            Some(w) => w.flush(),
+            Some(w) => w.sync_soon(),
             None => Ok(()),
         }
     }
 
-    /// Ends the session and closes the recording (summary, footer).
+    /// Ends the session and closes the recording (summary, footer), after waiting for any
+    /// the page stopped that are still being finished.
     ///
     /// # Errors
     /// [`RecordError`] when the recording cannot be finished.
-    pub fn finish(self) -> Result<(), RecordError> {
-        match self.recorder {
+    pub fn finish(mut self) -> Result<(), RecordError> {
+        let stopped = self.finished_recordings(true);
+        match self.recorder.take() {
             Some(w) => w.finish(),
             None => Ok(()),
         }
+        .and(stopped)
     }
 }
 

@@ -95,8 +95,9 @@ pub struct State {
 pub struct BoxControls {
     /// The file being recorded, by name; `None` when not recording.
     pub recording: Option<String>,
-    /// What the last start or stop of a recording did, in a sentence ("stopped:
-    /// glass-20260101-120000.mcap finished", or why it failed).
+    /// What the last start or stop of a recording did, in a sentence ("stopping:
+    /// finishing NAME" while it is finished, then "stopped: glass-20260101-120000.mcap
+    /// finished", or why it failed).
     pub record_note: Option<String>,
     /// Where the level measurement stands, in a sentence: "levelling: 12 of 30 s",
     /// "levelled: pitch +1.20°, roll −0.40° from 300 attitudes, saved to a.toml", or why
