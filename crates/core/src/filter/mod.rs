@@ -56,7 +56,10 @@ const NOISE_SCALE_MAX: f64 = 1.0e4;
 /// left as it is: about two standard deviations of a 20-fix mean either side of 1.
 const NIS_BAND: (f64, f64) = (0.7, 1.4);
 
-/// One step of the noise scale, a factor on the variance.
+/// One step of the noise scale, a factor on the variance. Up, a running mean of the NIS
+/// twice the band's top or more takes two steps a fix, four times three, eight times four
+/// (a gyro far noisier in motion than its profile is caught within the fixes of a short
+/// log); down, one.
 const NOISE_STEP: f64 = 1.189_207_115_002_721; // 2^(1/4)
 
 /// Fixes accepted after a reset before the full `reset_after_rejections` applies again.
@@ -1053,7 +1056,9 @@ impl Ahrs {
             NOISE_SCALE_MIN
         };
         let stepped = if self.nis_mean > NIS_BAND.1 && self.nis_factor < NOISE_SCALE_MAX {
-            Some(NOISE_STEP)
+            // One step, and one more for each doubling of the mean past the band's top.
+            let doublings = (self.nis_mean / NIS_BAND.1).log2().floor().clamp(0.0, 3.0);
+            Some(NOISE_STEP.powf(doublings + 1.0))
         } else if self.nis_mean < NIS_BAND.0 && self.nis_factor > least {
             Some(1.0 / NOISE_STEP)
         } else {
