@@ -123,6 +123,52 @@ fn over_five_flights_the_adapted_1sigma_is_honest() {
     }
 }
 
+/// Wrong-integer fixes (2 % of them, 5–10° off) among good ones, the profile right: each
+/// is gated, and counts in the NIS's running mean as the gate, not as its thousands, so
+/// the adapting filter does not take them for a noisier gyro. Fixes beyond the gate two
+/// or more in a row count in full (a gyro far noisier than its profile; the hand-held
+/// Xsens log of `tests/real_data.rs`). Measured: rms 1.2–1.4× the clean flight's, inside 1σ
+/// 72–80 %; when each wild fix counted as 25, 2.4–2.8× and 84–89 %.
+#[test]
+fn wrong_integer_fixes_do_not_make_the_adapting_filter_doubt_itself() {
+    for seed in [1, 2] {
+        let run = |wrong: f64| {
+            let mut opts = SimOptions::new(Scenario::Flight, seed);
+            opts.gyro = GyroProfile::Mems;
+            opts.gyro_hz = 100.0;
+            opts.gps.wrong_fix_probability = wrong;
+            let cfg = Config {
+                noise: GyroProfile::Mems.noise_model(),
+                adaptive_noise: true,
+                ..Config::default()
+            };
+            let run = fuse_simulation(&opts, cfg).unwrap();
+            (run.counters, run.report())
+        };
+        let (_, clean) = run(0.0);
+        let (c, r) = run(0.02);
+        let i = r.within_1sigma;
+        eprintln!(
+            "2 % wrong, seed {seed}: {c:?}; rms {:?} (clean {:?}); inside 1σ {i:?}",
+            rms(&r),
+            rms(&clean)
+        );
+        assert!(c.gps_gated >= 30, "seed {seed}: {c:?}");
+        assert_eq!(c.resets, 0, "seed {seed}: {c:?}");
+        let (got, best) = (rms(&r), rms(&clean));
+        assert!(
+            got.iter().zip(&best).all(|(g, b)| *g <= 1.5 * b),
+            "seed {seed}: {got:?} against the clean flight's {best:?}"
+        );
+        for frac in [i.yaw, i.pitch, i.roll] {
+            assert!(
+                (0.55..=0.80).contains(&frac),
+                "seed {seed}: inside 1σ {i:?}"
+            );
+        }
+    }
+}
+
 /// The `mems` profile adapts its noise by default (`noise_scale` on every `/ahrs/attitude`),
 /// `--adaptive-noise=false` switches that off; the Horizon profile adapts only when asked.
 #[test]

@@ -56,6 +56,10 @@ const NOISE_SCALE_MAX: f64 = 1.0e4;
 /// left as it is: about two standard deviations of a 20-fix mean either side of 1.
 const NIS_BAND: (f64, f64) = (0.7, 1.4);
 
+/// The most one fix's NIS (per degree of freedom) counts in the running mean: a wild fix
+/// counts as this, not as its thousands.
+const NIS_RATIO_MAX: f64 = 25.0;
+
 /// One step of the noise scale, a factor on the variance. Up, a running mean of the NIS
 /// twice the band's top or more takes two steps a fix, four times three, eight times four
 /// (a gyro far noisier in motion than its profile is caught within the fixes of a short
@@ -115,6 +119,8 @@ pub struct Ahrs {
     /// fixes' NIS over its 3 degrees of freedom.
     noise_scale: f64,
     nis_mean: f64,
+    /// Fixes in a row whose NIS was beyond the gate.
+    nis_beyond_gate: u32,
     /// The factor the NIS's mean steps, on top of what the gyro's own white noise says.
     nis_factor: f64,
     /// The variance factor on the gyro's random walk and the motion noise (see
@@ -198,6 +204,7 @@ impl Ahrs {
             noise: cfg.noise,
             noise_scale: 1.0,
             nis_mean: 1.0,
+            nis_beyond_gate: 0,
             nis_factor: 1.0,
             walk_scale: 1.0,
             white: WhiteNoise::default(),
@@ -1041,11 +1048,25 @@ impl Ahrs {
     /// IMU (23–34 % inside 1σ), where errors no state models remain. (With no specific
     /// force the states learn nothing and the whole rule stays.)
     fn adapt_noise(&mut self, nis: f64) {
-        // One wild fix (a wrong integer, 5–10°) counts as 25, not as its thousands.
-        let ratio = if nis.is_finite() {
-            (nis / 3.0).min(25.0)
+        // A fix beyond the gate counts as the gate (per degree of freedom): alone, it says
+        // that it or the filter is off, not by how much (a wrong integer is 5–10° off and
+        // would count as its thousands). Two or more in a row say the filter is: from the
+        // second, each counts as up to 25.
+        let per_dof = if nis.is_finite() {
+            nis / 3.0
         } else {
-            25.0
+            f64::INFINITY
+        };
+        let gate = self.cfg.gate_chi2 / 3.0;
+        self.nis_beyond_gate = if per_dof > gate {
+            self.nis_beyond_gate.saturating_add(1)
+        } else {
+            0
+        };
+        let ratio = if self.nis_beyond_gate >= 2 {
+            per_dof.min(NIS_RATIO_MAX)
+        } else {
+            per_dof.min(gate.min(NIS_RATIO_MAX))
         };
         self.nis_mean += (ratio - self.nis_mean) / NIS_WINDOW_FIXES;
         let least = if self.force_off_level.is_some()
