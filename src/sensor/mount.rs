@@ -248,7 +248,9 @@ impl Aircraft {
             path: path.display().to_string(),
             what: e.to_string(),
         })?;
-        std::fs::write(path, text).map_err(|source| MountError::Io {
+        // Beside it, made durable, then renamed over it: a power cut while the box saves a
+        // level leaves the old file or the new one, never half of one.
+        glass_format::atomic::write_file(path, text.as_bytes()).map_err(|source| MountError::Io {
             path: path.display().to_string(),
             source,
         })
