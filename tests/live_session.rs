@@ -227,6 +227,12 @@ fn recordings_start_and_stop_on_command_and_read_back_closed() {
     assert_eq!(v.level.as_deref(), Some("levelling: 2 of 5 s"), "{v:?}");
     assert!(v.level_running);
     at_rest(&mut session, 3.0, 7.0, poll);
+    // The aircraft file is saved on a thread of its own: "levelling" until it is.
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    while status.view(7_000_000_000).level_running && std::time::Instant::now() < until {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        session.poll_controls(7_000_000_000).unwrap();
+    }
     let v = status.view(7_000_000_000);
     assert!(!v.level_running, "{v:?}");
     let level = v.level.unwrap();

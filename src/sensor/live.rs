@@ -72,6 +72,28 @@ struct Source {
     phase_epoch: PhaseAssembler,
 }
 
+/// A level's outcome while its aircraft file is being saved.
+struct LevelSaving {
+    /// The outcome's sentence, to which the save's is added.
+    text: String,
+    /// When the level ended, ns.
+    ended_ns: u64,
+    path: std::path::PathBuf,
+    thread: std::thread::JoinHandle<Result<(), super::mount::MountError>>,
+}
+
+/// A level's sentence with how its save went.
+fn saved_sentence(
+    text: &str,
+    path: &std::path::Path,
+    saved: Result<(), super::mount::MountError>,
+) -> String {
+    match saved {
+        Ok(()) => format!("{text}, saved to {}", path.display()),
+        Err(e) => format!("{text}, not saved: {e}"),
+    }
+}
+
 /// One live session.
 pub struct Session {
     aircraft: Aircraft,
@@ -99,6 +121,9 @@ pub struct Session {
     controls: Option<Inbox>,
     /// A level measurement under way.
     level_run: Option<LevelRun>,
+    /// A level's outcome waiting for its aircraft file to be saved (on a thread of its own:
+    /// the save is made durable, and the attitude must not wait for the disk).
+    level_saving: Option<LevelSaving>,
     /// The GPS delay the box last said it weighs fixes with, s.
     said_delay_secs: f64,
     /// Raw carrier phases solved here, when given a calibration.
@@ -207,6 +232,7 @@ impl Session {
             too_frequent: Episode::after_quiet(10_000_000_000),
             controls: None,
             level_run: None,
+            level_saving: None,
             phases: None,
         })
     }
@@ -917,6 +943,7 @@ impl Session {
         if due {
             self.end_level(now_ns)?;
         }
+        self.level_saved(now_ns, false)?;
         // A stopped recording's error is said on the page and the display; the session
         // goes on.
         let _ = self.finished_recordings(false);
@@ -953,7 +980,7 @@ impl Session {
     /// Starts averaging `secs` of GPS attitudes and gyro rates at rest (as `glass-ahrs
     /// level` does); [`Session::poll_controls`] ends it. One already running goes on.
     pub fn start_level(&mut self, now_ns: u64, secs: u32) {
-        if self.level_run.is_some() {
+        if self.level_run.is_some() || self.level_saving.is_some() {
             return;
         }
         self.level_run = Some(LevelRun {
@@ -976,34 +1003,80 @@ impl Session {
             return Ok(());
         };
         let secs = f64::from(run.secs);
-        let (event, text) = match run.average.finish(secs) {
-            Ok(m) => {
-                m.apply(&mut self.aircraft, secs, None);
-                let file = self
-                    .controls
-                    .as_ref()
-                    .and_then(|c| c.setup.aircraft_file.clone());
-                let saved = match file {
-                    Some(p) => match self.aircraft.save(&p) {
-                        Ok(()) => format!("saved to {}", p.display()),
-                        Err(e) => format!("not saved: {e}"),
-                    },
-                    None => "not saved: no --aircraft file".to_owned(),
-                };
-                let signed = |x: f64| format!("{x:+.2}").replace('-', "\u{2212}");
-                let o = self.aircraft.antenna.offset_deg;
-                (
-                    "levelled",
-                    format!(
-                        "levelled: pitch {}°, roll {}° from {} attitudes, {saved}",
-                        signed(o[1]),
-                        signed(o[2]),
-                        m.attitudes
-                    ),
-                )
-            }
-            Err(e) => ("level-failed", e.to_string()),
+        let m = match run.average.finish(secs) {
+            Ok(m) => m,
+            Err(e) => return self.level_done(now_ns, "level-failed", e.to_string()),
         };
+        m.apply(&mut self.aircraft, secs, None);
+        let signed = |x: f64| format!("{x:+.2}").replace('-', "\u{2212}");
+        let o = self.aircraft.antenna.offset_deg;
+        let text = format!(
+            "levelled: pitch {}°, roll {}° from {} attitudes",
+            signed(o[1]),
+            signed(o[2]),
+            m.attitudes
+        );
+        let Some(path) = self
+            .controls
+            .as_ref()
+            .and_then(|c| c.setup.aircraft_file.clone())
+        else {
+            return self.level_done(
+                now_ns,
+                "levelled",
+                format!("{text}, not saved: no --aircraft file"),
+            );
+        };
+        // Saved beside the session (the page keeps saying "levelling" until it is).
+        let aircraft = self.aircraft.clone();
+        let to = path.clone();
+        let thread = std::thread::Builder::new()
+            .name("aircraft-save".to_owned())
+            .spawn(move || aircraft.save(&to));
+        if let Ok(thread) = thread {
+            self.level_saving = Some(LevelSaving {
+                text,
+                ended_ns: now_ns,
+                path,
+                thread,
+            });
+            Ok(())
+        } else {
+            let saved = self.aircraft.save(&path);
+            let text = saved_sentence(&text, &path, saved);
+            self.level_done(now_ns, "levelled", text)
+        }
+    }
+
+    /// A level saved (all of them, waiting, when `wait`): its outcome said.
+    fn level_saved(&mut self, now_ns: u64, wait: bool) -> Result<(), RecordError> {
+        if !wait
+            && self
+                .level_saving
+                .as_ref()
+                .is_none_or(|s| !s.thread.is_finished())
+        {
+            return Ok(());
+        }
+        let Some(s) = self.level_saving.take() else {
+            return Ok(());
+        };
+        let saved = s.thread.join().unwrap_or_else(|p| {
+            Err(super::mount::MountError::Io {
+                path: s.path.display().to_string(),
+                source: std::io::Error::other(format!(
+                    "its saving thread panicked: {}",
+                    glass_format::panic_message(&*p)
+                )),
+            })
+        });
+        let text = saved_sentence(&s.text, &s.path, saved);
+        // No other level starts while one is saved: the offsets are still its own.
+        self.level_done(now_ns, "levelled", text)
+    }
+
+    /// A level's outcome: into the recording and onto the page.
+    fn level_done(&mut self, now_ns: u64, event: &str, text: String) -> Result<(), RecordError> {
         self.box_event(
             now_ns,
             &serde_json::json!({
@@ -1166,12 +1239,19 @@ impl Session {
     /// # Errors
     /// [`RecordError`] when the recording cannot be finished.
     pub fn finish(mut self) -> Result<(), RecordError> {
+        let t_ns = self
+            .level_saving
+            .as_ref()
+            .map_or(0, |s| s.ended_ns)
+            .max(self.last_gyro_ns.unwrap_or(0));
+        let level = self.level_saved(t_ns, true);
         let stopped = self.finished_recordings(true);
         match self.recorder.take() {
             Some(w) => w.finish(),
             None => Ok(()),
         }
         .and(stopped)
+        .and(level)
     }
 }
 
