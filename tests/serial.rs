@@ -31,12 +31,20 @@ fn peer(mode: &str, dir: &Path, extra: &[&str]) -> Child {
         .expect("python3 with pynmea2 and pyubx2 (tests/run installs them)")
 }
 
-fn live(dir: &Path, idle: &str) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
-        .arg("live")
+/// `glass-ahrs live` on the pty at `dir/gps`, headless, ending after `idle` seconds
+/// without a byte.
+fn live_command(dir: &Path, idle: &str) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"));
+    c.arg("live")
         .arg("--port")
         .arg(format!("{}:921600", dir.join("gps").display()))
-        .args(["--headless", "--exit-when-idle", idle, "--record"])
+        .args(["--headless", "--exit-when-idle", idle]);
+    c
+}
+
+fn live(dir: &Path, idle: &str) -> Child {
+    live_command(dir, idle)
+        .arg("--record")
         .arg(dir.join("live.mcap"))
         .stderr(Stdio::piped())
         .spawn()
@@ -457,17 +465,8 @@ fn ctrl_c_ends_a_headless_session_with_the_recording_finished() {
 fn live_serves_the_cockpit_page_state_and_shows_att_fail_when_the_gyro_stops() {
     let scratch = common::scratch();
     let dir = scratch.path().to_path_buf();
-    let mut program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
-        .arg("live")
-        .arg("--port")
-        .arg(format!("{}:921600", dir.join("gps").display()))
-        .args([
-            "--headless",
-            "--exit-when-idle",
-            "3",
-            "--serve",
-            "127.0.0.1:0",
-        ])
+    let mut program = live_command(&dir, "3")
+        .args(["--serve", "127.0.0.1:0"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -514,18 +513,8 @@ fn a_slow_disk_never_holds_the_attitude_back_and_loses_nothing() {
     let scratch = common::scratch();
     let dir = scratch.path().to_path_buf();
     let out = dir.join("live.mcap");
-    let mut program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
-        .arg("live")
-        .arg("--port")
-        .arg(format!("{}:921600", dir.join("gps").display()))
-        .args([
-            "--headless",
-            "--exit-when-idle",
-            "2",
-            "--serve",
-            "127.0.0.1:0",
-            "--record",
-        ])
+    let mut program = live_command(&dir, "2")
+        .args(["--serve", "127.0.0.1:0", "--record"])
         .arg(&out)
         .env("GLASS_AHRS_FAIL_POINT", "slow-disk")
         .stdout(Stdio::piped())
