@@ -738,10 +738,20 @@ impl Writer {
         if self.chunk.is_empty() {
             return Ok(());
         }
-        let chunk = self.take_chunk();
+        // Taken without a new buffer: while the compressor is busy this is tried again at
+        // every message, and gives the chunk back.
+        let cap = self.chunk.capacity();
+        let chunk = Chunk {
+            records: std::mem::take(&mut self.chunk),
+            start_ns: self.chunk_start_ns.take().unwrap_or(0),
+            end_ns: std::mem::take(&mut self.chunk_end_ns),
+        };
         let sent = self.jobs.as_ref().map(|j| j.try_send(Job::Chunk(chunk)));
         match sent {
-            Some(Ok(())) => Ok(()),
+            Some(Ok(())) => {
+                self.chunk = Vec::with_capacity(cap);
+                Ok(())
+            }
             Some(Err(TrySendError::Full(Job::Chunk(c)))) => {
                 // Busy: the chunk stays open, as it was.
                 self.chunk = c.records;
