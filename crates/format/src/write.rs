@@ -53,7 +53,7 @@ impl WriterOptions {
 /// How big a live recording's open chunk may grow while the disk is too slow to take it
 /// before [`Writer::sync_soon`] waits: a live session with a 1 kHz gyro records about
 /// 420 kB a second (raw bytes, samples, attitudes), so about 2.5 minutes of it.
-pub const LIVE_STALL_BYTES: usize = 64 << 20;
+const LIVE_STALL_BYTES: usize = 64 << 20;
 
 mod op {
     pub const HEADER: u8 = 0x01;
@@ -725,7 +725,7 @@ impl Writer {
     /// without waiting for the disk (a live session calls this twice a second, and a
     /// busy disk's `fsync` can take longer than that: the gyro must not wait for it).
     /// When the compressor is still busy with earlier chunks, the open chunk stays open
-    /// and grows until the next call, up to [`LIVE_STALL_BYTES`]; past that, this waits
+    /// and grows until the next call, up to 64 MiB (`LIVE_STALL_BYTES`); past that, this waits
     /// for the disk. Nothing is dropped either way. Offline, the same as ending a chunk.
     ///
     /// # Errors
