@@ -600,6 +600,46 @@ fn a_slow_disk_never_holds_the_attitude_back_and_loses_nothing() {
     check_gyro(&got, want);
 }
 
+#[test]
+fn ctrl_c_right_after_a_stop_still_closes_the_stopped_recording() {
+    // The stopped file is finished on a thread of its own, and on a slow disk (each sync
+    // 1.5 s) that takes seconds: a Ctrl-C meanwhile waits for it, so the file is closed.
+    let scratch = common::scratch();
+    let dir = scratch.path().to_path_buf();
+    let out = dir.join("live.mcap");
+    let mut program = live_command(&dir, "5")
+        .args(["--serve", "127.0.0.1:0", "--record"])
+        .arg(&out)
+        .env("GLASS_AHRS_FAIL_POINT", "slow-disk")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (addr, code) = common::served(&mut program, true);
+    let program = Reaped(Some(program));
+    let generator = Reaped(Some(peer("rate", &dir, &["--secs", "8"])));
+    let mut ws = state_socket(&addr);
+    state_where(&mut ws, 8.0, "a live attitude", |s| !s.failed);
+    std::thread::sleep(Duration::from_secs(1));
+    assert_eq!(control(&addr, "/api/record/stop", &code.unwrap()).0, 202);
+    state_where(&mut ws, 3.0, "the stop said", |s| {
+        s.controls
+            .as_ref()
+            .is_some_and(|c| c.record_note.as_deref() == Some("stopping: finishing live.mcap"))
+    });
+    let program = program.take();
+    let status = Command::new("kill")
+        .args(["-INT", &program.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let stderr = wait(program, 30, "glass-ahrs live after SIGINT");
+    drop(generator);
+    // Closed: summary and footer, nothing to warn about, and a second of samples in it.
+    let (counts, _) = read_closed(&out);
+    assert!(counts["/imu/gyro"] > 500, "{counts:?}\n{stderr}");
+}
+
 /// A process killed when the test ends early (a failed assertion): a generator left alone
 /// blocks on its pty for ever once nobody reads it.
 struct Reaped(Option<Child>);
