@@ -71,6 +71,16 @@ fn wait(mut child: Child, secs: u64, what: &str) -> String {
     }
 }
 
+/// Ctrl-C to `program` (SIGINT), then [`wait`] for it to end well within `secs`.
+fn interrupt(program: Child, secs: u64) -> String {
+    let status = Command::new("kill")
+        .args(["-INT", &program.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    wait(program, secs, "glass-ahrs live after SIGINT")
+}
+
 fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol
 }
@@ -439,12 +449,7 @@ fn ctrl_c_ends_a_headless_session_with_the_recording_finished() {
         .unwrap();
     let mut generator = peer("rate", &dir, &["--secs", "30", "--settle", "0.3"]);
     std::thread::sleep(Duration::from_millis(2500));
-    let status = Command::new("kill")
-        .args(["-INT", &program.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let stderr = wait(program, 10, "glass-ahrs live after SIGINT");
+    let stderr = interrupt(program, 10);
     // Nobody reads the port any more: stop the generator too.
     let _ = generator.kill();
     let _ = generator.wait();
@@ -504,6 +509,24 @@ fn live_serves_the_cockpit_page_state_and_shows_att_fail_when_the_gyro_stops() {
     assert!(last.failed, "the stream never went to ATT FAIL: {last:?}");
 }
 
+/// `live --serve --record dir/live.mcap` on a disk whose every sync takes 1.5 s (the fail
+/// point `slow-disk`), idle after `idle` s, and the 1 kHz generator for `secs`: the box,
+/// its address, its pairing code and the generator.
+fn slow_disk_box(dir: &Path, idle: &str, secs: &str) -> (Reaped, String, String, Reaped) {
+    let mut program = live_command(dir, idle)
+        .args(["--serve", "127.0.0.1:0", "--record"])
+        .arg(dir.join("live.mcap"))
+        .env("GLASS_AHRS_FAIL_POINT", "slow-disk")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (addr, code) = common::served(&mut program, true);
+    let program = Reaped(Some(program));
+    let generator = Reaped(Some(peer("rate", dir, &["--secs", secs])));
+    (program, addr, code.unwrap(), generator)
+}
+
 #[test]
 fn a_slow_disk_never_holds_the_attitude_back_and_loses_nothing() {
     // The fail point `slow-disk` makes each sync of the live recording take 1.5 s (a busy
@@ -513,18 +536,7 @@ fn a_slow_disk_never_holds_the_attitude_back_and_loses_nothing() {
     let scratch = common::scratch();
     let dir = scratch.path().to_path_buf();
     let out = dir.join("live.mcap");
-    let mut program = live_command(&dir, "2")
-        .args(["--serve", "127.0.0.1:0", "--record"])
-        .arg(&out)
-        .env("GLASS_AHRS_FAIL_POINT", "slow-disk")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (addr, code) = common::served(&mut program, true);
-    let code = code.unwrap();
-    let program = Reaped(Some(program));
-    let mut generator = Reaped(Some(peer("rate", &dir, &["--secs", "6"])));
+    let (program, addr, code, mut generator) = slow_disk_box(&dir, "2", "6");
     let mut ws = state_socket(&addr);
     // (state, whether the generator was still sending when it came)
     let mut states: Vec<(glass_display::wire::State, bool)> = Vec::new();
@@ -607,33 +619,18 @@ fn ctrl_c_right_after_a_stop_still_closes_the_stopped_recording() {
     let scratch = common::scratch();
     let dir = scratch.path().to_path_buf();
     let out = dir.join("live.mcap");
-    let mut program = live_command(&dir, "5")
-        .args(["--serve", "127.0.0.1:0", "--record"])
-        .arg(&out)
-        .env("GLASS_AHRS_FAIL_POINT", "slow-disk")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (addr, code) = common::served(&mut program, true);
-    let program = Reaped(Some(program));
-    let generator = Reaped(Some(peer("rate", &dir, &["--secs", "8"])));
+    let (program, addr, code, generator) = slow_disk_box(&dir, "5", "8");
     let mut ws = state_socket(&addr);
     state_where(&mut ws, 8.0, "a live attitude", |s| !s.failed);
     std::thread::sleep(Duration::from_secs(1));
-    assert_eq!(control(&addr, "/api/record/stop", &code.unwrap()).0, 202);
+    assert_eq!(control(&addr, "/api/record/stop", &code).0, 202);
     state_where(&mut ws, 3.0, "the stop said", |s| {
         s.controls
             .as_ref()
             .is_some_and(|c| c.record_note.as_deref() == Some("stopping: finishing live.mcap"))
     });
     let program = program.take();
-    let status = Command::new("kill")
-        .args(["-INT", &program.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let stderr = wait(program, 30, "glass-ahrs live after SIGINT");
+    let stderr = interrupt(program, 30);
     drop(generator);
     // Closed: summary and footer, nothing to warn about, and a second of samples in it.
     let (counts, _) = read_closed(&out);
