@@ -659,17 +659,8 @@ impl Drop for Reaped {
 /// A `live --serve` box on the pty at `dir/gps` with `args`: the process, its address and
 /// its pairing code (the line after the URL).
 fn live_served(dir: &Path, args: &[&std::ffi::OsStr]) -> (Reaped, String, String) {
-    let mut program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
-        .arg("live")
-        .arg("--port")
-        .arg(dir.join("gps"))
-        .args([
-            "--headless",
-            "--exit-when-idle",
-            "3",
-            "--serve",
-            "127.0.0.1:0",
-        ])
+    let mut program = live_command(dir, "3")
+        .args(["--serve", "127.0.0.1:0"])
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -1087,11 +1078,8 @@ fn live_sends_gdl90_from_a_real_pty_and_invalid_fields_once_the_gyro_stops() {
     let udp = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
     udp.set_read_timeout(Some(Duration::from_millis(200)))
         .unwrap();
-    let program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
-        .arg("live")
-        .arg("--port")
-        .arg(dir.join("gps"))
-        .args(["--headless", "--exit-when-idle", "3", "--gdl90"])
+    let program = live_command(&dir, "3")
+        .arg("--gdl90")
         .arg(udp.local_addr().unwrap().to_string())
         .stderr(Stdio::piped())
         .spawn()
@@ -1257,11 +1245,8 @@ fn live_solves_raw_phases_from_a_real_pty_as_gnss_solve_causal_does() {
     calibration_and_taxi(&dir);
     // A 36 s window: the follower takes over after 18 s of the 30 sent.
     let hours = "0.01";
-    let program = Command::new(env!("CARGO_BIN_EXE_glass-ahrs"))
-        .arg("live")
-        .arg("--port")
-        .arg(format!("{}:921600", tmp("gps").display()))
-        .args(["--headless", "--exit-when-idle", "2", "--record"])
+    let program = live_command(&dir, "2")
+        .arg("--record")
         .arg(tmp("live.mcap"))
         .arg("--gnss-calibration")
         .arg(tmp("cal.json"))
