@@ -94,6 +94,24 @@ fn saved_sentence(
     }
 }
 
+/// What a thread of the session's (a recording finished, an aircraft file saved) gave
+/// back; its panic as the error `panicked` makes of it.
+fn joined<E>(
+    thread: std::thread::JoinHandle<Result<(), E>>,
+    panicked: impl FnOnce(std::io::Error) -> E,
+) -> Result<(), E> {
+    let which = thread.thread().name().map_or_else(
+        || "a session thread".to_owned(),
+        |n| format!("the thread {n}"),
+    );
+    thread.join().unwrap_or_else(|p| {
+        Err(panicked(std::io::Error::other(format!(
+            "{which} panicked: {}",
+            glass_format::panic_message(&*p)
+        ))))
+    })
+}
+
 /// One live session.
 pub struct Session {
     aircraft: Aircraft,
@@ -961,14 +979,9 @@ impl Session {
                 continue;
             }
             let (name, thread) = self.finishing.swap_remove(k);
-            let result = thread.join().unwrap_or_else(|p| {
-                Err(RecordError::Io {
-                    path: name.clone().into(),
-                    source: std::io::Error::other(format!(
-                        "its finishing thread panicked: {}",
-                        glass_format::panic_message(&*p)
-                    )),
-                })
+            let result = joined(thread, |source| RecordError::Io {
+                path: name.clone().into(),
+                source,
             });
             if let Err(e) = self.say_finished(&name, result) {
                 first_error.get_or_insert(e);
@@ -1061,14 +1074,9 @@ impl Session {
         let Some(s) = self.level_saving.take() else {
             return Ok(());
         };
-        let saved = s.thread.join().unwrap_or_else(|p| {
-            Err(super::mount::MountError::Io {
-                path: s.path.display().to_string(),
-                source: std::io::Error::other(format!(
-                    "its saving thread panicked: {}",
-                    glass_format::panic_message(&*p)
-                )),
-            })
+        let saved = joined(s.thread, |source| super::mount::MountError::Io {
+            path: s.path.display().to_string(),
+            source,
         });
         let text = saved_sentence(&s.text, &s.path, saved);
         // No other level starts while one is saved: the offsets are still its own.
