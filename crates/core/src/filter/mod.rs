@@ -56,8 +56,9 @@ const NOISE_SCALE_MAX: f64 = 1.0e4;
 /// left as it is: about two standard deviations of a 20-fix mean either side of 1.
 const NIS_BAND: (f64, f64) = (0.7, 1.4);
 
-/// The most one fix's NIS (per degree of freedom) counts in the running mean: a wild fix
-/// counts as this, not as its thousands.
+/// The most one fix's NIS (per degree of freedom) counts in the running mean, when it is
+/// the second or later in a row beyond the gate (alone, such a fix counts as the gate):
+/// wild fixes count as this, not as their thousands.
 const NIS_RATIO_MAX: f64 = 25.0;
 
 /// One step of the noise scale, a factor on the variance. Up, a running mean of the NIS
@@ -1063,11 +1064,12 @@ impl Ahrs {
         } else {
             0
         };
-        let ratio = if self.nis_beyond_gate >= 2 {
-            per_dof.min(NIS_RATIO_MAX)
+        let most = if self.nis_beyond_gate >= 2 {
+            NIS_RATIO_MAX
         } else {
-            per_dof.min(gate.min(NIS_RATIO_MAX))
+            gate.min(NIS_RATIO_MAX)
         };
+        let ratio = per_dof.min(most);
         self.nis_mean += (ratio - self.nis_mean) / NIS_WINDOW_FIXES;
         let least = if self.force_off_level.is_some()
             && self.gyro_map.as_ref().is_some_and(RateMap::has_g)
