@@ -441,6 +441,12 @@ impl Sink {
     }
 }
 
+/// A new chunk's buffer: its target size and room for the message that ends it (a chunk
+/// that grew while the disk was busy does not keep its size).
+fn chunk_capacity(options: &WriterOptions) -> usize {
+    usize::try_from(options.chunk_bytes).unwrap_or(1 << 20) + 4096
+}
+
 fn compressor(mut sink: Sink, jobs: &Receiver<Job>) -> std::io::Result<()> {
     let fail = crate::fail_point("compressor");
     // Flush requests waiting for the next sync.
@@ -576,9 +582,7 @@ impl Writer {
             options,
             jobs: Some(jobs),
             thread: Some(thread),
-            chunk: Vec::with_capacity(
-                usize::try_from(options.chunk_bytes).unwrap_or(1 << 20) + 4096,
-            ),
+            chunk: Vec::with_capacity(chunk_capacity(&options)),
             chunk_start_ns: None,
             chunk_end_ns: 0,
             gyro_metadata: gyro_metadata.clone(),
@@ -708,14 +712,14 @@ impl Writer {
             return Ok(());
         }
         let chunk = self.take_chunk();
+        self.chunk.reserve(chunk_capacity(&self.options));
         self.send(Job::Chunk(chunk))
     }
 
-    /// The open chunk, a new empty one open in its place.
+    /// The open chunk, an empty one (with no buffer yet) open in its place.
     fn take_chunk(&mut self) -> Chunk {
-        let cap = self.chunk.capacity();
         Chunk {
-            records: std::mem::replace(&mut self.chunk, Vec::with_capacity(cap)),
+            records: std::mem::take(&mut self.chunk),
             start_ns: self.chunk_start_ns.take().unwrap_or(0),
             end_ns: std::mem::take(&mut self.chunk_end_ns),
         }
@@ -738,18 +742,13 @@ impl Writer {
         if self.chunk.is_empty() {
             return Ok(());
         }
-        // Taken without a new buffer: while the compressor is busy this is tried again at
-        // every message, and gives the chunk back.
-        let cap = self.chunk.capacity();
-        let chunk = Chunk {
-            records: std::mem::take(&mut self.chunk),
-            start_ns: self.chunk_start_ns.take().unwrap_or(0),
-            end_ns: std::mem::take(&mut self.chunk_end_ns),
-        };
+        // The new buffer only once the chunk is taken: while the compressor is busy this is
+        // tried again at every message, and gives the chunk back.
+        let chunk = self.take_chunk();
         let sent = self.jobs.as_ref().map(|j| j.try_send(Job::Chunk(chunk)));
         match sent {
             Some(Ok(())) => {
-                self.chunk = Vec::with_capacity(cap);
+                self.chunk.reserve(chunk_capacity(&self.options));
                 Ok(())
             }
             Some(Err(TrySendError::Full(Job::Chunk(c)))) => {
