@@ -50,6 +50,9 @@ pub struct PassSummary {
     /// With the g-sensitivity states: the `G` learnt by the end, rad/s per m/s² (row: gyro
     /// axis, column: specific-force axis).
     pub g_sensitivity: Option<[[f64; 3]; 3]>,
+    /// With the slow-error states: the fixes' slow error they estimate at the end,
+    /// `[yaw, pitch, roll]`, rad.
+    pub slow_error: Option<[f64; 3]>,
 }
 
 impl std::fmt::Display for PassSummary {
@@ -103,6 +106,15 @@ impl std::fmt::Display for PassSummary {
                 f,
                 "; g-sensitivity learnt, °/s/g (rows p, q, r): {}",
                 rows.join(" / ")
+            )?;
+        }
+        if let Some(c) = &self.slow_error {
+            write!(
+                f,
+                "; GPS slow error at the end {:.3} / {:.3} / {:.3}° (yaw / pitch / roll)",
+                c[0].to_degrees(),
+                c[1].to_degrees(),
+                c[2].to_degrees()
             )?;
         }
         if self.replaced_attitude > 0 {
@@ -166,6 +178,7 @@ pub fn pass<W: FnMut(String)>(
         summary.counters = *f.counters();
         summary.delay_estimate = f.config().estimate_delay.then(|| f.delay_estimate());
         summary.g_sensitivity = f.g_sensitivity_estimate();
+        summary.slow_error = f.slow_error_estimate();
     }
     Ok(summary)
 }

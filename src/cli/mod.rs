@@ -327,6 +327,16 @@ pub struct FilterArgs {
     /// attitude's 1σ grows by this share of each turn. 0 to 20.
     #[arg(long, value_name = "PCT", value_parser = finite_f64)]
     pub motion_noise: Option<f64>,
+    /// The GPS attitude's slow error, 1σ in degrees per axis (an uncalibrated antenna
+    /// pattern, multipath, a line bias that drifts: errors that last minutes): three more
+    /// filter states estimate it with the attitude, so the reported 1σ keeps it instead of
+    /// averaging it down as if each fix's error were new. Not with `--paper` or the
+    /// rate-map states. 0 to 10.
+    #[arg(long, value_name = "DEG", value_parser = finite_f64)]
+    pub gps_slow_error_deg: Option<f64>,
+    /// The slow error's correlation time, s (with `--gps-slow-error-deg`).
+    #[arg(long, value_name = "SECS", default_value_t = 60.0, value_parser = finite_f64)]
+    pub gps_slow_error_tau: f64,
 }
 
 impl FilterArgs {
@@ -396,6 +406,12 @@ impl FilterArgs {
                 "--scale-states, --misalignment-states and --g-sensitivity-states need the quaternion filter: the paper's (--paper) has no such states"
             );
         }
+        let gps_slow_error = self.gps_slow_error()?;
+        if gps_slow_error.is_some() && (self.paper || rate_map_states.is_some()) {
+            bail!(
+                "--gps-slow-error-deg needs the quaternion filter without rate-map states: not with --paper, --scale-states, --misalignment-states or --g-sensitivity-states"
+            );
+        }
         Ok(FilterOptions {
             profile: self.profile,
             paper: self.paper,
@@ -411,7 +427,29 @@ impl FilterArgs {
             motion_noise: self.motion_noise.map(|pct| pct / 100.0),
             temperature,
             g_sensitivity,
+            gps_slow_error,
         })
+    }
+
+    /// `--gps-slow-error-deg` and `--gps-slow-error-tau` as the filter's states.
+    ///
+    /// # Errors
+    /// A sentence naming the option when its value is out of range.
+    fn gps_slow_error(&self) -> Result<Option<glass_core::SlowErrorStates>> {
+        let Some(deg) = self.gps_slow_error_deg else {
+            return Ok(None);
+        };
+        if !(deg > 0.0 && deg <= 10.0) {
+            bail!("--gps-slow-error-deg must be above 0 and at most 10, not {deg}");
+        }
+        let tau = self.gps_slow_error_tau;
+        if !(1.0..=86_400.0).contains(&tau) {
+            bail!("--gps-slow-error-tau must be from 1 to 86400 s, not {tau}");
+        }
+        Ok(Some(glass_core::SlowErrorStates {
+            sigma_rad: [deg.to_radians(); 3],
+            tau_secs: tau,
+        }))
     }
 }
 

@@ -110,6 +110,26 @@ pub struct Config {
     /// `tune --tumble`) fits it: each sample is corrected by it at the latest
     /// [`crate::Ahrs::set_specific_force`]. `None`: no correction.
     pub g_sensitivity: Option<GSensitivityModel>,
+    /// States for the GPS attitude's slow, correlated error (`--gps-slow-error-deg`;
+    /// `crate::filter` module `slow_error`): a first-order Gauss–Markov error per Euler
+    /// axis that every full fix carries on top of its white 1σ, estimated with the
+    /// attitude. The reported 1σ then keeps it (a fix's own `slow_sigma_rad` is not added
+    /// on top: the states carry the slow part; a fix that states its slow 1σ sets the
+    /// states' stationary 1σ from then on). With them the fixes are weighed by the
+    /// Kalman gain always. Quaternion formulation only, and not with
+    /// [`Config::rate_map_states`] (not built together). `None`: each fix's error is
+    /// taken as independent of the last.
+    pub gps_slow_error: Option<SlowErrorStates>,
+}
+
+/// The slow-error states of [`Config::gps_slow_error`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SlowErrorStates {
+    /// The slow error's stationary 1σ per Euler axis `[yaw, pitch, roll]`, rad, until a
+    /// fix states its own (`GpsAttitude::slow_sigma_rad`).
+    pub sigma_rad: [f64; 3],
+    /// Its correlation time, s (> 0).
+    pub tau_secs: f64,
 }
 
 /// A gyro bias that follows the specific force: `b(f) = b + G·(f − f₁)`, `f₁` level at
@@ -227,6 +247,7 @@ impl Default for Config {
             motion_noise: 0.0,
             temperature: None,
             g_sensitivity: None,
+            gps_slow_error: None,
         }
     }
 }
@@ -286,6 +307,8 @@ pub struct FilterOptions {
     /// The gyro's bias against specific force (see [`Config::g_sensitivity`]; from a gains
     /// file's `[g_sensitivity]`).
     pub g_sensitivity: Option<GSensitivityModel>,
+    /// The GPS attitude's slow-error states (see [`Config::gps_slow_error`]).
+    pub gps_slow_error: Option<SlowErrorStates>,
 }
 
 impl FilterOptions {
@@ -324,6 +347,7 @@ impl FilterOptions {
         cfg.motion_noise = self.motion_noise.unwrap_or_else(|| profile.motion_noise());
         cfg.temperature = self.temperature;
         cfg.g_sensitivity = self.g_sensitivity;
+        cfg.gps_slow_error = self.gps_slow_error;
         cfg
     }
 }

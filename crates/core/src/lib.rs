@@ -17,7 +17,9 @@ pub mod profile;
 pub mod types;
 
 pub use attitude::{Euler, wrap_deg, wrap_pi};
-pub use config::{Config, FilterOptions, GSensitivityModel, RateMapStates, TemperatureModel};
+pub use config::{
+    Config, FilterOptions, GSensitivityModel, RateMapStates, SlowErrorStates, TemperatureModel,
+};
 pub use filter::Ahrs;
 pub use gain::{GainError, NoiseModel, SteadyState};
 pub use profile::GyroProfile;

@@ -23,6 +23,7 @@ mod delay_tracker;
 mod history;
 mod partial;
 mod rate_map;
+mod slow_error;
 mod white_noise;
 
 use super::attitude::{
@@ -42,6 +43,7 @@ use crate::types::{
 use delay_tracker::DelayTracker;
 use history::{History, secs_between};
 use rate_map::RateMap;
+use slow_error::SlowError;
 use white_noise::WhiteNoise;
 
 /// Fixes the running mean of the NIS is taken over (about 10 s at 2 Hz).
@@ -159,6 +161,8 @@ pub struct Ahrs {
     failed: bool,
     /// [`Config::rate_map_states`]: the states and the whole covariance with them.
     gyro_map: Option<RateMap>,
+    /// [`Config::gps_slow_error`]: the states and their covariance with the rest.
+    slow: Option<SlowError>,
     /// [`Config::temperature`]'s correction at the latest temperature, rad/s.
     thermal_bias: Vector3<f64>,
     /// [`Config::g_sensitivity`]'s correction at the latest specific force.
@@ -234,6 +238,12 @@ impl Ahrs {
                 .rate_map_states
                 .filter(|_| cfg.formulation == Formulation::Quaternion)
                 .map(RateMap::new),
+            slow: cfg
+                .gps_slow_error
+                .filter(|_| {
+                    cfg.formulation == Formulation::Quaternion && cfg.rate_map_states.is_none()
+                })
+                .map(SlowError::new),
             thermal_bias: Vector3::zeros(),
             g_bias: Vector3::zeros(),
             force_off_level: None,
@@ -267,6 +277,13 @@ impl Ahrs {
     #[must_use]
     pub fn g_sensitivity_estimate(&self) -> Option<[[f64; 3]; 3]> {
         self.gyro_map.as_ref().and_then(RateMap::g_sensitivity)
+    }
+
+    /// With [`Config::gps_slow_error`], the fixes' slow error the states have learnt,
+    /// `[yaw, pitch, roll]`, rad; `None` without them.
+    #[must_use]
+    pub fn slow_error_estimate(&self) -> Option<[f64; 3]> {
+        self.slow.as_ref().map(SlowError::estimate)
     }
 
     /// The settings this filter runs with.
@@ -432,27 +449,39 @@ impl Ahrs {
             Some(s) => Matrix3::from_diagonal(&Vector3::from(s).map(|x| x * x)),
             None => design_r,
         };
+        if let (Some(slow), Some(sigma)) = (&mut self.slow, fix.slow_sigma_rad) {
+            slow.set_sigma(sigma);
+        }
         if !self.initialized || self.failed {
-            self.slow_var = fix.slow_sigma_rad.map_or([0.0; 3], |s| s.map(|x| x * x));
+            self.slow_var = self.fix_slow_var(fix);
             return Ok(self.reset_to(t_ns, fix, &r_euler));
         }
         let delay_r = self.delay_covariance();
         let r = self.measurement_covariance(&r_euler) + delay_r;
-        let innovation = self.innovation(t_ns, &fix.attitude);
+        let (innovation, body_from_euler) = self.fix_innovation(t_ns, &fix.attitude);
 
         // Prior covariance at the fix: the steady state when on schedule, else propagated.
-        let on_schedule = self.cov.steady && self.gyro_map.is_none() && !self.turned_much() && {
-            let since = secs_between(t_ns, self.cov.t_ns);
-            let t = self.steady.interval_secs;
-            (since - t).abs() <= 0.25 * t
-                && (fix.sigma_rad.is_none() || (r_euler - design_r).norm() <= 0.1 * design_r.norm())
-                && delay_r.norm() <= 0.1 * design_r.norm()
-        };
+        let on_schedule = self.cov.steady
+            && self.gyro_map.is_none()
+            && self.slow.is_none()
+            && !self.turned_much()
+            && {
+                let since = secs_between(t_ns, self.cov.t_ns);
+                let t = self.steady.interval_secs;
+                (since - t).abs() <= 0.25 * t
+                    && (fix.sigma_rad.is_none()
+                        || (r_euler - design_r).norm() <= 0.1 * design_r.norm())
+                    && delay_r.norm() <= 0.1 * design_r.norm()
+            };
         let s = if on_schedule {
             self.steady_prior_attitude + r
         } else {
             self.fold_covariance(t_ns);
-            self.cov.p.fixed_view::<3, 3>(0, 0) + r
+            let extra = match (&self.slow, &body_from_euler) {
+                (Some(slow), Some(w)) => slow.innovation_covariance(w),
+                _ => Matrix3::zeros(),
+            };
+            self.cov.p.fixed_view::<3, 3>(0, 0) + extra + r
         };
         let s_inv = self.innovation_inverse(&s)?;
         let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
@@ -473,9 +502,13 @@ impl Ahrs {
             self.cov.t_ns = t_ns;
             self.cov.q_at_t = self.quaternion();
             self.aided_ns = [Some(t_ns); 3];
-            self.slow_var = fix.slow_sigma_rad.map_or([0.0; 3], |s| s.map(|x| x * x));
+            self.slow_var = self.fix_slow_var(fix);
             self.counters.gps_accepted += 1;
             return Ok(Correction::Constant { nis });
+        }
+        if let Some(w) = body_from_euler {
+            self.correct_with_slow_error(&innovation, &s_inv, w);
+            return Ok(self.accepted(t_ns, fix, &r_euler, Correction::Kalman { nis }));
         }
         if self.gyro_map.is_some() {
             self.correct_with_rate_map(&innovation, &s_inv, &r);
@@ -513,6 +546,42 @@ impl Ahrs {
             })
     }
 
+    /// A full fix's innovation in the error frame and, with the slow-error states, `W` at
+    /// the fix (the fix is then expected to read their estimate too: `W ĉ` is taken off).
+    fn fix_innovation(&self, t_ns: u64, fix: &Euler) -> (Vector3<f64>, Option<Matrix3<f64>>) {
+        let innovation = self.innovation(t_ns, fix);
+        match &self.slow {
+            Some(slow) => {
+                let w = self.body_from_euler();
+                (innovation - slow.expected(&w), Some(w))
+            }
+            None => (innovation, None),
+        }
+    }
+
+    /// The Kalman update of the whole state with the slow-error states, `w` the fix's `W`.
+    fn correct_with_slow_error(
+        &mut self,
+        innovation: &Vector3<f64>,
+        s_inv: &Matrix3<f64>,
+        w: Matrix3<f64>,
+    ) {
+        let Some(slow) = &mut self.slow else {
+            return;
+        };
+        let (dx, p) = slow.update(
+            &self.cov.p,
+            &slow_error::Measurement {
+                h3: Matrix3::identity(),
+                hc: w,
+                z: *innovation,
+            },
+            s_inv,
+        );
+        self.apply(&dx);
+        self.cov.p = p;
+    }
+
     /// The Kalman update of the whole state with the rate-map states.
     fn correct_with_rate_map(
         &mut self,
@@ -531,9 +600,20 @@ impl Ahrs {
     /// The Kalman update of the whole state (with the rate-map states, if any) by a
     /// measurement `m` of the attitude alone; the posterior in the Joseph form.
     fn update_attitude<const K: usize>(&mut self, m: &rate_map::Measurement<K>) {
-        let (dx, p) = match &mut self.gyro_map {
-            Some(rm) => rm.update(&self.cov.p, m),
-            None => rate_map::update_6(&self.cov.p, m),
+        let (dx, p) = match (&mut self.gyro_map, &mut self.slow) {
+            (Some(rm), _) => rm.update(&self.cov.p, m),
+            // A partial fix: the slow error of full fixes is not in it (H_c = 0), but the
+            // update moves the states through their correlation with the attitude.
+            (None, Some(slow)) => slow.update(
+                &self.cov.p,
+                &slow_error::Measurement {
+                    h3: m.h3,
+                    hc: nalgebra::SMatrix::<f64, K, 3>::zeros(),
+                    z: m.z,
+                },
+                &m.s_inv,
+            ),
+            (None, None) => rate_map::update_6(&self.cov.p, m),
         };
         self.apply(&dx);
         self.cov.p = p;
@@ -561,9 +641,9 @@ impl Ahrs {
         if design_fix {
             if self.near_steady_state(&self.steady.posterior) {
                 self.converged = true;
-                // The designed steady state has no rate-map states: with them, the Kalman
-                // gain goes on.
-                if self.gyro_map.is_none() {
+                // The designed steady state has no rate-map or slow-error states: with
+                // them, the Kalman gain goes on.
+                if self.gyro_map.is_none() && self.slow.is_none() {
                     self.cov.steady = true;
                     self.cov.p = self.steady.posterior;
                 }
@@ -578,7 +658,7 @@ impl Ahrs {
             self.converged = true;
         }
         self.aided_ns = [Some(t_ns); 3];
-        self.slow_var = fix.slow_sigma_rad.map_or([0.0; 3], |s| s.map(|x| x * x));
+        self.slow_var = self.fix_slow_var(fix);
         self.counters.gps_accepted += 1;
         correction
     }
@@ -820,25 +900,36 @@ impl Ahrs {
         match self.frame {
             ErrorFrame::Euler => *r_euler,
             ErrorFrame::Body => {
-                // `body_from_euler_rates` read off the rotation matrix, without trigonometry:
-                // the ψ column is the nav down axis in body axes, the θ column (0, cφ, −sφ).
-                let rot = self.quaternion().to_rotation_matrix();
-                let m = rot.matrix();
-                let down = Vector3::new(m[(2, 0)], m[(2, 1)], m[(2, 2)]);
-                let cos_pitch = m[(2, 1)].hypot(m[(2, 2)]);
-                let (cos_roll, sin_roll) = if cos_pitch > 1e-9 {
-                    (m[(2, 2)] / cos_pitch, m[(2, 1)] / cos_pitch)
-                } else {
-                    (1.0, 0.0)
-                };
                 // W·diag(σ²)·Wᵀ as three rank-one terms: fixes give a 1σ per Euler axis, so
                 // their covariance is diagonal.
-                let pitch_col = Vector3::new(0.0, cos_roll, -sin_roll);
+                let w = self.body_from_euler();
+                let (down, pitch_col) = (w.column(0), w.column(1));
                 down * down.transpose() * r_euler[(0, 0)]
                     + pitch_col * pitch_col.transpose() * r_euler[(1, 1)]
                     + Vector3::x() * Vector3::x().transpose() * r_euler[(2, 2)]
             }
         }
+    }
+
+    /// `W`, the body-frame error of small Euler-angle errors `[ψ, θ, φ]` at the current
+    /// attitude (`body_from_euler_rates`), read off the rotation matrix without
+    /// trigonometry: the ψ column is the nav down axis in body axes, the θ column
+    /// (0, cφ, −sφ), the φ column the body x axis. The identity for the paper's Euler
+    /// error.
+    fn body_from_euler(&self) -> Matrix3<f64> {
+        if self.frame == ErrorFrame::Euler {
+            return Matrix3::identity();
+        }
+        let rot = self.quaternion().to_rotation_matrix();
+        let m = rot.matrix();
+        let down = Vector3::new(m[(2, 0)], m[(2, 1)], m[(2, 2)]);
+        let cos_pitch = m[(2, 1)].hypot(m[(2, 2)]);
+        let (cos_roll, sin_roll) = if cos_pitch > 1e-9 {
+            (m[(2, 2)] / cos_pitch, m[(2, 1)] / cos_pitch)
+        } else {
+            (1.0, 0.0)
+        };
+        Matrix3::from_columns(&[down, Vector3::new(0.0, cos_roll, -sin_roll), Vector3::x()])
     }
 
     /// What a wrong delay adds to a fix's error, in the error frame: while the delay is
@@ -959,6 +1050,13 @@ impl Ahrs {
         if let Some(rm) = &mut self.gyro_map {
             rm.reset(first);
         }
+        if self.slow.is_some() {
+            let w = self.body_from_euler();
+            if let Some(slow) = &mut self.slow {
+                let mut p_aa = p.fixed_view_mut::<3, 3>(0, 0);
+                p_aa += slow.reset(&w);
+            }
+        }
         self.cov = Covariance {
             p,
             t_ns,
@@ -988,7 +1086,17 @@ impl Ahrs {
         self.gyro_map
             .as_ref()
             .and_then(|rm| rm.given_rate_map(&self.cov.p))
+            .or_else(|| self.slow.as_ref().and_then(|s| s.given(&self.cov.p)))
             .unwrap_or(self.cov.p)
+    }
+
+    /// A full fix's slow variance per Euler axis to add to the reported 1σ: its own
+    /// `slow_sigma_rad` squared, or none when the slow-error states carry the slow part.
+    fn fix_slow_var(&self, fix: &GpsAttitude) -> [f64; 3] {
+        match fix.slow_sigma_rad {
+            Some(s) if self.slow.is_none() => s.map(|x| x * x),
+            _ => [0.0; 3],
+        }
     }
 
     /// Every attitude and bias variance within `converged_factor`² of `posterior`'s
@@ -1164,6 +1272,9 @@ impl Ahrs {
         if let Some(rm) = &mut self.gyro_map {
             self.cov.p = rm.fold(&self.cov.p, &phi, &q, &now, dt);
         } else {
+            if let Some(slow) = &mut self.slow {
+                slow.fold(&phi, dt);
+            }
             let p = phi * self.cov.p * phi.transpose() + q;
             self.cov.p = (p + p.transpose()) * 0.5;
         }
