@@ -34,12 +34,21 @@ struct Seen {
 
 /// Flight: full GPS attitude for the first `full_until` seconds, then only `partial` fixes
 /// made from the truth (plus noise of `sigma_deg`) for the rest, at the GPS epochs.
-fn fly(full_until: f64, mut partial: impl FnMut(&Euler, f64) -> BaselineFix) -> (Seen, Ahrs) {
+fn fly(full_until: f64, partial: impl FnMut(&Euler, f64) -> BaselineFix) -> (Seen, Ahrs) {
+    fly_with(&Config::default(), full_until, partial)
+}
+
+/// [`fly`] with the filter made from `cfg`.
+fn fly_with(
+    cfg: &Config,
+    full_until: f64,
+    mut partial: impl FnMut(&Euler, f64) -> BaselineFix,
+) -> (Seen, Ahrs) {
     let opts = SimOptions::new(Scenario::Flight, 4);
     // Four minutes on partial fixes: pitch and roll coast on the automotive gyros' error
     // growth, well before the 15° 1σ at which the filter declares itself failed.
     let until = full_until + 240.0;
-    let mut f = Ahrs::new(Config::default()).unwrap();
+    let mut f = Ahrs::new(*cfg).unwrap();
     let mut truth = Euler::from_degrees(0.0, 0.0, 0.0);
     let mut seen = Seen::default();
     let mut inside = [0u64; 3];
@@ -142,6 +151,33 @@ fn a_heading_alone_holds_yaw_and_lets_pitch_and_roll_coast_honestly() {
     assert!(!seen.modes.contains("aided"), "{seen:?}");
     assert_eq!(seen.aided_at_end, [true, false, false]);
     assert_eq!(f.counters().gps_partial, seen.partial_accepted);
+}
+
+/// With the GPS slow-error states on (the full fixes' slow error, 0.3° over 60 s): a
+/// heading fix does not carry it (`H_c = 0`), but moves the states through their
+/// correlation with the attitude; the heading still holds yaw and every axis stays honest.
+#[test]
+fn a_heading_alone_holds_yaw_with_the_slow_error_states_too() {
+    let cfg = Config {
+        gps_slow_error: Some(glass_core::SlowErrorStates {
+            sigma_rad: [0.3f64.to_radians(); 3],
+            tau_secs: 60.0,
+        }),
+        ..Config::default()
+    };
+    let (seen, f) = fly_with(&cfg, 300.0, heading_only);
+    assert!(seen.partial_accepted > 400, "{seen:?}");
+    assert!(seen.worst_deg[0] < 0.6, "{seen:?}");
+    for i in 0..3 {
+        assert!(seen.inside_3sigma[i] > 0.97, "axis {i}: {seen:?}");
+    }
+    assert_eq!(seen.aided_at_end, [true, false, false]);
+    assert!(
+        f.slow_error_estimate()
+            .unwrap()
+            .iter()
+            .all(|c| c.is_finite())
+    );
 }
 
 #[test]

@@ -770,6 +770,61 @@ fn time_correlated_gps_error_is_survived_but_costs_accuracy() {
     );
 }
 
+/// The slow-error states (`--gps-slow-error-deg`) on the same flight's correlated fixes:
+/// the 1σ that held the truth a fifth of the time holds it again, and the error shrinks.
+/// Seeds 10 and 11, the states given the simulation's own 0.3° and 60 s (docs/fusion.md
+/// has seeds 10–13 and the states' numbers off by 2× and 5×).
+#[test]
+fn slow_error_states_keep_the_sigma_honest_on_correlated_fixes() {
+    for seed in [10, 11] {
+        let mut opts = SimOptions::new(Scenario::Flight, seed);
+        opts.gps.correlated_sigma_deg = 0.3;
+        opts.gps.correlated_tau_secs = 60.0;
+        let without = fuse_simulation(&opts, Config::default()).unwrap();
+        let cfg = Config {
+            gps_slow_error: Some(glass_core::SlowErrorStates {
+                sigma_rad: [0.3f64.to_radians(); 3],
+                tau_secs: 60.0,
+            }),
+            ..Config::default()
+        };
+        let with = fuse_simulation(&opts, cfg).unwrap();
+        let (a, b) = (without.report(), with.report());
+        let axes = |r: &glass_ahrs::eval::Report| {
+            [
+                r.within_1sigma.yaw,
+                r.within_1sigma.pitch,
+                r.within_1sigma.roll,
+            ]
+        };
+        println!(
+            "seed {seed}: without {:?} rms {:?} gated {}; with {:?} rms {:?} gated {}",
+            axes(&a),
+            a.aided.rms_deg,
+            without.counters.gps_gated,
+            axes(&b),
+            b.aided.rms_deg,
+            with.counters.gps_gated
+        );
+        // Without them the filter is far too sure of itself.
+        assert!(axes(&a).iter().all(|f| *f < 0.35), "{:?}", axes(&a));
+        // With them the 1σ holds, not by being vast.
+        assert!(
+            axes(&b).iter().all(|f| (0.55..=0.85).contains(f)),
+            "{:?}",
+            axes(&b)
+        );
+        assert_eq!(with.counters.resets, 0);
+        assert!(with.counters.gps_gated <= without.counters.gps_gated);
+        assert!(
+            b.aided.rms_deg.max() < a.aided.rms_deg.max(),
+            "{:?} against {:?}",
+            b.aided.rms_deg,
+            a.aided.rms_deg
+        );
+    }
+}
+
 /// The longest outage before `failed`, per profile (a limit stated in docs/robustness.md):
 /// aided at rest with 2 Hz fixes, then no GPS at all; the mode is `coasting` from the aiding
 /// timeout until the predicted 1σ passes the limit (15°) or 600 s have passed, then
