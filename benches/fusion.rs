@@ -222,6 +222,16 @@ fn timing_table(flight: &[Ev], gyro_hz: f64) {
             },
         ),
         (
+            "quaternion, the GPS slow-error states (0.3°, 60 s)",
+            Config {
+                gps_slow_error: Some(glass_core::SlowErrorStates {
+                    sigma_rad: [0.3f64.to_radians(); 3],
+                    tau_secs: 60.0,
+                }),
+                ..Config::default()
+            },
+        ),
+        (
             "quaternion, scale-factor states",
             Config {
                 rate_map_states: Some(glass_core::RateMapStates::mems(false)),
