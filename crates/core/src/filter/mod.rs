@@ -461,18 +461,7 @@ impl Ahrs {
         let (innovation, body_from_euler) = self.fix_innovation(t_ns, &fix.attitude);
 
         // Prior covariance at the fix: the steady state when on schedule, else propagated.
-        let on_schedule = self.cov.steady
-            && self.gyro_map.is_none()
-            && self.slow.is_none()
-            && !self.turned_much()
-            && {
-                let since = secs_between(t_ns, self.cov.t_ns);
-                let t = self.steady.interval_secs;
-                (since - t).abs() <= 0.25 * t
-                    && (fix.sigma_rad.is_none()
-                        || (r_euler - design_r).norm() <= 0.1 * design_r.norm())
-                    && delay_r.norm() <= 0.1 * design_r.norm()
-            };
+        let on_schedule = self.on_schedule(t_ns, fix.sigma_rad.is_some(), &r_euler, &delay_r);
         let s = if on_schedule {
             self.steady_prior_attitude + r
         } else {
@@ -544,6 +533,29 @@ impl Ahrs {
                 self.counters.gps_unusable += 1;
                 Rejection::Singular
             })
+    }
+
+    /// Whether a full fix stamped `t_ns` finds the covariance at the designed steady state:
+    /// no states beyond the design's, not turned much, one fix interval since the last
+    /// (within a quarter), the fix's noise (`r_euler`, its own when `own_sigma`) and the
+    /// delay's share (`delay_r`) within 10 % of the design's.
+    fn on_schedule(
+        &self,
+        t_ns: u64,
+        own_sigma: bool,
+        r_euler: &Matrix3<f64>,
+        delay_r: &Matrix3<f64>,
+    ) -> bool {
+        let design_r = self.cfg.noise.gps_covariance_euler();
+        let since = secs_between(t_ns, self.cov.t_ns);
+        let t = self.steady.interval_secs;
+        self.cov.steady
+            && self.gyro_map.is_none()
+            && self.slow.is_none()
+            && !self.turned_much()
+            && (since - t).abs() <= 0.25 * t
+            && (!own_sigma || (r_euler - design_r).norm() <= 0.1 * design_r.norm())
+            && delay_r.norm() <= 0.1 * design_r.norm()
     }
 
     /// A full fix's innovation in the error frame and, with the slow-error states, `W` at
