@@ -20,7 +20,7 @@
 
 use super::history::{History, secs_between};
 use crate::attitude::quat_exp;
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use std::collections::VecDeque;
 
 /// The smallest candidate delay, s (a gyro 100 ms later than the fixes).
@@ -163,20 +163,28 @@ impl DelayTracker {
         {
             return false;
         }
-        let inv_turn = pair.turn.inverse();
+        let inv_turn = pair.turn.inverse().into_inner();
         let length = secs_between(pair.t1_ns, pair.t0_ns);
         self.lengths += length * length;
+        // The mismatch F⁻¹ a⁻¹ b, a and b the ring's rotations at the pair's ends moved back
+        // by the candidate: each the normalised blend of the two samples about it, so
+        // F⁻¹ a⁻¹ = F⁻¹ conj(a) is the same blend of the samples' F⁻¹ conj(qᵢ), taken once
+        // per span of samples instead of per candidate, and both norms are divided out at
+        // the end.
+        let end0 = |q: &UnitQuaternion<f64>| inv_turn * q.conjugate().into_inner();
+        let end1 = |q: &UnitQuaternion<f64>| q.into_inner();
         // From the largest candidate down, the shifted times only grow: two cursors walk
         // the ring instead of searching it for each candidate.
-        let mut at0 = Cursor::new(&self.ring, shifted(pair.t0_ns, hi));
-        let mut at1 = Cursor::new(&self.ring, shifted(pair.t1_ns, hi));
+        let mut at0 = Span::new(&self.ring, shifted(pair.t0_ns, hi), &end0);
+        let mut at1 = Span::new(&self.ring, shifted(pair.t1_ns, hi), &end1);
         for j in (lo..=hi).rev() {
-            let a = at0.rotation(&self.ring, shifted(pair.t0_ns, j));
-            let b = at1.rotation(&self.ring, shifted(pair.t1_ns, j));
+            let u = at0.at(&self.ring, shifted(pair.t0_ns, j), &end0);
+            let v = at1.at(&self.ring, shifted(pair.t1_ns, j), &end1);
+            let miss = u * v;
             // 2 sin(θ/2)·axis: the rotation vector where the angle is small, without a
             // trigonometric call (|·|² = 4 sin²(θ/2), growing with θ everywhere).
-            let miss = inv_turn.into_inner() * (a.inverse() * b).into_inner();
-            let m = miss.imag() * (2.0 * miss.w.signum());
+            let scale = 2.0 * miss.w.signum() / (u.norm_squared() * v.norm_squared()).sqrt();
+            let m = miss.imag() * scale;
             self.squares[j] += m.norm_squared();
             self.moments[j] += m * length;
         }
@@ -291,37 +299,77 @@ fn candidate(j: usize) -> f64 {
     MIN_DELAY_SECS + j as f64 * STEP_SECS
 }
 
-/// A place in the ring, for times that only grow.
-struct Cursor {
+/// A place in the ring for times that only grow, and the span of the two samples about it,
+/// each taken through `end` (once per span): the rotation at a time is the blend of the
+/// span's ends, not normalised (the caller divides the norm out).
+struct Span {
     /// Entries at or before the latest time asked.
     idx: usize,
+    /// The span's first sample time, ns.
+    t_lo: u64,
+    /// 1 / the span's length, per ns (0 for a span of one sample: before the ring's first
+    /// or after its last).
+    per_ns: f64,
+    lo: Quaternion<f64>,
+    /// The span's last sample less its first, through `end`.
+    step: Quaternion<f64>,
 }
 
-impl Cursor {
-    fn new(ring: &History<RING>, t_ns: i128) -> Self {
-        Self {
+impl Span {
+    fn new(
+        ring: &History<RING>,
+        t_ns: i128,
+        end: &impl Fn(&UnitQuaternion<f64>) -> Quaternion<f64>,
+    ) -> Self {
+        let mut span = Self {
             idx: ring.count_at_or_before(not_before_zero(t_ns)),
-        }
+            t_lo: 0,
+            per_ns: 0.0,
+            lo: Quaternion::identity(),
+            step: Quaternion::new(0.0, 0.0, 0.0, 0.0),
+        };
+        span.take(ring, end);
+        span
     }
 
-    /// The ring's rotation at `t_ns` (not before the last time asked), interpolated
-    /// between its samples.
-    fn rotation(&mut self, ring: &History<RING>, t_ns: i128) -> UnitQuaternion<f64> {
-        let t_ns = not_before_zero(t_ns);
-        while ring.get(self.idx).is_some_and(|(ti, _)| ti <= t_ns) {
-            self.idx += 1;
-        }
-        match (
+    /// The span about `idx`.
+    fn take(
+        &mut self,
+        ring: &History<RING>,
+        end: &impl Fn(&UnitQuaternion<f64>) -> Quaternion<f64>,
+    ) {
+        let zero = Quaternion::new(0.0, 0.0, 0.0, 0.0);
+        (self.t_lo, self.per_ns, self.lo, self.step) = match (
             self.idx.checked_sub(1).and_then(|i| ring.get(i)),
             ring.get(self.idx),
         ) {
             (Some((t0, q0)), Some((t1, q1))) => {
-                let frac = secs_between(t_ns, t0) / secs_between(t1, t0).max(1e-9);
-                q0.nlerp(&q1, frac.clamp(0.0, 1.0))
+                let lo = end(&q0);
+                (t0, 1.0 / (t1 - t0).max(1) as f64, lo, end(&q1) - lo)
             }
-            (Some((_, q)), None) | (None, Some((_, q))) => q,
-            (None, None) => UnitQuaternion::identity(),
+            (Some((t, q)), None) | (None, Some((t, q))) => (t, 0.0, end(&q), zero),
+            (None, None) => (0, 0.0, end(&UnitQuaternion::identity()), zero),
+        };
+    }
+
+    /// The ring's rotation at `t_ns` (not before the last time asked) through `end`,
+    /// interpolated between its samples and not normalised.
+    fn at(
+        &mut self,
+        ring: &History<RING>,
+        t_ns: i128,
+        end: &impl Fn(&UnitQuaternion<f64>) -> Quaternion<f64>,
+    ) -> Quaternion<f64> {
+        let t_ns = not_before_zero(t_ns);
+        let before = self.idx;
+        while ring.get(self.idx).is_some_and(|(ti, _)| ti <= t_ns) {
+            self.idx += 1;
         }
+        if self.idx != before {
+            self.take(ring, end);
+        }
+        let frac = (t_ns.saturating_sub(self.t_lo) as f64 * self.per_ns).clamp(0.0, 1.0);
+        self.lo + self.step * frac
     }
 }
 
