@@ -375,7 +375,10 @@ impl Span {
 
 /// The `j`-th candidate delay, ns.
 fn candidate_ns(j: usize) -> i128 {
-    (candidate(j) * 1e9).round() as i128
+    // In integers: two of these a candidate, and a float's `round` is a library call.
+    const MIN_DELAY_NS: i128 = -100_000_000;
+    const STEP_NS: i128 = 1_000_000;
+    MIN_DELAY_NS + j as i128 * STEP_NS
 }
 
 /// A shifted time as a ring time: not before 0.
@@ -498,6 +501,17 @@ mod tests {
         }
         // The last pair waits for the gyro to pass its end by 100 ms.
         assert_eq!(t.pairs, fixes - 2);
+    }
+
+    #[test]
+    fn the_candidates_in_ns_are_the_candidates_in_seconds() {
+        for j in 0..super::CANDIDATES {
+            assert_eq!(
+                super::candidate_ns(j),
+                (super::candidate(j) * 1e9).round() as i128,
+                "{j}"
+            );
+        }
     }
 
     #[test]
