@@ -1,0 +1,228 @@
+#!/usr/bin/env python3
+"""`python3 benches/repoimu.py DIR [--trials GLOB] [--profile P ...] [--fuse-arg ARG ...]
+[--consistency]`: RepoIMU's T-stick trials (Szczęsna et al., "Reference data set for
+accuracy evaluation of orientation estimation algorithms for inertial motion capture
+systems", ICCVG 2016; an Xsens-class IMU at 100 Hz waved by hand through every
+orientation, Vicon truth) through `fuse` and `eval`. DIR is a checkout of
+github.com/agnieszkaszczesna/RepoIMU (its `TStick/` folder). The data states no licence, so
+it is not shipped here: the script reads it where it lies. Prints Markdown for
+docs/fusion.md's table of real logs.
+
+Each trial becomes a recording (the official Python `mcap` writer, our schemas):
+`/imu/gyro` and `/imu/accel` at 100 Hz; `/truth/attitude` from the Vicon quaternion every
+sample; `/gps/attitude` at 2 Hz made from it plus the simulator's GPS noise (0.2 / 0.1 /
+0.15° 1σ, seeded), as benches/broad.py does for BROAD. Frames: the IMU reads +g on its z
+axis at rest (z up), so the body is the IMU turned 180° about x (F = diag(1, −1, −1)); the
+Vicon frame is z up as well and is turned the same way into a north-east-down one (its
+heading is arbitrary, which a GPS attitude made from it shares). `--consistency` checks
+those frames, no filter: the gyro integrated over 0.5 s from the truth against the truth
+there, with the quaternion as given and conjugated.
+
+Needs numpy and mcap (pip) and a release build.
+"""
+
+import argparse
+import csv
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(os.environ.get("GLASS_AHRS_BIN", ROOT / "target" / "release" / "glass-ahrs"))
+GPS_SIGMA_DEG = (0.2, 0.1, 0.15)
+RATE_HZ = 100.0
+
+
+def read(path):
+    """Time (s), the Vicon quaternion (w, x, y, z), accelerometer (m/s²) and gyro (rad/s)
+    per row; rows with a field that is not a number are left out."""
+    rows = []
+    with open(path, newline="") as f:
+        r = csv.reader(f, delimiter=";")
+        next(r)
+        next(r)
+        for line in r:
+            try:
+                v = [float(x) for x in line[:11]]
+            except ValueError:
+                continue
+            if len(v) == 11 and all(math.isfinite(x) for x in v):
+                rows.append(v)
+    return rows
+
+
+def matrix(q, conjugate):
+    w, x, y, z = q
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    if conjugate:
+        x, y, z = -x, -y, -z
+    return [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+
+
+def ned_from_body(q, conjugate=False):
+    """diag(1, −1, −1) · R(q) · diag(1, −1, −1): both z-up frames turned to z down."""
+    m = matrix(q, conjugate)
+    s = (1.0, -1.0, -1.0)
+    return [[s[i] * m[i][j] * s[j] for j in range(3)] for i in range(3)]
+
+
+def body_rate(g):
+    return (g[0], -g[1], -g[2])
+
+
+def euler_deg(m):
+    yaw = math.degrees(math.atan2(m[1][0], m[0][0])) % 360.0
+    pitch = math.degrees(-math.asin(max(-1.0, min(1.0, m[2][0]))))
+    roll = math.degrees(math.atan2(m[2][1], m[2][2]))
+    if yaw >= 360.0:
+        yaw = 0.0
+    if roll <= -180.0:
+        roll = 180.0
+    return yaw, pitch, roll
+
+
+def convert(rows, out, seed):
+    from mcap.writer import CompressionType, Writer
+
+    schemas = ROOT / "crates" / "format" / "src" / "schemas"
+    rng = random.Random(seed)
+    with open(out, "wb") as f:
+        w = Writer(f, compression=CompressionType.ZSTD)
+        w.start(profile="", library="glass-ahrs benches/repoimu.py")
+        ids = {}
+        for topic, name in [("/imu/gyro", "Gyro"), ("/imu/accel", "Accel"),
+                            ("/gps/attitude", "GpsAttitude"), ("/truth/attitude", "Truth")]:
+            sid = w.register_schema(f"glass_ahrs.{name}", "jsonschema",
+                                    (schemas / f"{name}.json").read_bytes())
+            ids[topic] = w.register_channel(topic, "json", sid)
+        t0 = rows[0][0]
+        next_gps = 0.5
+        for seq, row in enumerate(rows, 1):
+            t_s = row[0] - t0
+            t = int(round(t_s * 1e9)) + 1_000_000_000
+            p, q, r = (math.degrees(v) for v in body_rate(row[8:11]))
+            w.add_message(ids["/imu/gyro"], t, json.dumps(
+                {"p_dps": p, "q_dps": q, "r_dps": r}).encode(), t, seq)
+            a = row[5:8]
+            w.add_message(ids["/imu/accel"], t, json.dumps(
+                {"x_mps2": a[0], "y_mps2": -a[1], "z_mps2": -a[2]}).encode(), t, seq)
+            yaw, pitch, roll = euler_deg(ned_from_body(row[1:5]))
+            w.add_message(ids["/truth/attitude"], t, json.dumps(
+                {"yaw_deg": yaw, "pitch_deg": pitch, "roll_deg": roll}).encode(), t, seq)
+            if t_s >= next_gps - 1e-6:
+                next_gps += 0.5
+                n = [rng.gauss(0.0, s) for s in GPS_SIGMA_DEG]
+                body = {"yaw_deg": (yaw + n[0]) % 360.0,
+                        "pitch_deg": max(-90.0, min(90.0, pitch + n[1])),
+                        "roll_deg": ((roll + n[2] + 180.0) % 360.0) - 180.0, "valid": True}
+                if body["roll_deg"] == -180.0:
+                    body["roll_deg"] = 180.0
+                w.add_message(ids["/gps/attitude"], t, json.dumps(body).encode(), t, seq)
+        w.finish()
+    return rows[-1][0] - t0
+
+
+def run(*args):
+    out = subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True)
+    if out.returncode != 0:
+        raise SystemExit(f"{args}: {out.stderr}")
+    return out
+
+
+def fuse(raw, fused, *args):
+    summary = run("fuse", raw, "-o", fused, *args).stderr.strip().splitlines()[-1]
+    gps = summary.split("GPS: ")[1]
+    accepted = int(gps.split(" fused")[0])
+    gated = int(gps.split(", ")[1].split(" gated")[0])
+    resets = int(summary.split(" resets")[0].rsplit("; ", 1)[1])
+    return accepted, gated, resets
+
+
+def mul(a, b):
+    return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+
+
+def expm(v):
+    th = math.sqrt(sum(x * x for x in v))
+    if th < 1e-15:
+        return [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    k = [x / th for x in v]
+    kx = [[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]]
+    kk = mul(kx, kx)
+    s, c = math.sin(th), 1.0 - math.cos(th)
+    return [[(1.0 if i == j else 0.0) + s * kx[i][j] + c * kk[i][j] for j in range(3)]
+            for i in range(3)]
+
+
+def angle_between(a, b):
+    tr = sum(a[k][i] * b[k][i] for i in range(3) for k in range(3))
+    return math.degrees(math.acos(max(-1.0, min(1.0, (tr - 1.0) / 2.0))))
+
+
+def consistency(rows, conjugate, span=50, step=25):
+    """rms and worst, °, of the gyro integrated over `span` samples from the truth against
+    the truth at the end, every `step` samples."""
+    errs = []
+    for s in range(0, len(rows) - span - 1, step):
+        r = ned_from_body(rows[s][1:5], conjugate)
+        for k in range(s + 1, s + span + 1):
+            dt = rows[k][0] - rows[k - 1][0]
+            r = mul(r, expm([x * dt for x in body_rate(rows[k][8:11])]))
+        errs.append(angle_between(r, ned_from_body(rows[s + span][1:5], conjugate)))
+    return math.sqrt(sum(e * e for e in errs) / len(errs)), max(errs)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("dir", type=Path, help="a checkout of RepoIMU")
+    ap.add_argument("--trials", default="TStick_Test*_Trial*.csv")
+    ap.add_argument("--profile", action="append", help="gyro profile (default: mems)")
+    ap.add_argument("--fuse-arg", action="append", default=[], help="one more argument for fuse")
+    ap.add_argument("--consistency", action="store_true")
+    args = ap.parse_args()
+    files = sorted((args.dir / "TStick").glob(args.trials))
+    if not files:
+        raise SystemExit(f"{args.dir / 'TStick'}: no {args.trials}")
+    if args.consistency:
+        print("| trial | gyro over 0.5 s against the truth, rms / worst ° (quaternion as given) | (conjugated) |")
+        print("|---|---|---|")
+        for path in files:
+            rows = read(path)
+            a, b = consistency(rows, False), consistency(rows, True)
+            print(f"| {path.stem} | {a[0]:.2f} / {a[1]:.2f} | {b[0]:.2f} / {b[1]:.2f} |")
+        return
+    work = Path(tempfile.mkdtemp(prefix="glass-repoimu-"))
+    print("| trial | profile | fixes fused | resets | modes (share of samples) | rotation rms / max ° | inside 1σ (yaw/pitch/roll) |")
+    print("|---|---|---|---|---|---|---|")
+    for n, path in enumerate(files):
+        raw = work / f"{path.stem}.mcap"
+        secs = convert(read(path), raw, n + 1)
+        for profile in args.profile or ["mems"]:
+            fused = work / f"{path.stem}-{profile}.mcap"
+            accepted, gated, resets = fuse(raw, fused, "--profile", profile, *args.fuse_arg)
+            rep = json.loads(run("eval", fused, "--json").stdout)
+            total = sum(rep["modes"].values()) or 1
+            modes = ", ".join(f"{k} {100 * v / total:.0f} %" for k, v in
+                              sorted(rep["modes"].items(), key=lambda kv: -kv[1]))
+            after = rep["after_first_fix"]
+            inside = rep.get("within_1sigma") or {}
+            inside_txt = " / ".join(f"{100 * inside.get(a, float('nan')):.0f}"
+                                    for a in ("yaw", "pitch", "roll")) if inside else "-"
+            name = path.stem.replace("TStick_", "")
+            print(f"| {name} ({secs:.0f} s) | {profile} | {accepted} of {accepted + gated} | "
+                  f"{resets} | {modes} | {after['rotation_rms_deg']:.2f} / "
+                  f"{after['rotation_max_deg']:.2f} | {inside_txt} % |", flush=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
