@@ -18,7 +18,7 @@ heading is arbitrary, which a GPS attitude made from it shares). `--consistency`
 those frames, no filter: the gyro integrated over 0.5 s from the truth against the truth
 there, with the quaternion as given and conjugated.
 
-Needs numpy and mcap (pip) and a release build.
+Needs the Python `mcap` package (pip) and a release build.
 """
 
 import argparse
