@@ -578,8 +578,8 @@ fn a_reset_onto_a_stale_fix_is_undone_by_three_that_agree() {
 #[test]
 fn nothing_non_finite_comes_out_of_hostile_input() {
     let mut rng = glass_sim::rng::Rng::new(99);
-    // Both forms; the quaternion form also with the motion noise, the rate-map states and a
-    // temperature fit.
+    // Both forms; the quaternion form also with the motion noise, the rate-map states, the
+    // slow-error states and a temperature fit.
     let mems = Config {
         motion_noise: 0.01,
         temperature: Some(glass_core::TemperatureModel {
@@ -596,6 +596,16 @@ fn nothing_non_finite_comes_out_of_hostile_input() {
             Formulation::Quaternion,
             Config {
                 rate_map_states: Some(glass_core::RateMapStates::mems(true)),
+                ..mems
+            },
+        ),
+        (
+            Formulation::Quaternion,
+            Config {
+                gps_slow_error: Some(glass_core::SlowErrorStates {
+                    sigma_rad: [0.3f64.to_radians(); 3],
+                    tau_secs: 60.0,
+                }),
                 ..mems
             },
         ),
@@ -617,10 +627,21 @@ fn nothing_non_finite_comes_out_of_hostile_input() {
                     pitch_rad: rng.gaussian() * 3.0,
                     roll_rad: rng.gaussian() * 10.0,
                 };
-                let _ = f.correct(t, &fix(e));
+                // Some fixes state a slow 1σ, from none to absurd.
+                let slow = [0.0, 1e-9, 0.01, 1e200][k % 4];
+                let mut g = fix(e);
+                if k % 3 == 0 {
+                    g.slow_sigma_rad = Some([slow, 0.5 * slow, 2.0 * slow]);
+                }
+                let _ = f.correct(t, &g);
             }
             let est = f.estimate();
             assert!(est.attitude.is_finite(), "{formulation:?} step {k}");
+            assert!(
+                f.slow_error_estimate()
+                    .is_none_or(|c| c.iter().all(|x| x.is_finite())),
+                "{formulation:?} step {k}"
+            );
             assert!(
                 est.sigma_rad
                     .iter()

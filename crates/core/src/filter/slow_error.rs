@@ -59,7 +59,11 @@ impl SlowError {
     /// A fix's own slow 1σ per Euler axis, rad: the stationary 1σ from here on (the
     /// covariance follows it within the correlation time).
     pub(super) fn set_sigma(&mut self, sigma_rad: [f64; 3]) {
-        self.var = Vector3::from(sigma_rad).map(|s| s * s);
+        // Beyond π an angle's 1σ says nothing more (and its square could overflow).
+        self.var = Vector3::from(sigma_rad).map(|s| {
+            let s = s.min(std::f64::consts::PI);
+            s * s
+        });
     }
 
     /// The estimate of the fixes' slow error `[yaw, pitch, roll]`, rad.
@@ -220,6 +224,17 @@ mod tests {
         let p_now = whole(&pxx_new, &s);
         let full = h_id * p_now * h_id.transpose();
         assert!((full - p_now.fixed_view::<3, 3>(0, 0) - extra).amax() < 1e-15);
+    }
+
+    #[test]
+    fn a_fix_s_slow_sigma_sizes_the_states_within_an_angle() {
+        let (_, mut s) = filled();
+        s.set_sigma([0.001, 0.0, 1e200]);
+        let pi2 = std::f64::consts::PI * std::f64::consts::PI;
+        assert_eq!(s.var, nalgebra::Vector3::new(1e-6, 0.0, pi2));
+        // The covariance follows it: no overflow, the decayed prior plus the drive.
+        s.fold(&Matrix6::identity(), 30.0);
+        assert!(s.pcc.iter().all(|x| x.is_finite()));
     }
 
     #[test]
