@@ -204,9 +204,11 @@ def main():
     work = Path(tempfile.mkdtemp(prefix="glass-repoimu-"))
     print("| trial | profile | fixes fused | resets | modes (share of samples) | rotation rms / max ° | inside 1σ (yaw/pitch/roll) |")
     print("|---|---|---|---|---|---|---|")
-    for n, path in enumerate(files):
+    for path in files:
         raw = work / f"{path.stem}.mcap"
-        secs = convert(read(path), raw, n + 1)
+        # The GPS noise's seed from the trial's name, whatever else is run.
+        seed = int("".join(c for c in path.stem if c.isdigit()))
+        secs = convert(read(path), raw, seed)
         for profile in args.profile or ["mems"]:
             fused = work / f"{path.stem}-{profile}.mcap"
             accepted, gated, resets = fuse(raw, fused, "--profile", profile, *args.fuse_arg)

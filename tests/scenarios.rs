@@ -901,3 +901,81 @@ fn the_longest_outage_before_failed_is_the_sigma_or_the_time_limit() {
         );
     }
 }
+
+/// A box waved by hand (the RepoIMU trials of docs/fusion.md): turning at up to 200 °/s
+/// all the time, a MEMS gyro with its motion noise, fixes at 2 Hz. The motion keeps the
+/// bias 1σ well above what a still coast would want, but its share of a 10 s coast is far
+/// below what the motion itself adds: the mode says `aided` once it is (before that rule,
+/// `aligning` for the whole minute), and the truth stays inside the 1σ.
+#[test]
+fn a_box_waved_by_hand_is_aided_once_its_biases_are_known_as_well_as_the_motion_allows() {
+    use nalgebra::UnitQuaternion;
+    let cfg = Config {
+        noise: GyroProfile::Mems.noise_model(),
+        motion_noise: GyroProfile::Mems.motion_noise(),
+        ..Config::default()
+    };
+    let mut f = Ahrs::new(cfg).unwrap();
+    let mut rng = glass_sim::rng::Rng::new(5);
+    let rate = |t: f64| {
+        Vector3::new(
+            2.5 * (1.3 * t).sin(),
+            1.8 * (0.7 * t + 1.0).cos(),
+            3.0 * (0.45 * t + 2.0).sin(),
+        )
+    };
+    let bias = Vector3::new(0.4f64, -0.3, 0.2).map(f64::to_radians);
+    // The rate-map error the profile's 1 % motion noise stands for: scale factors and
+    // cross-axis couplings of that order.
+    let map = Matrix3::new(
+        1.01, 0.004, -0.003, -0.005, 0.992, 0.002, 0.003, -0.004, 1.006,
+    );
+    let dt = 0.01;
+    let mut q = UnitQuaternion::identity();
+    let (mut aided_from, mut inside, mut n) = (None, [0u32; 3], 0u32);
+    for k in 1..=6000u64 {
+        let t = k as f64 * dt;
+        let w = rate(t - dt / 2.0);
+        q *= UnitQuaternion::from_scaled_axis(w * dt);
+        let noise = Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()) * 0.002;
+        let t_ns = k * 10_000_000;
+        f.propagate(t_ns, &(map * w + bias + noise));
+        let truth = Euler::from_quaternion(&q);
+        if k % 50 == 0 {
+            let e = Euler {
+                yaw_rad: truth.yaw_rad + rng.gaussian() * 0.2f64.to_radians(),
+                pitch_rad: truth.pitch_rad + rng.gaussian() * 0.1f64.to_radians(),
+                roll_rad: truth.roll_rad + rng.gaussian() * 0.15f64.to_radians(),
+            };
+            let _ = f.correct(t_ns, &fix(e));
+        }
+        let est = f.estimate();
+        if est.mode == Mode::Aided {
+            aided_from.get_or_insert(t);
+        }
+        if t > 10.0 {
+            let e = est.attitude;
+            let err = [
+                wrap_pi(e.yaw_rad - truth.yaw_rad),
+                e.pitch_rad - truth.pitch_rad,
+                wrap_pi(e.roll_rad - truth.roll_rad),
+            ];
+            n += 1;
+            for i in 0..3 {
+                inside[i] += u32::from(err[i].abs() <= est.sigma_rad[i]);
+            }
+        }
+    }
+    let inside = inside.map(|k| f64::from(k) / f64::from(n));
+    println!(
+        "aided from {aided_from:?} s; inside 1σ {inside:?}; {:?}",
+        f.counters()
+    );
+    assert_eq!(f.counters().resets, 0);
+    assert!(aided_from.is_some_and(|t| t < 20.0), "{aided_from:?}");
+    assert_eq!(f.mode(), Mode::Aided);
+    assert!(
+        inside.iter().all(|x| (0.55..=0.9).contains(x)),
+        "{inside:?}"
+    );
+}

@@ -152,6 +152,9 @@ pub struct Ahrs {
     /// Innovation of the last gated-out fix, to tell a persistent offset from random jumps.
     last_rejected_innovation: Option<Vector3<f64>>,
     converged: bool,
+    /// The biases known as well as the motion lets a coast be known (`biases_known(true)`):
+    /// `aided` without `converged`'s weight against the fixes.
+    aided_in_motion: bool,
     /// The steady-state posterior for fixes whose reported 1σ is not the design's, with
     /// that 1σ: what convergence is judged against for them.
     fix_steady: Option<([f64; 3], Matrix6<f64>)>,
@@ -171,6 +174,10 @@ pub struct Ahrs {
     /// any came, [`Ahrs::set_specific_force`]): what the g-sensitivity states see.
     force_off_level: Option<Vector3<f64>>,
     next_sigma_check_ns: u64,
+    /// [`Config::motion_noise`]'s attitude variance per second over the latest fold, per
+    /// body axis, rad²/s: what the motion kept up would add while coasting
+    /// (`Ahrs::biases_known`).
+    motion_var_per_sec: Vector3<f64>,
     /// [`Config::aiding_timeout_secs`] in ns, for the per-sample check.
     aiding_timeout_ns: u64,
     /// How far the estimate is carried forward, s: [`Config::gyro_lag_secs`], or the
@@ -231,6 +238,7 @@ impl Ahrs {
             accepted_at_reset: 0,
             last_rejected_innovation: None,
             converged: false,
+            aided_in_motion: false,
             fix_steady: None,
             slow_var: [0.0; 3],
             failed: false,
@@ -248,6 +256,7 @@ impl Ahrs {
             g_bias: Vector3::zeros(),
             force_off_level: None,
             next_sigma_check_ns: 0,
+            motion_var_per_sec: Vector3::zeros(),
             aiding_timeout_ns: (cfg.aiding_timeout_secs.max(0.0) * 1e9) as u64,
             lead_secs: lead_secs(&cfg, cfg.gps_delay_secs),
             delay_secs: cfg.gps_delay_secs,
@@ -659,10 +668,16 @@ impl Ahrs {
                     self.cov.steady = true;
                     self.cov.p = self.steady.posterior;
                 }
-            } else if self.cfg.motion_noise > 0.0 && self.biases_known() {
+            } else if self.cfg.motion_noise > 0.0 {
                 // In motion the attitude's own variance is the motion noise's, which the
-                // design knows nothing of: converged once the biases are.
-                self.converged = true;
+                // design knows nothing of: converged once the biases are. Known as well as
+                // the motion itself lets a coast be known, the estimate is `aided` without
+                // claiming more (a reset still needs only a few agreeing fixes).
+                if self.biases_known(false) {
+                    self.converged = true;
+                } else if self.biases_known(true) {
+                    self.aided_in_motion = true;
+                }
             }
         } else if let Some(target) = fix.sigma_rad.and_then(|s| self.steady_posterior_for(s))
             && self.near_steady_state(&target)
@@ -851,7 +866,7 @@ impl Ahrs {
         if self.coasting() {
             return Mode::Coasting;
         }
-        if self.converged {
+        if self.converged || self.aided_in_motion {
             Mode::Aided
         } else {
             Mode::Aligning
@@ -1126,12 +1141,23 @@ impl Ahrs {
     /// bias 1σ that takes many minutes of motion to reach, long after the attitude is as
     /// good as it gets; in fast motion the motion noise keeps the attitude's 1σ above the
     /// design's, and the bias 1σ stops falling where its share is already the smaller).
-    fn biases_known(&self) -> bool {
+    /// `with_motion`: that 1σ plus what the latest interval's motion noise, kept up for the
+    /// coast, would add (a box turning all the time, waved by hand: there the bias cannot
+    /// be known better than the motion lets it, and a coast would cost the motion's share
+    /// anyway).
+    fn biases_known(&self, with_motion: bool) -> bool {
         let p = self.judged_covariance();
         let f2 = self.cfg.converged_factor * self.cfg.converged_factor;
         let post = &self.steady.posterior;
         (0..3).all(|i| {
-            let attitude_var = post[(i, i)].max(p[(i, i)]);
+            // What the coast would cost anyway: the attitude's 1σ, and the motion of the
+            // latest interval kept up for the coast's length.
+            let motion = if with_motion {
+                self.motion_var_per_sec[i] * KNOWN_BIAS_COAST_SECS
+            } else {
+                0.0
+            };
+            let attitude_var = post[(i, i)].max(p[(i, i)]) + motion;
             let enough = attitude_var / (KNOWN_BIAS_COAST_SECS * KNOWN_BIAS_COAST_SECS);
             p[(3 + i, 3 + i)] <= (f2 * post[(3 + i, 3 + i)]).max(enough)
         })
@@ -1265,9 +1291,11 @@ impl Ahrs {
         let m = self.rate_map();
         let (mut phi, mut q) = discrete_model(&self.noise, &self.rrw, &m, dt);
         let now = self.quaternion();
+        self.motion_var_per_sec = Vector3::zeros();
         if let Some(qm) = self.motion_covariance(&now) {
             let mut q_aa = q.fixed_view_mut::<3, 3>(0, 0);
             q_aa += qm;
+            self.motion_var_per_sec = qm.diagonal() / dt;
         }
         if self.frame == ErrorFrame::Body {
             // Body-frame error rotates with the body: Φ_aa = Rᵀ over the interval; the bias
