@@ -902,7 +902,7 @@ fn the_longest_outage_before_failed_is_the_sigma_or_the_time_limit() {
     }
 }
 
-/// A box waved by hand (the RepoIMU trials of docs/fusion.md): turning at up to 200 °/s
+/// A box waved by hand (the `RepoIMU` trials of docs/fusion.md): turning at up to 200 °/s
 /// all the time, a MEMS gyro with its motion noise, fixes at 2 Hz. The motion keeps the
 /// bias 1σ well above what a still coast would want, but its share of a 10 s coast is far
 /// below what the motion itself adds: the mode says `aided` once it is (before that rule,

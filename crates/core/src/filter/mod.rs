@@ -105,6 +105,19 @@ struct Covariance {
     steady: bool,
 }
 
+/// How far the filter has settled (the mode's `aligning` or `aided`), in order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Convergence {
+    /// Not yet.
+    Aligning,
+    /// The biases known as well as the motion lets a coast be known
+    /// (`Ahrs::biases_known(true)`): `aided`, without `Converged`'s weight against the
+    /// fixes (a reset still needs only a few agreeing ones) or its biases kept through one.
+    AidedInMotion,
+    /// Near the steady state, or the biases known (`Ahrs::biases_known(false)`).
+    Converged,
+}
+
 /// The attitude filter. Create with [`Ahrs::new`]; feed with [`Ahrs::propagate`] and
 /// [`Ahrs::correct`] in time order.
 #[derive(Clone, Debug)]
@@ -151,10 +164,7 @@ pub struct Ahrs {
     accepted_at_reset: u64,
     /// Innovation of the last gated-out fix, to tell a persistent offset from random jumps.
     last_rejected_innovation: Option<Vector3<f64>>,
-    converged: bool,
-    /// The biases known as well as the motion lets a coast be known (`biases_known(true)`):
-    /// `aided` without `converged`'s weight against the fixes.
-    aided_in_motion: bool,
+    convergence: Convergence,
     /// The steady-state posterior for fixes whose reported 1σ is not the design's, with
     /// that 1σ: what convergence is judged against for them.
     fix_steady: Option<([f64; 3], Matrix6<f64>)>,
@@ -237,8 +247,7 @@ impl Ahrs {
             last_fix_ns: None,
             accepted_at_reset: 0,
             last_rejected_innovation: None,
-            converged: false,
-            aided_in_motion: false,
+            convergence: Convergence::Aligning,
             fix_steady: None,
             slow_var: [0.0; 3],
             failed: false,
@@ -661,7 +670,7 @@ impl Ahrs {
             .is_none_or(|_| (r_euler - design_r).norm() <= 0.1 * design_r.norm());
         if design_fix {
             if self.near_steady_state(&self.steady.posterior) {
-                self.converged = true;
+                self.convergence = Convergence::Converged;
                 // The designed steady state has no rate-map or slow-error states: with
                 // them, the Kalman gain goes on.
                 if self.gyro_map.is_none() && self.slow.is_none() {
@@ -674,15 +683,15 @@ impl Ahrs {
                 // the motion itself lets a coast be known, the estimate is `aided` without
                 // claiming more (a reset still needs only a few agreeing fixes).
                 if self.biases_known(false) {
-                    self.converged = true;
+                    self.convergence = Convergence::Converged;
                 } else if self.biases_known(true) {
-                    self.aided_in_motion = true;
+                    self.convergence = self.convergence.max(Convergence::AidedInMotion);
                 }
             }
         } else if let Some(target) = fix.sigma_rad.and_then(|s| self.steady_posterior_for(s))
             && self.near_steady_state(&target)
         {
-            self.converged = true;
+            self.convergence = Convergence::Converged;
         }
         self.aided_ns = [Some(t_ns); 3];
         self.slow_var = self.fix_slow_var(fix);
@@ -800,7 +809,7 @@ impl Ahrs {
         }
         // Just reset (from `failed`, or onto a persistent offset), the attitude rests on
         // one fix, which may have been stale or wrong: three that agree outweigh it.
-        let settled = self.converged
+        let settled = self.convergence == Convergence::Converged
             && self.counters.gps_accepted - self.accepted_at_reset >= SETTLED_AFTER_FIXES;
         let limit = if settled {
             self.cfg.reset_after_rejections
@@ -866,7 +875,7 @@ impl Ahrs {
         if self.coasting() {
             return Mode::Coasting;
         }
-        if self.converged || self.aided_in_motion {
+        if self.convergence > Convergence::Aligning {
             Mode::Aided
         } else {
             Mode::Aligning
@@ -1060,7 +1069,7 @@ impl Ahrs {
         let mut p = Matrix6::zeros();
         p.fixed_view_mut::<3, 3>(0, 0)
             .copy_from(&self.measurement_covariance(r_euler));
-        let bias_var = if first || !self.converged {
+        let bias_var = if first || self.convergence != Convergence::Converged {
             Vector3::from(self.cfg.noise.gyro_bias_initial_rad_per_sec).map(|s| s * s)
         } else {
             // Keep what was learnt about the biases, but no longer claim steady state.
