@@ -476,6 +476,11 @@ impl Ahrs {
         }
         let delay_r = self.delay_covariance();
         let r = self.measurement_covariance(&r_euler) + delay_r;
+        if self.slow.is_some() {
+            // The slow error's estimate decays to the fix's time before the fix is compared
+            // with it (the Kalman gain runs always with these states: no steady state).
+            self.fold_covariance(t_ns);
+        }
         let (innovation, body_from_euler) = self.fix_innovation(t_ns, &fix.attitude);
 
         // Prior covariance at the fix: the steady state when on schedule, else propagated.
