@@ -21,36 +21,21 @@ Needs h5py (pip) and a release build.
 import argparse
 import json
 import math
-import os
 import random
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-BIN = Path(os.environ.get("GLASS_AHRS_BIN", ROOT / "target" / "release" / "glass-ahrs"))
+from real_log import HEADER, RULE, ROOT, euler_deg, row, start
+
 DATA = ROOT.parent / "shared" / "data" / "broad"
 TRIALS = ["05_undisturbed_slow_rotation_with_breaks_B", "07_undisturbed_fast_rotation_B"]
 GPS_SIGMA_DEG = (0.2, 0.1, 0.15)
 
 
-def euler_deg(m):
-    yaw = math.degrees(math.atan2(m[1][0], m[0][0])) % 360.0
-    pitch = math.degrees(-math.asin(max(-1.0, min(1.0, m[2][0]))))
-    roll = math.degrees(math.atan2(m[2][1], m[2][2]))
-    if yaw >= 360.0:
-        yaw = 0.0
-    if roll <= -180.0:
-        roll = 180.0
-    return yaw, pitch, roll
-
-
 def convert(trial, out, outage):
     import h5py
-    from mcap.writer import CompressionType, Writer
 
-    schemas = ROOT / "crates" / "format" / "src" / "schemas"
     rng = random.Random(1)
     with h5py.File(DATA / f"{trial}.hdf5", "r") as h:
         gyr = h["imu_gyr"][:]
@@ -59,13 +44,7 @@ def convert(trial, out, outage):
         rate = float(h.attrs["sampling_rate"])
     rot = rotations(quat)
     with open(out, "wb") as f:
-        w = Writer(f, compression=CompressionType.ZSTD)
-        w.start(profile="", library="glass-ahrs benches/broad.py")
-        ids = {}
-        for topic, name in [("/imu/gyro", "Gyro"), ("/imu/accel", "Accel"),
-                            ("/gps/attitude", "GpsAttitude"), ("/truth/attitude", "Truth")]:
-            sid = w.register_schema(f"glass_ahrs.{name}", "jsonschema", (schemas / f"{name}.json").read_bytes())
-            ids[topic] = w.register_channel(topic, "json", sid)
+        w, ids = start(f, "glass-ahrs benches/broad.py")
         next_gps = 0.5
         seq = 0
         for k in range(len(gyr)):
@@ -98,24 +77,6 @@ def convert(trial, out, outage):
                     w.add_message(ids["/gps/attitude"], t, json.dumps(body).encode(), t, seq)
         w.finish()
     return len(gyr) / rate
-
-
-def run(*args):
-    out = subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True)
-    if out.returncode != 0:
-        raise SystemExit(f"{args}: {out.stderr}")
-    return out
-
-
-def fuse(raw, fused, *args):
-    """`fuse RAW -o FUSED ARGS…`: the fixes fused, gated out and the resets, from its
-    summary line."""
-    summary = run("fuse", raw, "-o", fused, *args).stderr.strip().splitlines()[-1]
-    gps = summary.split("GPS: ")[1]
-    accepted = int(gps.split(" fused")[0])
-    gated = int(gps.split(", ")[1].split(" gated")[0])
-    resets = int(summary.split(" resets")[0].rsplit("; ", 1)[1])
-    return accepted, gated, resets
 
 
 OUTAGE_END_S = 90.0
@@ -217,25 +178,15 @@ def main():
         return
     work = Path(tempfile.mkdtemp(prefix="glass-broad-"))
     again = " aided again after the outage |" if args.outage else ""
-    print("| trial | profile | fixes fused | resets | modes (share of samples) | rotation rms / max ° | inside 1σ (yaw/pitch/roll) |" + again)
-    print("|---|---|---|---|---|---|---|" + ("---|" if args.outage else ""))
+    print(HEADER + again)
+    print(RULE + ("---|" if args.outage else ""))
     for trial in TRIALS:
         raw = work / f"{trial}.mcap"
         secs = convert(trial, raw, args.outage)
         for profile in ["horizon", "fog", "mems"]:
             fused = work / f"{trial}-{profile}.mcap"
             extra = (["--adaptive-noise"] if args.adaptive else []) + args.fuse_arg
-            accepted, gated, resets = fuse(raw, fused, "--profile", profile, *extra)
-            rep = json.loads(run("eval", fused, "--json").stdout)
-            total = sum(rep["modes"].values()) or 1
-            modes = ", ".join(f"{k} {100 * v / total:.0f} %" for k, v in
-                              sorted(rep["modes"].items(), key=lambda kv: -kv[1]))
-            after = rep["after_first_fix"]
-            inside = rep.get("within_1sigma") or {}
-            inside_txt = " / ".join(f"{100 * inside.get(a, float('nan')):.0f}" for a in ("yaw", "pitch", "roll")) \
-                if inside else "-"
-            print(f"| {trial[:2]} ({secs:.0f} s) | {profile} | {accepted} of {accepted + gated} | {resets} | "
-                  f"{modes} | {after['rotation_rms_deg']:.2f} / {after['rotation_max_deg']:.2f} | {inside_txt} % |", end="")
+            print(row(f"{trial[:2]} ({secs:.0f} s)", profile, raw, fused, *extra), end="")
             if args.outage:
                 s = aided_again_s(fused)
                 print(" never |" if s is None else f" {s:.1f} s |", end="")

@@ -25,15 +25,13 @@ import argparse
 import csv
 import json
 import math
-import os
 import random
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-BIN = Path(os.environ.get("GLASS_AHRS_BIN", ROOT / "target" / "release" / "glass-ahrs"))
+from real_log import HEADER, RULE, euler_deg, row, start
+
 GPS_SIGMA_DEG = (0.2, 0.1, 0.15)
 RATE_HZ = 100.0
 
@@ -80,31 +78,10 @@ def body_rate(g):
     return (g[0], -g[1], -g[2])
 
 
-def euler_deg(m):
-    yaw = math.degrees(math.atan2(m[1][0], m[0][0])) % 360.0
-    pitch = math.degrees(-math.asin(max(-1.0, min(1.0, m[2][0]))))
-    roll = math.degrees(math.atan2(m[2][1], m[2][2]))
-    if yaw >= 360.0:
-        yaw = 0.0
-    if roll <= -180.0:
-        roll = 180.0
-    return yaw, pitch, roll
-
-
 def convert(rows, out, seed):
-    from mcap.writer import CompressionType, Writer
-
-    schemas = ROOT / "crates" / "format" / "src" / "schemas"
     rng = random.Random(seed)
     with open(out, "wb") as f:
-        w = Writer(f, compression=CompressionType.ZSTD)
-        w.start(profile="", library="glass-ahrs benches/repoimu.py")
-        ids = {}
-        for topic, name in [("/imu/gyro", "Gyro"), ("/imu/accel", "Accel"),
-                            ("/gps/attitude", "GpsAttitude"), ("/truth/attitude", "Truth")]:
-            sid = w.register_schema(f"glass_ahrs.{name}", "jsonschema",
-                                    (schemas / f"{name}.json").read_bytes())
-            ids[topic] = w.register_channel(topic, "json", sid)
+        w, ids = start(f, "glass-ahrs benches/repoimu.py")
         t0 = rows[0][0]
         next_gps = 0.5
         for seq, row in enumerate(rows, 1):
@@ -130,22 +107,6 @@ def convert(rows, out, seed):
                 w.add_message(ids["/gps/attitude"], t, json.dumps(body).encode(), t, seq)
         w.finish()
     return rows[-1][0] - t0
-
-
-def run(*args):
-    out = subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True)
-    if out.returncode != 0:
-        raise SystemExit(f"{args}: {out.stderr}")
-    return out
-
-
-def fuse(raw, fused, *args):
-    summary = run("fuse", raw, "-o", fused, *args).stderr.strip().splitlines()[-1]
-    gps = summary.split("GPS: ")[1]
-    accepted = int(gps.split(" fused")[0])
-    gated = int(gps.split(", ")[1].split(" gated")[0])
-    resets = int(summary.split(" resets")[0].rsplit("; ", 1)[1])
-    return accepted, gated, resets
 
 
 def mul(a, b):
@@ -202,8 +163,8 @@ def main():
             print(f"| {path.stem} | {a[0]:.2f} / {a[1]:.2f} | {b[0]:.2f} / {b[1]:.2f} |")
         return
     work = Path(tempfile.mkdtemp(prefix="glass-repoimu-"))
-    print("| trial | profile | fixes fused | resets | modes (share of samples) | rotation rms / max ° | inside 1σ (yaw/pitch/roll) |")
-    print("|---|---|---|---|---|---|---|")
+    print(HEADER)
+    print(RULE)
     for path in files:
         raw = work / f"{path.stem}.mcap"
         # The GPS noise's seed from the trial's name, whatever else is run.
@@ -211,19 +172,8 @@ def main():
         secs = convert(read(path), raw, seed)
         for profile in args.profile or ["mems"]:
             fused = work / f"{path.stem}-{profile}.mcap"
-            accepted, gated, resets = fuse(raw, fused, "--profile", profile, *args.fuse_arg)
-            rep = json.loads(run("eval", fused, "--json").stdout)
-            total = sum(rep["modes"].values()) or 1
-            modes = ", ".join(f"{k} {100 * v / total:.0f} %" for k, v in
-                              sorted(rep["modes"].items(), key=lambda kv: -kv[1]))
-            after = rep["after_first_fix"]
-            inside = rep.get("within_1sigma") or {}
-            inside_txt = " / ".join(f"{100 * inside.get(a, float('nan')):.0f}"
-                                    for a in ("yaw", "pitch", "roll")) if inside else "-"
-            name = path.stem.replace("TStick_", "")
-            print(f"| {name} ({secs:.0f} s) | {profile} | {accepted} of {accepted + gated} | "
-                  f"{resets} | {modes} | {after['rotation_rms_deg']:.2f} / "
-                  f"{after['rotation_max_deg']:.2f} | {inside_txt} % |", flush=True)
+            name = f"{path.stem.replace('TStick_', '')} ({secs:.0f} s)"
+            print(row(name, profile, raw, fused, *args.fuse_arg), flush=True)
 
 
 if __name__ == "__main__":
