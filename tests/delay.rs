@@ -308,18 +308,16 @@ fn the_commands_measure_and_refuse_what_is_out_of_range() {
             "--gyro-lag-ms must be from 0 to 100",
         ),
     ] {
-        let target = dir.path().join("never.mcap");
         let mut cmd = common::bin();
         cmd.args(&args);
         if args[0] == "fuse" {
             cmd.arg(&rec);
         }
-        let run = cmd.arg("-o").arg(&target).output().unwrap();
-        let stderr = String::from_utf8_lossy(&run.stderr);
-        assert!(
-            !run.status.success() && stderr.contains(says),
-            "{args:?}: {stderr}"
+        common::refused(
+            cmd,
+            &dir.path().join("never.mcap"),
+            says,
+            &format!("{args:?}"),
         );
-        assert!(!target.exists());
     }
 }

@@ -8,7 +8,25 @@
 mod common;
 
 use common::{bin, ok};
-use glass_ahrs::eval::{DEFAULT_BIAS_TOLERANCE_DPS, load};
+use glass_ahrs::eval::{DEFAULT_BIAS_TOLERANCE_DPS, Report, load};
+use std::path::Path;
+
+/// `fuse REC -o OUT EXTRA…` (into `dir`), which must succeed: its evaluation and stderr.
+fn fused(dir: &Path, rec: &Path, extra: &[&str]) -> (Report, String) {
+    let out_path = dir.join("fused.mcap");
+    let out = bin()
+        .arg("fuse")
+        .arg(rec)
+        .arg("-o")
+        .arg(&out_path)
+        .args(extra)
+        .output()
+        .unwrap();
+    ok(&out);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    let report = load(&out_path, DEFAULT_BIAS_TOLERANCE_DPS, |_| {}).unwrap();
+    (report, stderr)
+}
 
 #[test]
 fn fuse_with_the_slow_error_states_keeps_the_sigma_honest_and_says_what_they_learnt() {
@@ -26,26 +44,12 @@ fn fuse_with_the_slow_error_states_keeps_the_sigma_honest_and_says_what_they_lea
         .arg(&rec)
         .output()
         .unwrap());
-    let fused = |extra: &[&str]| {
-        let out_path = dir.path().join("fused.mcap");
-        let out = bin()
-            .arg("fuse")
-            .arg(&rec)
-            .arg("-o")
-            .arg(&out_path)
-            .args(extra)
-            .output()
-            .unwrap();
-        ok(&out);
-        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-        let report = load(&out_path, DEFAULT_BIAS_TOLERANCE_DPS, |_| {}).unwrap();
-        (report, stderr)
-    };
+    let fused = |extra: &[&str]| fused(dir.path(), &rec, extra);
     let (without, said) = fused(&[]);
     assert!(!said.contains("slow error"), "{said}");
     let (with, said) = fused(&["--gps-slow-error-deg", "0.3", "--gps-slow-error-tau", "60"]);
     assert!(said.contains("GPS slow error at the end"), "{said}");
-    let inside = |r: &glass_ahrs::eval::Report| {
+    let inside = |r: &Report| {
         [
             r.within_1sigma.yaw,
             r.within_1sigma.pitch,
@@ -95,21 +99,14 @@ fn the_slow_error_options_say_what_is_wrong_and_write_nothing() {
             "--gps-slow-error-deg needs the quaternion filter without rate-map states",
         ),
     ] {
-        let target = dir.path().join("never.mcap");
-        let run = bin()
-            .arg("fuse")
-            .arg(&rec)
-            .arg("-o")
-            .arg(&target)
-            .args(&args)
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&run.stderr);
-        assert!(
-            !run.status.success() && stderr.contains(says),
-            "{args:?}: {stderr}"
+        let mut cmd = bin();
+        cmd.arg("fuse").arg(&rec).args(&args);
+        common::refused(
+            cmd,
+            &dir.path().join("never.mcap"),
+            says,
+            &format!("{args:?}"),
         );
-        assert!(!target.exists());
     }
 }
 
@@ -127,18 +124,7 @@ fn a_receiver_that_states_its_slow_sigma_sizes_the_states() {
             .arg(&rec)
             .output()
             .unwrap());
-        let fused = |extra: &[&str]| {
-            let out_path = dir.path().join("fused.mcap");
-            ok(&bin()
-                .arg("fuse")
-                .arg(&rec)
-                .arg("-o")
-                .arg(&out_path)
-                .args(extra)
-                .output()
-                .unwrap());
-            load(&out_path, DEFAULT_BIAS_TOLERANCE_DPS, |_| {}).unwrap()
-        };
+        let fused = |extra: &[&str]| fused(dir.path(), &rec, extra).0;
         let without = fused(&[]);
         let with = fused(&["--gps-slow-error-deg", "0.2"]);
         let other = fused(&["--gps-slow-error-deg", "2"]);

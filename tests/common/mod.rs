@@ -36,6 +36,21 @@ pub fn ok(out: &Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
+/// Runs `cmd` with `-o target` added, which must fail saying `says` and leave `target`
+/// unwritten (`what` names the case in a failure).
+///
+/// # Panics
+/// If the command succeeds, says something else, or writes the output.
+pub fn refused(mut cmd: Command, target: &std::path::Path, says: &str, what: &str) {
+    let run = cmd.arg("-o").arg(target).output().unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        !run.status.success() && stderr.contains(says),
+        "{what}: {stderr}"
+    );
+    assert!(!target.exists(), "{what}: {} written", target.display());
+}
+
 /// What a box started with `--serve 127.0.0.1:0` prints first on stdout: the page's address
 /// (`HOST:PORT`, from the URL line) and, when `with_code` (a live box), the pairing code
 /// from the line after it.
