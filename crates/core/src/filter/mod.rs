@@ -476,19 +476,16 @@ impl Ahrs {
         }
         let delay_r = self.delay_covariance();
         let r = self.measurement_covariance(&r_euler) + delay_r;
-        if self.slow.is_some() {
-            // The slow error's estimate decays to the fix's time before the fix is compared
-            // with it (the Kalman gain runs always with these states: no steady state).
+        // Prior covariance at the fix: the steady state when on schedule, else propagated
+        // (the slow-error states' estimate with it, before the fix is compared with it).
+        let on_schedule = self.on_schedule(t_ns, fix.sigma_rad.is_some(), &r_euler, &delay_r);
+        if !on_schedule {
             self.fold_covariance(t_ns);
         }
         let (innovation, body_from_euler) = self.fix_innovation(t_ns, &fix.attitude);
-
-        // Prior covariance at the fix: the steady state when on schedule, else propagated.
-        let on_schedule = self.on_schedule(t_ns, fix.sigma_rad.is_some(), &r_euler, &delay_r);
         let s = if on_schedule {
             self.steady_prior_attitude + r
         } else {
-            self.fold_covariance(t_ns);
             let extra = match (&self.slow, &body_from_euler) {
                 (Some(slow), Some(w)) => slow.innovation_covariance(w),
                 _ => Matrix3::zeros(),
@@ -518,12 +515,14 @@ impl Ahrs {
             self.counters.gps_accepted += 1;
             return Ok(Correction::Constant { nis });
         }
-        if let Some(w) = body_from_euler {
-            self.correct_with_slow_error(&innovation, &s_inv, w);
-            return Ok(self.accepted(t_ns, fix, &r_euler, Correction::Kalman { nis }));
-        }
-        if self.gyro_map.is_some() {
-            self.correct_with_rate_map(&innovation, &s_inv, &r);
+        if self.gyro_map.is_some() || self.slow.is_some() {
+            let m = rate_map::Measurement {
+                h3: Matrix3::identity(),
+                z: innovation,
+                r,
+                s_inv,
+            };
+            self.update_attitude(&m, &body_from_euler.unwrap_or_else(Matrix3::zeros));
             return Ok(self.accepted(t_ns, fix, &r_euler, Correction::Kalman { nis }));
         }
         let prior = self.cov.p;
@@ -594,56 +593,22 @@ impl Ahrs {
         }
     }
 
-    /// The Kalman update of the whole state with the slow-error states, `w` the fix's `W`.
-    fn correct_with_slow_error(
+    /// The Kalman update of the whole state (with the rate-map or the slow-error states, if
+    /// any) by a measurement `m` of the attitude, whose rows `hc` read the slow error (`W`
+    /// for a full fix; zero for a partial one, which does not carry it, though the update
+    /// moves the states through their correlation with the attitude).
+    fn update_attitude<const K: usize>(
         &mut self,
-        innovation: &Vector3<f64>,
-        s_inv: &Matrix3<f64>,
-        w: Matrix3<f64>,
+        m: &rate_map::Measurement<K>,
+        hc: &nalgebra::SMatrix<f64, K, 3>,
     ) {
-        let Some(slow) = &mut self.slow else {
-            return;
-        };
-        let (dx, p) = slow.update(
-            &self.cov.p,
-            &slow_error::Measurement {
-                h3: Matrix3::identity(),
-                hc: w,
-                z: *innovation,
-            },
-            s_inv,
-        );
-        self.apply(&dx);
-        self.cov.p = p;
-    }
-
-    /// The Kalman update of the whole state with the rate-map states.
-    fn correct_with_rate_map(
-        &mut self,
-        innovation: &Vector3<f64>,
-        s_inv: &Matrix3<f64>,
-        r: &Matrix3<f64>,
-    ) {
-        self.update_attitude(&rate_map::Measurement {
-            h3: Matrix3::identity(),
-            z: *innovation,
-            r: *r,
-            s_inv: *s_inv,
-        });
-    }
-
-    /// The Kalman update of the whole state (with the rate-map states, if any) by a
-    /// measurement `m` of the attitude alone; the posterior in the Joseph form.
-    fn update_attitude<const K: usize>(&mut self, m: &rate_map::Measurement<K>) {
         let (dx, p) = match (&mut self.gyro_map, &mut self.slow) {
             (Some(rm), _) => rm.update(&self.cov.p, m),
-            // A partial fix: the slow error of full fixes is not in it (H_c = 0), but the
-            // update moves the states through their correlation with the attitude.
             (None, Some(slow)) => slow.update(
                 &self.cov.p,
                 &slow_error::Measurement {
                     h3: m.h3,
-                    hc: nalgebra::SMatrix::<f64, K, 3>::zeros(),
+                    hc: *hc,
                     z: m.z,
                 },
                 &m.s_inv,
@@ -1091,12 +1056,10 @@ impl Ahrs {
         if let Some(rm) = &mut self.gyro_map {
             rm.reset(first);
         }
-        if self.slow.is_some() {
-            let w = self.body_from_euler();
-            if let Some(slow) = &mut self.slow {
-                let mut p_aa = p.fixed_view_mut::<3, 3>(0, 0);
-                p_aa += slow.reset(&w);
-            }
+        let w = self.body_from_euler();
+        if let Some(slow) = &mut self.slow {
+            let mut p_aa = p.fixed_view_mut::<3, 3>(0, 0);
+            p_aa += slow.reset(&w);
         }
         self.cov = Covariance {
             p,

@@ -124,12 +124,14 @@ impl Ahrs {
             self.counters.gps_gated += 1;
             return Err(Rejection::Gated { nis });
         }
-        self.update_attitude(&super::rate_map::Measurement {
+        let m = super::rate_map::Measurement {
             h3: *h3,
             z: *z,
             r,
             s_inv,
-        });
+        };
+        // A partial fix does not carry the full fixes' slow error.
+        self.update_attitude(&m, &nalgebra::SMatrix::zeros());
         Ok(nis)
     }
 }
