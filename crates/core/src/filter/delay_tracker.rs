@@ -27,6 +27,10 @@ use std::collections::VecDeque;
 const MIN_DELAY_SECS: f64 = -0.1;
 /// The candidates' spacing, s.
 const STEP_SECS: f64 = 0.001;
+/// [`MIN_DELAY_SECS`] in ns (the candidates' shifts are taken in integers).
+const MIN_DELAY_NS: i128 = -100_000_000;
+/// [`STEP_SECS`] in ns.
+const STEP_NS: i128 = 1_000_000;
 /// Number of candidates: −100 to 400 ms.
 const CANDIDATES: usize = 501;
 /// Fix pairs further apart than this, s, are not compared (an outage between them).
@@ -376,8 +380,6 @@ impl Span {
 /// The `j`-th candidate delay, ns.
 fn candidate_ns(j: usize) -> i128 {
     // In integers: two of these a candidate, and a float's `round` is a library call.
-    const MIN_DELAY_NS: i128 = -100_000_000;
-    const STEP_NS: i128 = 1_000_000;
     MIN_DELAY_NS + j as i128 * STEP_NS
 }
 
