@@ -533,9 +533,16 @@ def level(args):
     s = Script(5)
     dev = Device(args.link)
     time.sleep(args.settle)
+    # Paced by the clock, not by sleeps: each sample is due 10 ms after the last and stamped
+    # with its own instant, so a starved writer sends a burst of correctly stamped samples,
+    # as a real IMU behind a busy link does (sleeping 10 ms a sample let the sensor's clock
+    # run slower than the host's under load, and the box rightly stopped trusting it).
     start = time.monotonic()
     k = 0
-    while time.monotonic() - start < args.secs:
+    while k * 0.01 < args.secs:
+        wait = start + k * 0.01 - time.monotonic()
+        if wait > 0:
+            time.sleep(wait)
         s.t_us += 10_000
         body = "GYRO,%d,%.4f,%.4f,%.4f" % (
             s.t_us, 0.02 + s.rng.gauss(0, 0.05), -0.01 + s.rng.gauss(0, 0.05), 0.03 + s.rng.gauss(0, 0.05))
@@ -553,7 +560,6 @@ def level(args):
             dev.write(b"$GYRO,1,0.1,0.2,0.3*00\r\n")
             dev.write(nmea_checksum_line("GYRO,not-a-time,0.1,0.2,0.3"))
         k += 1
-        time.sleep(0.01)
     sent = [bytes(dev.sent)]
     dev.pull()
     finish(args, s.expect, sent, {"garbage": args.garbage})
