@@ -536,7 +536,9 @@ fn a_slow_disk_never_holds_the_attitude_back_and_loses_nothing() {
     let scratch = common::scratch();
     let dir = scratch.path().to_path_buf();
     let out = dir.join("live.mcap");
-    let (program, addr, code, mut generator) = slow_disk_box(&dir, "2", "6");
+    // The gyro streams for 8 s: the stop is sent about 3 s in and takes its syncs (2.4 s
+    // measured here, over 3 s once in a full run), which must all end while it streams.
+    let (program, addr, code, mut generator) = slow_disk_box(&dir, "2", "8");
     let mut ws = state_socket(&addr);
     // (state, whether the generator was still sending when it came)
     let mut states: Vec<(glass_display::wire::State, bool)> = Vec::new();
