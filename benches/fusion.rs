@@ -234,14 +234,34 @@ fn timing_table(flight: &[Ev], gyro_hz: f64) {
         (
             "quaternion, scale-factor states",
             Config {
-                rate_map_states: Some(glass_core::RateMapStates::mems(false)),
+                rate_map_states: Some(glass_core::RateMapStates::mems(glass_core::CrossAxis::None)),
+                ..Config::default()
+            },
+        ),
+        (
+            "quaternion, scale-factor and GPS slow-error states (one dense update a fix)",
+            Config {
+                rate_map_states: Some(glass_core::RateMapStates::mems(glass_core::CrossAxis::None)),
+                gps_slow_error: Some(glass_core::SlowErrorStates {
+                    sigma_rad: [0.3f64.to_radians(); 3],
+                    tau_secs: 60.0,
+                }),
+                ..Config::default()
+            },
+        ),
+        (
+            "quaternion, scale-factor and mounting states",
+            Config {
+                rate_map_states: Some(glass_core::RateMapStates::mems(
+                    glass_core::CrossAxis::Mounting,
+                )),
                 ..Config::default()
             },
         ),
         (
             "quaternion, scale-factor and cross-axis states",
             Config {
-                rate_map_states: Some(glass_core::RateMapStates::mems(true)),
+                rate_map_states: Some(glass_core::RateMapStates::mems(glass_core::CrossAxis::Full)),
                 ..Config::default()
             },
         ),
@@ -249,7 +269,8 @@ fn timing_table(flight: &[Ev], gyro_hz: f64) {
             "quaternion, scale-factor, cross-axis and g-sensitivity states",
             Config {
                 rate_map_states: Some(
-                    glass_core::RateMapStates::mems(true).with_mems_g_sensitivity(),
+                    glass_core::RateMapStates::mems(glass_core::CrossAxis::Full)
+                        .with_mems_g_sensitivity(),
                 ),
                 ..Config::default()
             },

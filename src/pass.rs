@@ -50,6 +50,8 @@ pub struct PassSummary {
     /// With the g-sensitivity states: the `G` learnt by the end, rad/s per m/s² (row: gyro
     /// axis, column: specific-force axis).
     pub g_sensitivity: Option<[[f64; 3]; 3]>,
+    /// With the mounting states: the mounting angles `[x, y, z]` learnt by the end, rad.
+    pub mounting: Option<[f64; 3]>,
     /// With the slow-error states: the fixes' slow error they estimate at the end,
     /// `[yaw, pitch, roll]`, rad.
     pub slow_error: Option<[f64; 3]>,
@@ -106,6 +108,19 @@ impl std::fmt::Display for PassSummary {
                 f,
                 "; g-sensitivity learnt, °/s/g (rows p, q, r): {}",
                 rows.join(" / ")
+            )?;
+        }
+        if let Some(m) = &self.mounting {
+            let trim = crate::sensor::mount::trim_for_mounting(*m);
+            write!(
+                f,
+                "; gyro mounting learnt {:.2} / {:.2} / {:.2}° (about x / y / z; as the aircraft file's [gyro] trim_deg, yaw / pitch / roll: {:.2} / {:.2} / {:.2})",
+                m[0].to_degrees(),
+                m[1].to_degrees(),
+                m[2].to_degrees(),
+                trim[0],
+                trim[1],
+                trim[2]
             )?;
         }
         if let Some(c) = &self.slow_error {
@@ -178,6 +193,7 @@ pub fn pass<W: FnMut(String)>(
         summary.counters = *f.counters();
         summary.delay_estimate = f.config().estimate_delay.then(|| f.delay_estimate());
         summary.g_sensitivity = f.g_sensitivity_estimate();
+        summary.mounting = f.mounting_estimate();
         summary.slow_error = f.slow_error_estimate();
     }
     Ok(summary)

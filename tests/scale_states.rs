@@ -5,13 +5,17 @@
 //! the fixes and stays honest. With the cross-axis states too (`--misalignment-states`) it
 //! does as well on the same gyro (its couplings are 0, and the filter finds them near 0).
 //! Without states, the motion noise (`Config::motion_noise`, the `mems` profile's 1 % of
-//! the rotation) keeps the filter honest through the same errors.
+//! the rotation) keeps the filter honest through the same errors. With the gyro triad
+//! turned a degree or two against the GPS's body frame, the mounting states
+//! (`--mounting-states`) learn the turn.
 
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use glass_ahrs::eval::{FusedRun, fuse_simulation};
-use glass_core::{Config, GyroProfile, RateMapStates};
+use glass_core::{Config, CrossAxis, GyroProfile, RateMapStates};
 use glass_sim::{GyroErrors, Scenario, SimOptions, Simulator};
 
 fn options(seed: u64) -> SimOptions {
@@ -50,8 +54,8 @@ fn scale_states_learn_a_one_percent_scale_error_in_aerobatics() {
             .unwrap()
             .rate_map;
         let without = run(seed, None);
-        let with = run(seed, Some(RateMapStates::mems(false)));
-        let full = run(seed, Some(RateMapStates::mems(true)));
+        let with = run(seed, Some(RateMapStates::mems(CrossAxis::None)));
+        let full = run(seed, Some(RateMapStates::mems(CrossAxis::Full)));
         let (rw, rs, rf) = (without.report(), with.report(), full.report());
         eprintln!(
             "seed {seed}: truth scale {:?}\n without: {:?} rms {:?} 1σ {:?}\n with: {:?} rms {:?} 1σ {:?} scale {:?}\n full: {:?} rms {:?} 1σ {:?} cross {:?}",
@@ -139,4 +143,157 @@ fn motion_noise_keeps_the_filter_honest_through_scale_errors() {
         mean.iter().all(|m| (0.55..=0.80).contains(m)),
         "mean inside 1σ {mean:?}"
     );
+}
+
+/// Mounting states (`CrossAxis::Mounting`, `--mounting-states`): the same aerobatic
+/// sequence with the 1 % scale errors and the gyro triad turned 2° about x, −1° about y
+/// and 1.5° about z from the GPS attitude's body frame (a box bolted to a tray, its
+/// antennas on the airframe). The scale states alone take the turn for cross-coupling
+/// they do not have; the mounting states learn it and keep the filter honest.
+#[test]
+fn mounting_states_learn_how_the_gyro_is_turned_against_the_antennas() {
+    const MOUNTING_DEG: [f64; 3] = [2.0, -1.0, 1.5];
+    let turned = |seed: u64| {
+        let mut o = options(seed);
+        o.gyro_errors = Some(GyroErrors {
+            mounting_deg: MOUNTING_DEG,
+            ..GyroErrors::scale_only(0.01)
+        });
+        o
+    };
+    for seed in [1, 2] {
+        let fused = |cross: CrossAxis| {
+            let cfg = Config {
+                noise: GyroProfile::Mems.noise_model(),
+                rate_map_states: Some(RateMapStates::mems(cross)),
+                ..Config::default()
+            };
+            fuse_simulation(&turned(seed), cfg).unwrap()
+        };
+        let scale = fused(CrossAxis::None);
+        let mounting = fused(CrossAxis::Mounting);
+        let (rs, rm) = (scale.report(), mounting.report());
+        // The couplings `[xy, xz, yx, yz, zx, zy]`: δ = (yz, zx, xy), and yx = −xy …
+        let c = mounting.last.unwrap().gyro_cross_axis.unwrap();
+        let learnt = [c[3], c[4], c[0]].map(f64::to_degrees);
+        eprintln!(
+            "seed {seed}: scale states {:?} rms {:?} 1σ {:?}\n mounting states {:?} rms {:?} 1σ {:?} learnt {learnt:?}°",
+            scale.counters,
+            rs.aided.rms_deg,
+            rs.within_1sigma,
+            mounting.counters,
+            rm.aided.rms_deg,
+            rm.within_1sigma,
+        );
+        assert!(scale.last.unwrap().gyro_cross_axis.is_none());
+        // What the states are for: the scale states alone reset again and again (9 and 10
+        // times, measured) and are never `aided`.
+        assert!(scale.counters.resets >= 5, "{:?}", scale.counters);
+        assert!(fused_fraction(&mounting) >= 0.95, "{:?}", mounting.counters);
+        assert_eq!(mounting.counters.resets, 0, "{:?}", mounting.counters);
+        let inside = rm.within_1sigma;
+        for frac in [inside.yaw, inside.pitch, inside.roll] {
+            assert!((0.55..=0.85).contains(&frac), "inside 1σ {inside:?}");
+        }
+        // The 0.1° per axis (measured 0.03–0.06°).
+        assert!(rm.aided.rms_deg.max() <= 0.1, "rms {:?}", rm.aided.rms_deg);
+        // Each angle to 0.1° (measured: within 0.04°), the couplings a rotation's.
+        for (got, want) in learnt.iter().zip(MOUNTING_DEG) {
+            assert!((got - want).abs() <= 0.1, "learnt {learnt:?}°");
+        }
+        // Exactly: each angle's correction goes to both its couplings, one negated.
+        let negated = |a: f64, b: f64| a.to_bits() == (-b).to_bits();
+        assert!(
+            negated(c[2], c[0]) && negated(c[1], c[4]) && negated(c[5], c[3]),
+            "{c:?}"
+        );
+    }
+}
+
+/// The same through the command line: `sim --gyro-mounting-deg`, then `fuse --profile mems
+/// --mounting-states`, which says what it learnt; and the options' refusals.
+#[test]
+fn fuse_with_mounting_states_says_how_the_gyro_is_mounted() {
+    use common::{bin, ok};
+    let dir = common::scratch();
+    let rec = dir.path().join("aerobatic.mcap");
+    ok(&bin()
+        .args([
+            "sim",
+            "--scenario",
+            "aerobatic",
+            "--gyro",
+            "mems",
+            "--gyro-hz",
+            "100",
+        ])
+        .args([
+            "--scale-error-pct",
+            "1",
+            "--gyro-mounting-deg",
+            "2,-1,1.5",
+            "-o",
+        ])
+        .arg(&rec)
+        .output()
+        .unwrap());
+    let (without, said) = common::fused(dir.path(), &rec, &["--profile", "mems"]);
+    assert!(!said.contains("mounting"), "{said}");
+    let (with, said) = common::fused(
+        dir.path(),
+        &rec,
+        &["--profile", "mems", "--mounting-states"],
+    );
+    let learnt: Vec<f64> = said
+        .split("gyro mounting learnt ")
+        .nth(1)
+        .and_then(|rest| rest.split('°').next())
+        .unwrap_or_else(|| panic!("no mounting in {said}"))
+        .split(" / ")
+        .map(|x| x.parse().unwrap())
+        .collect();
+    println!(
+        "{said}\nwithout: rms {:?}; with: rms {:?}",
+        without.aided.rms_deg, with.aided.rms_deg
+    );
+    // Measured: 2.03 / −1.03 / 1.52°; rms 0.24 / 0.12 / 0.20° → 0.07 / 0.04 / 0.06°.
+    for (got, want) in learnt.iter().zip([2.0, -1.0, 1.5]) {
+        assert!((got - want).abs() <= 0.1, "learnt {learnt:?}");
+    }
+    assert!(with.aided.rms_deg.max() <= 0.1, "{:?}", with.aided.rms_deg);
+    assert!(without.aided.rms_deg.max() > 2.0 * with.aided.rms_deg.max());
+
+    for (cmd, args, says) in [
+        (
+            "fuse",
+            vec!["--mounting-states", "--misalignment-states"],
+            "cannot be used with",
+        ),
+        (
+            "fuse",
+            vec!["--mounting-states", "--paper"],
+            "need the quaternion filter",
+        ),
+        (
+            "sim",
+            vec!["--gyro-mounting-deg", "1,2"],
+            "takes three angles",
+        ),
+        ("sim", vec!["--gyro-mounting-deg", "11,0,0"], "within ±10°"),
+    ] {
+        let mut c = bin();
+        c.arg(cmd);
+        if cmd == "fuse" {
+            c.arg(&rec);
+        } else {
+            c.args(["--scenario", "static", "--duration", "5"]);
+        }
+        c.args(&args);
+        common::refused(
+            c,
+            &dir.path().join("never.mcap"),
+            says,
+            &format!("{cmd} {args:?}"),
+        );
+    }
 }

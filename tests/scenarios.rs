@@ -595,7 +595,7 @@ fn nothing_non_finite_comes_out_of_hostile_input() {
         (
             Formulation::Quaternion,
             Config {
-                rate_map_states: Some(glass_core::RateMapStates::mems(true)),
+                rate_map_states: Some(glass_core::RateMapStates::mems(glass_core::CrossAxis::Full)),
                 ..mems
             },
         ),

@@ -178,6 +178,12 @@ pub struct SimArgs {
     /// off by a draw of it (the same draws as `--realistic`'s at 1), nothing else.
     #[arg(long, value_name = "PCT", value_parser = finite_f64, conflicts_with = "realistic")]
     pub scale_error_pct: Option<f64>,
+    /// The gyro triad turned against the body frame the GPS attitude describes, by this
+    /// rotation vector, ° about x, y and z (`2,-1,1.5`; each within ±10): a box bolted to
+    /// its tray not square to the antennas. With `--realistic` or `--scale-error-pct`, or
+    /// alone (no other error).
+    #[arg(long, value_name = "X,Y,Z", value_delimiter = ',', value_parser = finite_f64)]
+    pub gyro_mounting_deg: Option<Vec<f64>>,
     /// The box warms up after switch-on: the gyro's temperature rises from 20 °C towards
     /// 45 °C (10-minute time constant) and its bias follows at a coefficient drawn per axis
     /// (1σ 0.015 °/s/°C, the BMI088's); the temperature goes on `/imu/temperature` once a
@@ -313,8 +319,13 @@ pub struct FilterArgs {
     pub scale_states: bool,
     /// `--scale-states` and the six cross-axis couplings of the gyro triad too
     /// (`gyro_cross_axis`): nine states.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "mounting_states")]
     pub misalignment_states: bool,
+    /// `--scale-states` and three mounting angles too: a small rotation of the gyro triad
+    /// from the GPS attitude's body frame (1σ 1° at the start), the couplings' skew part
+    /// (`gyro_cross_axis`): six states. `fuse` prints what they learnt.
+    #[arg(long)]
+    pub mounting_states: bool,
     /// `--scale-states` (or `--misalignment-states`) and the gyro's g-sensitivity too: its
     /// bias per g of specific force, nine more states (1σ 0.1 °/s/g at the start), learnt
     /// in flight from the accelerometer (`/imu/accel`) while the specific force changes
@@ -387,9 +398,17 @@ impl FilterArgs {
             .map(glass_core::gains::GSensitivitySection::to_model);
         let rate_map_states = (self.scale_states
             || self.misalignment_states
+            || self.mounting_states
             || self.g_sensitivity_states)
             .then(|| {
-                let states = glass_core::RateMapStates::mems(self.misalignment_states);
+                let cross_axis = if self.misalignment_states {
+                    glass_core::CrossAxis::Full
+                } else if self.mounting_states {
+                    glass_core::CrossAxis::Mounting
+                } else {
+                    glass_core::CrossAxis::None
+                };
+                let states = glass_core::RateMapStates::mems(cross_axis);
                 if self.g_sensitivity_states {
                     states.with_mems_g_sensitivity()
                 } else {
@@ -1017,13 +1036,7 @@ fn sim(a: &SimArgs) -> Result<()> {
         duration_secs: a.duration,
         accel: !a.no_accel,
         heading_deg: a.heading_deg,
-        gyro_errors: match a.scale_error_pct {
-            Some(pct) if !(0.0..=10.0).contains(&pct) => {
-                bail!("--scale-error-pct must be from 0 to 10, not {pct}")
-            }
-            Some(pct) => Some(glass_sim::GyroErrors::scale_only(pct / 100.0)),
-            None => a.realistic.then(glass_sim::GyroErrors::bmi088),
-        },
+        gyro_errors: sim_gyro_errors(a)?,
         warm_up: a.warm_up.then(glass_sim::WarmUp::bmi088),
         start: {
             let kpao = glass_sim::position::Start::palo_alto();
@@ -1036,6 +1049,34 @@ fn sim(a: &SimArgs) -> Result<()> {
         ..SimOptions::new(a.scenario, a.seed)
     };
     Ok(write_simulation(&opts, &a.output)?)
+}
+
+/// `sim`'s gyro errors: `--realistic`'s, `--scale-error-pct`'s or none, turned by
+/// `--gyro-mounting-deg`.
+fn sim_gyro_errors(a: &SimArgs) -> Result<Option<glass_sim::GyroErrors>> {
+    let errors = match a.scale_error_pct {
+        Some(pct) if !(0.0..=10.0).contains(&pct) => {
+            bail!("--scale-error-pct must be from 0 to 10, not {pct}")
+        }
+        Some(pct) => Some(glass_sim::GyroErrors::scale_only(pct / 100.0)),
+        None => a.realistic.then(glass_sim::GyroErrors::bmi088),
+    };
+    let Some(m) = &a.gyro_mounting_deg else {
+        return Ok(errors);
+    };
+    let &[x, y, z] = m.as_slice() else {
+        bail!(
+            "--gyro-mounting-deg takes three angles, X,Y,Z in degrees, not {}",
+            m.len()
+        );
+    };
+    if [x, y, z].iter().any(|d| d.abs() > 10.0) {
+        bail!("--gyro-mounting-deg: each angle must be within ±10°, not {x},{y},{z}");
+    }
+    Ok(Some(glass_sim::GyroErrors {
+        mounting_deg: [x, y, z],
+        ..errors.unwrap_or_else(|| glass_sim::GyroErrors::scale_only(0.0))
+    }))
 }
 
 fn delay(a: &DelayArgs) -> Result<()> {

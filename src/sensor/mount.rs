@@ -307,9 +307,45 @@ impl Aircraft {
     }
 }
 
+/// The `[gyro] trim_deg` (yaw, pitch, roll, °) of a unit whose axes are turned by the
+/// rotation vector `delta_rad` from the aircraft's (what `fuse --mounting-states` learns:
+/// the gyro reads `exp(−[δ×]) ω`): the trim that turns its rates back. To first order
+/// `(δz, δy, δx)`; for a unit already trimmed, the learnt turn is what is left, and (to first
+/// order) adds to its trim.
+#[must_use]
+pub fn trim_for_mounting(delta_rad: [f64; 3]) -> [f64; 3] {
+    let body_from_gyro = Rotation3::new(Vector3::from(delta_rad));
+    let e = Euler::from_rotation_matrix(body_from_gyro.matrix());
+    [glass_core::wrap_pi(e.yaw_rad), e.pitch_rad, e.roll_rad].map(f64::to_degrees)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A trim from a learnt mounting undoes that mounting: the unit's rates, trimmed, are
+    /// the aircraft's again.
+    #[test]
+    fn the_trim_for_a_mounting_turns_the_rates_back() {
+        let delta = [2.0f64, -1.0, 1.5].map(f64::to_radians);
+        let trim = trim_for_mounting(delta);
+        for (t, want) in trim.iter().zip([1.5, -1.0, 2.0]) {
+            assert!((t - want).abs() < 0.05, "{trim:?}");
+        }
+        let mount = Aircraft {
+            gyro: GyroMount {
+                trim_deg: trim,
+                ..GyroMount::default()
+            },
+            ..Aircraft::default()
+        };
+        // The unit reads exp(−[δ×]) ω (the simulator's mounting).
+        let gyro_from_body = Rotation3::new(-Vector3::from(delta));
+        let omega = Vector3::new(0.3, -1.2, 0.7);
+        let read = gyro_from_body * omega;
+        let back = mount.gyro_to_body(&[read.x, read.y, read.z]);
+        assert!((back - omega).norm() < 1e-12, "{back} against {omega}");
+    }
 
     #[test]
     fn all_24_orientations_are_proper_rotations() {

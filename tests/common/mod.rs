@@ -36,6 +36,36 @@ pub fn ok(out: &Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
+/// `fuse REC -o DIR/fused.mcap EXTRA…`, which must succeed: its evaluation (the default
+/// bias tolerance) and stderr.
+///
+/// # Panics
+/// If the command fails or its output cannot be evaluated.
+pub fn fused(
+    dir: &std::path::Path,
+    rec: &std::path::Path,
+    extra: &[&str],
+) -> (glass_ahrs::eval::Report, String) {
+    let out_path = dir.join("fused.mcap");
+    let out = bin()
+        .arg("fuse")
+        .arg(rec)
+        .arg("-o")
+        .arg(&out_path)
+        .args(extra)
+        .output()
+        .unwrap();
+    ok(&out);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    let report = glass_ahrs::eval::load(
+        &out_path,
+        glass_ahrs::eval::DEFAULT_BIAS_TOLERANCE_DPS,
+        |_| {},
+    )
+    .unwrap();
+    (report, stderr)
+}
+
 /// Runs `cmd` with `-o target` added, which must fail saying `says` and leave `target`
 /// unwritten (`what` names the case in a failure).
 ///

@@ -175,13 +175,28 @@ impl TemperatureModel {
     }
 }
 
+/// Which of the gyro triad's cross-axis couplings [`RateMapStates`] estimates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CrossAxis {
+    /// None: the three scale factors alone.
+    None,
+    /// Their skew part: three mounting angles, a small rotation of the gyro triad from the
+    /// GPS attitude's body frame (a box bolted to a tray, its antennas on the airframe);
+    /// six states with the scale factors.
+    Mounting,
+    /// All six couplings (a triad whose axes are not square to each other): nine states.
+    Full,
+}
+
 /// The rate-map states of [`Config::rate_map_states`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RateMapStates {
-    /// The six cross-axis couplings too, not only the three scale factors.
-    pub misalignment: bool,
+    /// Which cross-axis couplings are states beside the three scale factors.
+    pub cross_axis: CrossAxis,
     /// 1σ of each term before any fix, a fraction.
     pub initial_sigma: f64,
+    /// 1σ of each mounting angle before any fix, rad (with [`CrossAxis::Mounting`]).
+    pub mounting_sigma_rad: f64,
     /// Each term's random walk, fraction per √s (a drift with temperature).
     pub random_walk_per_sqrt_sec: f64,
     /// States for the gyro's g-sensitivity too, its bias per unit of specific force (the
@@ -196,12 +211,14 @@ pub struct RateMapStates {
 impl RateMapStates {
     /// Today's MEMS gyro: each term ±1 % (the BMI088's sensitivity tolerance and cross-axis
     /// sensitivity, BST-BMI088-DS001, taken as 1σ), drifting 10⁻⁵ per √s (0.06 % in an
-    /// hour).
+    /// hour); each mounting angle 1° 1σ (a box bolted to a tray by hand, its antennas'
+    /// baseline surveyed on the airframe).
     #[must_use]
-    pub fn mems(misalignment: bool) -> Self {
+    pub fn mems(cross_axis: CrossAxis) -> Self {
         Self {
-            misalignment,
+            cross_axis,
             initial_sigma: 0.01,
+            mounting_sigma_rad: 1f64.to_radians(),
             random_walk_per_sqrt_sec: 1e-5,
             g_sensitivity_sigma: None,
             g_sensitivity_random_walk_per_sqrt_sec: 0.0,

@@ -18,7 +18,8 @@ pub mod types;
 
 pub use attitude::{Euler, wrap_deg, wrap_pi};
 pub use config::{
-    Config, FilterOptions, GSensitivityModel, RateMapStates, SlowErrorStates, TemperatureModel,
+    Config, CrossAxis, FilterOptions, GSensitivityModel, RateMapStates, SlowErrorStates,
+    TemperatureModel,
 };
 pub use filter::Ahrs;
 pub use gain::{GainError, NoiseModel, SteadyState};

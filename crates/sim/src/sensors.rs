@@ -75,6 +75,10 @@ pub struct GyroErrors {
     pub vibration_hz: f64,
     /// Its rate amplitude on each axis, °/s.
     pub vibration_dps: f64,
+    /// How the gyro triad is mounted against the body frame the GPS attitude describes:
+    /// a rotation vector `δ`, °, the triad turned by it (it reads `exp(−[δ×]) ω`, to first
+    /// order `ω − δ × ω`). Not drawn: zero for a triad square to the antennas.
+    pub mounting_deg: [f64; 3],
 }
 
 impl GyroErrors {
@@ -91,6 +95,7 @@ impl GyroErrors {
             range_dps: 2000.0,
             vibration_hz: 80.0,
             vibration_dps: 1.0,
+            mounting_deg: [0.0; 3],
         }
     }
 }
@@ -108,6 +113,7 @@ impl GyroErrors {
             range_dps: f64::INFINITY,
             vibration_hz: 0.0,
             vibration_dps: 0.0,
+            mounting_deg: [0.0; 3],
         }
     }
 }
@@ -144,6 +150,12 @@ impl DrawnErrors {
             }
         }
         let phase = [0, 1, 2].map(|_| rng.uniform() * std::f64::consts::TAU);
+        if e.mounting_deg.iter().any(|d| *d != 0.0) {
+            let delta = Vector3::from(e.mounting_deg.map(f64::to_radians));
+            let gyro_from_body = nalgebra::Rotation3::new(-delta);
+            rate_map *= gyro_from_body.matrix();
+            g_map *= gyro_from_body.matrix();
+        }
         Self {
             rate_map,
             g_map,

@@ -36,7 +36,7 @@ use super::gain::{
 use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3, Vector6};
 use std::f64::consts::{FRAC_PI_2, PI};
 
-use crate::config::Config;
+use crate::config::{Config, CrossAxis};
 use crate::types::{
     BaselineFix, Correction, Counters, Estimate, Formulation, GpsAttitude, Mode, Rejection,
 };
@@ -295,6 +295,14 @@ impl Ahrs {
     #[must_use]
     pub fn g_sensitivity_estimate(&self) -> Option<[[f64; 3]; 3]> {
         self.gyro_map.as_ref().and_then(RateMap::g_sensitivity)
+    }
+
+    /// With mounting states ([`CrossAxis::Mounting`]), the mounting angles they have learnt,
+    /// `[x, y, z]`, rad: the small rotation of the gyro triad from the GPS attitude's body
+    /// frame (the gyro reads `ω − δ × ω`); `None` without them.
+    #[must_use]
+    pub fn mounting_estimate(&self) -> Option<[f64; 3]> {
+        self.gyro_map.as_ref().and_then(RateMap::mounting)
     }
 
     /// With [`Config::gps_slow_error`], the fixes' slow error the states have learnt,
@@ -1309,10 +1317,13 @@ impl Ahrs {
         let sq = turned.map(|x| x * x);
         let total = sq.sum();
         // Axis i errs by Σ_j E_ij Δθ_j: the terms rate-map states estimate are left out.
-        let per_axis = match self.gyro_map.as_ref().map(RateMap::misalignment) {
+        // The mounting angles are the couplings' skew part, half of each one's variance:
+        // their symmetric half is left.
+        let per_axis = match self.gyro_map.as_ref().map(RateMap::cross_axis_states) {
             None => Vector3::repeat(total),
-            Some(false) => Vector3::repeat(total) - sq,
-            Some(true) => return None,
+            Some(CrossAxis::None) => Vector3::repeat(total) - sq,
+            Some(CrossAxis::Mounting) => (Vector3::repeat(total) - sq) * 0.5,
+            Some(CrossAxis::Full) => return None,
         };
         // Adapted with the gyro's random walk (1 without `adaptive_noise`).
         let var = self.cfg.motion_noise * self.cfg.motion_noise * self.walk_scale;

@@ -1,6 +1,8 @@
 //! Optional states for the gyro's rate-map error ([`Config::rate_map_states`]): each axis'
-//! scale-factor error and, with `misalignment`, the six cross-axis couplings; optionally
-//! also the nine terms of its g-sensitivity `G`.
+//! scale-factor error and, with [`CrossAxis::Full`], the six cross-axis couplings, or with
+//! [`CrossAxis::Mounting`] three mounting angles (the couplings' skew part: the triad
+//! turned as a whole against the GPS's body frame); optionally also the nine terms of its
+//! g-sensitivity `G`.
 //!
 //! The gyro reads `ω_m = (I + E) ω + b`: `E`'s diagonal is the scale-factor error, its
 //! off-diagonal terms the cross-axis coupling. The filter corrects each sample with its
@@ -15,9 +17,10 @@
 //! no motion would never learn it).
 //!
 //! The covariance is kept in blocks of fixed size (no heap, no loops over zeros): the
-//! filter's own 6 × 6 `P_xx`, and here `P_xe` (6 × m) and `P_ee` (m × m), m = 3 or 9. The
-//! fold uses `Φ = [[A, B], [0, I]]` (`B`'s bias rows are zero) and the update a measurement
-//! of the attitude alone, `H = [H_a 0]`, so neither forms the whole matrix.
+//! filter's own 6 × 6 `P_xx`, and here `P_xe` (6 × m) and `P_ee` (m × m), m = 3, 6 or 9
+//! (12, 15 or 18 with `G`). The fold uses `Φ = [[A, B], [0, I]]` (`B`'s bias rows are zero)
+//! and the update a measurement of the attitude alone, `H = [H_a 0]`, so neither forms the
+//! whole matrix.
 //!
 //! The g-sensitivity is the same algebra with the specific force in place of the rate: the
 //! gyro reads `… + G d` (`d = f − (0, 0, −g)`, the specific force less level rest's, so a
@@ -28,15 +31,75 @@
 //!
 //! [`Config::rate_map_states`]: crate::Config::rate_map_states
 
-use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
+use crate::config::CrossAxis;
+use nalgebra::{DMatrix, Matrix3, Matrix6, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
 
-/// Which terms are states (`e`, in this order), as columns of the 18 of `[E; G]`: `E`'s
-/// diagonal, or all nine of `E` row by row, then (with the g-sensitivity) `G`'s nine row
-/// by row (columns 9–17).
-const SCALE: [usize; 3] = [0, 4, 8];
-const FULL: [usize; 9] = [0, 1, 2, 3, 4, 5, 6, 7, 8];
-const SCALE_G: [usize; 12] = [0, 4, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17];
-const FULL_G: [usize; 18] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17];
+/// A state: up to two columns of the 18 of `[E; G]` (`E` row by row, columns 0–8, then `G`,
+/// 9–17) and the sign each enters with (`0.0`: no second column). One column for a term of
+/// `E` or `G` of its own; two for a mounting angle, which is two of `E`'s cross-axis terms
+/// at once.
+type Term = [(usize, f64); 2];
+
+/// A term of `[E; G]` of its own.
+const fn own(column: usize) -> Term {
+    [(column, 1.0), (column, 0.0)]
+}
+
+/// The scale factors: `E`'s diagonal.
+const SCALE: [Term; 3] = [own(0), own(4), own(8)];
+/// The scale factors and the mounting angles `δ = (δx, δy, δz)`, a small rotation of the
+/// gyro triad from the GPS's body frame (`E`'s skew part `−[δ×]`: `E_yz = δx = −E_zy`,
+/// `E_zx = δy = −E_xz`, `E_xy = δz = −E_yx`).
+const MOUNTING: [Term; 6] = [
+    own(0),
+    own(4),
+    own(8),
+    [(5, 1.0), (7, -1.0)],
+    [(6, 1.0), (2, -1.0)],
+    [(1, 1.0), (3, -1.0)],
+];
+/// All nine of `E`.
+const FULL: [Term; 9] = [
+    own(0),
+    own(1),
+    own(2),
+    own(3),
+    own(4),
+    own(5),
+    own(6),
+    own(7),
+    own(8),
+];
+/// `G`'s nine.
+const G_TERMS: [Term; 9] = [
+    own(9),
+    own(10),
+    own(11),
+    own(12),
+    own(13),
+    own(14),
+    own(15),
+    own(16),
+    own(17),
+];
+
+/// `a` then `b`.
+const fn joined<const A: usize, const B: usize, const N: usize>(
+    a: &[Term; A],
+    b: &[Term; B],
+) -> [Term; N] {
+    let mut out = [own(0); N];
+    let mut i = 0;
+    while i < N {
+        out[i] = if i < A { a[i] } else { b[i - A] };
+        i += 1;
+    }
+    out
+}
+
+const SCALE_G: [Term; 12] = joined(&SCALE, &G_TERMS);
+const MOUNTING_G: [Term; 15] = joined(&MOUNTING, &G_TERMS);
+const FULL_G: [Term; 18] = joined(&FULL, &G_TERMS);
 /// The first of `G`'s columns.
 const G0: usize = 9;
 
@@ -150,22 +213,55 @@ pub(super) fn update_6<const K: usize>(
     (dx, p)
 }
 
-/// The columns `terms` of `phi_ae`.
-fn columns<const M: usize>(phi_ae: &SMatrix<f64, 3, 18>, terms: &[usize; M]) -> SMatrix<f64, 3, M> {
-    SMatrix::<f64, 3, M>::from_fn(|i, k| phi_ae[(i, terms[k])])
+/// The states `terms`' columns of `phi_ae`.
+fn columns<const M: usize>(phi_ae: &SMatrix<f64, 3, 18>, terms: &[Term; M]) -> SMatrix<f64, 3, M> {
+    SMatrix::<f64, 3, M>::from_fn(|i, k| {
+        let [(a, sa), (b, sb)] = terms[k];
+        if sb == 0.0 {
+            phi_ae[(i, a)]
+        } else {
+            sa * phi_ae[(i, a)] + sb * phi_ae[(i, b)]
+        }
+    })
 }
 
-/// Per state of `terms`: `rate` for a term of `E`, `g` for one of `G`.
-fn per_state<const M: usize>(terms: &[usize; M], rate: f64, g: f64) -> SVector<f64, M> {
-    SVector::<f64, M>::from_fn(|k, _| if terms[k] < G0 { rate } else { g })
+/// Per state of `terms`: `v.rate` for a term of `E`, `v.mounting` for a mounting angle,
+/// `v.g` for a term of `G`.
+fn per_state<const M: usize>(terms: &[Term; M], v: PerKind) -> SVector<f64, M> {
+    SVector::<f64, M>::from_fn(|k, _| match terms[k] {
+        [(a, _), _] if a >= G0 => v.g,
+        [_, (_, s)] if s != 0.0 => v.mounting,
+        _ => v.rate,
+    })
 }
 
-/// The blocks of the scale-factor states, of all nine of `E`, and of either with `G`'s.
+/// A number for each kind of state (an initial variance, a random walk's).
+#[derive(Clone, Copy, Debug)]
+struct PerKind {
+    rate: f64,
+    mounting: f64,
+    g: f64,
+}
+
+impl PerKind {
+    fn times(self, k: f64) -> Self {
+        Self {
+            rate: self.rate * k,
+            mounting: self.mounting * k,
+            g: self.g * k,
+        }
+    }
+}
+
+/// The blocks of the scale-factor states, of them with the mounting angles, of all nine of
+/// `E`, and of each with `G`'s.
 #[derive(Clone, Debug)]
 enum Cov {
     Scale(Box<Blocks<3>>),
+    Mounting(Box<Blocks<6>>),
     Full(Box<Blocks<9>>),
     ScaleG(Box<Blocks<12>>),
+    MountingG(Box<Blocks<15>>),
     FullG(Box<Blocks<18>>),
 }
 
@@ -177,12 +273,20 @@ macro_rules! with_blocks {
                 let $terms = &SCALE;
                 $body
             }
+            Cov::Mounting($c) => {
+                let $terms = &MOUNTING;
+                $body
+            }
             Cov::Full($c) => {
                 let $terms = &FULL;
                 $body
             }
             Cov::ScaleG($c) => {
                 let $terms = &SCALE_G;
+                $body
+            }
+            Cov::MountingG($c) => {
+                let $terms = &MOUNTING_G;
                 $body
             }
             Cov::FullG($c) => {
@@ -196,8 +300,6 @@ macro_rules! with_blocks {
 /// The rate-map states and their covariance with the rest of the state.
 #[derive(Clone, Debug)]
 pub(super) struct RateMap {
-    /// Columns of `[E; G]` of the states.
-    terms: &'static [usize],
     /// The estimate `Ê`.
     e: Matrix3<f64>,
     /// The estimate `Ĝ` (zero without its states), rad/s per m/s².
@@ -208,46 +310,69 @@ pub(super) struct RateMap {
     /// `∫ C(τ) Ω(τ) dτ` since the covariance's time; column `3i + j` is `C[:, i] r_j`,
     /// column `9 + 3i + j` `C[:, i] d_j`.
     g: SMatrix<f64, 3, 18>,
-    /// Each state's initial variance (`E`'s and `G`'s).
-    initial_var: (f64, f64),
-    /// Each state's random-walk variance per second (`E`'s and `G`'s).
-    rw_var_per_sec: (f64, f64),
+    /// Each state's initial variance.
+    initial_var: PerKind,
+    /// Each state's random-walk variance per second.
+    rw_var_per_sec: PerKind,
 }
 
-/// Blocks for `terms` with their initial variances, `rate` for `E`'s and `g` for `G`'s.
-fn boxed<const M: usize>(terms: &[usize; M], rate: f64, g: f64) -> Box<Blocks<M>> {
-    Box::new(Blocks::new(&per_state(terms, rate, g)))
+/// `Ê` and `Ĝ` corrected by `de`, one entry per state of `terms`.
+fn correct(e: &mut Matrix3<f64>, g_map: &mut Matrix3<f64>, terms: &[Term], de: &[f64]) {
+    for (k, term) in terms.iter().enumerate() {
+        for &(column, sign) in term {
+            if sign == 0.0 {
+                continue;
+            }
+            if column < G0 {
+                e[(column / 3, column % 3)] += sign * de[k];
+            } else {
+                g_map[((column - G0) / 3, (column - G0) % 3)] += sign * de[k];
+            }
+        }
+    }
+}
+
+/// Blocks for `terms` with their initial variances.
+fn boxed<const M: usize>(terms: &[Term; M], var: PerKind) -> Box<Blocks<M>> {
+    Box::new(Blocks::new(&per_state(terms, var)))
 }
 
 impl RateMap {
     pub(super) fn new(cfg: crate::config::RateMapStates) -> Self {
-        let var = cfg.initial_sigma * cfg.initial_sigma;
-        let gv = cfg.g_sensitivity_sigma.map_or(0.0, |s| s * s);
-        let (terms, cov): (&'static [usize], Cov) =
-            match (cfg.misalignment, cfg.g_sensitivity_sigma.is_some()) {
-                (false, false) => (&SCALE, Cov::Scale(boxed(&SCALE, var, gv))),
-                (true, false) => (&FULL, Cov::Full(boxed(&FULL, var, gv))),
-                (false, true) => (&SCALE_G, Cov::ScaleG(boxed(&SCALE_G, var, gv))),
-                (true, true) => (&FULL_G, Cov::FullG(boxed(&FULL_G, var, gv))),
-            };
-        let g_rw = cfg.g_sensitivity_random_walk_per_sqrt_sec;
+        let sq = |x: f64| x * x;
+        let var = PerKind {
+            rate: sq(cfg.initial_sigma),
+            mounting: sq(cfg.mounting_sigma_rad),
+            g: cfg.g_sensitivity_sigma.map_or(0.0, sq),
+        };
+        let with_g = cfg.g_sensitivity_sigma.is_some();
+        let cov = match (cfg.cross_axis, with_g) {
+            (CrossAxis::None, false) => Cov::Scale(boxed(&SCALE, var)),
+            (CrossAxis::Mounting, false) => Cov::Mounting(boxed(&MOUNTING, var)),
+            (CrossAxis::Full, false) => Cov::Full(boxed(&FULL, var)),
+            (CrossAxis::None, true) => Cov::ScaleG(boxed(&SCALE_G, var)),
+            (CrossAxis::Mounting, true) => Cov::MountingG(boxed(&MOUNTING_G, var)),
+            (CrossAxis::Full, true) => Cov::FullG(boxed(&FULL_G, var)),
+        };
+        let rw = sq(cfg.random_walk_per_sqrt_sec);
         Self {
-            terms,
             e: Matrix3::zeros(),
             g_map: Matrix3::zeros(),
             cov,
             g: SMatrix::zeros(),
-            initial_var: (var, gv),
-            rw_var_per_sec: (
-                cfg.random_walk_per_sqrt_sec * cfg.random_walk_per_sqrt_sec,
-                g_rw * g_rw,
-            ),
+            initial_var: var,
+            rw_var_per_sec: PerKind {
+                rate: rw,
+                // A mounting angle drifts as the couplings it is made of would.
+                mounting: rw,
+                g: sq(cfg.g_sensitivity_random_walk_per_sqrt_sec),
+            },
         }
     }
 
     /// The g-sensitivity terms are states.
     pub(super) fn has_g(&self) -> bool {
-        self.terms.len() > 9
+        matches!(self.cov, Cov::ScaleG(_) | Cov::MountingG(_) | Cov::FullG(_))
     }
 
     /// The rate of a bias-corrected sample `r`, corrected for `Ê` and, with its states,
@@ -300,9 +425,23 @@ impl RateMap {
         now: &UnitQuaternion<f64>,
         dt: f64,
     ) -> Matrix6<f64> {
-        let (rw, g_rw) = self.rw_var_per_sec;
-        // The attitude rows of Φ_xe: −C(t₁)ᵀ ∫ C Ω dτ, the states' columns of it (`G`'s
-        // half only with its states).
+        let rw = self.rw_var_per_sec.times(dt);
+        let phi_ae = self.phi_ae(now);
+        let p = with_blocks!(&mut self.cov, |c, terms| c.fold(
+            pxx,
+            phi,
+            q,
+            &columns(&phi_ae, terms),
+            &per_state(terms, rw)
+        ));
+        self.g = SMatrix::zeros();
+        p
+    }
+
+    /// The attitude rows of `Φ_xe` over the interval ending at `now`: `−C(t₁)ᵀ ∫ C Ω dτ`
+    /// for all 18 columns of `[E; G]` (`G`'s half only with its states), of which the
+    /// states take theirs.
+    fn phi_ae(&self, now: &UnitQuaternion<f64>) -> SMatrix<f64, 3, 18> {
         let ct = now.to_rotation_matrix().matrix().transpose();
         let mut phi_ae = SMatrix::<f64, 3, 18>::zeros();
         phi_ae
@@ -313,15 +452,42 @@ impl RateMap {
                 .fixed_columns_mut::<9>(G0)
                 .copy_from(&(-(ct * self.g.fixed_columns::<9>(G0))));
         }
-        let p = with_blocks!(&mut self.cov, |c, terms| c.fold(
-            pxx,
-            phi,
-            q,
-            &columns(&phi_ae, terms),
-            &per_state(terms, rw * dt, g_rw * dt)
-        ));
-        self.g = SMatrix::zeros();
-        p
+        phi_ae
+    }
+
+    /// `Φ_xe` (6 × m, its bias rows zero) over the interval ending at `now`, as the next
+    /// [`RateMap::fold`] will use it: for the slow-error states' covariance with these
+    /// (`crate::filter` module `joint`), before the fold starts the integral again.
+    pub(super) fn phi_xe(&self, now: &UnitQuaternion<f64>) -> DMatrix<f64> {
+        let phi_ae = self.phi_ae(now);
+        with_blocks!(&self.cov, |_c, terms| {
+            let b3 = columns(&phi_ae, terms);
+            DMatrix::from_fn(6, b3.ncols(), |i, k| if i < 3 { b3[(i, k)] } else { 0.0 })
+        })
+    }
+
+    /// The number of states.
+    pub(super) fn len(&self) -> usize {
+        with_blocks!(&self.cov, |_c, terms| terms.len())
+    }
+
+    /// The blocks `P_xe` (6 × m) and `P_ee` (m × m) as dense matrices.
+    pub(super) fn blocks(&self) -> (DMatrix<f64>, DMatrix<f64>) {
+        with_blocks!(&self.cov, |c, _terms| (
+            DMatrix::from_fn(6, c.pee.nrows(), |i, j| c.pxe[(i, j)]),
+            DMatrix::from_fn(c.pee.nrows(), c.pee.ncols(), |i, j| c.pee[(i, j)])
+        ))
+    }
+
+    /// Sets the blocks from dense matrices of [`RateMap::blocks`]' shapes, and corrects `Ê`
+    /// (and `Ĝ`) by `de`, one entry per state.
+    pub(super) fn set(&mut self, pxe: &DMatrix<f64>, pee: &DMatrix<f64>, de: &[f64]) {
+        let (e, g_map) = (&mut self.e, &mut self.g_map);
+        with_blocks!(&mut self.cov, |c, terms| {
+            c.pxe = SMatrix::from_fn(|i, j| pxe[(i, j)]);
+            c.pee = SMatrix::from_fn(|i, j| pee[(i, j)]);
+            correct(e, g_map, terms, de);
+        });
     }
 
     /// The Kalman update of the whole state by a measurement `m` of the attitude (see
@@ -335,13 +501,7 @@ impl RateMap {
         let (e, g_map) = (&mut self.e, &mut self.g_map);
         with_blocks!(&mut self.cov, |c, terms| {
             let (dx, de, p) = c.update(pxx, m);
-            for (k, &term) in terms.iter().enumerate() {
-                if term < G0 {
-                    e[(term / 3, term % 3)] += de[k];
-                } else {
-                    g_map[((term - G0) / 3, (term - G0) % 3)] += de[k];
-                }
-            }
+            correct(e, g_map, terms, de.as_slice());
             (dx, p)
         })
     }
@@ -350,9 +510,9 @@ impl RateMap {
     /// `E` and `G` is kept (the reset is about the attitude), its correlation with the rest
     /// forgotten; the first one starts them again.
     pub(super) fn reset(&mut self, first: bool) {
-        let (var, gv) = self.initial_var;
+        let var = self.initial_var;
         with_blocks!(&mut self.cov, |c, terms| c
-            .reset(first.then(|| per_state(terms, var, gv)).as_ref()));
+            .reset(first.then(|| per_state(terms, var)).as_ref()));
         if first {
             self.e = Matrix3::zeros();
             self.g_map = Matrix3::zeros();
@@ -366,9 +526,13 @@ impl RateMap {
         with_blocks!(&self.cov, |c, _terms| c.given(pxx))
     }
 
-    /// The cross-axis couplings are states too.
-    pub(super) fn misalignment(&self) -> bool {
-        self.terms.len() == 9 || self.terms.len() == 18
+    /// Which cross-axis couplings are states.
+    pub(super) fn cross_axis_states(&self) -> CrossAxis {
+        match self.cov {
+            Cov::Scale(_) | Cov::ScaleG(_) => CrossAxis::None,
+            Cov::Mounting(_) | Cov::MountingG(_) => CrossAxis::Mounting,
+            Cov::Full(_) | Cov::FullG(_) => CrossAxis::Full,
+        }
     }
 
     /// The estimated scale-factor errors `[p, q, r]` (fractions).
@@ -382,10 +546,16 @@ impl RateMap {
         self.has_g()
             .then(|| [0, 1, 2].map(|i| [0, 1, 2].map(|j| self.g_map[(i, j)])))
     }
+    /// The estimated mounting angles `δ` (rad; see [`MOUNTING`]), with their states.
+    pub(super) fn mounting(&self) -> Option<[f64; 3]> {
+        (self.cross_axis_states() == CrossAxis::Mounting)
+            .then(|| [self.e[(1, 2)], self.e[(2, 0)], self.e[(0, 1)]])
+    }
+
     /// The estimated cross-axis couplings `[xy, xz, yx, yz, zx, zy]` (row axis reads that
-    /// fraction of the column axis' rate), with misalignment states.
+    /// fraction of the column axis' rate), with misalignment or mounting states.
     pub(super) fn cross_axis(&self) -> Option<[f64; 6]> {
-        self.misalignment().then(|| {
+        (self.cross_axis_states() != CrossAxis::None).then(|| {
             let e = &self.e;
             [
                 e[(0, 1)],
@@ -510,8 +680,10 @@ mod tests {
     fn the_blocks_are_the_whole_matrix_for_every_state_count() {
         the_blocks_are_the_whole_matrix::<0>();
         the_blocks_are_the_whole_matrix::<3>();
+        the_blocks_are_the_whole_matrix::<6>();
         the_blocks_are_the_whole_matrix::<9>();
         the_blocks_are_the_whole_matrix::<12>();
+        the_blocks_are_the_whole_matrix::<15>();
         the_blocks_are_the_whole_matrix::<18>();
     }
 }
