@@ -1,49 +1,34 @@
 //! The GPS slow-error states through the command line (`fuse --gps-slow-error-deg`): a
-//! recording whose fixes carry a slow error, fused with and without them, and the options'
-//! refusals.
+//! recording whose fixes carry a slow error, fused with and without them, beside the
+//! scale-factor states, and the options' refusals.
 
 // Tests may unwrap: a panic is a failed test with its reason.
 #![allow(clippy::unwrap_used)]
 
 mod common;
 
-use common::{bin, ok};
-use glass_ahrs::eval::{DEFAULT_BIAS_TOLERANCE_DPS, Report, load};
-use std::path::Path;
+use common::{bin, fused, ok};
+use glass_ahrs::eval::Report;
 
-/// `fuse REC -o OUT EXTRA…` (into `dir`), which must succeed: its evaluation and stderr.
-fn fused(dir: &Path, rec: &Path, extra: &[&str]) -> (Report, String) {
-    let out_path = dir.join("fused.mcap");
-    let out = bin()
-        .arg("fuse")
-        .arg(rec)
-        .arg("-o")
-        .arg(&out_path)
+/// `sim --scenario flight --seed 12` with 0.3° of slow error over 60 s on its fixes and
+/// `extra`, into `dir`: the recording's path.
+fn slow_error_flight(dir: &std::path::Path, extra: &[&str]) -> std::path::PathBuf {
+    let rec = dir.join("flight.mcap");
+    ok(&bin()
+        .args(["sim", "--scenario", "flight", "--seed", "12"])
+        .args(["--gps-correlated-deg", "0.3", "--gps-correlated-tau", "60"])
         .args(extra)
+        .arg("-o")
+        .arg(&rec)
         .output()
-        .unwrap();
-    ok(&out);
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    let report = load(&out_path, DEFAULT_BIAS_TOLERANCE_DPS, |_| {}).unwrap();
-    (report, stderr)
+        .unwrap());
+    rec
 }
 
 #[test]
 fn fuse_with_the_slow_error_states_keeps_the_sigma_honest_and_says_what_they_learnt() {
     let dir = common::scratch();
-    let rec = dir.path().join("flight.mcap");
-    ok(&bin()
-        .args(["sim", "--scenario", "flight", "--seed", "12"])
-        .args([
-            "--gps-correlated-deg",
-            "0.3",
-            "--gps-correlated-tau",
-            "60",
-            "-o",
-        ])
-        .arg(&rec)
-        .output()
-        .unwrap());
+    let rec = slow_error_flight(dir.path(), &[]);
     let fused = |extra: &[&str]| fused(dir.path(), &rec, extra);
     let (without, said) = fused(&[]);
     assert!(!said.contains("slow error"), "{said}");
@@ -94,10 +79,6 @@ fn the_slow_error_options_say_what_is_wrong_and_write_nothing() {
             vec!["--gps-slow-error-deg", "0.3", "--paper"],
             "--gps-slow-error-deg needs the quaternion filter",
         ),
-        (
-            vec!["--gps-slow-error-deg", "0.3", "--scale-states"],
-            "--gps-slow-error-deg needs the quaternion filter without rate-map states",
-        ),
     ] {
         let mut cmd = bin();
         cmd.arg("fuse").arg(&rec).args(&args);
@@ -145,4 +126,60 @@ fn a_receiver_that_states_its_slow_sigma_sizes_the_states() {
             assert!((0.55..=0.85).contains(&f), "{:?}", with.within_1sigma);
         }
     }
+}
+
+/// A gyro 1 % off in scale and fixes with 0.3° of slow error over 60 s (flight, seed 12):
+/// the scale states alone take the fixes' slow error for the gyro's and claim far too
+/// much; with the slow-error states beside them (the three sets updated together) every
+/// axis is better and the 1σ holds the truth more than half the time.
+#[test]
+fn the_slow_error_states_work_beside_the_scale_states() {
+    let dir = common::scratch();
+    let rec = slow_error_flight(
+        dir.path(),
+        &[
+            "--gyro",
+            "mems",
+            "--gyro-hz",
+            "100",
+            "--scale-error-pct",
+            "1",
+        ],
+    );
+    let fused = |extra: &[&str]| fused(dir.path(), &rec, extra);
+    let (scale, _) = fused(&["--profile", "mems", "--scale-states"]);
+    let (both, said) = fused(&[
+        "--profile",
+        "mems",
+        "--scale-states",
+        "--gps-slow-error-deg",
+        "0.3",
+    ]);
+    assert!(said.contains("GPS slow error at the end"), "{said}");
+    let inside = |r: &Report| {
+        [
+            r.within_1sigma.yaw,
+            r.within_1sigma.pitch,
+            r.within_1sigma.roll,
+        ]
+    };
+    let rms = |r: &Report| {
+        [
+            r.aided.rms_deg.yaw,
+            r.aided.rms_deg.pitch,
+            r.aided.rms_deg.roll,
+        ]
+    };
+    println!(
+        "scale states: 1σ {:?} rms {:?}; with the slow-error states: 1σ {:?} rms {:?}",
+        inside(&scale),
+        rms(&scale),
+        inside(&both),
+        rms(&both)
+    );
+    // Measured: 17 / 20 / 22 % and 0.33 / 0.29 / 0.31°; 74 / 54 / 80 % and 0.22 / 0.19 /
+    // 0.17°.
+    assert!(inside(&scale).iter().all(|f| *f < 0.3));
+    assert!(inside(&both).iter().all(|f| *f >= 0.5));
+    assert!(rms(&both).iter().zip(rms(&scale)).all(|(b, s)| *b < s));
 }

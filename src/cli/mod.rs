@@ -341,8 +341,7 @@ pub struct FilterArgs {
     /// The GPS attitude's slow error, 1σ in degrees per axis (an uncalibrated antenna
     /// pattern, multipath, a line bias that drifts: errors that last minutes): three more
     /// filter states estimate it with the attitude, so the reported 1σ keeps it instead of
-    /// averaging it down as if each fix's error were new. Not with `--paper` or the
-    /// rate-map states. 0 to 10.
+    /// averaging it down as if each fix's error were new. Not with `--paper`. 0 to 10.
     #[arg(long, value_name = "DEG", value_parser = finite_f64)]
     pub gps_slow_error_deg: Option<f64>,
     /// The slow error's correlation time, s (with `--gps-slow-error-deg`).
@@ -422,13 +421,13 @@ impl FilterArgs {
         }
         if rate_map_states.is_some() && self.paper {
             bail!(
-                "--scale-states, --misalignment-states and --g-sensitivity-states need the quaternion filter: the paper's (--paper) has no such states"
+                "--scale-states, --misalignment-states, --mounting-states and --g-sensitivity-states need the quaternion filter: the paper's (--paper) has no such states"
             );
         }
         let gps_slow_error = self.gps_slow_error()?;
-        if gps_slow_error.is_some() && (self.paper || rate_map_states.is_some()) {
+        if gps_slow_error.is_some() && self.paper {
             bail!(
-                "--gps-slow-error-deg needs the quaternion filter without rate-map states: not with --paper, --scale-states, --misalignment-states or --g-sensitivity-states"
+                "--gps-slow-error-deg needs the quaternion filter: the paper's (--paper) has no such states"
             );
         }
         Ok(FilterOptions {

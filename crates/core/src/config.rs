@@ -116,9 +116,9 @@ pub struct Config {
     /// attitude. The reported 1σ then keeps it (a fix's own `slow_sigma_rad` is not added
     /// on top: the states carry the slow part; a fix that states its slow 1σ sets the
     /// states' stationary 1σ from then on). With them the fixes are weighed by the
-    /// Kalman gain always. Quaternion formulation only, and not with
-    /// [`Config::rate_map_states`] (not built together). `None`: each fix's error is
-    /// taken as independent of the last.
+    /// Kalman gain always. Quaternion formulation only; with [`Config::rate_map_states`]
+    /// too, a fix updates the three sets together. `None`: each fix's error is taken as
+    /// independent of the last.
     pub gps_slow_error: Option<SlowErrorStates>,
 }
 

@@ -21,6 +21,7 @@
 
 mod delay_tracker;
 mod history;
+mod joint;
 mod partial;
 mod rate_map;
 mod slow_error;
@@ -217,6 +218,10 @@ impl Ahrs {
             Formulation::Paper => Attitude::Euler(Vector3::zeros()),
             Formulation::Quaternion => Attitude::Quat(UnitQuaternion::identity()),
         };
+        let gyro_map = cfg
+            .rate_map_states
+            .filter(|_| cfg.formulation == Formulation::Quaternion)
+            .map(RateMap::new);
         Ok(Self {
             cfg,
             frame,
@@ -251,16 +256,17 @@ impl Ahrs {
             fix_steady: None,
             slow_var: [0.0; 3],
             failed: false,
-            gyro_map: cfg
-                .rate_map_states
-                .filter(|_| cfg.formulation == Formulation::Quaternion)
-                .map(RateMap::new),
             slow: cfg
                 .gps_slow_error
-                .filter(|_| {
-                    cfg.formulation == Formulation::Quaternion && cfg.rate_map_states.is_none()
-                })
-                .map(SlowError::new),
+                .filter(|_| cfg.formulation == Formulation::Quaternion)
+                .map(|s| {
+                    let slow = SlowError::new(s);
+                    match &gyro_map {
+                        Some(rm) => slow.beside_rate_map(rm.len()),
+                        None => slow,
+                    }
+                }),
+            gyro_map,
             thermal_bias: Vector3::zeros(),
             g_bias: Vector3::zeros(),
             force_off_level: None,
@@ -611,7 +617,8 @@ impl Ahrs {
         hc: &nalgebra::SMatrix<f64, K, 3>,
     ) {
         let (dx, p) = match (&mut self.gyro_map, &mut self.slow) {
-            (Some(rm), _) => rm.update(&self.cov.p, m),
+            (Some(rm), Some(slow)) => joint::update(&self.cov.p, rm, slow, m, hc),
+            (Some(rm), None) => rm.update(&self.cov.p, m),
             (None, Some(slow)) => slow.update(
                 &self.cov.p,
                 &slow_error::Measurement {
@@ -1095,11 +1102,14 @@ impl Ahrs {
     /// straight a scale error cannot be told from a bias, and the bias's own 1σ stays wider
     /// than the design's until it turns enough).
     fn judged_covariance(&self) -> Matrix6<f64> {
-        self.gyro_map
-            .as_ref()
-            .and_then(|rm| rm.given_rate_map(&self.cov.p))
-            .or_else(|| self.slow.as_ref().and_then(|s| s.given(&self.cov.p)))
-            .unwrap_or(self.cov.p)
+        let p = &self.cov.p;
+        match (&self.gyro_map, &self.slow) {
+            (Some(rm), Some(slow)) => joint::given(p, rm, slow),
+            (Some(rm), None) => rm.given_rate_map(p),
+            (None, Some(slow)) => slow.given(p),
+            (None, None) => None,
+        }
+        .unwrap_or(*p)
     }
 
     /// A full fix's slow variance per Euler axis to add to the reported 1σ: its own
@@ -1295,10 +1305,14 @@ impl Ahrs {
             self.cov.q_at_t = now;
         }
         if let Some(rm) = &mut self.gyro_map {
+            if let Some(slow) = &mut self.slow {
+                // Before the rate map's fold starts its running integral again.
+                slow.fold(&phi, Some(&rm.phi_xe(&now)), dt);
+            }
             self.cov.p = rm.fold(&self.cov.p, &phi, &q, &now, dt);
         } else {
             if let Some(slow) = &mut self.slow {
-                slow.fold(&phi, dt);
+                slow.fold(&phi, None, dt);
             }
             let p = phi * self.cov.p * phi.transpose() + q;
             self.cov.p = (p + p.transpose()) * 0.5;
