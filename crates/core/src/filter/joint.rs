@@ -55,9 +55,10 @@ fn whole(pxx: &Matrix6<f64>, rm: &RateMap, slow: &SlowError) -> DMatrix<f64> {
 }
 
 /// The Kalman update of `[x; e; c]` by a measurement of the attitude and the slow error
-/// (`H = [h3 0 0 hc]`; `m.s_inv` the inverse of `H P Hᵀ + R`), in the Joseph form: `ê`
-/// and `ĉ` and their blocks are updated here; returns the `x` correction and the new
-/// `P_xx`.
+/// (`H = [h3 0 0 hc]`; `m.s_inv` the inverse of `H P Hᵀ + R`, the innovation covariance
+/// of this very `P`, so the gain is the optimal one and `P' = P − K (H P)`, symmetrised, is
+/// the Joseph form's result without its n³ products): `ê` and `ĉ` and their blocks are
+/// updated here; returns the `x` correction and the new `P_xx`.
 pub(super) fn update<const K: usize>(
     pxx: &Matrix6<f64>,
     rm: &mut RateMap,
@@ -65,24 +66,22 @@ pub(super) fn update<const K: usize>(
     m: &Measurement<K>,
     hc: &SMatrix<f64, K, 3>,
 ) -> (Vector6<f64>, Matrix6<f64>) {
-    let p = whole(pxx, rm, slow);
+    let mut p = whole(pxx, rm, slow);
     let n = p.nrows();
     let c0 = n - 3;
-    let mut h = DMatrix::zeros(K, n);
-    for i in 0..K {
-        for j in 0..3 {
-            h[(i, j)] = m.h3[(i, j)];
-            h[(i, c0 + j)] = hc[(i, j)];
-        }
-    }
-    let s_inv = DMatrix::from_fn(K, K, |i, j| m.s_inv[(i, j)]);
-    let r = DMatrix::from_fn(K, K, |i, j| m.r[(i, j)]);
-    let z = DVector::from_fn(K, |i, _| m.z[i]);
-    let k = &p * h.transpose() * s_inv;
-    let ikh = DMatrix::identity(n, n) - &k * &h;
-    let post = &ikh * &p * ikh.transpose() + &k * r * k.transpose();
-    let post = (&post + post.transpose()) * 0.5;
-    let dx = k * z;
+    // H P: H has columns only on the attitude and the slow error.
+    let hp = DMatrix::from_fn(K, n, |i, j| {
+        (0..3)
+            .map(|l| m.h3[(i, l)] * p[(l, j)] + hc[(i, l)] * p[(c0 + l, j)])
+            .sum::<f64>()
+    });
+    // K = (H P)ᵀ S⁻¹ (P symmetric).
+    let k = DMatrix::from_fn(n, K, |i, j| {
+        (0..K).map(|l| hp[(l, i)] * m.s_inv[(l, j)]).sum::<f64>()
+    });
+    p.gemm(-1.0, &k, &hp, 1.0);
+    let post = (&p + p.transpose()) * 0.5;
+    let dx = k * DVector::from_fn(K, |i, _| m.z[i]);
     let me = c0 - 6;
     rm.set(
         &post.view((0, 6), (6, me)).into_owned(),
@@ -102,15 +101,20 @@ pub(super) fn update<const K: usize>(
 }
 
 /// `P_xx` given both the rate map and the slow error: the Schur complement of their joint
-/// block; `None` if it cannot be inverted.
+/// block, `P_xx − P_xa P_aa⁻¹ P_axᵀ`, through `P_aa`'s Cholesky factor (`P_xa L⁻ᵀ` squared);
+/// `None` if that block is not positive definite.
 pub(super) fn given(pxx: &Matrix6<f64>, rm: &RateMap, slow: &SlowError) -> Option<Matrix6<f64>> {
     let p = whole(pxx, rm, slow);
     let n = p.nrows();
-    let pxa = p.view((0, 6), (6, n - 6));
     let paa = p.view((6, 6), (n - 6, n - 6)).into_owned();
-    let inv = paa.try_inverse()?;
-    let given = pxx - Matrix6::from_fn(|i, j| (pxa * &inv * pxa.transpose())[(i, j)]);
-    Some(given)
+    let chol = paa.cholesky()?;
+    // Y = L⁻¹ P_ax: P_xa P_aa⁻¹ P_ax = Yᵀ Y.
+    let mut y = p.view((6, 0), (n - 6, 6)).into_owned();
+    if !chol.l_dirty().solve_lower_triangular_mut(&mut y) {
+        return None;
+    }
+    let explained = y.transpose() * &y;
+    Some(pxx - Matrix6::from_fn(|i, j| explained[(i, j)]))
 }
 
 #[cfg(test)]
@@ -244,6 +248,16 @@ mod tests {
         // Given both, nothing is left of what they explain: the Schur complement is
         // symmetric and no larger than P_xx on the diagonal.
         let g = given(&pxx, &rm, &slow).unwrap();
+        let p = whole(&pxx, &rm, &slow);
+        let n = p.nrows();
+        let pxa = p.view((0, 6), (6, n - 6));
+        let paa_inv = p
+            .view((6, 6), (n - 6, n - 6))
+            .into_owned()
+            .try_inverse()
+            .unwrap();
+        let want = DMatrix::from_fn(6, 6, |i, j| pxx[(i, j)]) - pxa * paa_inv * pxa.transpose();
+        assert!((DMatrix::from_fn(6, 6, |i, j| g[(i, j)]) - want).amax() < 1e-15);
         for i in 0..6 {
             assert!(g[(i, i)] <= pxx[(i, i)] && g[(i, i)] > 0.0);
         }
