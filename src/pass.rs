@@ -5,8 +5,9 @@
 //! undecodable messages are reported once, as by every other command.
 
 use crate::replay::ReplayError;
+use crate::sensor::mount::Aircraft;
 use glass_core::{Ahrs, Counters, Estimate, FilterOptions};
-use glass_format::convert::{feed, recorded_profile};
+use glass_format::convert::{feed, in_aircraft_axes, recorded_profile};
 use glass_format::{
     AttitudeMsg, Decoded, Message, Messages, POSE_TOPIC, Record, RecordError, Topic, Writer,
 };
@@ -23,6 +24,11 @@ pub enum PassError {
     /// `fuse` was asked to write over its own input.
     #[error("{0}: fuse cannot write over its own input")]
     SameFile(PathBuf),
+    /// An aircraft file was given for a recording already in the aircraft's axes.
+    #[error(
+        "{0}: this recording is in the aircraft's axes already (the box recorded it through its aircraft file); an aircraft file would turn it twice: fuse it without --aircraft"
+    )]
+    AlreadyInAircraftAxes(PathBuf),
 }
 
 impl From<RecordError> for PassError {
@@ -160,6 +166,69 @@ pub enum PassEvent {
 pub fn pass<W: FnMut(String)>(
     messages: &mut Messages<W>,
     options: &FilterOptions,
+    sink: impl FnMut(PassEvent) -> Result<(), RecordError>,
+) -> Result<PassSummary, PassError> {
+    pass_in(messages, options, None, sink)
+}
+
+/// A message in the unit's and the array's axes turned into the aircraft's by its file,
+/// as `live` turns what the serial sensors send: the gyro and the accelerometer by
+/// `[gyro]`, the GPS attitude and a baseline's direction by `[antenna]`.
+fn turned(aircraft: &Aircraft, msg: &Message) -> Message {
+    let turn = |v: [f64; 3]| {
+        let b = aircraft.gyro_to_body(&v);
+        [b.x, b.y, b.z]
+    };
+    match msg {
+        Message::Gyro(g) => {
+            let [p, q, r] = turn([g.p_dps, g.q_dps, g.r_dps]);
+            Message::Gyro(glass_format::GyroMsg {
+                p_dps: p,
+                q_dps: q,
+                r_dps: r,
+            })
+        }
+        Message::Accel(a) => {
+            let [x, y, z] = turn([a.x_mps2, a.y_mps2, a.z_mps2]);
+            Message::Accel(glass_format::AccelMsg {
+                x_mps2: x,
+                y_mps2: y,
+                z_mps2: z,
+            })
+        }
+        Message::GpsAttitude(g) => {
+            let array = glass_core::Euler {
+                yaw_rad: g.yaw_deg.to_radians(),
+                pitch_rad: g.pitch_deg.to_radians(),
+                roll_rad: g.roll_deg.to_radians(),
+            };
+            let [yaw_deg, pitch_deg, roll_deg] =
+                aircraft.attitude_to_body(&array).to_degrees_normalized();
+            Message::GpsAttitude(glass_format::GpsAttitudeMsg {
+                yaw_deg,
+                pitch_deg,
+                roll_deg,
+                ..*g
+            })
+        }
+        Message::GpsBaseline(b) => Message::GpsBaseline(glass_format::GpsBaselineMsg {
+            body: aircraft.array_to_body(&b.body),
+            ..*b
+        }),
+        other => other.clone(),
+    }
+}
+
+/// [`pass`], the sensors turned into the aircraft's axes by `aircraft` first (a recording
+/// of the units' own axes: another tool's log, a bench test); a recording that says it is
+/// in the aircraft's axes already (the box's own) is refused with one.
+///
+/// # Errors
+/// As [`pass`]'s, and [`PassError::AlreadyInAircraftAxes`].
+pub fn pass_in<W: FnMut(String)>(
+    messages: &mut Messages<W>,
+    options: &FilterOptions,
+    aircraft: Option<&Aircraft>,
     mut sink: impl FnMut(PassEvent) -> Result<(), RecordError>,
 ) -> Result<PassSummary, PassError> {
     let mut filter: Option<Ahrs> = None;
@@ -174,6 +243,9 @@ pub fn pass<W: FnMut(String)>(
         }
         let t = record.log_time_ns();
         if filter.is_none() && matches!(message, Some(Message::Gyro(_))) {
+            if aircraft.is_some() && in_aircraft_axes(&record) {
+                return Err(PassError::AlreadyInAircraftAxes(path));
+            }
             let config = options.config(recorded_profile(&record));
             filter = Some(Ahrs::new(config).map_err(|source| ReplayError::Gain {
                 path: path.clone(),
@@ -181,6 +253,10 @@ pub fn pass<W: FnMut(String)>(
             })?);
         }
         sink(PassEvent::Record(record))?;
+        let message = match (aircraft, message) {
+            (Some(a), Some(m)) => Some(turned(a, &m)),
+            (_, m) => m,
+        };
         if let (Some(f), Some(msg)) = (filter.as_mut(), message.as_ref())
             && feed(f, t, msg)
         {
@@ -214,6 +290,22 @@ pub fn fuse(
     output: &Path,
     options: &FilterOptions,
     warn: impl FnMut(String),
+    progress: impl FnMut(u64),
+) -> Result<PassSummary, PassError> {
+    fuse_in(input, output, options, None, warn, progress)
+}
+
+/// [`fuse`], the sensors turned into the aircraft's axes by `aircraft` first
+/// ([`pass_in`]); the output keeps the input's messages as they were.
+///
+/// # Errors
+/// As [`fuse`]'s and [`pass_in`]'s; on any, `output` is left as it was.
+pub fn fuse_in(
+    input: &Path,
+    output: &Path,
+    options: &FilterOptions,
+    aircraft: Option<&Aircraft>,
+    warn: impl FnMut(String),
     mut progress: impl FnMut(u64),
 ) -> Result<PassSummary, PassError> {
     if input == output {
@@ -224,7 +316,7 @@ pub fn fuse(
     // writes chunks on a thread of its own.
     let mut w = Writer::create(output, &BTreeMap::new())?;
     let mut next_pose_ns = 0u64;
-    let summary = pass(&mut messages, options, |event| {
+    let summary = pass_in(&mut messages, options, aircraft, |event| {
         match event {
             PassEvent::Record(rec) => {
                 progress(rec.offset);

@@ -210,6 +210,40 @@ fn mounting_states_learn_how_the_gyro_is_turned_against_the_antennas() {
     }
 }
 
+/// The trim a `--mounting-states` run printed (`said`), in an aircraft file: the profile
+/// alone then flies the turned gyro of `rec` about as well as the mounting states did.
+fn fuse_with_the_trim_printed(dir: &std::path::Path, rec: &std::path::Path, said: &str) {
+    // Measured 0.069 / 0.073 / 0.059° (the 1 % scale error left to the motion noise).
+    let trim = said
+        .split("[gyro] trim_deg, yaw / pitch / roll: ")
+        .nth(1)
+        .and_then(|rest| rest.split(')').next())
+        .unwrap_or_else(|| panic!("no trim in {said}"));
+    let aircraft = dir.join("aircraft.toml");
+    std::fs::write(
+        &aircraft,
+        format!("[gyro]\ntrim_deg = [{}]\n", trim.replace(" / ", ", ")),
+    )
+    .unwrap();
+    let (trimmed, said) = common::fused(
+        dir,
+        rec,
+        &[
+            "--profile",
+            "mems",
+            "--aircraft",
+            aircraft.to_str().unwrap(),
+        ],
+    );
+    println!("trimmed {trim}: rms {:?}; {said}", trimmed.aided.rms_deg);
+    assert!(!said.contains("mounting"), "{said}");
+    assert!(
+        trimmed.aided.rms_deg.max() <= 0.1,
+        "{:?}",
+        trimmed.aided.rms_deg
+    );
+}
+
 /// The same through the command line: `sim --gyro-mounting-deg`, then `fuse --profile mems
 /// --mounting-states`, which says what it learnt; and the options' refusals.
 #[test]
@@ -263,6 +297,8 @@ fn fuse_with_mounting_states_says_how_the_gyro_is_mounted() {
     assert!(with.aided.rms_deg.max() <= 0.1, "{:?}", with.aided.rms_deg);
     assert!(without.aided.rms_deg.max() > 2.0 * with.aided.rms_deg.max());
 
+    fuse_with_the_trim_printed(dir.path(), &rec, &said);
+
     for (cmd, args, says) in [
         (
             "fuse",
@@ -296,4 +332,81 @@ fn fuse_with_mounting_states_says_how_the_gyro_is_mounted() {
             &format!("{cmd} {args:?}"),
         );
     }
+}
+
+/// `fuse --aircraft` turns a recording of the units' own axes, never one the box recorded:
+/// that one is in the aircraft's axes already (its `/imu/gyro` says so), and is refused
+/// with an aircraft file, the output left as it was; without one it fuses.
+#[test]
+fn fuse_refuses_to_turn_the_box_s_own_recording_twice() {
+    use common::{bin, ok};
+    use glass_format::{GpsAttitudeMsg, GyroMsg, Message, Writer};
+    let dir = common::scratch();
+    let rec = dir.path().join("box.mcap");
+    let mut w = Writer::create(&rec, &glass_format::convert::aircraft_axes_metadata()).unwrap();
+    for k in 0..200u64 {
+        let t = 1_000_000_000 + k * 10_000_000;
+        w.write(
+            t,
+            &Message::Gyro(GyroMsg {
+                p_dps: 0.1,
+                q_dps: 0.0,
+                r_dps: 0.0,
+            }),
+        )
+        .unwrap();
+        if k % 50 == 0 {
+            w.write(
+                t,
+                &Message::GpsAttitude(GpsAttitudeMsg {
+                    yaw_deg: 10.0,
+                    pitch_deg: 2.0,
+                    roll_deg: 0.0,
+                    valid: true,
+                    sigma_deg: None,
+                    slow_sigma_deg: None,
+                }),
+            )
+            .unwrap();
+        }
+    }
+    w.finish().unwrap();
+    let aircraft = dir.path().join("aircraft.toml");
+    std::fs::write(&aircraft, "[gyro]\ntrim_deg = [1.0, 0.0, 0.0]\n").unwrap();
+    let out = dir.path().join("fused.mcap");
+    std::fs::write(&out, b"an earlier result").unwrap();
+    let run = bin()
+        .arg("fuse")
+        .arg(&rec)
+        .arg("-o")
+        .arg(&out)
+        .arg("--aircraft")
+        .arg(&aircraft)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("in the aircraft's axes already"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), b"an earlier result");
+    ok(&bin()
+        .arg("fuse")
+        .arg(&rec)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap());
+    assert_ne!(std::fs::read(&out).unwrap(), b"an earlier result");
+    // An aircraft file that is not one is said, and nothing written either.
+    std::fs::write(&aircraft, "[gyro]\nx_axis = \"sideways\"\n").unwrap();
+    let mut c = bin();
+    c.arg("fuse").arg(&rec).arg("--aircraft").arg(&aircraft);
+    common::refused(
+        c,
+        &dir.path().join("never.mcap"),
+        "aircraft.toml",
+        "a bad aircraft file",
+    );
 }

@@ -117,7 +117,16 @@ fn read_recording(path: &Path) -> Recorded {
         let rec = rec.unwrap();
         let t = rec.log_time_ns();
         match rec.decode().unwrap() {
-            Some(Message::Gyro(g)) => gyro.push(g),
+            Some(Message::Gyro(g)) => {
+                // The box's recordings say they are in the aircraft's axes (`fuse
+                // --aircraft` refuses to turn them twice).
+                assert!(
+                    glass_format::convert::in_aircraft_axes(&rec),
+                    "{}: /imu/gyro without axes = aircraft",
+                    path.display()
+                );
+                gyro.push(g);
+            }
             Some(Message::Accel(a)) => accel.push(a),
             Some(Message::GpsAttitude(a)) => att.push(a),
             Some(Message::GpsBaseline(b)) => base.push(b),

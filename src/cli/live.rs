@@ -219,7 +219,7 @@ fn open_record(a: &LiveArgs) -> Result<(Option<PathBuf>, Option<Writer>)> {
     let recorder = match &record {
         Some(p) => Some(Writer::create_with(
             p,
-            &std::collections::BTreeMap::new(),
+            &glass_format::convert::aircraft_axes_metadata(),
             WriterOptions::live(),
         )?),
         None => None,

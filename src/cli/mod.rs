@@ -500,6 +500,13 @@ pub struct FuseArgs {
     /// Output recording: every input message plus `/ahrs/attitude`.
     #[arg(short = 'o', long = "output")]
     pub output: PathBuf,
+    /// An aircraft file (as `live --aircraft`'s) to turn the recording's gyro,
+    /// accelerometer and GPS attitude into the aircraft's axes before the filter, as `live`
+    /// does: for a recording of the units' own axes (another tool's log, a bench test),
+    /// e.g. with the `[gyro] trim_deg` a `--mounting-states` run printed. The box's own
+    /// recordings are in the aircraft's axes already and are refused with it.
+    #[arg(long, value_name = "FILE")]
+    pub aircraft: Option<PathBuf>,
     #[command(flatten)]
     pub filter: FilterArgs,
 }
@@ -1151,10 +1158,21 @@ impl Progress {
 }
 
 fn fuse(a: &FuseArgs) -> Result<()> {
+    let aircraft = a
+        .aircraft
+        .as_deref()
+        .map(crate::sensor::mount::Aircraft::load)
+        .transpose()?;
+    let options = a.filter.options()?;
     let mut progress = Progress::new(&a.input);
-    let summary = pass::fuse(&a.input, &a.output, &a.filter.options()?, warn, |b| {
-        progress.update(b);
-    });
+    let summary = pass::fuse_in(
+        &a.input,
+        &a.output,
+        &options,
+        aircraft.as_ref(),
+        warn,
+        |b| progress.update(b),
+    );
     progress.finish();
     eprintln!("{}", summary?);
     Ok(())

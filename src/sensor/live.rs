@@ -1121,7 +1121,7 @@ impl Session {
             .and_then(|path| {
                 Writer::create_with(
                     &path,
-                    &std::collections::BTreeMap::new(),
+                    &glass_format::convert::aircraft_axes_metadata(),
                     glass_format::WriterOptions::live(),
                 )
                 .map(|w| (path.clone(), w))

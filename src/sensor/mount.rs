@@ -299,6 +299,13 @@ impl Aircraft {
         Euler::from_quaternion(&(nav_from_array * self.body_from_array().inverse()))
     }
 
+    /// A direction in the array's axes turned into the aircraft's.
+    #[must_use]
+    pub fn array_to_body(&self, v: &[f64; 3]) -> [f64; 3] {
+        let b = self.body_from_array() * Vector3::from(*v);
+        [b.x, b.y, b.z]
+    }
+
     /// The baseline's direction in aircraft axes: the array's x axis.
     #[must_use]
     pub fn baseline_body(&self) -> [f64; 3] {

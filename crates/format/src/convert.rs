@@ -64,6 +64,28 @@ pub fn feed(filter: &mut Ahrs, t_ns: u64, msg: &Message) -> bool {
     }
 }
 
+/// The `/imu/gyro` channel's metadata key saying in whose axes a recording's sensors are;
+/// [`AIRCRAFT_AXES`] is its one value: the box's own recordings, whose `live` turned the
+/// gyro, the accelerometer and the GPS attitude into the aircraft's axes by the aircraft
+/// file before recording them. Without it, a recording's sensors are in their own axes, or
+/// nobody says.
+pub const AXES_KEY: &str = "axes";
+
+/// The value of [`AXES_KEY`] for a recording in the aircraft's axes.
+pub const AIRCRAFT_AXES: &str = "aircraft";
+
+/// The `/imu/gyro` metadata of a recording in the aircraft's axes (what `live` writes).
+#[must_use]
+pub fn aircraft_axes_metadata() -> std::collections::BTreeMap<String, String> {
+    std::collections::BTreeMap::from([(AXES_KEY.to_owned(), AIRCRAFT_AXES.to_owned())])
+}
+
+/// Whether a record's channel says its recording is in the aircraft's axes already.
+#[must_use]
+pub fn in_aircraft_axes(rec: &Record) -> bool {
+    rec.channel().metadata.get(AXES_KEY).map(String::as_str) == Some(AIRCRAFT_AXES)
+}
+
 /// The gyro profile a recording names on its `/imu/gyro` channel, if any.
 #[must_use]
 pub fn recorded_profile(rec: &Record) -> Option<GyroProfile> {
