@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """`python3 benches/repoimu.py DIR [--trials GLOB] [--profile P ...] [--fuse-arg ARG ...]
-[--consistency]`: RepoIMU's T-stick trials (Szczęsna et al., "Reference data set for
+[--consistency] [--trim-from-others]`: RepoIMU's T-stick trials (Szczęsna et al., "Reference data set for
 accuracy evaluation of orientation estimation algorithms for inertial motion capture
 systems", ICCVG 2016; an Xsens-class IMU at 100 Hz waved by hand through every
 orientation, Vicon truth) through `fuse` and `eval`. DIR is a checkout of
@@ -16,7 +16,11 @@ axis at rest (z up), so the body is the IMU turned 180° about x (F = diag(1, �
 Vicon frame is z up as well and is turned the same way into a north-east-down one (its
 heading is arbitrary, which a GPS attitude made from it shares). `--consistency` checks
 those frames, no filter: the gyro integrated over 0.5 s from the truth against the truth
-there, with the quaternion as given and conjugated.
+there, with the quaternion as given and conjugated. `--trim-from-others` calibrates the
+installation as a builder would: each trial fused with `--mounting-states` prints the
+`[gyro] trim_deg` it learnt, and each trial is then fused with the profile alone and an
+aircraft file (`fuse --aircraft`) holding the mean trim its Test's other trials learnt
+(never its own).
 
 Needs the Python `mcap` package (pip) and a release build.
 """
@@ -30,7 +34,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from real_log import HEADER, RULE, euler_deg, row, start
+from real_log import HEADER, RULE, euler_deg, row, run, start
 
 GPS_SIGMA_DEG = (0.2, 0.1, 0.15)
 RATE_HZ = 100.0
@@ -143,6 +147,45 @@ def consistency(rows, conjugate, span=50, step=25):
     return math.sqrt(sum(e * e for e in errs) / len(errs)), max(errs)
 
 
+def learnt_trim(raw, fused, profile, extra):
+    """`fuse --mounting-states`' trim for the aircraft file, yaw / pitch / roll °."""
+    said = run("fuse", raw, "-o", fused, "--profile", profile, "--mounting-states",
+               *extra).stderr
+    text = said.split("[gyro] trim_deg, yaw / pitch / roll: ")[1].split(")")[0]
+    return [float(x) for x in text.split(" / ")]
+
+
+def trimmed(files, work, profiles, extra):
+    """`--trim-from-others`: a row per trial and profile, fused with the mean trim the
+    other trials of its Test learnt."""
+    raws, trims = {}, {}
+    for path in files:
+        raw = work / f"{path.stem}.mcap"
+        seed = int("".join(c for c in path.stem if c.isdigit()))
+        raws[path] = (raw, convert(read(path), raw, seed))
+        for profile in profiles:
+            trims[path, profile] = learnt_trim(raw, work / "learn.mcap", profile, extra)
+    print("| trial | profile | trim from the other trials, ° (yaw / pitch / roll) | fixes fused | resets | modes (share of samples) | rotation rms / max ° | inside 1σ (yaw/pitch/roll) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for path in files:
+        test = path.stem.split("_Trial")[0]
+        raw, secs = raws[path]
+        for profile in profiles:
+            others = [trims[p, profile] for p in files
+                      if p != path and p.stem.split("_Trial")[0] == test]
+            if not others:
+                print(f"| {path.stem} | {profile} | no other trial of {test} given | | | | | |")
+                continue
+            trim = [sum(t[i] for t in others) / len(others) for i in range(3)]
+            aircraft = work / "aircraft.toml"
+            aircraft.write_text("[gyro]\ntrim_deg = [%.3f, %.3f, %.3f]\n" % tuple(trim))
+            name = f"{path.stem.replace('TStick_', '')} ({secs:.0f} s)"
+            line = row(name, profile, raw, work / "trimmed.mcap", "--aircraft", aircraft, *extra)
+            cells = line.split(" | ")
+            trim_txt = " / ".join(f"{t:.2f}" for t in trim)
+            print(" | ".join(cells[:2] + [trim_txt] + cells[2:]), flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("dir", type=Path, help="a checkout of RepoIMU")
@@ -150,6 +193,8 @@ def main():
     ap.add_argument("--profile", action="append", help="gyro profile (default: mems)")
     ap.add_argument("--fuse-arg", action="append", default=[], help="one more argument for fuse")
     ap.add_argument("--consistency", action="store_true")
+    ap.add_argument("--trim-from-others", action="store_true",
+                    help="the profile with the trim the Test's other trials learnt")
     args = ap.parse_args()
     files = sorted((args.dir / "TStick").glob(args.trials))
     if not files:
@@ -163,6 +208,8 @@ def main():
             print(f"| {path.stem} | {a[0]:.2f} / {a[1]:.2f} | {b[0]:.2f} / {b[1]:.2f} |")
         return
     work = Path(tempfile.mkdtemp(prefix="glass-repoimu-"))
+    if args.trim_from_others:
+        return trimmed(files, work, args.profile or ["mems"], args.fuse_arg)
     print(HEADER)
     print(RULE)
     for path in files:
