@@ -1088,9 +1088,11 @@ fn sim_gyro_errors(a: &SimArgs) -> Result<Option<glass_sim::GyroErrors>> {
 fn delay(a: &DelayArgs) -> Result<()> {
     let d = crate::delay::estimate_file(&a.input, warn)
         .with_context(|| format!("{}: no delay found", a.input.display()))?;
+    // Whole milliseconds to give, never "-0" (−0.4 rounds to −0.0; adding 0 makes it 0).
+    let give = d.delay_ms.round() + 0.0;
     println!(
-        "GPS attitude delay: {:.1} ms (give --gps-delay-ms {:.0} to fuse, replay and live)",
-        d.delay_ms, d.delay_ms
+        "GPS attitude delay: {:.1} ms (give --gps-delay-ms {give:.0} to fuse, replay and live)",
+        d.delay_ms
     );
     println!(
         "gyro against the fixes, rms per interval: {:.3}° at that delay, {:.3}° at none; {} intervals, {:.2}° rms of turning between fixes",
