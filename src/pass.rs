@@ -24,11 +24,6 @@ pub enum PassError {
     /// `fuse` was asked to write over its own input.
     #[error("{0}: fuse cannot write over its own input")]
     SameFile(PathBuf),
-    /// An aircraft file was given for a recording already in the aircraft's axes.
-    #[error(
-        "{0}: this recording is in the aircraft's axes already (the box recorded it through its aircraft file); an aircraft file would turn it twice: fuse it without --aircraft"
-    )]
-    AlreadyInAircraftAxes(PathBuf),
 }
 
 impl From<RecordError> for PassError {
@@ -174,7 +169,8 @@ pub fn pass<W: FnMut(String)>(
 /// A message in the unit's and the array's axes turned into the aircraft's by its file,
 /// as `live` turns what the serial sensors send: the gyro and the accelerometer by
 /// `[gyro]`, the GPS attitude and a baseline's direction by `[antenna]`.
-fn turned(aircraft: &Aircraft, msg: &Message) -> Message {
+#[must_use]
+pub fn turned(aircraft: &Aircraft, msg: &Message) -> Message {
     let turn = |v: [f64; 3]| {
         let b = aircraft.gyro_to_body(&v);
         [b.x, b.y, b.z]
@@ -224,7 +220,7 @@ fn turned(aircraft: &Aircraft, msg: &Message) -> Message {
 /// in the aircraft's axes already (the box's own) is refused with one.
 ///
 /// # Errors
-/// As [`pass`]'s, and [`PassError::AlreadyInAircraftAxes`].
+/// As [`pass`]'s, and [`ReplayError::AlreadyInAircraftAxes`].
 pub fn pass_in<W: FnMut(String)>(
     messages: &mut Messages<W>,
     options: &FilterOptions,
@@ -244,7 +240,7 @@ pub fn pass_in<W: FnMut(String)>(
         let t = record.log_time_ns();
         if filter.is_none() && matches!(message, Some(Message::Gyro(_))) {
             if aircraft.is_some() && in_aircraft_axes(&record) {
-                return Err(PassError::AlreadyInAircraftAxes(path));
+                return Err(ReplayError::AlreadyInAircraftAxes(path).into());
             }
             let config = options.config(recorded_profile(&record));
             filter = Some(Ahrs::new(config).map_err(|source| ReplayError::Gain {

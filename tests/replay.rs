@@ -191,3 +191,97 @@ fn a_recording_in_memory_replays_as_the_file_and_playback_follows_its_controls()
     assert!(!play.snapshot().playing);
     assert_eq!(play.snapshot().playhead_ns, end);
 }
+
+/// `replay --aircraft`: a recording of the units' own axes, every message turned by the
+/// aircraft file before the filter and the display. A seek and the playback give the state
+/// a straight pass over the turned messages reaches, bit for bit (not the unturned one),
+/// and the slip and load factor shown are the turned accelerometer's.
+#[test]
+fn a_replay_turned_by_an_aircraft_file_seeks_and_plays_the_turned_messages() {
+    use glass_ahrs::pass::turned;
+    use glass_ahrs::sensor::mount::Aircraft;
+    use glass_format::replay::{Control, Playback, Turn, accel_of};
+
+    let scratch = tempfile::tempdir().unwrap();
+    let path = scratch.path().join("units-own-axes.mcap");
+    write_simulation(&SimOptions::new(Scenario::Flight, 7), &path).unwrap();
+    let aircraft = Aircraft::parse(
+        "[gyro]\ntrim_deg = [3.0, -2.0, 1.5]\n[antenna]\noffset_deg = [1.0, 0.5, -0.5]\n",
+        "aircraft.toml",
+    )
+    .unwrap();
+    let for_pass = aircraft.clone();
+    let turn: Turn = std::sync::Arc::new(move |m| turned(&aircraft, m));
+
+    let mut rng = Rng::new(9);
+    let mut times: Vec<u64> = (0..12)
+        .map(|_| 1_000_000_000 + (rng.uniform() * 1200e9) as u64)
+        .collect();
+    times.sort_unstable();
+    let mut expected: Vec<Option<Estimate>> = Vec::new();
+    let mut filter: Option<Ahrs> = None;
+    let mut last_accel = None;
+    let mut next = 0;
+    let seek_s = 600.0;
+    let mut accel_at_seek = None;
+    let mut start = None;
+    for rec in Reader::open(&path).unwrap() {
+        let rec = rec.unwrap();
+        let t = rec.log_time_ns();
+        let t0 = *start.get_or_insert(t);
+        while next < times.len() && times[next] < t {
+            expected.push(filter.as_ref().map(Ahrs::estimate));
+            next += 1;
+        }
+        if accel_at_seek.is_none() && t > t0 + (seek_s * 1e9) as u64 {
+            accel_at_seek = Some(last_accel);
+        }
+        let Ok(Some(msg)) = rec.decode() else {
+            continue;
+        };
+        let msg = turned(&for_pass, &msg);
+        last_accel = accel_of(t, &msg).or(last_accel);
+        if filter.is_none() && matches!(msg, glass_format::Message::Gyro(_)) {
+            filter = Some(Ahrs::new(Config::default()).unwrap());
+        }
+        if let Some(f) = &mut filter {
+            feed(f, t, &msg);
+        }
+    }
+    assert_eq!(next, times.len());
+
+    let replay = Replay::open_turned(&path, |_| Config::default(), Some(turn)).unwrap();
+    let plain = Replay::open(&path, |_| Config::default()).unwrap();
+    for (t, want) in times.iter().zip(&expected) {
+        assert!(want.is_some());
+        assert_eq!(replay.state_at(*t).unwrap(), *want, "at {t} ns");
+    }
+    let last = *times.last().unwrap();
+    let (turned_at, plain_at) = (
+        replay.state_at(last).unwrap().unwrap(),
+        plain.state_at(last).unwrap().unwrap(),
+    );
+    assert_ne!(turned_at.attitude, plain_at.attitude, "the turn is applied");
+
+    let mut play = Playback::new(replay).unwrap();
+    play.control(Control::Pause);
+    play.control(Control::Seek(seek_s));
+    let snap = play.snapshot();
+    let want_accel = accel_at_seek
+        .unwrap()
+        .expect("the simulation has an accelerometer");
+    assert_eq!(snap.accel, Some(want_accel));
+    let unturned = plain.resume_at(snap.playhead_ns).unwrap().accel.unwrap();
+    assert_ne!(unturned.1, want_accel.1, "the accelerometer is turned too");
+    // Playing on fuses the turned messages as the seek does.
+    play.control(Control::Play);
+    play.advance(20.0);
+    let at = play.snapshot().playhead_ns;
+    let replay_again = Replay::open_turned(
+        &path,
+        |_| Config::default(),
+        Some(std::sync::Arc::new(move |m| turned(&for_pass, m))),
+    )
+    .unwrap();
+    assert_eq!(play.snapshot().estimate, replay_again.state_at(at).unwrap());
+}

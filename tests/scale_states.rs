@@ -236,6 +236,35 @@ fn fuse_with_the_trim_printed(dir: &std::path::Path, rec: &std::path::Path, said
         ],
     );
     println!("trimmed {trim}: rms {:?}; {said}", trimmed.aided.rms_deg);
+    // `replay --text` with the same file flies the same turned gyro: it closes with fuse's
+    // line.
+    let replayed = common::bin()
+        .arg("replay")
+        .arg(rec)
+        .args(["--text", "--profile", "mems", "--aircraft"])
+        .arg(&aircraft)
+        .output()
+        .unwrap();
+    common::ok(&replayed);
+    let stdout = String::from_utf8_lossy(&replayed.stdout);
+    assert_eq!(
+        stdout.trim_end().lines().last(),
+        said.trim_end().lines().last(),
+        "{stdout}"
+    );
+    // Not the untrimmed pass's line.
+    let untrimmed = common::bin()
+        .arg("replay")
+        .arg(rec)
+        .args(["--text", "--profile", "mems"])
+        .output()
+        .unwrap();
+    common::ok(&untrimmed);
+    let untrimmed = String::from_utf8_lossy(&untrimmed.stdout);
+    assert_ne!(
+        untrimmed.trim_end().lines().last(),
+        stdout.trim_end().lines().last()
+    );
     assert!(!said.contains("mounting"), "{said}");
     assert!(
         trimmed.aided.rms_deg.max() <= 0.1,
@@ -334,11 +363,12 @@ fn fuse_with_mounting_states_says_how_the_gyro_is_mounted() {
     }
 }
 
-/// `fuse --aircraft` turns a recording of the units' own axes, never one the box recorded:
-/// that one is in the aircraft's axes already (its `/imu/gyro` says so), and is refused
-/// with an aircraft file, the output left as it was; without one it fuses.
+/// `fuse --aircraft` and `replay --aircraft` turn a recording of the units' own axes,
+/// never one the box recorded: that one is in the aircraft's axes already (its `/imu/gyro`
+/// says so), and is refused with an aircraft file, `fuse`'s output left as it was;
+/// without one it fuses.
 #[test]
-fn fuse_refuses_to_turn_the_box_s_own_recording_twice() {
+fn fuse_and_replay_refuse_to_turn_the_box_s_own_recording_twice() {
     use common::{bin, ok};
     use glass_format::{GpsAttitudeMsg, GyroMsg, Message, Writer};
     let dir = common::scratch();
@@ -391,6 +421,32 @@ fn fuse_refuses_to_turn_the_box_s_own_recording_twice() {
         "{stderr}"
     );
     assert_eq!(std::fs::read(&out).unwrap(), b"an earlier result");
+    // `replay`, as a readout and as the player behind the window, the page and GDL90.
+    for how in [
+        &["--text"][..],
+        &["--headless", "--serve", "127.0.0.1:0", "--quit-after", "5"][..],
+    ] {
+        let run = bin()
+            .arg("replay")
+            .arg(&rec)
+            .args(how)
+            .arg("--aircraft")
+            .arg(&aircraft)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{how:?}: {stderr}");
+        assert!(
+            stderr.contains("in the aircraft's axes already"),
+            "{how:?}: {stderr}"
+        );
+    }
+    ok(&bin()
+        .arg("replay")
+        .arg(&rec)
+        .arg("--text")
+        .output()
+        .unwrap());
     ok(&bin()
         .arg("fuse")
         .arg(&rec)

@@ -544,6 +544,12 @@ pub struct ReplayArgs {
     /// No window: play in real time until Ctrl-C or `--quit-after` (for `--serve`).
     #[arg(long)]
     pub headless: bool,
+    /// An aircraft file (as `fuse --aircraft`'s) to turn the recording's gyro,
+    /// accelerometer and GPS attitude into the aircraft's axes before the filter and the
+    /// display, for a recording of the units' own axes. The box's own recordings are in the
+    /// aircraft's axes already and are refused with it.
+    #[arg(long, value_name = "FILE")]
+    pub aircraft: Option<PathBuf>,
 }
 
 /// The tablet page (`--serve`), shared by `replay` and `live`.
@@ -622,15 +628,24 @@ pub fn run(cli: Cli) -> Result<()> {
             if a.serve.serve.is_some() || a.headless {
                 bail!("replay --text prints a readout; --serve and --headless play in real time");
             }
-            replay_text(&a.input, a.every, &a.filter.options()?)
+            let aircraft = load_aircraft_file(a.aircraft.as_deref())?;
+            replay_text(&a.input, a.every, &a.filter.options()?, aircraft.as_ref())
         }
-        Some(Command::Replay(a)) => window(
-            &a.input,
-            &a.filter.options()?,
-            &a.window,
-            &a.serve,
-            a.headless,
-        ),
+        Some(Command::Replay(a)) => {
+            let turn = load_aircraft_file(a.aircraft.as_deref())?.map(|aircraft| {
+                let turn: glass_format::replay::Turn =
+                    std::sync::Arc::new(move |m| pass::turned(&aircraft, m));
+                turn
+            });
+            window(
+                &a.input,
+                &a.filter.options()?,
+                turn,
+                &a.window,
+                &a.serve,
+                a.headless,
+            )
+        }
         Some(Command::Render(a)) => render(&a),
         Some(Command::Live(a)) => live::live(&a),
         Some(Command::Allan(a)) => allan::allan(&a),
@@ -651,6 +666,7 @@ pub fn run(cli: Cli) -> Result<()> {
             window(
                 &demo,
                 &FilterOptions::default(),
+                None,
                 &cli.window,
                 &ServeArgs::default(),
                 false,
@@ -781,6 +797,7 @@ fn run_headless(quit_after: Option<f64>, failed: impl Fn() -> Option<String>) ->
 fn window(
     input: &Path,
     options: &FilterOptions,
+    turn: Option<glass_format::replay::Turn>,
     w: &WindowArgs,
     serve: &ServeArgs,
     headless: bool,
@@ -793,9 +810,10 @@ fn window(
         bail!("--quit-after must be a number of seconds, not {q}");
     }
     // The window asks for repaints itself at 20 Hz; the player needs no callback here.
-    let player = Player::start(
+    let player = Player::start_turned(
         input,
         |p| options.config(p),
+        turn,
         &WindowOptions::initial_controls(w.paused, w.start, w.speed),
         || {},
     )?;
@@ -1159,12 +1177,13 @@ impl Progress {
     }
 }
 
+/// The aircraft file `fuse --aircraft` or `replay --aircraft` names, loaded.
+fn load_aircraft_file(path: Option<&Path>) -> Result<Option<crate::sensor::mount::Aircraft>> {
+    Ok(path.map(crate::sensor::mount::Aircraft::load).transpose()?)
+}
+
 fn fuse(a: &FuseArgs) -> Result<()> {
-    let aircraft = a
-        .aircraft
-        .as_deref()
-        .map(crate::sensor::mount::Aircraft::load)
-        .transpose()?;
+    let aircraft = load_aircraft_file(a.aircraft.as_deref())?;
     let options = a.filter.options()?;
     let mut progress = Progress::new(&a.input);
     let summary = pass::fuse_in(
@@ -1182,7 +1201,12 @@ fn fuse(a: &FuseArgs) -> Result<()> {
 
 /// `replay --text`: fuses the recording and prints the attitude, mode and 1σ every
 /// `every_secs` of flight time.
-fn replay_text(input: &Path, every_secs: f64, options: &FilterOptions) -> Result<()> {
+fn replay_text(
+    input: &Path,
+    every_secs: f64,
+    options: &FilterOptions,
+    aircraft: Option<&crate::sensor::mount::Aircraft>,
+) -> Result<()> {
     let mut next_ns = 0u64;
     let step_ns = (every_secs.max(0.05) * 1e9) as u64;
     let mut t0 = None;
@@ -1191,7 +1215,7 @@ fn replay_text(input: &Path, every_secs: f64, options: &FilterOptions) -> Result
         "    time  mode       heading   pitch    roll   1σ yaw/pitch/roll °    bias p/q/r °/s"
     );
     let mut messages = Messages::open(input, warn)?;
-    let summary = pass::pass(&mut messages, options, |event| {
+    let summary = pass::pass_in(&mut messages, options, aircraft, |event| {
         if let PassEvent::Attitude(t, est) = event {
             let start = *t0.get_or_insert(t);
             if t >= next_ns {

@@ -55,7 +55,23 @@ impl Player {
         initial: &[Control],
         on_update: impl Fn() + Send + 'static,
     ) -> Result<Self, ReplayError> {
-        let mut playback = Playback::new(Replay::open(path, config_for)?)?;
+        Self::start_turned(path, config_for, None, initial, on_update)
+    }
+
+    /// [`Player::start`], every message turned by `turn` first (`replay --aircraft`: a
+    /// recording of the units' own axes turned into the aircraft's, see
+    /// [`Replay::open_turned`]).
+    ///
+    /// # Errors
+    /// As [`Player::start`]'s, and [`ReplayError::AlreadyInAircraftAxes`].
+    pub fn start_turned(
+        path: &Path,
+        config_for: impl Fn(Option<GyroProfile>) -> Config,
+        turn: Option<glass_format::replay::Turn>,
+        initial: &[Control],
+        on_update: impl Fn() + Send + 'static,
+    ) -> Result<Self, ReplayError> {
+        let mut playback = Playback::new(Replay::open_turned(path, config_for, turn)?)?;
         for c in initial {
             playback.control(*c);
         }

@@ -10,7 +10,7 @@
 //! [`Playback`] plays a replay in real time (play, pause, speed, seek, GPS off) for a
 //! display that asks for its state each frame; it keeps no clock of its own.
 
-use crate::convert::{feed, recorded_profile};
+use crate::convert::{feed, in_aircraft_axes, recorded_profile};
 use crate::{Channels, Message, Reader, Record, RecordError};
 use glass_core::{Ahrs, Config, Estimate, GainError, GyroProfile};
 use std::fs::File;
@@ -21,6 +21,11 @@ use std::sync::Arc;
 mod playback;
 
 pub use playback::{Control, Playback, Snapshot};
+
+/// A turn applied to every decoded message before the filter and the display see it: a
+/// recording of the units' own axes turned into the aircraft's by its aircraft file
+/// (`replay --aircraft`), as `live` turns what the serial sensors send.
+pub type Turn = Arc<dyn Fn(&Message) -> Message + Send + Sync>;
 
 /// Where a replay reads its recording: reopened at a chunk for each seek.
 pub trait Source {
@@ -131,6 +136,11 @@ pub enum ReplayError {
         /// Why.
         source: GainError,
     },
+    /// A turn into the aircraft's axes was asked for a recording already in them.
+    #[error(
+        "{0}: this recording is in the aircraft's axes already (the box recorded it through its aircraft file); an aircraft file would turn it twice: give it without --aircraft"
+    )]
+    AlreadyInAircraftAxes(PathBuf),
 }
 
 #[derive(Clone, Debug)]
@@ -145,6 +155,15 @@ struct Checkpoint {
     accel: Option<(u64, glass_core::AccelReading)>,
     /// The last `/gps/fix` before it.
     fix: Option<(u64, glass_core::GpsFix)>,
+}
+
+/// `rec`'s message, turned by `turn` when given.
+fn decode_turned(turn: Option<&Turn>, rec: &Record) -> Option<Message> {
+    let msg = rec.decode().ok()??;
+    Some(match turn {
+        Some(turn) => turn(&msg),
+        None => msg,
+    })
 }
 
 /// Keeps the first checkpoint and every other one after it.
@@ -196,6 +215,7 @@ pub struct Replay<S: Source = FileSource> {
     start_ns: Option<u64>,
     end_ns: Option<u64>,
     warnings: Vec<String>,
+    turn: Option<Turn>,
 }
 
 impl Replay {
@@ -208,6 +228,19 @@ impl Replay {
         config_for: impl Fn(Option<GyroProfile>) -> Config,
     ) -> Result<Self, ReplayError> {
         Self::with_source(FileSource(path.to_owned()), config_for)
+    }
+
+    /// Fuses the file `path` once, every message turned by `turn` first (see
+    /// [`Replay::with_source_turned`]).
+    ///
+    /// # Errors
+    /// As [`Replay::with_source_turned`]'s.
+    pub fn open_turned(
+        path: &Path,
+        config_for: impl Fn(Option<GyroProfile>) -> Config,
+        turn: Option<Turn>,
+    ) -> Result<Self, ReplayError> {
+        Self::with_source_turned(FileSource(path.to_owned()), config_for, turn)
     }
 }
 
@@ -244,6 +277,20 @@ impl<S: Source> Replay<S> {
         source: S,
         config_for: impl Fn(Option<GyroProfile>) -> Config,
     ) -> Result<Self, ReplayError> {
+        Self::with_source_turned(source, config_for, None)
+    }
+
+    /// [`Replay::with_source`], every decoded message turned by `turn` (when given) before
+    /// the filter, the seeks and the playback see it.
+    ///
+    /// # Errors
+    /// As [`Replay::with_source`]'s, and [`ReplayError::AlreadyInAircraftAxes`] for a turn
+    /// asked of a recording whose `/imu/gyro` says it is in the aircraft's axes already.
+    pub fn with_source_turned(
+        source: S,
+        config_for: impl Fn(Option<GyroProfile>) -> Config,
+        turn: Option<Turn>,
+    ) -> Result<Self, ReplayError> {
         let mut reader = source.open()?;
         let mut filter: Option<Ahrs> = None;
         let mut config = config_for(None);
@@ -278,12 +325,15 @@ impl<S: Source> Replay<S> {
             }
             start_ns = Some(start_ns.map_or(t, |s: u64| s.min(t)));
             end_ns = Some(end_ns.map_or(t, |e: u64| e.max(t)));
-            let Ok(Some(msg)) = rec.decode() else {
+            let Some(msg) = decode_turned(turn.as_ref(), &rec) else {
                 continue;
             };
             accel = accel_of(t, &msg).or(accel);
             fix = fix_of(t, &msg).or(fix);
             if filter.is_none() && matches!(msg, Message::Gyro(_)) {
+                if turn.is_some() && in_aircraft_axes(&rec) {
+                    return Err(ReplayError::AlreadyInAircraftAxes(source.path().to_owned()));
+                }
                 config = config_for(recorded_profile(&rec));
                 filter = Some(Ahrs::new(config).map_err(|e| ReplayError::Gain {
                     path: source.path().to_owned(),
@@ -302,7 +352,15 @@ impl<S: Source> Replay<S> {
             start_ns,
             end_ns,
             warnings: reader.take_warnings(),
+            turn,
         })
+    }
+
+    /// A record's message as the filter and the display take it: decoded (`None` when it
+    /// is not a known topic or does not decode) and turned, when the replay turns.
+    #[must_use]
+    pub fn message(&self, rec: &Record) -> Option<Message> {
+        decode_turned(self.turn.as_ref(), rec)
     }
 
     /// Log time of the first and last message, ns.
@@ -369,7 +427,7 @@ impl<S: Source> Replay<S> {
                 next = Some(rec);
                 break;
             }
-            if let Ok(Some(msg)) = rec.decode() {
+            if let Some(msg) = self.message(&rec) {
                 accel = accel_of(t, &msg).or(accel);
                 fix = fix_of(t, &msg).or(fix);
                 self.feed_message(&mut filter, t, &msg)?;

@@ -199,7 +199,7 @@ impl<S: Source> Playback<S> {
             else {
                 return Ok(());
             };
-            let Ok(Some(msg)) = rec.decode() else {
+            let Some(msg) = self.replay.message(&rec) else {
                 continue;
             };
             if let Some(a) = accel_of(rec.log_time_ns(), &msg) {
