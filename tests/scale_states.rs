@@ -237,34 +237,27 @@ fn fuse_with_the_trim_printed(dir: &std::path::Path, rec: &std::path::Path, said
     );
     println!("trimmed {trim}: rms {:?}; {said}", trimmed.aided.rms_deg);
     // `replay --text` with the same file flies the same turned gyro: it closes with fuse's
-    // line.
-    let replayed = common::bin()
-        .arg("replay")
-        .arg(rec)
-        .args(["--text", "--profile", "mems", "--aircraft"])
-        .arg(&aircraft)
-        .output()
-        .unwrap();
-    common::ok(&replayed);
-    let stdout = String::from_utf8_lossy(&replayed.stdout);
-    assert_eq!(
-        stdout.trim_end().lines().last(),
-        said.trim_end().lines().last(),
-        "{stdout}"
-    );
-    // Not the untrimmed pass's line.
-    let untrimmed = common::bin()
-        .arg("replay")
-        .arg(rec)
-        .args(["--text", "--profile", "mems"])
-        .output()
-        .unwrap();
-    common::ok(&untrimmed);
-    let untrimmed = String::from_utf8_lossy(&untrimmed.stdout);
-    assert_ne!(
-        untrimmed.trim_end().lines().last(),
-        stdout.trim_end().lines().last()
-    );
+    // line, not the untrimmed pass's.
+    let closing = |extra: &[&std::ffi::OsStr]| {
+        let run = common::bin()
+            .arg("replay")
+            .arg(rec)
+            .args(["--text", "--profile", "mems"])
+            .args(extra)
+            .output()
+            .unwrap();
+        common::ok(&run);
+        let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
+        stdout
+            .trim_end()
+            .lines()
+            .last()
+            .unwrap_or_default()
+            .to_owned()
+    };
+    let replayed = closing(&["--aircraft".as_ref(), aircraft.as_os_str()]);
+    assert_eq!(replayed, said.trim_end().lines().last().unwrap_or_default());
+    assert_ne!(closing(&[]), replayed);
     assert!(!said.contains("mounting"), "{said}");
     assert!(
         trimmed.aided.rms_deg.max() <= 0.1,
@@ -405,31 +398,25 @@ fn fuse_and_replay_refuse_to_turn_the_box_s_own_recording_twice() {
     std::fs::write(&aircraft, "[gyro]\ntrim_deg = [1.0, 0.0, 0.0]\n").unwrap();
     let out = dir.path().join("fused.mcap");
     std::fs::write(&out, b"an earlier result").unwrap();
-    let run = bin()
-        .arg("fuse")
-        .arg(&rec)
-        .arg("-o")
-        .arg(&out)
-        .arg("--aircraft")
-        .arg(&aircraft)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(!run.status.success(), "{stderr}");
-    assert!(
-        stderr.contains("in the aircraft's axes already"),
-        "{stderr}"
-    );
-    assert_eq!(std::fs::read(&out).unwrap(), b"an earlier result");
-    // `replay`, as a readout and as the player behind the window, the page and GDL90.
+    // `fuse`, and `replay` as a readout and as the player behind the window, the page and
+    // GDL90.
+    let out_arg = out.to_str().unwrap();
     for how in [
-        &["--text"][..],
-        &["--headless", "--serve", "127.0.0.1:0", "--quit-after", "5"][..],
+        &["fuse", "-o", out_arg][..],
+        &["replay", "--text"][..],
+        &[
+            "replay",
+            "--headless",
+            "--serve",
+            "127.0.0.1:0",
+            "--quit-after",
+            "5",
+        ][..],
     ] {
         let run = bin()
-            .arg("replay")
+            .arg(how[0])
             .arg(&rec)
-            .args(how)
+            .args(&how[1..])
             .arg("--aircraft")
             .arg(&aircraft)
             .output()
@@ -441,6 +428,7 @@ fn fuse_and_replay_refuse_to_turn_the_box_s_own_recording_twice() {
             "{how:?}: {stderr}"
         );
     }
+    assert_eq!(std::fs::read(&out).unwrap(), b"an earlier result");
     ok(&bin()
         .arg("replay")
         .arg(&rec)
