@@ -327,6 +327,56 @@ fn the_window_shows_exactly_the_headless_frame() {
     assert_eq!(differ, 0, "{differ} of {} pixels differ", w * h);
 }
 
+/// `render --aircraft` fuses a recording of the units' own axes turned by the file, as
+/// `replay --aircraft` plays it: an aircraft file that turns nothing renders the same bytes
+/// as none, for the cockpit screen and the whole window; one that turns the gyro by 3° of
+/// pitch renders another frame; and without a recording it is refused.
+#[test]
+fn render_turns_a_recording_by_its_aircraft_file() {
+    let scratch = common::scratch();
+    let tmp = |name: &str| scratch.path().join(name);
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("recordings/demo.mcap");
+    let (level, turned) = (tmp("level.toml"), tmp("turned.toml"));
+    std::fs::write(&level, "[gyro]\ntrim_deg = [0.0, 0.0, 0.0]\n").unwrap();
+    std::fs::write(&turned, "[gyro]\ntrim_deg = [0.0, 3.0, 0.0]\n").unwrap();
+    let render = |extra: &[&str], aircraft: Option<&Path>, name: &str| {
+        let out = tmp(name);
+        let mut c = bin();
+        c.arg("render").arg(&demo).args(["--at", "300"]).args(extra);
+        if let Some(a) = aircraft {
+            c.arg("--aircraft").arg(a);
+        }
+        ok(&c.arg("-o").arg(&out).output().unwrap());
+        std::fs::read(&out).unwrap()
+    };
+    for (extra, what) in [(&[][..], "screen"), (&["--window"][..], "window")] {
+        let plain = render(extra, None, &format!("{what}.png"));
+        assert_eq!(
+            render(extra, Some(&level), &format!("{what}-level.png")),
+            plain,
+            "{what}: a file that turns nothing"
+        );
+        assert_ne!(
+            render(extra, Some(&turned), &format!("{what}-turned.png")),
+            plain,
+            "{what}: a gyro turned by 3°"
+        );
+    }
+    let run = bin()
+        .args(["render", "--aircraft"])
+        .arg(&level)
+        .arg("-o")
+        .arg(tmp("none.png"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        !run.status.success() && stderr.contains("render --aircraft turns a recording"),
+        "{stderr}"
+    );
+    assert!(!tmp("none.png").exists());
+}
+
 /// The live window opens under Xvfb with a port that is not there (it shows the source lost
 /// and keeps retrying), and closes cleanly after `--quit-after`.
 #[test]

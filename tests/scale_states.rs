@@ -356,12 +356,12 @@ fn fuse_with_mounting_states_says_how_the_gyro_is_mounted() {
     }
 }
 
-/// `fuse --aircraft` and `replay --aircraft` turn a recording of the units' own axes,
+/// `fuse --aircraft`, `replay --aircraft` and `render --aircraft` turn a recording of the units' own axes,
 /// never one the box recorded: that one is in the aircraft's axes already (its `/imu/gyro`
 /// says so), and is refused with an aircraft file, `fuse`'s output left as it was;
 /// without one it fuses.
 #[test]
-fn fuse_and_replay_refuse_to_turn_the_box_s_own_recording_twice() {
+fn fuse_replay_and_render_refuse_to_turn_the_box_s_own_recording_twice() {
     use common::{bin, ok};
     use glass_format::{GpsAttitudeMsg, GyroMsg, Message, Writer};
     let dir = common::scratch();
@@ -398,9 +398,11 @@ fn fuse_and_replay_refuse_to_turn_the_box_s_own_recording_twice() {
     std::fs::write(&aircraft, "[gyro]\ntrim_deg = [1.0, 0.0, 0.0]\n").unwrap();
     let out = dir.path().join("fused.mcap");
     std::fs::write(&out, b"an earlier result").unwrap();
-    // `fuse`, and `replay` as a readout and as the player behind the window, the page and
-    // GDL90.
+    // `fuse`; `replay` as a readout and as the player behind the window, the page and
+    // GDL90; `render` a moment of it.
     let out_arg = out.to_str().unwrap();
+    let png = dir.path().join("frame.png");
+    let png_arg = png.to_str().unwrap();
     for how in [
         &["fuse", "-o", out_arg][..],
         &["replay", "--text"][..],
@@ -412,6 +414,7 @@ fn fuse_and_replay_refuse_to_turn_the_box_s_own_recording_twice() {
             "--quit-after",
             "5",
         ][..],
+        &["render", "--at", "1", "-o", png_arg][..],
     ] {
         let run = bin()
             .arg(how[0])
@@ -429,6 +432,7 @@ fn fuse_and_replay_refuse_to_turn_the_box_s_own_recording_twice() {
         );
     }
     assert_eq!(std::fs::read(&out).unwrap(), b"an earlier result");
+    assert!(!png.exists());
     ok(&bin()
         .arg("replay")
         .arg(&rec)

@@ -126,6 +126,11 @@ pub struct RenderArgs {
     /// shows it, not the cockpit screen alone; needs a recording.
     #[arg(long)]
     pub window: bool,
+    /// An aircraft file (as `replay --aircraft`'s) to turn a recording of the units' own
+    /// axes into the aircraft's before it is fused; the box's own recordings are refused
+    /// with it.
+    #[arg(long, value_name = "FILE")]
+    pub aircraft: Option<PathBuf>,
     /// Frame size in pixels, `WIDTHxHEIGHT`.
     #[arg(long, default_value = "800x480")]
     pub size: String,
@@ -631,21 +636,14 @@ pub fn run(cli: Cli) -> Result<()> {
             let aircraft = load_aircraft_file(a.aircraft.as_deref())?;
             replay_text(&a.input, a.every, &a.filter.options()?, aircraft.as_ref())
         }
-        Some(Command::Replay(a)) => {
-            let turn = load_aircraft_file(a.aircraft.as_deref())?.map(|aircraft| {
-                let turn: glass_format::replay::Turn =
-                    std::sync::Arc::new(move |m| pass::turned(&aircraft, m));
-                turn
-            });
-            window(
-                &a.input,
-                &a.filter.options()?,
-                turn,
-                &a.window,
-                &a.serve,
-                a.headless,
-            )
-        }
+        Some(Command::Replay(a)) => window(
+            &a.input,
+            &a.filter.options()?,
+            aircraft_turn(a.aircraft.as_deref())?,
+            &a.window,
+            &a.serve,
+            a.headless,
+        ),
         Some(Command::Render(a)) => render(&a),
         Some(Command::Live(a)) => live::live(&a),
         Some(Command::Allan(a)) => allan::allan(&a),
@@ -915,6 +913,9 @@ pub fn parse_size(text: &str) -> Result<(u32, u32)> {
 fn render(a: &RenderArgs) -> Result<()> {
     use glass_display::ui::{Display, cockpit_ui, headless::Headless};
     let (w, h) = parse_size(&a.size)?;
+    if a.aircraft.is_some() && a.input.is_none() {
+        bail!("render --aircraft turns a recording: give one (and --at SECONDS)");
+    }
     if a.window {
         return render_window(a, w, h);
     }
@@ -925,7 +926,11 @@ fn render(a: &RenderArgs) -> Result<()> {
                 input.display()
             );
         };
-        let replay = replay::Replay::open(input, |p| FilterOptions::default().config(p))?;
+        let replay = replay::Replay::open_turned(
+            input,
+            |p| FilterOptions::default().config(p),
+            aircraft_turn(a.aircraft.as_deref())?,
+        )?;
         for w in replay.warnings() {
             warn(w.clone());
         }
@@ -991,7 +996,13 @@ fn render_window(a: &RenderArgs, w: u32, h: u32) -> Result<()> {
     let (Some(input), Some(at)) = (&a.input, a.at) else {
         bail!("render --window: give a recording and --at SECONDS");
     };
-    let player = Player::start(input, |p| FilterOptions::default().config(p), &[], || {})?;
+    let player = Player::start_turned(
+        input,
+        |p| FilterOptions::default().config(p),
+        aircraft_turn(a.aircraft.as_deref())?,
+        &[],
+        || {},
+    )?;
     let Some(snap) = settle(&player, at, std::time::Duration::from_secs(20)) else {
         bail!("{}: could not hold the replay at {at} s", input.display());
     };
@@ -1180,6 +1191,16 @@ impl Progress {
 /// The aircraft file `fuse --aircraft` or `replay --aircraft` names, loaded.
 fn load_aircraft_file(path: Option<&Path>) -> Result<Option<crate::sensor::mount::Aircraft>> {
     Ok(path.map(crate::sensor::mount::Aircraft::load).transpose()?)
+}
+
+/// The turn into the aircraft's axes an aircraft file gives a replay (`replay --aircraft`,
+/// `render --aircraft`), as `fuse --aircraft` turns its pass.
+fn aircraft_turn(path: Option<&Path>) -> Result<Option<glass_format::replay::Turn>> {
+    Ok(load_aircraft_file(path)?.map(|aircraft| {
+        let turn: glass_format::replay::Turn =
+            std::sync::Arc::new(move |m| pass::turned(&aircraft, m));
+        turn
+    }))
 }
 
 fn fuse(a: &FuseArgs) -> Result<()> {
