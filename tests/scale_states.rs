@@ -267,7 +267,8 @@ fn fuse_with_the_trim_printed(dir: &std::path::Path, rec: &std::path::Path, said
 }
 
 /// The same through the command line: `sim --gyro-mounting-deg`, then `fuse --profile mems
-/// --mounting-states`, which says what it learnt; and the options' refusals.
+/// --mounting-states`, which says what it learnt; and the options' refusals (with
+/// `--motion-noise-own-axis`'s).
 #[test]
 fn fuse_with_mounting_states_says_how_the_gyro_is_mounted() {
     use common::{bin, ok};
@@ -338,6 +339,16 @@ fn fuse_with_mounting_states_says_how_the_gyro_is_mounted() {
             "takes three angles",
         ),
         ("sim", vec!["--gyro-mounting-deg", "11,0,0"], "within ±10°"),
+        (
+            "fuse",
+            vec!["--motion-noise-own-axis", "2", "--paper"],
+            "needs the quaternion filter",
+        ),
+        (
+            "fuse",
+            vec!["--motion-noise-own-axis", "25"],
+            "must be from 0 to 20 %",
+        ),
     ] {
         let mut c = bin();
         c.arg(cmd);
@@ -457,4 +468,72 @@ fn fuse_replay_and_render_refuse_to_turn_the_box_s_own_recording_twice() {
         "aircraft.toml",
         "a bad aircraft file",
     );
+}
+
+/// `--motion-noise-own-axis`: the motion noise's scale-factor part apart from its
+/// cross-axis part. An aerobatic flight whose gyro's scale factors are off by draws of
+/// 3 % (1σ), fused with the `mems` profile's 1 % for both and then with 3 % for the own
+/// axis: the 1 % filter gates good fixes (25 of 646 on this seed) and is far off between
+/// them; with the scale-factor part its size, the fixes are fused, no reset, the error
+/// a third of it, and the 1σ still honest.
+#[test]
+fn the_motion_noise_s_scale_factor_part_apart_takes_a_gyro_whose_scales_are_off() {
+    use common::{bin, ok};
+    let dir = common::scratch();
+    let rec = dir.path().join("aerobatic.mcap");
+    ok(&bin()
+        .args([
+            "sim",
+            "--scenario",
+            "aerobatic",
+            "--gyro",
+            "mems",
+            "--seed",
+            "1",
+        ])
+        .args(["--scale-error-pct", "3", "-o"])
+        .arg(&rec)
+        .output()
+        .unwrap());
+    let counts = |said: &str| -> (u64, u64, u64) {
+        let gps = said
+            .split("GPS: ")
+            .nth(1)
+            .unwrap_or_else(|| panic!("{said}"));
+        let fused = gps.split(" fused").next().unwrap().parse().unwrap();
+        let gated = gps.split(", ").nth(1).unwrap().split(' ').next().unwrap();
+        let resets = said
+            .split(" resets")
+            .next()
+            .unwrap()
+            .rsplit("; ")
+            .next()
+            .unwrap();
+        (fused, gated.parse().unwrap(), resets.parse().unwrap())
+    };
+    let (both, said_both) = common::fused(dir.path(), &rec, &["--profile", "mems"]);
+    let (apart, said_apart) = common::fused(
+        dir.path(),
+        &rec,
+        &["--profile", "mems", "--motion-noise-own-axis", "3"],
+    );
+    let (c_both, c_apart) = (counts(&said_both), counts(&said_apart));
+    let (rms_both, rms_apart) = (
+        both.after_first_fix.rotation_rms_deg,
+        apart.after_first_fix.rotation_rms_deg,
+    );
+    println!(
+        "1 % for both: {c_both:?}, rms {rms_both:.3}°, 1σ {:?}\nown axis 3 %: {c_apart:?}, rms {rms_apart:.3}°, 1σ {:?}",
+        both.within_1sigma, apart.within_1sigma
+    );
+    // Measured: (621, 25, 0), 0.507° → (642, 4, 0), 0.152°, inside 1σ 72 / 73 / 78 %.
+    let (fused, gated, resets) = c_apart;
+    assert!(fused as f64 >= 0.95 * (fused + gated) as f64, "{c_apart:?}");
+    assert_eq!(resets, 0);
+    assert!(c_both.1 > 2 * gated, "{c_both:?} against {c_apart:?}");
+    assert!(rms_apart < 0.5 * rms_both, "{rms_apart} against {rms_both}");
+    let w = apart.within_1sigma;
+    for (axis, inside) in [("yaw", w.yaw), ("pitch", w.pitch), ("roll", w.roll)] {
+        assert!((0.55..=0.80).contains(&inside), "{axis}: {inside}");
+    }
 }

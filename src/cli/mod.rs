@@ -343,6 +343,13 @@ pub struct FilterArgs {
     /// attitude's 1σ grows by this share of each turn. 0 to 20.
     #[arg(long, value_name = "PCT", value_parser = finite_f64)]
     pub motion_noise: Option<f64>,
+    /// The scale-factor part of the motion noise apart, 1σ in % of the rotation about each
+    /// axis that shows on that axis (a datasheet's sensitivity tolerance, or a scale error
+    /// measured against a reference); `--motion-noise` (or the profile's) is then the
+    /// cross-axis part alone. Left out with scale-factor states. Not with `--paper`. 0 to
+    /// 20.
+    #[arg(long, value_name = "PCT", value_parser = finite_f64)]
+    pub motion_noise_own_axis: Option<f64>,
     /// The GPS attitude's slow error, 1σ in degrees per axis (an uncalibrated antenna
     /// pattern, multipath, a line bias that drifts: errors that last minutes): three more
     /// filter states estimate it with the attitude, so the reported 1σ keeps it instead of
@@ -424,6 +431,16 @@ impl FilterArgs {
         {
             bail!("--motion-noise must be from 0 to 20 %, not {pct}");
         }
+        if let Some(pct) = self.motion_noise_own_axis {
+            if !(0.0..=20.0).contains(&pct) {
+                bail!("--motion-noise-own-axis must be from 0 to 20 %, not {pct}");
+            }
+            if self.paper {
+                bail!(
+                    "--motion-noise-own-axis needs the quaternion filter: the paper's (--paper) has no motion noise"
+                );
+            }
+        }
         if rate_map_states.is_some() && self.paper {
             bail!(
                 "--scale-states, --misalignment-states, --mounting-states and --g-sensitivity-states need the quaternion filter: the paper's (--paper) has no such states"
@@ -448,6 +465,7 @@ impl FilterArgs {
             adaptive_noise: self.adaptive_noise,
             rate_map_states,
             motion_noise: self.motion_noise.map(|pct| pct / 100.0),
+            motion_noise_own_axis: self.motion_noise_own_axis.map(|pct| pct / 100.0),
             temperature,
             g_sensitivity,
             gps_slow_error,

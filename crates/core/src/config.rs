@@ -102,6 +102,13 @@ pub struct Config {
     /// states estimate is left out of it (the scale factors with `--scale-states`, all of
     /// it with `--misalignment-states`). Quaternion formulation only. 0: none.
     pub motion_noise: f64,
+    /// The scale-factor part of [`Config::motion_noise`] apart: 1σ, as a fraction, of the
+    /// rotation about an axis that shows on that axis itself; `motion_noise` is then the
+    /// cross-axis part only (the rotation about the other two axes), and each axis grows by
+    /// `(σ_own·Δθᵢ)² + σ²·Σⱼ≠ᵢ Δθⱼ²` (`--motion-noise-own-axis`). For a gyro whose scale
+    /// factors are further off than its couplings. Left out, as `motion_noise`'s, with
+    /// scale-factor states. `None`: `motion_noise` for both.
+    pub motion_noise_own_axis: Option<f64>,
     /// The gyro's bias against its temperature, as `tune --warm-up` fits it: each sample is
     /// corrected by it at the latest [`crate::Ahrs::set_temperature`], so the bias states
     /// carry only what the fit does not. `None`: no correction.
@@ -262,6 +269,7 @@ impl Default for Config {
             adaptive_noise: false,
             rate_map_states: None,
             motion_noise: 0.0,
+            motion_noise_own_axis: None,
             temperature: None,
             g_sensitivity: None,
             gps_slow_error: None,
@@ -270,6 +278,13 @@ impl Default for Config {
 }
 
 impl Config {
+    /// Whether the attitude's covariance grows with the rotation ([`Config::motion_noise`],
+    /// [`Config::motion_noise_own_axis`]).
+    #[must_use]
+    pub fn has_motion_noise(&self) -> bool {
+        self.motion_noise > 0.0 || self.motion_noise_own_axis.is_some_and(|o| o > 0.0)
+    }
+
     /// The paper's filter: Euler state, constant gain from the start, no gating, no resets.
     #[must_use]
     pub fn paper(noise: NoiseModel) -> Self {
@@ -318,6 +333,8 @@ pub struct FilterOptions {
     pub rate_map_states: Option<RateMapStates>,
     /// See [`Config::motion_noise`]; `None`: the profile's ([`GyroProfile::motion_noise`]).
     pub motion_noise: Option<f64>,
+    /// See [`Config::motion_noise_own_axis`].
+    pub motion_noise_own_axis: Option<f64>,
     /// The gyro's bias against temperature (see [`Config::temperature`]; from a gains
     /// file's `[temperature]`).
     pub temperature: Option<TemperatureModel>,
@@ -362,6 +379,7 @@ impl FilterOptions {
             .unwrap_or_else(|| profile.adapts_noise() && !self.paper);
         cfg.rate_map_states = self.rate_map_states;
         cfg.motion_noise = self.motion_noise.unwrap_or_else(|| profile.motion_noise());
+        cfg.motion_noise_own_axis = self.motion_noise_own_axis;
         cfg.temperature = self.temperature;
         cfg.g_sensitivity = self.g_sensitivity;
         cfg.gps_slow_error = self.gps_slow_error;

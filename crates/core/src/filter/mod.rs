@@ -662,7 +662,7 @@ impl Ahrs {
                     self.cov.steady = true;
                     self.cov.p = self.steady.posterior;
                 }
-            } else if self.cfg.motion_noise > 0.0 {
+            } else if self.cfg.has_motion_noise() {
                 // In motion the attitude's own variance is the motion noise's, which the
                 // design knows nothing of: converged once the biases are. Known as well as
                 // the motion itself lets a coast be known, the estimate is `aided` without
@@ -1324,7 +1324,7 @@ impl Ahrs {
     /// [`Config::motion_noise`]: the attitude covariance the rotation from the
     /// covariance's time to `now` adds (body axes); `None` when it adds none.
     fn motion_covariance(&self, now: &UnitQuaternion<f64>) -> Option<Matrix3<f64>> {
-        if self.cfg.motion_noise <= 0.0 || self.frame != ErrorFrame::Body {
+        if !self.cfg.has_motion_noise() || self.frame != ErrorFrame::Body {
             return None;
         }
         let turned = rotation_vector(&(self.cov.q_at_t.inverse() * now));
@@ -1334,7 +1334,19 @@ impl Ahrs {
         // The mounting angles are the couplings' skew part, half of each one's variance:
         // their symmetric half is left.
         let per_axis = match self.gyro_map.as_ref().map(RateMap::cross_axis_states) {
-            None => Vector3::repeat(total),
+            None => match self.cfg.motion_noise_own_axis {
+                None => Vector3::repeat(total),
+                // The own-axis (scale-factor) part apart: the rotation about the other two
+                // axes at `motion_noise`, about the axis itself at its own 1σ (both as
+                // variances over `motion_noise`'s, which `var` puts back).
+                Some(o) => {
+                    let c2 = self.cfg.motion_noise * self.cfg.motion_noise;
+                    return Some(Matrix3::from_diagonal(
+                        &((Vector3::repeat(total) - sq) * c2 + sq * (o * o))
+                            .map(|v| v * self.walk_scale),
+                    ));
+                }
+            },
             Some(CrossAxis::None) => Vector3::repeat(total) - sq,
             Some(CrossAxis::Mounting) => (Vector3::repeat(total) - sq) * 0.5,
             Some(CrossAxis::Full) => return None,
