@@ -266,34 +266,36 @@ fn fuse_with_the_trim_printed(dir: &std::path::Path, rec: &std::path::Path, said
     );
 }
 
+/// `sim --scenario aerobatic --gyro mems` with `extra`, in a scratch folder.
+fn aerobatic_mems(extra: &[&str]) -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = common::scratch();
+    let rec = dir.path().join("aerobatic.mcap");
+    common::ok(
+        &common::bin()
+            .args(["sim", "--scenario", "aerobatic", "--gyro", "mems"])
+            .args(extra)
+            .arg("-o")
+            .arg(&rec)
+            .output()
+            .unwrap(),
+    );
+    (dir, rec)
+}
+
 /// The same through the command line: `sim --gyro-mounting-deg`, then `fuse --profile mems
 /// --mounting-states`, which says what it learnt; and the options' refusals (with
 /// `--motion-noise-own-axis`'s).
 #[test]
 fn fuse_with_mounting_states_says_how_the_gyro_is_mounted() {
-    use common::{bin, ok};
-    let dir = common::scratch();
-    let rec = dir.path().join("aerobatic.mcap");
-    ok(&bin()
-        .args([
-            "sim",
-            "--scenario",
-            "aerobatic",
-            "--gyro",
-            "mems",
-            "--gyro-hz",
-            "100",
-        ])
-        .args([
-            "--scale-error-pct",
-            "1",
-            "--gyro-mounting-deg",
-            "2,-1,1.5",
-            "-o",
-        ])
-        .arg(&rec)
-        .output()
-        .unwrap());
+    use common::bin;
+    let (dir, rec) = aerobatic_mems(&[
+        "--gyro-hz",
+        "100",
+        "--scale-error-pct",
+        "1",
+        "--gyro-mounting-deg",
+        "2,-1,1.5",
+    ]);
     let (without, said) = common::fused(dir.path(), &rec, &["--profile", "mems"]);
     assert!(!said.contains("mounting"), "{said}");
     let (with, said) = common::fused(
@@ -478,23 +480,7 @@ fn fuse_replay_and_render_refuse_to_turn_the_box_s_own_recording_twice() {
 /// a third of it, and the 1σ still honest.
 #[test]
 fn the_motion_noise_s_scale_factor_part_apart_takes_a_gyro_whose_scales_are_off() {
-    use common::{bin, ok};
-    let dir = common::scratch();
-    let rec = dir.path().join("aerobatic.mcap");
-    ok(&bin()
-        .args([
-            "sim",
-            "--scenario",
-            "aerobatic",
-            "--gyro",
-            "mems",
-            "--seed",
-            "1",
-        ])
-        .args(["--scale-error-pct", "3", "-o"])
-        .arg(&rec)
-        .output()
-        .unwrap());
+    let (dir, rec) = aerobatic_mems(&["--seed", "1", "--scale-error-pct", "3"]);
     let counts = |said: &str| -> (u64, u64, u64) {
         let gps = said
             .split("GPS: ")
