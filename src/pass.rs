@@ -152,20 +152,6 @@ pub enum PassEvent {
     Attitude(u64, Estimate),
 }
 
-/// Runs the filter over every message, giving `sink` every input record and, after each
-/// gyro sample, the estimate. The filter is made at the first gyro sample, with the
-/// profile its channel names.
-///
-/// # Errors
-/// Unreadable input, a noise model that admits no gain, or the sink's error.
-pub fn pass<W: FnMut(String)>(
-    messages: &mut Messages<W>,
-    options: &FilterOptions,
-    sink: impl FnMut(PassEvent) -> Result<(), RecordError>,
-) -> Result<PassSummary, PassError> {
-    pass_in(messages, options, None, sink)
-}
-
 /// A message in the unit's and the array's axes turned into the aircraft's by its file,
 /// as `live` turns what the serial sensors send: the gyro and the accelerometer by
 /// `[gyro]`, the GPS attitude and a baseline's direction by `[antenna]`.
@@ -215,13 +201,17 @@ pub fn turned(aircraft: &Aircraft, msg: &Message) -> Message {
     }
 }
 
-/// [`pass`], the sensors turned into the aircraft's axes by `aircraft` first (a recording
-/// of the units' own axes: another tool's log, a bench test); a recording that says it is
-/// in the aircraft's axes already (the box's own) is refused with one.
+/// Runs the filter over every message, giving `sink` every input record and, after each
+/// gyro sample, the estimate. The filter is made at the first gyro sample, with the
+/// profile its channel names. With `aircraft`, the sensors are turned into the aircraft's
+/// axes by it first ([`turned`]: a recording of the units' own axes, another tool's log, a
+/// bench test); a recording that says it is in the aircraft's axes already (the box's own)
+/// is refused with one.
 ///
 /// # Errors
-/// As [`pass`]'s, and [`ReplayError::AlreadyInAircraftAxes`].
-pub fn pass_in<W: FnMut(String)>(
+/// Unreadable input, a noise model that admits no gain, the sink's error, and
+/// [`ReplayError::AlreadyInAircraftAxes`].
+pub fn pass<W: FnMut(String)>(
     messages: &mut Messages<W>,
     options: &FilterOptions,
     aircraft: Option<&Aircraft>,
@@ -292,10 +282,10 @@ pub fn fuse(
 }
 
 /// [`fuse`], the sensors turned into the aircraft's axes by `aircraft` first
-/// ([`pass_in`]); the output keeps the input's messages as they were.
+/// ([`pass`]); the output keeps the input's messages as they were.
 ///
 /// # Errors
-/// As [`fuse`]'s and [`pass_in`]'s; on any, `output` is left as it was.
+/// As [`fuse`]'s and [`pass`]'s; on any, `output` is left as it was.
 pub fn fuse_in(
     input: &Path,
     output: &Path,
@@ -312,7 +302,7 @@ pub fn fuse_in(
     // writes chunks on a thread of its own.
     let mut w = Writer::create(output, &BTreeMap::new())?;
     let mut next_pose_ns = 0u64;
-    let summary = pass_in(&mut messages, options, aircraft, |event| {
+    let summary = pass(&mut messages, options, aircraft, |event| {
         match event {
             PassEvent::Record(rec) => {
                 progress(rec.offset);

@@ -826,7 +826,7 @@ fn window(
         bail!("--quit-after must be a number of seconds, not {q}");
     }
     // The window asks for repaints itself at 20 Hz; the player needs no callback here.
-    let player = Player::start_turned(
+    let player = Player::start(
         input,
         |p| options.config(p),
         turn,
@@ -1014,7 +1014,7 @@ fn render_window(a: &RenderArgs, w: u32, h: u32) -> Result<()> {
     let (Some(input), Some(at)) = (&a.input, a.at) else {
         bail!("render --window: give a recording and --at SECONDS");
     };
-    let player = Player::start_turned(
+    let player = Player::start(
         input,
         |p| FilterOptions::default().config(p),
         aircraft_turn(a.aircraft.as_deref())?,
@@ -1214,11 +1214,11 @@ fn load_aircraft_file(path: Option<&Path>) -> Result<Option<crate::sensor::mount
 /// The turn into the aircraft's axes an aircraft file gives a replay (`replay --aircraft`,
 /// `render --aircraft`), as `fuse --aircraft` turns its pass.
 fn aircraft_turn(path: Option<&Path>) -> Result<Option<glass_format::replay::Turn>> {
-    Ok(load_aircraft_file(path)?.map(|aircraft| {
-        let turn: glass_format::replay::Turn =
-            std::sync::Arc::new(move |m| pass::turned(&aircraft, m));
-        turn
-    }))
+    Ok(
+        load_aircraft_file(path)?.map(|aircraft| -> glass_format::replay::Turn {
+            std::sync::Arc::new(move |m| pass::turned(&aircraft, m))
+        }),
+    )
 }
 
 fn fuse(a: &FuseArgs) -> Result<()> {
@@ -1254,7 +1254,7 @@ fn replay_text(
         "    time  mode       heading   pitch    roll   1σ yaw/pitch/roll °    bias p/q/r °/s"
     );
     let mut messages = Messages::open(input, warn)?;
-    let summary = pass::pass_in(&mut messages, options, aircraft, |event| {
+    let summary = pass::pass(&mut messages, options, aircraft, |event| {
         if let PassEvent::Attitude(t, est) = event {
             let start = *t0.get_or_insert(t);
             if t >= next_ns {

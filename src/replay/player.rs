@@ -45,26 +45,14 @@ impl Player {
     /// thread, after carrying out `initial` (pause, speed, a seek to `--start`): the first
     /// state published is already theirs, so nothing reading it (the page, GDL90) ever
     /// sees the start of the file first. `on_update` is called after each published state
-    /// (the window asks for a repaint there).
+    /// (the window asks for a repaint there). With `turn`, every message is turned first
+    /// (`replay --aircraft`: a recording of the units' own axes turned into the aircraft's,
+    /// see [`Replay::open_turned`]).
     ///
     /// # Errors
-    /// [`ReplayError`] when the recording cannot be opened.
+    /// [`ReplayError`] when the recording cannot be opened, and
+    /// [`ReplayError::AlreadyInAircraftAxes`] for a turn of the box's own recording.
     pub fn start(
-        path: &Path,
-        config_for: impl Fn(Option<GyroProfile>) -> Config,
-        initial: &[Control],
-        on_update: impl Fn() + Send + 'static,
-    ) -> Result<Self, ReplayError> {
-        Self::start_turned(path, config_for, None, initial, on_update)
-    }
-
-    /// [`Player::start`], every message turned by `turn` first (`replay --aircraft`: a
-    /// recording of the units' own axes turned into the aircraft's, see
-    /// [`Replay::open_turned`]).
-    ///
-    /// # Errors
-    /// As [`Player::start`]'s, and [`ReplayError::AlreadyInAircraftAxes`].
-    pub fn start_turned(
         path: &Path,
         config_for: impl Fn(Option<GyroProfile>) -> Config,
         turn: Option<glass_format::replay::Turn>,
