@@ -66,20 +66,7 @@ fn fuse_with(
         .unwrap();
     let summary = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(out.status.success(), "{summary}");
-    let number_before = |word: &str| -> u64 {
-        let at = summary.find(word).unwrap();
-        summary[..at]
-            .split_whitespace()
-            .last()
-            .unwrap()
-            .parse()
-            .unwrap()
-    };
-    let counts = (
-        number_before(" fused"),
-        number_before(" gated out"),
-        number_before(" resets"),
-    );
+    let counts = common::fix_counts(&summary);
     let eval: serde_json::Value = serde_json::from_str(&run(&[
         "eval".as_ref(),
         fused.as_os_str(),

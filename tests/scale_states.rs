@@ -481,29 +481,16 @@ fn fuse_replay_and_render_refuse_to_turn_the_box_s_own_recording_twice() {
 #[test]
 fn the_motion_noise_s_scale_factor_part_apart_takes_a_gyro_whose_scales_are_off() {
     let (dir, rec) = aerobatic_mems(&["--seed", "1", "--scale-error-pct", "3"]);
-    let counts = |said: &str| -> (u64, u64, u64) {
-        let gps = said
-            .split("GPS: ")
-            .nth(1)
-            .unwrap_or_else(|| panic!("{said}"));
-        let fused = gps.split(" fused").next().unwrap().parse().unwrap();
-        let gated = gps.split(", ").nth(1).unwrap().split(' ').next().unwrap();
-        let resets = said
-            .split(" resets")
-            .next()
-            .unwrap()
-            .rsplit("; ")
-            .next()
-            .unwrap();
-        (fused, gated.parse().unwrap(), resets.parse().unwrap())
-    };
     let (both, said_both) = common::fused(dir.path(), &rec, &["--profile", "mems"]);
     let (apart, said_apart) = common::fused(
         dir.path(),
         &rec,
         &["--profile", "mems", "--motion-noise-own-axis", "3"],
     );
-    let (c_both, c_apart) = (counts(&said_both), counts(&said_apart));
+    let (c_both, c_apart) = (
+        common::fix_counts(&said_both),
+        common::fix_counts(&said_apart),
+    );
     let (rms_both, rms_apart) = (
         both.after_first_fix.rotation_rms_deg,
         apart.after_first_fix.rotation_rms_deg,

@@ -66,6 +66,28 @@ pub fn fused(
     (report, stderr)
 }
 
+/// The fixes fused, the fixes gated out and the resets a `fuse` summary line says.
+///
+/// # Panics
+/// If `summary` does not say them.
+pub fn fix_counts(summary: &str) -> (u64, u64, u64) {
+    let number_before = |word: &str| -> u64 {
+        let at = summary
+            .find(word)
+            .unwrap_or_else(|| panic!("no `{word}` in {summary}"));
+        summary[..at]
+            .split_whitespace()
+            .last()
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("no number before `{word}` in {summary}"))
+    };
+    (
+        number_before(" fused"),
+        number_before(" gated out"),
+        number_before(" resets"),
+    )
+}
+
 /// Runs `cmd` with `-o target` added, which must fail saying `says` and leave `target`
 /// unwritten (`what` names the case in a failure).
 ///
