@@ -284,7 +284,7 @@ fn aerobatic_mems(extra: &[&str]) -> (tempfile::TempDir, std::path::PathBuf) {
 
 /// The same through the command line: `sim --gyro-mounting-deg`, then `fuse --profile mems
 /// --mounting-states`, which says what it learnt; and the options' refusals (with
-/// `--motion-noise-own-axis`'s).
+/// `--motion-noise-own-axis`'s and `sim --gyro-asymmetry-pct`'s).
 #[test]
 fn fuse_with_mounting_states_says_how_the_gyro_is_mounted() {
     use common::bin;
@@ -341,6 +341,11 @@ fn fuse_with_mounting_states_says_how_the_gyro_is_mounted() {
             "takes three angles",
         ),
         ("sim", vec!["--gyro-mounting-deg", "11,0,0"], "within ±10°"),
+        (
+            "sim",
+            vec!["--gyro-asymmetry-pct", "12"],
+            "--gyro-asymmetry-pct must be from 0 to 10",
+        ),
         (
             "fuse",
             vec!["--motion-noise-own-axis", "2", "--paper"],
@@ -510,3 +515,4 @@ fn the_motion_noise_s_scale_factor_part_apart_takes_a_gyro_whose_scales_are_off(
         assert!((0.55..=0.80).contains(&inside), "{axis}: {inside}");
     }
 }
+

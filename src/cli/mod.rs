@@ -189,6 +189,11 @@ pub struct SimArgs {
     /// alone (no other error).
     #[arg(long, value_name = "X,Y,Z", value_delimiter = ',', value_parser = finite_f64)]
     pub gyro_mounting_deg: Option<Vec<f64>>,
+    /// Each gyro axis' scale factor other for a turn one way than the other: the axis
+    /// reads a draw of this 1σ, %, of its rate more (`+ a·|ω|`), which no rate-map state
+    /// learns. With `--realistic` or `--scale-error-pct`, or alone. 0 to 10.
+    #[arg(long, value_name = "PCT", value_parser = finite_f64)]
+    pub gyro_asymmetry_pct: Option<f64>,
     /// The box warms up after switch-on: the gyro's temperature rises from 20 °C towards
     /// 45 °C (10-minute time constant) and its bias follows at a coefficient drawn per axis
     /// (1σ 0.015 °/s/°C, the BMI088's); the temperature goes on `/imu/temperature` once a
@@ -1104,8 +1109,8 @@ fn sim(a: &SimArgs) -> Result<()> {
     Ok(write_simulation(&opts, &a.output)?)
 }
 
-/// `sim`'s gyro errors: `--realistic`'s, `--scale-error-pct`'s or none, turned by
-/// `--gyro-mounting-deg`.
+/// `sim`'s gyro errors: `--realistic`'s, `--scale-error-pct`'s or none, with
+/// `--gyro-asymmetry-pct`'s, turned by `--gyro-mounting-deg`.
 fn sim_gyro_errors(a: &SimArgs) -> Result<Option<glass_sim::GyroErrors>> {
     let errors = match a.scale_error_pct {
         Some(pct) if !(0.0..=10.0).contains(&pct) => {
@@ -1113,6 +1118,16 @@ fn sim_gyro_errors(a: &SimArgs) -> Result<Option<glass_sim::GyroErrors>> {
         }
         Some(pct) => Some(glass_sim::GyroErrors::scale_only(pct / 100.0)),
         None => a.realistic.then(glass_sim::GyroErrors::bmi088),
+    };
+    let errors = match a.gyro_asymmetry_pct {
+        Some(pct) if !(0.0..=10.0).contains(&pct) => {
+            bail!("--gyro-asymmetry-pct must be from 0 to 10, not {pct}")
+        }
+        Some(pct) => Some(glass_sim::GyroErrors {
+            asymmetry_sigma: pct / 100.0,
+            ..errors.unwrap_or_else(|| glass_sim::GyroErrors::scale_only(0.0))
+        }),
+        None => errors,
     };
     let Some(m) = &a.gyro_mounting_deg else {
         return Ok(errors);

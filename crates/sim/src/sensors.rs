@@ -79,6 +79,11 @@ pub struct GyroErrors {
     /// a rotation vector `δ`, °, the triad turned by it (it reads `exp(−[δ×]) ω`, to first
     /// order `ω − δ × ω`). Not drawn: zero for a triad square to the antennas.
     pub mounting_deg: [f64; 3],
+    /// 1σ of each axis' scale-factor asymmetry, a fraction: the axis reads its rate `a`
+    /// more when it turns one way and `a` less the other (`+ a·|ω|`), a scale that is not
+    /// one number, which no linear rate map (and no rate-map state) describes. Not a
+    /// datasheet's line: 0 in [`GyroErrors::bmi088`].
+    pub asymmetry_sigma: f64,
 }
 
 impl GyroErrors {
@@ -96,6 +101,7 @@ impl GyroErrors {
             vibration_hz: 80.0,
             vibration_dps: 1.0,
             mounting_deg: [0.0; 3],
+            asymmetry_sigma: 0.0,
         }
     }
 }
@@ -114,6 +120,7 @@ impl GyroErrors {
             vibration_hz: 0.0,
             vibration_dps: 0.0,
             mounting_deg: [0.0; 3],
+            asymmetry_sigma: 0.0,
         }
     }
 }
@@ -130,6 +137,8 @@ pub struct DrawnErrors {
     pub range_rad_per_sec: f64,
     /// Vibration: angular frequency, rad/s; amplitude, rad/s; phase per axis, rad.
     pub vibration: (f64, f64, [f64; 3]),
+    /// Each axis' scale-factor asymmetry, a fraction: it reads `+ a·|ω|` more.
+    pub asymmetry: Vector3<f64>,
 }
 
 impl DrawnErrors {
@@ -156,6 +165,12 @@ impl DrawnErrors {
             rate_map *= gyro_from_body.matrix();
             g_map *= gyro_from_body.matrix();
         }
+        // Drawn after the others, and only when asked for: the other draws stay the same.
+        let asymmetry = if e.asymmetry_sigma > 0.0 {
+            Vector3::from_fn(|_, _| rng.gaussian() * e.asymmetry_sigma)
+        } else {
+            Vector3::zeros()
+        };
         Self {
             rate_map,
             g_map,
@@ -165,6 +180,7 @@ impl DrawnErrors {
                 e.vibration_dps.to_radians(),
                 phase,
             ),
+            asymmetry,
         }
     }
 
@@ -249,8 +265,8 @@ impl Gyro {
 
     /// [`Gyro::sample`] of a gyro with [`GyroErrors`], for the interval ending at `t_secs`
     /// with specific force `force_mps2` (body axes): the vibration added to the rate, the
-    /// rate through the scale and cross-axis map, the g-sensitive bias, then the noise,
-    /// and the reading clipped to the range. Without errors, [`Gyro::sample`].
+    /// rate through the scale and cross-axis map and the asymmetry, the g-sensitive bias,
+    /// then the noise, and the reading clipped to the range. Without errors, [`Gyro::sample`].
     pub fn sample_at(
         &mut self,
         rate_rad_per_sec: &Vector3<f64>,
@@ -262,7 +278,8 @@ impl Gyro {
             return self.sample(rate_rad_per_sec, dt_secs);
         };
         let felt = rate_rad_per_sec + e.vibration_mean(t_secs, dt_secs);
-        let measured = e.rate_map * felt + e.g_map * force_mps2;
+        let measured =
+            e.rate_map * felt + e.asymmetry.component_mul(&felt.abs()) + e.g_map * force_mps2;
         self.sample(&measured, dt_secs)
             .map(|x| x.clamp(-e.range_rad_per_sec, e.range_rad_per_sec))
     }
@@ -611,6 +628,43 @@ mod tests {
         assert_eq!(
             plain.sample(&rate, 0.05),
             same.sample_at(&rate, 0.05, 10.0, &force)
+        );
+    }
+
+    /// An asymmetric scale factor: the axis reads `a·|ω|` more whichever way it turns, so
+    /// a turn one way and back reads more than nought; the other draws are those of the
+    /// gyro without it.
+    #[test]
+    fn an_asymmetric_gyro_reads_more_one_way_than_the_other() {
+        let e = GyroErrors {
+            asymmetry_sigma: 0.02,
+            ..GyroErrors::scale_only(0.01)
+        };
+        let fresh = |e: &GyroErrors| {
+            Gyro::with_noise_factor(GyroProfile::Fog, 1e-9, Rng::new(1)).with_errors(e, Rng::new(2))
+        };
+        let (mut g, plain) = (fresh(&e), fresh(&GyroErrors::scale_only(0.01)));
+        let (d, p) = (*g.errors().unwrap(), *plain.errors().unwrap());
+        assert_eq!(d.rate_map, p.rate_map);
+        assert!(p.asymmetry == Vector3::zeros());
+        assert!(
+            d.asymmetry.amin() > 0.0 && d.asymmetry.amax() < 0.1,
+            "{:?}",
+            d.asymmetry
+        );
+        let rate = Vector3::new(100f64.to_radians(), -20f64.to_radians(), 5f64.to_radians());
+        let bias = g.bias();
+        let (ahead, back) = (
+            g.sample_at(&rate, 0.01, 1.0, &Vector3::zeros()),
+            g.sample_at(&-rate, 0.01, 1.01, &Vector3::zeros()),
+        );
+        let want = d.rate_map * rate + d.asymmetry.component_mul(&rate.abs()) + bias;
+        assert!((ahead - want).norm() < 1e-9, "{ahead:?} vs {want:?}");
+        let there_and_back = ahead + back - bias * 2.0;
+        let twice = d.asymmetry.component_mul(&rate.abs()) * 2.0;
+        assert!(
+            (there_and_back - twice).norm() < 1e-9,
+            "{there_and_back:?} vs {twice:?}"
         );
     }
 
