@@ -516,3 +516,64 @@ fn the_motion_noise_s_scale_factor_part_apart_takes_a_gyro_whose_scales_are_off(
     }
 }
 
+/// With scale-factor states, `--motion-noise-own-axis` is what they cannot learn of the
+/// scale: an aerobatic flight whose gyro reads 1 % (1σ) off in scale and 2 % (1σ) more of
+/// its rate whichever way it turns (`sim --gyro-asymmetry-pct`, no linear map). The states
+/// alone take the asymmetry for a scale error that keeps changing, gate fixes and reset;
+/// with its 2 % as the states' residual they do neither, and the 1σ is honest.
+#[test]
+fn with_scale_states_the_own_axis_motion_noise_is_what_they_cannot_learn() {
+    let (dir, rec) = aerobatic_mems(&[
+        "--seed",
+        "1",
+        "--scale-error-pct",
+        "1",
+        "--gyro-asymmetry-pct",
+        "2",
+    ]);
+    let (states, said_states) =
+        common::fused(dir.path(), &rec, &["--profile", "mems", "--scale-states"]);
+    let (residual, said_residual) = common::fused(
+        dir.path(),
+        &rec,
+        &[
+            "--profile",
+            "mems",
+            "--scale-states",
+            "--motion-noise-own-axis",
+            "2",
+        ],
+    );
+    let (c_states, c_residual) = (
+        common::fix_counts(&said_states),
+        common::fix_counts(&said_residual),
+    );
+    let (rms_states, rms_residual) = (
+        states.after_first_fix.rotation_rms_deg,
+        residual.after_first_fix.rotation_rms_deg,
+    );
+    println!(
+        "states alone: {c_states:?}, rms {rms_states:.3}°, 1σ {:?}\nwith the residual: {c_residual:?}, rms {rms_residual:.3}°, 1σ {:?}",
+        states.within_1sigma, residual.within_1sigma
+    );
+    // Measured: (626, 22, 2), 0.369° → (644, 2, 0), 0.184°, inside 1σ 72 / 75 / 70 %.
+    assert!(c_states.2 > 0, "{c_states:?}");
+    let (fused, gated, resets) = c_residual;
+    assert!(
+        fused as f64 >= 0.95 * (fused + gated) as f64,
+        "{c_residual:?}"
+    );
+    assert_eq!(resets, 0);
+    assert!(
+        c_states.1 > 2 * gated,
+        "{c_states:?} against {c_residual:?}"
+    );
+    assert!(
+        rms_residual < rms_states,
+        "{rms_residual} against {rms_states}"
+    );
+    let w = residual.within_1sigma;
+    for (axis, inside) in [("yaw", w.yaw), ("pitch", w.pitch), ("roll", w.roll)] {
+        assert!((0.55..=0.80).contains(&inside), "{axis}: {inside}");
+    }
+}

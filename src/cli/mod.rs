@@ -351,7 +351,9 @@ pub struct FilterArgs {
     /// The scale-factor part of the motion noise apart, 1σ in % of the rotation about each
     /// axis that shows on that axis (a datasheet's sensitivity tolerance, or a scale error
     /// measured against a reference); `--motion-noise` (or the profile's) is then the
-    /// cross-axis part alone. Left out with scale-factor states. Not with `--paper`. 0 to
+    /// cross-axis part alone. With rate-map states (`--scale-states`, `--mounting-states`,
+    /// `--misalignment-states`), what they cannot learn of the scale: one that differs
+    /// between a turn one way and the other, or with the rate. Not with `--paper`. 0 to
     /// 20.
     #[arg(long, value_name = "PCT", value_parser = finite_f64)]
     pub motion_noise_own_axis: Option<f64>,

@@ -106,8 +106,10 @@ pub struct Config {
     /// rotation about an axis that shows on that axis itself; `motion_noise` is then the
     /// cross-axis part only (the rotation about the other two axes), and each axis grows by
     /// `(σ_own·Δθᵢ)² + σ²·Σⱼ≠ᵢ Δθⱼ²` (`--motion-noise-own-axis`). For a gyro whose scale
-    /// factors are further off than its couplings. Left out, as `motion_noise`'s, with
-    /// scale-factor states. `None`: `motion_noise` for both.
+    /// factors are further off than its couplings. With rate-map states it is what they
+    /// cannot learn of the scale (a scale that is not one number: another for a turn one
+    /// way than the other, or at another rate), added to the cross-axis part they leave.
+    /// `None`: `motion_noise` for both, and nothing of the scale with scale-factor states.
     pub motion_noise_own_axis: Option<f64>,
     /// The gyro's bias against its temperature, as `tune --warm-up` fits it: each sample is
     /// corrected by it at the latest [`crate::Ahrs::set_temperature`], so the bias states

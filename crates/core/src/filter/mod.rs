@@ -1332,27 +1332,30 @@ impl Ahrs {
         let total = sq.sum();
         // Axis i errs by Σ_j E_ij Δθ_j: the terms rate-map states estimate are left out.
         // The mounting angles are the couplings' skew part, half of each one's variance:
-        // their symmetric half is left.
-        let per_axis = match self.gyro_map.as_ref().map(RateMap::cross_axis_states) {
-            None => match self.cfg.motion_noise_own_axis {
-                None => Vector3::repeat(total),
-                // The own-axis (scale-factor) part apart: the rotation about the other two
-                // axes at `motion_noise`, about the axis itself at its own 1σ (both as
-                // variances over `motion_noise`'s, which `var` puts back).
-                Some(o) => {
-                    let c2 = self.cfg.motion_noise * self.cfg.motion_noise;
-                    return Some(Matrix3::from_diagonal(
-                        &((Vector3::repeat(total) - sq) * c2 + sq * (o * o))
-                            .map(|v| v * self.walk_scale),
-                    ));
-                }
-            },
-            Some(CrossAxis::None) => Vector3::repeat(total) - sq,
+        // their symmetric half is left. As variances over `motion_noise`'s, which `var`
+        // puts back.
+        let states = self.gyro_map.as_ref().map(RateMap::cross_axis_states);
+        let cross = match states {
+            None | Some(CrossAxis::None) => Vector3::repeat(total) - sq,
             Some(CrossAxis::Mounting) => (Vector3::repeat(total) - sq) * 0.5,
+            Some(CrossAxis::Full) => Vector3::zeros(),
+        };
+        let c2 = self.cfg.motion_noise * self.cfg.motion_noise;
+        if let Some(o) = self.cfg.motion_noise_own_axis {
+            // The scale-factor part apart: the turn about the axis itself at its own 1σ;
+            // with rate-map states, what they cannot learn of it (a scale that is not one
+            // number: another for a turn one way than the other, or at another rate).
+            return Some(Matrix3::from_diagonal(
+                &(cross * c2 + sq * (o * o)).map(|v| v * self.walk_scale),
+            ));
+        }
+        let per_axis = match states {
+            None => Vector3::repeat(total),
             Some(CrossAxis::Full) => return None,
+            Some(_) => cross,
         };
         // Adapted with the gyro's random walk (1 without `adaptive_noise`).
-        let var = self.cfg.motion_noise * self.cfg.motion_noise * self.walk_scale;
+        let var = c2 * self.walk_scale;
         Some(Matrix3::from_diagonal(&(per_axis * var)))
     }
 
