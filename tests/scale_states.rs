@@ -477,6 +477,39 @@ fn fuse_replay_and_render_refuse_to_turn_the_box_s_own_recording_twice() {
     );
 }
 
+/// One `fuse` of a recording as the two tests below weigh it.
+#[derive(Debug)]
+struct Weighed {
+    /// Fixes fused, gated out, resets.
+    counts: (u64, u64, u64),
+    /// Rotation error rms from the first fix, °.
+    rms_deg: f64,
+    /// Truth inside the 1σ, yaw / pitch / roll.
+    inside: glass_ahrs::eval::Axes,
+}
+
+fn weighed(dir: &std::path::Path, rec: &std::path::Path, args: &[&str]) -> Weighed {
+    let (report, said) = common::fused(dir, rec, args);
+    Weighed {
+        counts: common::fix_counts(&said),
+        rms_deg: report.after_first_fix.rotation_rms_deg,
+        inside: report.within_1sigma,
+    }
+}
+
+/// `better` fuses ≥ 95 % of the fixes with no reset, gates under half as many as
+/// `worse`, and its 1σ holds the truth 55–80 % of the time on every axis.
+fn assert_honest_where(better: &Weighed, worse: &Weighed) {
+    let (fused, gated, resets) = better.counts;
+    assert!(fused as f64 >= 0.95 * (fused + gated) as f64, "{better:?}");
+    assert_eq!(resets, 0, "{better:?}");
+    assert!(worse.counts.1 > 2 * gated, "{worse:?} against {better:?}");
+    let w = &better.inside;
+    for (axis, inside) in [("yaw", w.yaw), ("pitch", w.pitch), ("roll", w.roll)] {
+        assert!((0.55..=0.80).contains(&inside), "{axis}: {inside}");
+    }
+}
+
 /// `--motion-noise-own-axis`: the motion noise's scale-factor part apart from its
 /// cross-axis part. An aerobatic flight whose gyro's scale factors are off by draws of
 /// 3 % (1σ), fused with the `mems` profile's 1 % for both and then with 3 % for the own
@@ -486,34 +519,19 @@ fn fuse_replay_and_render_refuse_to_turn_the_box_s_own_recording_twice() {
 #[test]
 fn the_motion_noise_s_scale_factor_part_apart_takes_a_gyro_whose_scales_are_off() {
     let (dir, rec) = aerobatic_mems(&["--seed", "1", "--scale-error-pct", "3"]);
-    let (both, said_both) = common::fused(dir.path(), &rec, &["--profile", "mems"]);
-    let (apart, said_apart) = common::fused(
+    let both = weighed(dir.path(), &rec, &["--profile", "mems"]);
+    let apart = weighed(
         dir.path(),
         &rec,
         &["--profile", "mems", "--motion-noise-own-axis", "3"],
     );
-    let (c_both, c_apart) = (
-        common::fix_counts(&said_both),
-        common::fix_counts(&said_apart),
-    );
-    let (rms_both, rms_apart) = (
-        both.after_first_fix.rotation_rms_deg,
-        apart.after_first_fix.rotation_rms_deg,
-    );
-    println!(
-        "1 % for both: {c_both:?}, rms {rms_both:.3}°, 1σ {:?}\nown axis 3 %: {c_apart:?}, rms {rms_apart:.3}°, 1σ {:?}",
-        both.within_1sigma, apart.within_1sigma
-    );
+    println!("1 % for both: {both:?}\nown axis 3 %: {apart:?}");
     // Measured: (621, 25, 0), 0.507° → (642, 4, 0), 0.152°, inside 1σ 72 / 73 / 78 %.
-    let (fused, gated, resets) = c_apart;
-    assert!(fused as f64 >= 0.95 * (fused + gated) as f64, "{c_apart:?}");
-    assert_eq!(resets, 0);
-    assert!(c_both.1 > 2 * gated, "{c_both:?} against {c_apart:?}");
-    assert!(rms_apart < 0.5 * rms_both, "{rms_apart} against {rms_both}");
-    let w = apart.within_1sigma;
-    for (axis, inside) in [("yaw", w.yaw), ("pitch", w.pitch), ("roll", w.roll)] {
-        assert!((0.55..=0.80).contains(&inside), "{axis}: {inside}");
-    }
+    assert_honest_where(&apart, &both);
+    assert!(
+        apart.rms_deg < 0.5 * both.rms_deg,
+        "{apart:?} against {both:?}"
+    );
 }
 
 /// With scale-factor states, `--motion-noise-own-axis` is what they cannot learn of the
@@ -531,9 +549,8 @@ fn with_scale_states_the_own_axis_motion_noise_is_what_they_cannot_learn() {
         "--gyro-asymmetry-pct",
         "2",
     ]);
-    let (states, said_states) =
-        common::fused(dir.path(), &rec, &["--profile", "mems", "--scale-states"]);
-    let (residual, said_residual) = common::fused(
+    let states = weighed(dir.path(), &rec, &["--profile", "mems", "--scale-states"]);
+    let residual = weighed(
         dir.path(),
         &rec,
         &[
@@ -544,36 +561,12 @@ fn with_scale_states_the_own_axis_motion_noise_is_what_they_cannot_learn() {
             "2",
         ],
     );
-    let (c_states, c_residual) = (
-        common::fix_counts(&said_states),
-        common::fix_counts(&said_residual),
-    );
-    let (rms_states, rms_residual) = (
-        states.after_first_fix.rotation_rms_deg,
-        residual.after_first_fix.rotation_rms_deg,
-    );
-    println!(
-        "states alone: {c_states:?}, rms {rms_states:.3}°, 1σ {:?}\nwith the residual: {c_residual:?}, rms {rms_residual:.3}°, 1σ {:?}",
-        states.within_1sigma, residual.within_1sigma
-    );
+    println!("states alone: {states:?}\nwith the residual: {residual:?}");
     // Measured: (626, 22, 2), 0.369° → (644, 2, 0), 0.184°, inside 1σ 72 / 75 / 70 %.
-    assert!(c_states.2 > 0, "{c_states:?}");
-    let (fused, gated, resets) = c_residual;
+    assert!(states.counts.2 > 0, "{states:?}");
+    assert_honest_where(&residual, &states);
     assert!(
-        fused as f64 >= 0.95 * (fused + gated) as f64,
-        "{c_residual:?}"
+        residual.rms_deg < states.rms_deg,
+        "{residual:?} against {states:?}"
     );
-    assert_eq!(resets, 0);
-    assert!(
-        c_states.1 > 2 * gated,
-        "{c_states:?} against {c_residual:?}"
-    );
-    assert!(
-        rms_residual < rms_states,
-        "{rms_residual} against {rms_states}"
-    );
-    let w = residual.within_1sigma;
-    for (axis, inside) in [("yaw", w.yaw), ("pitch", w.pitch), ("roll", w.roll)] {
-        assert!((0.55..=0.80).contains(&inside), "{axis}: {inside}");
-    }
 }
