@@ -67,6 +67,42 @@ fn refuses_a_static_bench(test: &str, says: &str) {
     assert!(!out.status.success() && err.contains(says), "{err}");
 }
 
+/// `--no-chart`: the numbers, and no chart written (none beside the input, where the
+/// default one goes).
+#[test]
+fn no_chart_writes_no_chart() {
+    for (test, says) in [("rate-table", "scale error"), ("tumble", "positions")] {
+        let dir = common::scratch();
+        let rec = dir.path().join("bench.mcap");
+        common::ok(
+            &common::bin()
+                .args(["sim", "--scenario", test, "--gyro", "mems", "-o"])
+                .arg(&rec)
+                .output()
+                .unwrap(),
+        );
+        let out = common::bin()
+            .args(["characterize", test, "--no-chart"])
+            .arg(&rec)
+            .output()
+            .unwrap();
+        let said = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{test}: {said}");
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains(says),
+            "{test}: {}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+        assert!(!said.contains("chart:"), "{test}: {said}");
+        let written: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .filter(|n| n.to_string_lossy().ends_with(".png"))
+            .collect();
+        assert!(written.is_empty(), "{test}: {written:?}");
+    }
+}
+
 #[test]
 fn the_rate_table_gives_back_the_drawn_scale_factors_and_couplings() {
     for seed in [1, 3] {

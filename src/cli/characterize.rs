@@ -140,6 +140,9 @@ fn save_chart(
     (x, y): (&str, &str),
     axes: &[Axis<'_>],
 ) -> Result<()> {
+    if a.no_chart {
+        return Ok(());
+    }
     let path = a.chart.clone().unwrap_or_else(|| {
         let stem = a
             .input
