@@ -8,8 +8,9 @@
 //! rate is matched to the nearest of the rates the table was told (`--rates`), signed; a
 //! plateau at rest is rate 0 on every axis. Per axis, the measured rate against the
 //! table's is fitted with a line: its slope less 1 is the scale-factor error, its
-//! intercept the bias, the largest distance from it the nonlinearity; the other axes'
-//! rates on the same plateaus give the couplings.
+//! intercept the bias, the largest distance from it the nonlinearity, and a term in the
+//! rate's size beside it the asymmetry; the other axes' rates on the same plateaus give
+//! the couplings.
 
 use glass_format::{Message, Messages, RecordError};
 use std::path::Path;
@@ -36,6 +37,10 @@ pub struct AxisFit {
     pub bias_dps: f64,
     /// The largest distance of a plateau from the line, % of the largest rate.
     pub nonlinearity_pct_fs: f64,
+    /// How much more of its rate the axis reads whichever way it turns, a fraction: the
+    /// `a` of `b + (1 + s)·ω + a·|ω|` fitted to the same plateaus (a scale other one way
+    /// than the other, which no linear rate map and no rate-map state describes).
+    pub asymmetry: f64,
     /// How much of this axis' table rate the other axes read `[p, q, r]` (this axis' own
     /// entry 0): the cross-axis couplings, fractions.
     pub coupling: [f64; 3],
@@ -231,6 +236,21 @@ fn line(points: &[(f64, f64)]) -> (f64, f64) {
     (slope, my - slope * mx)
 }
 
+/// The `a` of the least-squares `y = b + s·x + a·|x|` through `(x, y)`; 0 when the rates
+/// do not tell it (all of one sign).
+fn asymmetry(points: &[(f64, f64)]) -> f64 {
+    let (mut ata, mut aty) = (
+        nalgebra::Matrix3::<f64>::zeros(),
+        nalgebra::Vector3::zeros(),
+    );
+    for (x, y) in points {
+        let row = nalgebra::Vector3::new(1.0, *x, x.abs());
+        ata += row * row.transpose();
+        aty += row * *y;
+    }
+    ata.lu().solve(&aty).map_or(0.0, |c| c.z)
+}
+
 fn fit_axis(plateaus: &[Plateau], a: usize) -> Option<AxisFit> {
     let on: Vec<&Plateau> = plateaus
         .iter()
@@ -270,6 +290,7 @@ fn fit_axis(plateaus: &[Plateau], a: usize) -> Option<AxisFit> {
         scale_error: slope - 1.0,
         bias_dps: bias,
         nonlinearity_pct_fs: 100.0 * worst / fs,
+        asymmetry: asymmetry(&pts),
         coupling,
         plateaus: turning,
     })

@@ -138,11 +138,69 @@ fn rate_table_of_seed(seed: u64) {
         }
         assert_eq!(f["plateaus"].as_u64(), Some(8), "{name}: {f}");
         // No nonlinearity is simulated: what is left is noise and the g-sensitivity the
-        // table's turning moves (under 0.1 % of 300 °/s).
+        // table's turning moves (under 0.1 % of 300 °/s), and no asymmetry.
         assert!(
             f["nonlinearity_pct_fs"].as_f64().unwrap() < 0.1,
             "{name}: {f}"
         );
+        assert!(f["asymmetry"].as_f64().unwrap().abs() < 1e-3, "{name}: {f}");
+    }
+}
+
+/// A gyro whose scale is other one way than the other (`sim --gyro-asymmetry-pct 2`, with
+/// 1 % scale errors): the rate table gives back each axis' drawn asymmetry and scale
+/// error, and the line's nonlinearity shows it (the V a term in `|ω|` makes).
+#[test]
+fn the_rate_table_gives_back_the_drawn_asymmetry() {
+    let dir = common::scratch();
+    let rec = dir.path().join("bench.mcap");
+    common::ok(
+        &common::bin()
+            .args(["sim", "--scenario", "rate-table", "--gyro", "mems"])
+            .args(["--gyro-hz", "100", "--seed", "2", "--scale-error-pct", "1"])
+            .args(["--gyro-asymmetry-pct", "2", "-o"])
+            .arg(&rec)
+            .output()
+            .unwrap(),
+    );
+    let json = common::ok(
+        &common::bin()
+            .args(["characterize", "rate-table", "--json", "--no-chart"])
+            .arg(&rec)
+            .output()
+            .unwrap(),
+    );
+    let doc: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let mut opts = SimOptions::new(Scenario::RateTable, 2);
+    opts.gyro = GyroProfile::Mems;
+    opts.gyro_hz = 100.0;
+    opts.gyro_errors = Some(GyroErrors {
+        asymmetry_sigma: 0.02,
+        ..GyroErrors::scale_only(0.01)
+    });
+    let drawn = Simulator::new(opts).unwrap().drawn_gyro_errors().unwrap();
+    for (a, name) in ["p", "q", "r"].into_iter().enumerate() {
+        let f = &doc["axes"][name];
+        let (asymmetry, scale) = (
+            f["asymmetry"].as_f64().unwrap(),
+            f["scale_error"].as_f64().unwrap(),
+        );
+        let truth = drawn.asymmetry[a];
+        println!("{name}: asymmetry {asymmetry:+.5} (drawn {truth:+.5}), scale {scale:+.5}");
+        assert!(truth.abs() > 1e-3, "{name}: drawn {truth}");
+        assert!(
+            (asymmetry - truth).abs() <= 5e-4,
+            "{name}: {asymmetry} against {truth}"
+        );
+        assert!(
+            (scale - (drawn.rate_map[(a, a)] - 1.0)).abs() <= 5e-4,
+            "{name}: {scale} against {}",
+            drawn.rate_map[(a, a)] - 1.0
+        );
+        // The line through the plateaus leaves the V of the `|ω|` term: about half its
+        // depth at the largest rate, 50·a % of full scale (20·a asked).
+        let nonlinearity = f["nonlinearity_pct_fs"].as_f64().unwrap();
+        assert!(nonlinearity > 20.0 * truth.abs(), "{name}: {f}");
     }
 }
 

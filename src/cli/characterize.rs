@@ -185,6 +185,7 @@ fn rate_table(t: &RateTableArgs) -> Result<()> {
                         "scale_error": f.scale_error,
                         "bias_dps": f.bias_dps,
                         "nonlinearity_pct_fs": f.nonlinearity_pct_fs,
+                        "asymmetry": f.asymmetry,
                         "coupling": f.coupling,
                         "plateaus": f.plateaus,
                     }),
@@ -202,14 +203,17 @@ fn rate_table(t: &RateTableArgs) -> Result<()> {
             "{} plateaus; per axis on the table (the couplings: what the other axes read of its rate):",
             r.plateaus.len()
         );
-        println!("axis  scale error %   bias °/s    nonlinearity % FS   coupling p / q / r %");
+        println!(
+            "axis  scale error %   bias °/s    nonlinearity % FS   asymmetry %   coupling p / q / r %"
+        );
         for (n, f) in names.iter().zip(&r.axes) {
             match f {
                 Some(f) => println!(
-                    "{n}     {:+.4}         {:+.4}     {:.4}              {:+.3} / {:+.3} / {:+.3}",
+                    "{n}     {:+.4}         {:+.4}     {:.4}              {:+.4}       {:+.3} / {:+.3} / {:+.3}",
                     100.0 * f.scale_error,
                     f.bias_dps,
                     f.nonlinearity_pct_fs,
+                    100.0 * f.asymmetry,
                     100.0 * f.coupling[0],
                     100.0 * f.coupling[1],
                     100.0 * f.coupling[2]
