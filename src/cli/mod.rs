@@ -189,9 +189,9 @@ pub struct SimArgs {
     /// alone (no other error).
     #[arg(long, value_name = "X,Y,Z", value_delimiter = ',', value_parser = finite_f64)]
     pub gyro_mounting_deg: Option<Vec<f64>>,
-    /// Each gyro axis' scale factor other for a turn one way than the other: the axis
-    /// reads a draw of this 1σ, %, of its rate more (`+ a·|ω|`), which no rate-map state
-    /// learns. With `--realistic` or `--scale-error-pct`, or alone. 0 to 10.
+    /// Each gyro axis' scale factor other for a turn one way than the other: `1 + a` one
+    /// way and `1 − a` the other, `a` a draw of this 1σ, % (it reads `+ a·|ω|`), which no
+    /// rate-map state learns. With `--realistic` or `--scale-error-pct`, or alone. 0 to 10.
     #[arg(long, value_name = "PCT", value_parser = finite_f64)]
     pub gyro_asymmetry_pct: Option<f64>,
     /// The box warms up after switch-on: the gyro's temperature rises from 20 °C towards

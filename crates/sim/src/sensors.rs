@@ -79,8 +79,8 @@ pub struct GyroErrors {
     /// a rotation vector `δ`, °, the triad turned by it (it reads `exp(−[δ×]) ω`, to first
     /// order `ω − δ × ω`). Not drawn: zero for a triad square to the antennas.
     pub mounting_deg: [f64; 3],
-    /// 1σ of each axis' scale-factor asymmetry, a fraction: the axis reads its rate `a`
-    /// more when it turns one way and `a` less the other (`+ a·|ω|`), a scale that is not
+    /// 1σ of each axis' scale-factor asymmetry, a fraction: the axis' scale is `1 + a`
+    /// turning one way and `1 − a` the other (it reads `+ a·|ω|`), a scale that is not
     /// one number, which no linear rate map (and no rate-map state) describes. Not a
     /// datasheet's line: 0 in [`GyroErrors::bmi088`].
     pub asymmetry_sigma: f64,
@@ -137,7 +137,8 @@ pub struct DrawnErrors {
     pub range_rad_per_sec: f64,
     /// Vibration: angular frequency, rad/s; amplitude, rad/s; phase per axis, rad.
     pub vibration: (f64, f64, [f64; 3]),
-    /// Each axis' scale-factor asymmetry, a fraction: it reads `+ a·|ω|` more.
+    /// Each axis' scale-factor asymmetry, a fraction: its scale is `1 + a` turning one
+    /// way and `1 − a` the other (it reads `+ a·|ω|`).
     pub asymmetry: Vector3<f64>,
 }
 
@@ -631,8 +632,8 @@ mod tests {
         );
     }
 
-    /// An asymmetric scale factor: the axis reads `a·|ω|` more whichever way it turns, so
-    /// a turn one way and back reads more than nought; the other draws are those of the
+    /// An asymmetric scale factor: the axis' scale is `1 + a` one way and `1 − a` the
+    /// other (it reads `+ a·|ω|`), so a turn one way and back reads more than nought; the other draws are those of the
     /// gyro without it.
     #[test]
     fn an_asymmetric_gyro_reads_more_one_way_than_the_other() {
