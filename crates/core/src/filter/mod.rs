@@ -1341,22 +1341,18 @@ impl Ahrs {
             Some(CrossAxis::Full) => Vector3::zeros(),
         };
         let c2 = self.cfg.motion_noise * self.cfg.motion_noise;
-        if let Some(o) = self.cfg.motion_noise_own_axis {
+        // Adapted with the gyro's random walk (1 without `adaptive_noise`).
+        let var = c2 * self.walk_scale;
+        let per_axis = match (self.cfg.motion_noise_own_axis, states) {
             // The scale-factor part apart: the turn about the axis itself at its own 1σ;
             // with rate-map states, what they cannot learn of it (a scale that is not one
             // number: another for a turn one way than the other, or at another rate).
-            return Some(Matrix3::from_diagonal(
-                &(cross * c2 + sq * (o * o)).map(|v| v * self.walk_scale),
-            ));
-        }
-        let per_axis = match states {
-            None => Vector3::repeat(total),
-            Some(CrossAxis::Full) => return None,
-            Some(_) => cross,
+            (Some(o), _) => (cross * c2 + sq * (o * o)).map(|v| v * self.walk_scale),
+            (None, None) => Vector3::repeat(total) * var,
+            (None, Some(CrossAxis::Full)) => return None,
+            (None, Some(_)) => cross * var,
         };
-        // Adapted with the gyro's random walk (1 without `adaptive_noise`).
-        let var = c2 * self.walk_scale;
-        Some(Matrix3::from_diagonal(&(per_axis * var)))
+        Some(Matrix3::from_diagonal(&per_axis))
     }
 
     /// Turned so much since the covariance's time that the motion noise is more than a
