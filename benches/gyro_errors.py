@@ -51,9 +51,8 @@ def main():
                                ("+ `--misalignment-states`", ["--misalignment-states"]),
                                ("+ `--misalignment-states --g-sensitivity-states`",
                                 ["--misalignment-states", "--g-sensitivity-states"])]:
-                fused = work / "fused.mcap"
-                accepted, gated, resets = fuse(rec, fused, "--profile", "mems", *opts, *args.fuse_arg)
-                rep = json.loads(run("eval", fused, "--json").stdout)
+                (accepted, gated, resets), rep = weighed(rec, work / "fused.mcap",
+                                                         [*opts, *args.fuse_arg])
                 rms = rep["after_first_fix"]["rms_deg"]
                 inside = rep["within_1sigma"]
                 aligned = rep["aligned_at_s"]
