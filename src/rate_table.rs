@@ -38,8 +38,9 @@ pub struct AxisFit {
     /// The largest distance of a plateau from the line, % of the largest rate.
     pub nonlinearity_pct_fs: f64,
     /// The axis' scale asymmetry, a fraction: its scale is `1 + a` turning one way and
-    /// `1 − a` the other, the `a` of `b + (1 + s)·ω + a·|ω|` fitted to the same plateaus (a scale other one way
-    /// than the other, which no linear rate map and no rate-map state describes).
+    /// `1 − a` the other, the `a` of `b + (1 + s)·ω + a·|ω|` fitted to the same plateaus
+    /// (a scale other one way than the other, which no linear rate map and no rate-map
+    /// state describes).
     pub asymmetry: f64,
     /// How much of this axis' table rate the other axes read `[p, q, r]` (this axis' own
     /// entry 0): the cross-axis couplings, fractions.

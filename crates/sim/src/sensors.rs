@@ -633,8 +633,8 @@ mod tests {
     }
 
     /// An asymmetric scale factor: the axis' scale is `1 + a` one way and `1 − a` the
-    /// other (it reads `+ a·|ω|`), so a turn one way and back reads more than nought; the other draws are those of the
-    /// gyro without it.
+    /// other (it reads `+ a·|ω|`), so a turn one way and back reads more than nought; the
+    /// other draws are those of the gyro without it.
     #[test]
     fn an_asymmetric_gyro_reads_more_one_way_than_the_other() {
         let e = GyroErrors {
