@@ -239,7 +239,7 @@ fn timing_table(flight: &[Ev], gyro_hz: f64) {
             },
         ),
         (
-            "quaternion, scale-factor and GPS slow-error states (one dense update a fix)",
+            "quaternion, scale-factor and GPS slow-error states (one update of the three sets a fix)",
             Config {
                 rate_map_states: Some(glass_core::RateMapStates::mems(glass_core::CrossAxis::None)),
                 gps_slow_error: Some(glass_core::SlowErrorStates {

@@ -1,129 +1,104 @@
 //! The rate-map states ([`Config::rate_map_states`]) and the GPS slow-error states
 //! ([`Config::gps_slow_error`]) together: the whole state `[x; e; c]` (`x` the filter's
 //! attitude and bias, `e` the m rate-map states, `c` the three slow errors), whose
-//! covariance is kept in the two modules' blocks plus `P_ec` (m × 3, in the slow-error
-//! states). Each set alone keeps its own fixed-size algebra; together, a fix's update is
-//! done on the whole covariance as one dense matrix (up to 27 × 27, once a fix: these are
-//! states for aerobatics with a carrier-phase receiver, not the default filter), and the
-//! fold is each module's with `P_xc` taking the rate map's `Φ_xe P_ec` term
+//! covariance is kept in the two modules' blocks plus `P_ec` (m × 3, beside the rate map's
+//! own: `rate_map::Blocks::pec`). Each set alone keeps its own algebra; together, a fix's
+//! update and the covariance given both are done here by the same blocks, of fixed size
+//! (no heap, no whole matrix: with all 18 rate-map states the whole one is 27 × 27), and
+//! the fold is each module's with `P_xc` taking the rate map's `Φ_xe P_ec` term
 //! ([`SlowError::fold`]).
 //!
 //! [`Config::rate_map_states`]: crate::Config::rate_map_states
 //! [`Config::gps_slow_error`]: crate::Config::gps_slow_error
 
-use super::rate_map::{Measurement, RateMap};
+use super::rate_map::{Blocks, Measurement};
 use super::slow_error::SlowError;
-use nalgebra::{DMatrix, DVector, Matrix6, SMatrix, Vector6};
-
-/// The whole covariance of `[x; e; c]` from `P_xx` and the two modules' blocks.
-fn whole(pxx: &Matrix6<f64>, rm: &RateMap, slow: &SlowError) -> DMatrix<f64> {
-    let m = rm.len();
-    let (pxe, pee) = rm.blocks();
-    let (pxc, pcc) = slow.blocks();
-    let pec = slow.pec.clone().unwrap_or_else(|| DMatrix::zeros(m, 3));
-    let n = 6 + m + 3;
-    let mut p = DMatrix::zeros(n, n);
-    let (e0, c0) = (6, 6 + m);
-    for i in 0..6 {
-        for j in 0..6 {
-            p[(i, j)] = pxx[(i, j)];
-        }
-        for j in 0..m {
-            p[(i, e0 + j)] = pxe[(i, j)];
-            p[(e0 + j, i)] = pxe[(i, j)];
-        }
-        for j in 0..3 {
-            p[(i, c0 + j)] = pxc[(i, j)];
-            p[(c0 + j, i)] = pxc[(i, j)];
-        }
-    }
-    for i in 0..m {
-        for j in 0..m {
-            p[(e0 + i, e0 + j)] = pee[(i, j)];
-        }
-        for j in 0..3 {
-            p[(e0 + i, c0 + j)] = pec[(i, j)];
-            p[(c0 + j, e0 + i)] = pec[(i, j)];
-        }
-    }
-    for i in 0..3 {
-        for j in 0..3 {
-            p[(c0 + i, c0 + j)] = pcc[(i, j)];
-        }
-    }
-    p
-}
+use nalgebra::{Matrix6, SMatrix, SVector, Vector6};
 
 /// The Kalman update of `[x; e; c]` by a measurement of the attitude and the slow error
 /// (`H = [h3 0 0 hc]`; `m.s_inv` the inverse of `H P Hᵀ + R`, the innovation covariance
 /// of this very `P`, so the gain is the optimal one and `P' = P − K (H P)`, symmetrised, is
-/// the Joseph form's result without its n³ products): `ê` and `ĉ` and their blocks are
-/// updated here; returns the `x` correction and the new `P_xx`.
-pub(super) fn update<const K: usize>(
+/// the Joseph form's result without its n³ products), by blocks: `P Hᵀ`'s rows for `x`,
+/// `e` and `c`, the gain's, and each block of `P'`, the off-diagonal ones the mean of the
+/// two products that meet there (what symmetrising the whole matrix does). `c`, `ĉ` and
+/// the blocks of `e` are updated here; returns the `x` and `e` corrections and the new
+/// `P_xx`.
+pub(super) fn update<const M: usize, const K: usize>(
     pxx: &Matrix6<f64>,
-    rm: &mut RateMap,
+    b: &mut Blocks<M>,
     slow: &mut SlowError,
     m: &Measurement<K>,
     hc: &SMatrix<f64, K, 3>,
-) -> (Vector6<f64>, Matrix6<f64>) {
-    let mut p = whole(pxx, rm, slow);
-    let n = p.nrows();
-    let c0 = n - 3;
-    // H P: H has columns only on the attitude and the slow error.
-    let hp = DMatrix::from_fn(K, n, |i, j| {
-        (0..3)
-            .map(|l| m.h3[(i, l)] * p[(l, j)] + hc[(i, l)] * p[(c0 + l, j)])
-            .sum::<f64>()
-    });
-    // K = (H P)ᵀ S⁻¹ (P symmetric).
-    let k = DMatrix::from_fn(n, K, |i, j| {
-        (0..K).map(|l| hp[(l, i)] * m.s_inv[(l, j)]).sum::<f64>()
-    });
-    p.gemm(-1.0, &k, &hp, 1.0);
-    let post = (&p + p.transpose()) * 0.5;
-    let dx = k * DVector::from_fn(K, |i, _| m.z[i]);
-    let me = c0 - 6;
-    rm.set(
-        &post.view((0, 6), (6, me)).into_owned(),
-        &post.view((6, 6), (me, me)).into_owned(),
-        &dx.as_slice()[6..c0],
-    );
-    slow.set(
-        &post.view((0, c0), (6, 3)).into_owned(),
-        &post.view((c0, c0), (3, 3)).into_owned(),
-        &dx.as_slice()[c0..],
-    );
-    slow.pec = Some(post.view((6, c0), (me, 3)).into_owned());
-    (
-        Vector6::from_fn(|i, _| dx[i]),
-        Matrix6::from_fn(|i, j| post[(i, j)]),
-    )
+) -> (Vector6<f64>, SVector<f64, M>, Matrix6<f64>) {
+    let h3t = m.h3.transpose();
+    let hct = hc.transpose();
+    // P Hᵀ: H has columns only on the attitude (x's first three) and the slow error.
+    let phx: SMatrix<f64, 6, K> = pxx.fixed_columns::<3>(0) * h3t + slow.pxc * hct;
+    let phe: SMatrix<f64, M, K> = b.pxe.fixed_rows::<3>(0).transpose() * h3t + b.pec * hct;
+    let phc: SMatrix<f64, 3, K> = slow.pxc.fixed_rows::<3>(0).transpose() * h3t + slow.pcc * hct;
+    // K = P Hᵀ S⁻¹.
+    let kx = phx * m.s_inv;
+    let ke = phe * m.s_inv;
+    let kc = phc * m.s_inv;
+    let pxx_new = pxx - kx * phx.transpose();
+    let pee = b.pee - ke * phe.transpose();
+    let pcc = slow.pcc - kc * phc.transpose();
+    b.pxe -= (kx * phe.transpose() + phx * ke.transpose()) * 0.5;
+    b.pec -= (ke * phc.transpose() + phe * kc.transpose()) * 0.5;
+    b.pee = (pee + pee.transpose()) * 0.5;
+    slow.pxc -= (kx * phc.transpose() + phx * kc.transpose()) * 0.5;
+    slow.pcc = (pcc + pcc.transpose()) * 0.5;
+    slow.c += kc * m.z;
+    (kx * m.z, ke * m.z, (pxx_new + pxx_new.transpose()) * 0.5)
 }
 
 /// `P_xx` given both the rate map and the slow error: the Schur complement of their joint
-/// block, `P_xx − P_xa P_aa⁻¹ P_axᵀ`, through `P_aa`'s Cholesky factor (`P_xa L⁻ᵀ` squared);
-/// `None` if that block is not positive definite.
-pub(super) fn given(pxx: &Matrix6<f64>, rm: &RateMap, slow: &SlowError) -> Option<Matrix6<f64>> {
-    let p = whole(pxx, rm, slow);
-    let n = p.nrows();
-    let paa = p.view((6, 6), (n - 6, n - 6)).into_owned();
-    let chol = paa.cholesky()?;
-    // Y = L⁻¹ P_ax: P_xa P_aa⁻¹ P_ax = Yᵀ Y.
-    let mut y = p.view((6, 0), (n - 6, 6)).into_owned();
-    if !chol.l_dirty().solve_lower_triangular_mut(&mut y) {
-        return None;
-    }
-    let explained = y.transpose() * &y;
-    Some(pxx - Matrix6::from_fn(|i, j| explained[(i, j)]))
+/// block, `P_xx − P_xa P_aa⁻¹ P_axᵀ` (`a = [e; c]`), taken in two steps: given `c` first
+/// (`P_xx`, `P_xe` and `P_ee` each less its product through `P_cc⁻¹`), then given `e` of
+/// what is left, each through its Cholesky factor (`P_·c L_c⁻ᵀ` squared); `None` if
+/// `P_aa` is not positive definite (one of the two factors fails).
+pub(super) fn given<const M: usize>(
+    pxx: &Matrix6<f64>,
+    b: &Blocks<M>,
+    slow: &SlowError,
+) -> Option<Matrix6<f64>> {
+    let lc = slow.pcc.cholesky()?;
+    // Y = L_c⁻¹ P_c·: P_·c P_cc⁻¹ P_c· = Yᵀ Y.
+    let yx = lc.l_dirty().solve_lower_triangular(&slow.pxc.transpose())?;
+    let ye = lc.l_dirty().solve_lower_triangular(&b.pec.transpose())?;
+    let pxx_c = pxx - yx.transpose() * yx;
+    let pxe_c = b.pxe - yx.transpose() * ye;
+    let pee_c = b.pee - ye.transpose() * ye;
+    let le = pee_c.cholesky()?;
+    let y = le.l_dirty().solve_lower_triangular(&pxe_c.transpose())?;
+    Some(pxx_c - y.transpose() * y)
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{given, update, whole};
     use crate::config::{CrossAxis, RateMapStates, SlowErrorStates};
     use crate::filter::rate_map::{Measurement, RateMap};
     use crate::filter::slow_error::SlowError;
     use nalgebra::{DMatrix, Matrix3, Matrix6, SMatrix, UnitQuaternion, Vector3};
+
+    /// The whole covariance of `[x; e; c]` from `P_xx` and the two modules' blocks.
+    fn whole(pxx: &Matrix6<f64>, rm: &RateMap, slow: &SlowError) -> DMatrix<f64> {
+        let m = rm.len();
+        let (pxe, pee, pec) = rm.blocks();
+        let n = 6 + m + 3;
+        let (e0, c0) = (6, 6 + m);
+        DMatrix::from_fn(n, n, |i, j| {
+            let (lo, hi) = (i.min(j), i.max(j));
+            match (lo < e0, lo < c0, hi < e0, hi < c0) {
+                (true, _, true, _) => pxx[(lo, hi)],
+                (true, _, false, true) => pxe[(lo, hi - e0)],
+                (true, _, false, false) => slow.pxc[(lo, hi - c0)],
+                (false, true, _, true) => pee[(lo - e0, hi - e0)],
+                (false, true, _, false) => pec[(lo - e0, hi - c0)],
+                _ => slow.pcc[(lo - c0, hi - c0)],
+            }
+        })
+    }
 
     /// `Φ P Φᵀ + Q` on the whole `[x; e; c]` with `Φ = [[A, B, 0], [0, I, 0], [0, 0, a I]]`:
     /// `Q` the 6-state model's on `x`, the random walks' (the diagonal of `dee`) on `e`, the
@@ -169,8 +144,7 @@ mod tests {
         let mut slow = SlowError::new(SlowErrorStates {
             sigma_rad: [0.01, 0.02, 0.03],
             tau_secs: 60.0,
-        })
-        .beside_rate_map(rm.len());
+        });
         let m = rm.len();
         let mut q = UnitQuaternion::identity();
         let pxx0 = Matrix6::from_fn(|i, j| if i == j { 1e-4 * (i + 1) as f64 } else { 1e-6 });
@@ -197,11 +171,12 @@ mod tests {
             }
             let before = whole(&pxx, &rm, &slow);
             let b = rm.phi_xe(&q);
-            let (_, pee) = rm.blocks();
-            slow.fold(&phi, Some(&b), dt);
+            let (_, pee, _) = rm.blocks();
+            let through_e = rm.fold_slow_error(&q, slow.decay(dt));
+            slow.fold(&phi, &through_e, dt);
             pxx = rm.fold(&pxx, &phi, &q6, &q, dt);
             let folded = whole(&pxx, &rm, &slow);
-            let (_, pee_after) = rm.blocks();
+            let (_, pee_after, _) = rm.blocks();
             let want = whole_fold(&before, &phi, &q6, &b, &(pee_after - pee), a);
             assert!((&folded - &want).amax() < 1e-15, "fold {round}");
             let n = folded.nrows();
@@ -230,7 +205,7 @@ mod tests {
                 r,
                 s_inv: SMatrix::<f64, 3, 3>::from_fn(|i, j| s_inv[(i, j)]),
             };
-            let (dx, new_pxx) = update(&pxx, &mut rm, &mut slow, &meas, &w);
+            let (dx, new_pxx) = rm.update_with_slow_error(&pxx, &mut slow, &meas, &w);
             pxx = new_pxx;
             assert!(
                 (whole(&pxx, &rm, &slow) - &want).amax() < 1e-15,
@@ -244,10 +219,10 @@ mod tests {
                 assert!((c[i] - c_before[i] - want_dx[6 + m + i]).abs() < 1e-15);
             }
         }
-        assert!(slow.pec.as_ref().unwrap().amax() > 0.0);
+        assert!(rm.blocks().2.amax() > 0.0);
         // Given both, nothing is left of what they explain: the Schur complement is
         // symmetric and no larger than P_xx on the diagonal.
-        let g = given(&pxx, &rm, &slow).unwrap();
+        let g = rm.given_with_slow_error(&pxx, &slow).unwrap();
         let p = whole(&pxx, &rm, &slow);
         let n = p.nrows();
         let pxa = p.view((0, 6), (6, n - 6));

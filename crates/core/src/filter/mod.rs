@@ -259,13 +259,7 @@ impl Ahrs {
             slow: cfg
                 .gps_slow_error
                 .filter(|_| cfg.formulation == Formulation::Quaternion)
-                .map(|s| {
-                    let slow = SlowError::new(s);
-                    match &gyro_map {
-                        Some(rm) => slow.beside_rate_map(rm.len()),
-                        None => slow,
-                    }
-                }),
+                .map(SlowError::new),
             gyro_map,
             thermal_bias: Vector3::zeros(),
             g_bias: Vector3::zeros(),
@@ -617,7 +611,7 @@ impl Ahrs {
         hc: &nalgebra::SMatrix<f64, K, 3>,
     ) {
         let (dx, p) = match (&mut self.gyro_map, &mut self.slow) {
-            (Some(rm), Some(slow)) => joint::update(&self.cov.p, rm, slow, m, hc),
+            (Some(rm), Some(slow)) => rm.update_with_slow_error(&self.cov.p, slow, m, hc),
             (Some(rm), None) => rm.update(&self.cov.p, m),
             (None, Some(slow)) => slow.update(
                 &self.cov.p,
@@ -1104,7 +1098,7 @@ impl Ahrs {
     fn judged_covariance(&self) -> Matrix6<f64> {
         let p = &self.cov.p;
         match (&self.gyro_map, &self.slow) {
-            (Some(rm), Some(slow)) => joint::given(p, rm, slow),
+            (Some(rm), Some(slow)) => rm.given_with_slow_error(p, slow),
             (Some(rm), None) => rm.given_rate_map(p),
             (None, Some(slow)) => slow.given(p),
             (None, None) => None,
@@ -1307,12 +1301,13 @@ impl Ahrs {
         if let Some(rm) = &mut self.gyro_map {
             if let Some(slow) = &mut self.slow {
                 // Before the rate map's fold starts its running integral again.
-                slow.fold(&phi, Some(&rm.phi_xe(&now)), dt);
+                let through_e = rm.fold_slow_error(&now, slow.decay(dt));
+                slow.fold(&phi, &through_e, dt);
             }
             self.cov.p = rm.fold(&self.cov.p, &phi, &q, &now, dt);
         } else {
             if let Some(slow) = &mut self.slow {
-                slow.fold(&phi, None, dt);
+                slow.fold(&phi, &Matrix3::zeros(), dt);
             }
             let p = phi * self.cov.p * phi.transpose() + q;
             self.cov.p = (p + p.transpose()) * 0.5;

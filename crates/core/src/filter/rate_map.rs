@@ -31,8 +31,12 @@
 //!
 //! [`Config::rate_map_states`]: crate::Config::rate_map_states
 
+use super::joint;
+use super::slow_error::SlowError;
 use crate::config::CrossAxis;
-use nalgebra::{DMatrix, Matrix3, Matrix6, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
+#[cfg(test)]
+use nalgebra::DMatrix;
+use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
 
 /// A state: up to two columns of the 18 of `[E; G]` (`E` row by row, columns 0–8, then `G`,
 /// 9–17) and the sign each enters with (`0.0`: no second column). One column for a term of
@@ -117,9 +121,12 @@ pub(super) struct Measurement<const K: usize> {
 #[derive(Clone, Debug, PartialEq)]
 pub(super) struct Blocks<const M: usize> {
     /// `[attitude; bias]` with `e` (6 × m).
-    pxe: SMatrix<f64, 6, M>,
+    pub(super) pxe: SMatrix<f64, 6, M>,
     /// `e` with itself (m × m).
-    pee: SMatrix<f64, M, M>,
+    pub(super) pee: SMatrix<f64, M, M>,
+    /// `e` with the GPS slow-error states, when the filter has them beside these (m × 3;
+    /// zero otherwise; the `crate::filter` module `joint` updates the sets together).
+    pub(super) pec: SMatrix<f64, M, 3>,
 }
 
 impl<const M: usize> Blocks<M> {
@@ -127,6 +134,7 @@ impl<const M: usize> Blocks<M> {
         Self {
             pxe: SMatrix::zeros(),
             pee: SMatrix::from_diagonal(var),
+            pec: SMatrix::zeros(),
         }
     }
 
@@ -193,10 +201,11 @@ impl<const M: usize> Blocks<M> {
         Some(pxx - self.pxe * inv * self.pxe.transpose())
     }
 
-    /// After a reset of the attitude: no correlation with it; `e`'s own covariance kept, or
-    /// its initial one.
+    /// After a reset of the attitude: no correlation with it (nor with the slow error, which
+    /// starts again with it); `e`'s own covariance kept, or its initial one.
     fn reset(&mut self, initial_var: Option<&SVector<f64, M>>) {
         self.pxe = SMatrix::zeros();
+        self.pec = SMatrix::zeros();
         if let Some(v) = initial_var {
             self.pee = SMatrix::from_diagonal(v);
         }
@@ -455,39 +464,73 @@ impl RateMap {
         phi_ae
     }
 
+    /// With the GPS slow-error states beside these, over the interval ending at `now`
+    /// (before [`RateMap::fold`] starts the integral again): the attitude rows of
+    /// `Φ_xe P_ec`, what the slow errors' covariance with the attitude gains through these
+    /// states (`Φ_xe`'s bias rows are zero), and `P_ec` decayed by `a` (`Φ_ee = I`,
+    /// `Φ_cc = a I`).
+    pub(super) fn fold_slow_error(&mut self, now: &UnitQuaternion<f64>, a: f64) -> Matrix3<f64> {
+        let phi_ae = self.phi_ae(now);
+        with_blocks!(&mut self.cov, |c, terms| {
+            let through_e = columns(&phi_ae, terms) * c.pec;
+            c.pec *= a;
+            through_e
+        })
+    }
+
+    /// The Kalman update of the rate map, the slow errors and the rest together (see
+    /// `crate::filter` module `joint`): `Ê` (and `Ĝ`) corrected here, `slow` there; the
+    /// `[attitude; bias]` correction and the new 6 × 6 block for the filter.
+    pub(super) fn update_with_slow_error<const K: usize>(
+        &mut self,
+        pxx: &Matrix6<f64>,
+        slow: &mut SlowError,
+        m: &Measurement<K>,
+        hc: &SMatrix<f64, K, 3>,
+    ) -> (Vector6<f64>, Matrix6<f64>) {
+        let (e, g_map) = (&mut self.e, &mut self.g_map);
+        with_blocks!(&mut self.cov, |c, terms| {
+            let (dx, de, p) = joint::update(pxx, c, slow, m, hc);
+            correct(e, g_map, terms, de.as_slice());
+            (dx, p)
+        })
+    }
+
+    /// `P_xx` given the rate map and the slow errors (see `crate::filter` module `joint`);
+    /// `None` if their joint block is not positive definite.
+    pub(super) fn given_with_slow_error(
+        &self,
+        pxx: &Matrix6<f64>,
+        slow: &SlowError,
+    ) -> Option<Matrix6<f64>> {
+        with_blocks!(&self.cov, |c, _terms| joint::given(pxx, c, slow))
+    }
+
+    /// The number of states.
+    #[cfg(test)]
+    pub(super) fn len(&self) -> usize {
+        with_blocks!(&self.cov, |_c, terms| terms.len())
+    }
+
+    /// The blocks `P_xe` (6 × m), `P_ee` (m × m) and `P_ec` (m × 3) as dense matrices.
+    #[cfg(test)]
+    pub(super) fn blocks(&self) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+        with_blocks!(&self.cov, |c, _terms| (
+            DMatrix::from_fn(6, c.pee.nrows(), |i, j| c.pxe[(i, j)]),
+            DMatrix::from_fn(c.pee.nrows(), c.pee.ncols(), |i, j| c.pee[(i, j)]),
+            DMatrix::from_fn(c.pee.nrows(), 3, |i, j| c.pec[(i, j)])
+        ))
+    }
+
     /// `Φ_xe` (6 × m, its bias rows zero) over the interval ending at `now`, as the next
-    /// [`RateMap::fold`] will use it: for the slow-error states' covariance with these
-    /// (`crate::filter` module `joint`), before the fold starts the integral again.
+    /// [`RateMap::fold`] will use it.
+    #[cfg(test)]
     pub(super) fn phi_xe(&self, now: &UnitQuaternion<f64>) -> DMatrix<f64> {
         let phi_ae = self.phi_ae(now);
         with_blocks!(&self.cov, |_c, terms| {
             let b3 = columns(&phi_ae, terms);
             DMatrix::from_fn(6, b3.ncols(), |i, k| if i < 3 { b3[(i, k)] } else { 0.0 })
         })
-    }
-
-    /// The number of states.
-    pub(super) fn len(&self) -> usize {
-        with_blocks!(&self.cov, |_c, terms| terms.len())
-    }
-
-    /// The blocks `P_xe` (6 × m) and `P_ee` (m × m) as dense matrices.
-    pub(super) fn blocks(&self) -> (DMatrix<f64>, DMatrix<f64>) {
-        with_blocks!(&self.cov, |c, _terms| (
-            DMatrix::from_fn(6, c.pee.nrows(), |i, j| c.pxe[(i, j)]),
-            DMatrix::from_fn(c.pee.nrows(), c.pee.ncols(), |i, j| c.pee[(i, j)])
-        ))
-    }
-
-    /// Sets the blocks from dense matrices of [`RateMap::blocks`]' shapes, and corrects `Ê`
-    /// (and `Ĝ`) by `de`, one entry per state.
-    pub(super) fn set(&mut self, pxe: &DMatrix<f64>, pee: &DMatrix<f64>, de: &[f64]) {
-        let (e, g_map) = (&mut self.e, &mut self.g_map);
-        with_blocks!(&mut self.cov, |c, terms| {
-            c.pxe = SMatrix::from_fn(|i, j| pxe[(i, j)]);
-            c.pee = SMatrix::from_fn(|i, j| pee[(i, j)]);
-            correct(e, g_map, terms, de);
-        });
     }
 
     /// The Kalman update of the whole state by a measurement `m` of the attitude (see
@@ -591,6 +634,7 @@ mod tests {
         let b = Blocks {
             pxe: SMatrix::<f64, 6, M>::from_fn(|i, j| p[(i, 6 + j)]),
             pee: SMatrix::<f64, M, M>::from_fn(|i, j| p[(6 + i, 6 + j)]),
+            pec: SMatrix::zeros(),
         };
         (pxx, b)
     }

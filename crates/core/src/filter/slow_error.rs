@@ -18,24 +18,22 @@
 //! and `P_cc` (3 × 3). The fold is `Φ = diag(Φ_xx, a I)`, the update the Kalman gain of the
 //! whole state, `P' = P − K (H P)` symmetrised.
 
-use nalgebra::{DMatrix, Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
 
 /// The slow-error states and their covariance with the rest of the state.
 #[derive(Clone, Debug)]
 pub(super) struct SlowError {
     /// The estimate of the fixes' slow error `[yaw, pitch, roll]`, rad.
-    c: Vector3<f64>,
+    pub(super) c: Vector3<f64>,
     /// `[attitude; bias]` with `c`.
-    pxc: SMatrix<f64, 6, 3>,
+    pub(super) pxc: SMatrix<f64, 6, 3>,
     /// `c` with itself.
-    pcc: Matrix3<f64>,
+    pub(super) pcc: Matrix3<f64>,
     /// The stationary variance of each axis, rad².
     var: Vector3<f64>,
-    /// The correlation time, s.
+    /// The correlation time, s. With rate-map states beside these, their covariance with
+    /// `c` is the rate map's (`rate_map::Blocks::pec`).
     tau_secs: f64,
-    /// With rate-map states beside these: their covariance with `c` (m × 3; the
-    /// `crate::filter` module `joint` updates the three sets together).
-    pub(super) pec: Option<DMatrix<f64>>,
 }
 
 /// A measurement of the attitude and the slow error: `K` rows `h3` of d(measured)/d(attitude
@@ -56,30 +54,7 @@ impl SlowError {
             pcc: Matrix3::from_diagonal(&var),
             var,
             tau_secs: cfg.tau_secs,
-            pec: None,
         }
-    }
-
-    /// These states beside `m` rate-map states: their covariance with them starts at zero.
-    pub(super) fn beside_rate_map(mut self, m: usize) -> Self {
-        self.pec = Some(DMatrix::zeros(m, 3));
-        self
-    }
-
-    /// The blocks `P_xc` and `P_cc` as dense matrices.
-    pub(super) fn blocks(&self) -> (DMatrix<f64>, DMatrix<f64>) {
-        (
-            DMatrix::from_fn(6, 3, |i, j| self.pxc[(i, j)]),
-            DMatrix::from_fn(3, 3, |i, j| self.pcc[(i, j)]),
-        )
-    }
-
-    /// Sets the blocks from dense matrices of [`SlowError::blocks`]' shapes, and corrects
-    /// `ĉ` by `dc`.
-    pub(super) fn set(&mut self, pxc: &DMatrix<f64>, pcc: &DMatrix<f64>, dc: &[f64]) {
-        self.pxc = SMatrix::from_fn(|i, j| pxc[(i, j)]);
-        self.pcc = Matrix3::from_fn(|i, j| pcc[(i, j)]);
-        self.c += Vector3::new(dc[0], dc[1], dc[2]);
     }
 
     /// A fix's own slow 1σ per Euler axis, rad: the stationary 1σ from here on (the
@@ -110,24 +85,25 @@ impl SlowError {
         cross + cross.transpose() + w * self.pcc * w.transpose()
     }
 
-    /// Folds over `dt` seconds: `phi` the 6-state model's transition, `phi_xe` the
-    /// rate-map states' columns of the whole one (6 × m, with them: [`RateMap::phi_xe`]);
-    /// `P_xx` (and the rate map's blocks) are folded by the caller.
+    /// The decay of the slow errors over `dt` seconds, `e^{−Δt/τ}`.
+    pub(super) fn decay(&self, dt: f64) -> f64 {
+        (-dt / self.tau_secs).exp()
+    }
+
+    /// Folds over `dt` seconds: `phi` the 6-state model's transition; with rate-map states
+    /// beside these, `through_e` the attitude rows of `Φ_xe P_ec`
+    /// ([`RateMap::fold_slow_error`], which decays `P_ec`), zero without. `P_xx` (and the
+    /// rate map's blocks) are folded by the caller.
     ///
-    /// [`RateMap::phi_xe`]: super::rate_map::RateMap::phi_xe
-    pub(super) fn fold(&mut self, phi: &Matrix6<f64>, phi_xe: Option<&DMatrix<f64>>, dt: f64) {
-        let a = (-dt / self.tau_secs).exp();
+    /// [`RateMap::fold_slow_error`]: super::rate_map::RateMap::fold_slow_error
+    pub(super) fn fold(&mut self, phi: &Matrix6<f64>, through_e: &Matrix3<f64>, dt: f64) {
+        let a = self.decay(dt);
         self.c *= a;
         // Φ = [[A, B, 0], [0, I, 0], [0, 0, a I]] on [x; e; c]: P_xc' = (A P_xc + B P_ec) a.
-        let through_e = match (phi_xe, &mut self.pec) {
-            (Some(b), Some(pec)) => {
-                let bp = b * &*pec;
-                *pec *= a;
-                SMatrix::<f64, 6, 3>::from_fn(|i, j| bp[(i, j)])
-            }
-            _ => SMatrix::zeros(),
-        };
-        self.pxc = (phi * self.pxc + through_e) * a;
+        let mut pxc = phi * self.pxc;
+        let mut pac = pxc.fixed_rows_mut::<3>(0);
+        pac += through_e;
+        self.pxc = pxc * a;
         let p = self.pcc * (a * a) + Matrix3::from_diagonal(&(self.var * (1.0 - a * a)));
         self.pcc = (p + p.transpose()) * 0.5;
     }
@@ -167,9 +143,6 @@ impl SlowError {
         self.c = Vector3::zeros();
         self.pcc = Matrix3::from_diagonal(&self.var);
         self.pxc = SMatrix::zeros();
-        if let Some(pec) = &mut self.pec {
-            pec.fill(0.0);
-        }
         let wp = w * self.pcc;
         self.pxc.fixed_rows_mut::<3>(0).copy_from(&(-wp));
         wp * w.transpose()
@@ -235,7 +208,7 @@ mod tests {
             q[(6 + i, 6 + i)] = s.var[i] * (1.0 - a * a);
         }
         let folded = phi * p * phi.transpose() + q;
-        s.fold(&phi_xx, None, dt);
+        s.fold(&phi_xx, &Matrix3::zeros(), dt);
         let pxx_f = phi_xx * pxx * phi_xx.transpose();
         assert!((whole(&pxx_f, &s) - folded).amax() < 1e-15);
         // Update: H = [h3 0 hc].
@@ -274,7 +247,7 @@ mod tests {
         let pi2 = std::f64::consts::PI * std::f64::consts::PI;
         assert_eq!(s.var, nalgebra::Vector3::new(1e-6, 0.0, pi2));
         // The covariance follows it: no overflow, the decayed prior plus the drive.
-        s.fold(&Matrix6::identity(), None, 30.0);
+        s.fold(&Matrix6::identity(), &Matrix3::zeros(), 30.0);
         assert!(s.pcc.iter().all(|x| x.is_finite()));
     }
 
