@@ -75,10 +75,42 @@ def test_ten_times_the_longest_flight_fuses_and_replays_in_flat_memory(tmp_path)
         assert big < small + 8, f"{what}: {small:.1f} MiB for 2.5 h, {big:.1f} MiB for 25 h"
 
 
+def write_waiting(port, data, stall_s=5.0):
+    """Writes all of `data` to `port` (a soak.Port), waiting while its pty is full, as a
+    UART with hardware flow control does: the sensor pauses, no byte is lost. The test's
+    own thread, starved by a loaded host, writes what fell due meanwhile in one burst,
+    which a pty that merely drops (soak.Port.write) would overrun, though the box had
+    read everything it was given. Bytes for which no room came in `stall_s` (the box no
+    longer reading) count as dropped. Returns the seconds spent waiting for room."""
+    import errno
+    import select
+
+    view = memoryview(data)
+    waited = 0.0
+    while view:
+        try:
+            n = os.write(port.master, view)
+        except OSError as e:
+            if e.errno != errno.EAGAIN:
+                raise
+            n = 0
+        view = view[n:]
+        if view:
+            t = time.monotonic()
+            _, room, _ = select.select([], [port.master], [], stall_s)
+            waited += time.monotonic() - t
+            if not room:
+                port.dropped += len(view)
+                break
+    return waited
+
+
 def record_live(tmp_path, n_ports, secs, write):
-    """`live --headless --record` over `n_ports` real ptys (soak.Port: a full buffer drops,
-    as a UART overruns); `write(ports, t)` sends what is due at `t` s. Returns the ports,
-    every byte each was sent, and the recording."""
+    """`live --headless --record` over `n_ports` real ptys (soak.Port, each written with
+    `write_waiting`); `write(t)` gives what is due at `t` s, per port. Returns the ports,
+    every byte each was sent, the recording and the seconds the writer waited for room
+    in a full pty (the box behind its sensors, or the writer's own burst after the host
+    paused it)."""
     from soak import Port
 
     links = [str(tmp_path / f"p{k:02d}") for k in range(n_ports)]
@@ -90,10 +122,11 @@ def record_live(tmp_path, n_ports, secs, write):
     box = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     time.sleep(1.5)  # every port opened
     sent = [bytearray() for _ in ports]
+    waited = 0.0
     t0 = time.monotonic()
     while (t := time.monotonic() - t0) < secs:
         for k, data in write(t).items():
-            ports[k].write(data)
+            waited += write_waiting(ports[k], data)
             sent[k] += data
         time.sleep(0.0005)
     time.sleep(1.0)  # read to the end
@@ -101,7 +134,7 @@ def record_live(tmp_path, n_ports, secs, write):
     assert box.wait(30) == 0, box.stderr.read().decode(errors="replace")
     for p in ports:
         p.pull()
-    return ports, sent, rec
+    return ports, sent, rec, waited
 
 
 def gyro_lines(hz):
@@ -141,7 +174,7 @@ def test_the_most_ports_at_once_are_each_read_to_the_last_byte(tmp_path):
                                                   "+00.00", "+00.00", "0.100", "0.100", "0.100", "1", "1"]))
                           + "\r\n").encode()
         return out
-    ports, sent, rec = record_live(tmp_path, 64, 4.0, write)
+    ports, sent, rec, _ = record_live(tmp_path, 64, 4.0, write)
     got = {}
     gyro_msgs = 0
     with open(rec, "rb") as f:
@@ -165,13 +198,17 @@ def test_the_most_ports_at_once_are_each_read_to_the_last_byte(tmp_path):
 def test_the_fastest_gyro_is_fused_and_recorded_sample_for_sample(tmp_path):
     """32 kHz of `$GYRO` lines (the fastest output data rate of today's MEMS gyros, the
     ICM-42688-P's; 1.4 MB/s) on one pty for 4 s: every sample fused and recorded, no byte
-    dropped. A 921 600-baud UART carries about 2 kHz of these lines: there, the port is
-    the limit."""
+    dropped (the writer waits for room, as a UART with flow control does: see
+    `write_waiting`). A 921 600-baud UART carries about 2 kHz of these lines: there, the
+    port is the limit."""
     from mcap.reader import make_reader
 
     gyro, n = gyro_lines(32_000)
-    ports, _, rec = record_live(tmp_path, 1, 4.0, lambda t: {0: gyro(t)})
+    ports, _, rec, waited = record_live(tmp_path, 1, 4.0, lambda t: {0: gyro(t)})
     with open(rec, "rb") as f:
         got = sum(1 for _ in make_reader(f).iter_messages(topics=["/imu/gyro"]))
+    # Not asserted: a timing, which a loaded host moves (on this 2-core machine, alone:
+    # 0.000 s; beside three busy loops: 0.001-0.005 s; docs/robustness.md).
+    print(f"32 kHz for 4 s: the writer waited {waited:.3f} s for room in the pty")
     assert ports[0].dropped == 0
     assert n[0] > 100_000 and got == n[0], f"{got} of {n[0]} samples recorded"
