@@ -76,6 +76,13 @@ impl std::fmt::Display for PassSummary {
             c.gps_stale,
             c.resets
         )?;
+        if c.gps_widened > 0 {
+            write!(
+                f,
+                "; {} fused after widening the covariance on their evidence",
+                c.gps_widened
+            )?;
+        }
         for (topic, n) in &self.undecodable {
             write!(f, "; {n} undecodable {topic} messages skipped")?;
         }

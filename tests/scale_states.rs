@@ -513,24 +513,36 @@ fn assert_honest_where(better: &Weighed, worse: &Weighed) {
 /// `--motion-noise-own-axis`: the motion noise's scale-factor part apart from its
 /// cross-axis part. An aerobatic flight whose gyro's scale factors are off by draws of
 /// 3 % (1σ), fused with the `mems` profile's 1 % for both and then with 3 % for the own
-/// axis: the 1 % filter gates good fixes (25 of 646 on this seed) and is far off between
-/// them; with the scale-factor part its size, the fixes are fused, no reset, the error
-/// a third of it, and the 1σ still honest.
+/// axis: the 1 % filter, not widening its covariance on the fixes' evidence, gates good
+/// fixes (25 of 646 on this seed) and is far off between them; with the scale-factor
+/// part its size, the fixes are fused, no reset, the error a third of it, and the 1σ
+/// still honest. The profile alone, widening (its default), gets most of the way there.
 #[test]
 fn the_motion_noise_s_scale_factor_part_apart_takes_a_gyro_whose_scales_are_off() {
     let (dir, rec) = aerobatic_mems(&["--seed", "1", "--scale-error-pct", "3"]);
-    let both = weighed(dir.path(), &rec, &["--profile", "mems"]);
+    let both = weighed(
+        dir.path(),
+        &rec,
+        &["--profile", "mems", "--widen-on-evidence=false"],
+    );
+    let widened = weighed(dir.path(), &rec, &["--profile", "mems"]);
     let apart = weighed(
         dir.path(),
         &rec,
         &["--profile", "mems", "--motion-noise-own-axis", "3"],
     );
-    println!("1 % for both: {both:?}\nown axis 3 %: {apart:?}");
-    // Measured: (621, 25, 0), 0.507° → (642, 4, 0), 0.152°, inside 1σ 72 / 73 / 78 %.
+    println!("1 % for both: {both:?}\nwidening: {widened:?}\nown axis 3 %: {apart:?}");
+    // Measured: (621, 25, 0), 0.507° → (642, 4, 0), 0.152°, inside 1σ 72 / 73 / 78 %;
+    // widening (642, 4, 0), 0.177°, 73 / 77 / 75 %.
     assert_honest_where(&apart, &both);
     assert!(
         apart.rms_deg < 0.5 * both.rms_deg,
         "{apart:?} against {both:?}"
+    );
+    assert_honest_where(&widened, &both);
+    assert!(
+        widened.rms_deg < 0.5 * both.rms_deg,
+        "{widened:?} against {both:?}"
     );
 }
 

@@ -322,6 +322,14 @@ pub struct FilterArgs {
     /// profile; `--adaptive-noise=false` switches it off.
     #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
     pub adaptive_noise: Option<bool>,
+    /// Adapting the noise, also widen the covariance on the fixes' evidence: a fix beyond
+    /// the gate, the second or more in a row while the box turns, widens the covariance by
+    /// what its innovation asks for, up to 10 % of the angle turned since the latest fix
+    /// fused, and is fused if it then passes the gate (a gyro error the model did not
+    /// allow, corrected instead of left to grow until a reset). On by default;
+    /// `--widen-on-evidence=false` switches it off.
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+    pub widen_on_evidence: Option<bool>,
     /// Estimate each gyro axis' scale-factor error (three more filter states, learnt while
     /// the aircraft turns: aerobatics, a hand-held box), 1σ 1 % at the start. The
     /// estimates show on `/ahrs/attitude` (`gyro_scale_error`). Not with `--paper`.
@@ -470,6 +478,7 @@ impl FilterArgs {
             gyro_lag_secs: self.gyro_lag_secs()?,
             estimate_delay: self.estimate_delay,
             adaptive_noise: self.adaptive_noise,
+            widen_on_evidence: self.widen_on_evidence,
             rate_map_states,
             motion_noise: self.motion_noise.map(|pct| pct / 100.0),
             motion_noise_own_axis: self.motion_noise_own_axis.map(|pct| pct / 100.0),

@@ -88,6 +88,19 @@ pub struct Config {
     /// designed again for the scaled noise at each step, and when the measured noise has
     /// moved the scale by half a step. Off: the profile's noise as designed.
     pub adaptive_noise: bool,
+    /// With [`Config::adaptive_noise`], widen the covariance on the fixes' evidence
+    /// (`--widen-on-evidence`, on by default): a fix beyond the gate, the second or later
+    /// in a row while the body turns, scales the filter's covariance by the fading factor
+    /// its innovation asks for, `λ = (zᵀz − tr R) / tr P_aa` (at least 1), bounded so that
+    /// the attitude's trace grows by at most `3·(0.1·θ)²`, `θ` the angle turned from fix to
+    /// fix since the latest fix fused (10 % of the turn: more than a MEMS gyro's scale,
+    /// cross-axis and mounting errors together); the fix is fused if it then passes the
+    /// gate (counted in `Counters::gps_widened`), else gated as before. A gyro error the
+    /// model did not allow is then corrected by the fixes that show it, not left to grow
+    /// until the reset rule fires; a fix beyond what the turn explains (a wrong integer, at
+    /// rest or in straight flight) stays gated. Rate-map and slow-error states: not
+    /// widened.
+    pub widen_on_evidence: bool,
     /// States for the gyro's scale-factor errors (and, with `misalignment`, its cross-axis
     /// couplings), estimated from the fixes while the body turns (`--scale-states`,
     /// `--misalignment-states`; `crate::filter` module `rate_map`). With them the fixes are
@@ -269,6 +282,7 @@ impl Default for Config {
             gyro_lag_secs: 0.0,
             estimate_delay: false,
             adaptive_noise: false,
+            widen_on_evidence: true,
             rate_map_states: None,
             motion_noise: 0.0,
             motion_noise_own_axis: None,
@@ -331,6 +345,9 @@ pub struct FilterOptions {
     /// Adapt the gyro noise (see [`Config::adaptive_noise`]); `None`: the profile's
     /// default ([`GyroProfile::adapts_noise`]), never with the paper's filter.
     pub adaptive_noise: Option<bool>,
+    /// Widen the covariance on the fixes' evidence (see [`Config::widen_on_evidence`]);
+    /// `None`: yes.
+    pub widen_on_evidence: Option<bool>,
     /// Scale-factor (and misalignment) states (see [`Config::rate_map_states`]).
     pub rate_map_states: Option<RateMapStates>,
     /// See [`Config::motion_noise`]; `None`: the profile's ([`GyroProfile::motion_noise`]).
@@ -379,6 +396,7 @@ impl FilterOptions {
         cfg.adaptive_noise = self
             .adaptive_noise
             .unwrap_or_else(|| profile.adapts_noise() && !self.paper);
+        cfg.widen_on_evidence = self.widen_on_evidence.unwrap_or(true);
         cfg.rate_map_states = self.rate_map_states;
         cfg.motion_noise = self.motion_noise.unwrap_or_else(|| profile.motion_noise());
         cfg.motion_noise_own_axis = self.motion_noise_own_axis;

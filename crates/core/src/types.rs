@@ -317,6 +317,9 @@ pub struct Counters {
     pub gps_accepted: u64,
     /// GPS fixes rejected by the gate.
     pub gps_gated: u64,
+    /// GPS fixes fused only after the covariance was widened on their evidence (also in
+    /// `gps_accepted`; `Config::adaptive_noise`).
+    pub gps_widened: u64,
     /// GPS fixes flagged invalid.
     pub gps_invalid: u64,
     /// GPS fixes with non-finite values.

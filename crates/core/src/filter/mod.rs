@@ -69,6 +69,10 @@ const NIS_RATIO_MAX: f64 = 25.0;
 /// (a gyro far noisier in motion than its profile is caught within the fixes of a short
 /// log); down, one.
 const NOISE_STEP: f64 = 1.189_207_115_002_721; // 2^(1/4)
+/// How far a gyro may err per radian turned, as far as widening the covariance on the
+/// fixes' evidence goes (see `Ahrs::widen`): 10 %, ten times the `mems` profile's motion
+/// noise and above any MEMS part's scale, cross-axis and mounting errors together.
+const WIDEN_PER_RAD_TURNED: f64 = 0.1;
 
 /// Fixes accepted after a reset before the full `reset_after_rejections` applies again.
 const SETTLED_AFTER_FIXES: u64 = 3;
@@ -138,6 +142,10 @@ pub struct Ahrs {
     nis_mean: f64,
     /// Fixes in a row whose NIS was beyond the gate.
     nis_beyond_gate: u32,
+    /// The attitude at the latest full fix, fused or not, and the angle turned from fix to
+    /// fix since the latest one fused, rad (see `widen`).
+    q_at_last_fix: Option<UnitQuaternion<f64>>,
+    turned_since_fused: f64,
     /// The factor the NIS's mean steps, on top of what the gyro's own white noise says.
     nis_factor: f64,
     /// The variance factor on the gyro's random walk and the motion noise (see
@@ -232,6 +240,8 @@ impl Ahrs {
             noise_scale: 1.0,
             nis_mean: 1.0,
             nis_beyond_gate: 0,
+            q_at_last_fix: None,
+            turned_since_fused: 0.0,
             nis_factor: 1.0,
             walk_scale: 1.0,
             white: WhiteNoise::default(),
@@ -502,14 +512,19 @@ impl Ahrs {
         };
         let s_inv = self.innovation_inverse(&s)?;
         let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
-        if self.cfg.adaptive_noise {
-            self.adapt_noise(nis);
-        }
-        // A NaN test ratio fails the gate too.
+        self.weigh_evidence(nis);
+        // A NaN test ratio fails the gate too; a fix beyond it may still be fused, the
+        // covariance widened on its evidence.
         let passes = nis <= self.cfg.gate_chi2;
-        if self.cfg.gating && !passes {
-            return self.reject(t_ns, fix, &innovation, &r, &r_euler, nis);
-        }
+        let (on_schedule, s_inv, nis) = if self.cfg.gating && !passes {
+            match self.widen(t_ns, on_schedule, &innovation, &r) {
+                Some((s_inv, nis)) => (false, s_inv, nis),
+                None => return self.reject(t_ns, fix, &innovation, &r, &r_euler, nis),
+            }
+        } else {
+            (on_schedule, s_inv, nis)
+        };
+        self.turned_since_fused = 0.0;
         self.consecutive_rejections = 0;
         self.last_rejected_innovation = None;
 
@@ -757,6 +772,69 @@ impl Ahrs {
             return Err(Rejection::Stale { age_secs });
         }
         Ok(())
+    }
+
+    /// What a full fix's test ratio says, before the gate: the noise adapted to it (with
+    /// [`Config::adaptive_noise`]), and the angle turned since the previous fix counted
+    /// for [`Ahrs::widen`].
+    fn weigh_evidence(&mut self, nis: f64) {
+        if self.cfg.adaptive_noise {
+            self.adapt_noise(nis);
+        }
+        let now = self.quaternion();
+        if let Some(prev) = self.q_at_last_fix {
+            self.turned_since_fused += rotation_vector(&(prev.inverse() * now)).norm();
+        }
+        self.q_at_last_fix = Some(now);
+    }
+
+    /// A fix beyond the gate, the second or later in a row (adapting the noise), while the
+    /// body has turned: the filter's covariance widened by the fading factor the
+    /// innovation asks for (`λ = (zᵀz − tr R) / tr P_aa`, at least 1), bounded by what a
+    /// gyro can err by in that turn (`P_aa`'s trace grows by at most `3·(κ θ)²`, `θ` the
+    /// angle turned since the latest fused fix, `κ` = [`WIDEN_PER_RAD_TURNED`]). If the fix
+    /// then passes the gate, the widened covariance stands and its inverse innovation
+    /// covariance and NIS are returned; else nothing changes.
+    fn widen(
+        &mut self,
+        t_ns: u64,
+        on_schedule: bool,
+        innovation: &Vector3<f64>,
+        r: &Matrix3<f64>,
+    ) -> Option<(Matrix3<f64>, f64)> {
+        if !self.cfg.widen_on_evidence
+            || !self.cfg.adaptive_noise
+            || self.nis_beyond_gate < 2
+            || self.gyro_map.is_some()
+            || self.slow.is_some()
+            || self.frame != ErrorFrame::Body
+        {
+            return None;
+        }
+        let budget = WIDEN_PER_RAD_TURNED * self.turned_since_fused;
+        if budget.is_nan() || budget <= 0.0 {
+            return None;
+        }
+        if on_schedule {
+            self.fold_covariance(t_ns);
+        }
+        let a = self.cov.p.fixed_view::<3, 3>(0, 0).into_owned();
+        let tr = a.trace();
+        if tr.is_nan() || tr <= 0.0 {
+            return None;
+        }
+        let most = 1.0 + 3.0 * budget * budget / tr;
+        let lambda = ((innovation.norm_squared() - r.trace()) / tr).clamp(1.0, most);
+        let s = a * lambda + r;
+        let s_inv = s.try_inverse()?;
+        let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
+        if nis.is_nan() || nis > self.cfg.gate_chi2 {
+            return None;
+        }
+        self.cov.p *= lambda;
+        self.cov.steady = false;
+        self.counters.gps_widened += 1;
+        Some((s_inv, nis))
     }
 
     /// A fix that failed the gate: counted, and a reset once enough agreeing ones came.
@@ -1039,6 +1117,8 @@ impl Ahrs {
     /// Sets the attitude from a fix: first fix, recovery from failure, persistent rejection.
     fn reset_to(&mut self, t_ns: u64, fix: &GpsAttitude, r_euler: &Matrix3<f64>) -> Correction {
         let first = !self.initialized;
+        self.turned_since_fused = 0.0;
+        self.q_at_last_fix = Some(fix.attitude.to_quaternion());
         let e = fix.attitude;
         self.att = match self.cfg.formulation {
             Formulation::Paper => Attitude::Euler(Vector3::new(e.yaw_rad, e.pitch_rad, e.roll_rad)),
@@ -1599,5 +1679,99 @@ mod delay_covariance_tests {
                 );
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod widen_tests {
+    use super::Ahrs;
+    use crate::attitude::{Euler, quat_exp};
+    use crate::config::Config;
+    use crate::types::{Counters, GpsAttitude};
+    use crate::{GyroProfile, NoiseModel};
+    use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+    fn fix(q: &UnitQuaternion<f64>) -> GpsAttitude {
+        GpsAttitude {
+            attitude: Euler::from_quaternion(q),
+            valid: true,
+            sigma_rad: None,
+            slow_sigma_rad: None,
+        }
+    }
+
+    /// 90 s at 100 Hz, turning about z at ±40 °/s (reversing every 4 s) from 20 s to 80 s,
+    /// with the gyro's y axis reading 3 % of the z rate (a mounting the model does not
+    /// know: `RepoIMU`'s Test04 leaks 5–7 % of 15–20 °/s); exact fixes at 2 Hz. Then `wrong` two fixes in a row 5° off in yaw, the body
+    /// still. The counters, and the largest attitude error after 20 s, °.
+    fn fly(widen: bool, wrong: bool) -> (Counters, f64) {
+        let noise: NoiseModel = GyroProfile::Mems.noise_model();
+        let mut f = Ahrs::new(Config {
+            noise,
+            adaptive_noise: true,
+            motion_noise: 0.01,
+            widen_on_evidence: widen,
+            ..Config::default()
+        })
+        .unwrap();
+        let leak = Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.03, 0.0, 0.0, 1.0);
+        let mut truth = UnitQuaternion::identity();
+        let dt = 0.01;
+        let mut worst: f64 = 0.0;
+        for k in 1..=9_000u64 {
+            let t = k as f64 * dt;
+            let rate = if (20.0..80.0).contains(&t) {
+                let sign = if ((t - 20.0) / 4.0).floor() as i64 % 2 == 0 {
+                    1.0
+                } else {
+                    -1.0
+                };
+                Vector3::new(0.0, 0.0, sign * 40f64.to_radians())
+            } else {
+                Vector3::zeros()
+            };
+            truth *= quat_exp(&(rate * dt));
+            let t_ns = k * 10_000_000;
+            f.propagate(t_ns, &(leak * rate));
+            if k % 50 == 0 {
+                let mut g = fix(&truth);
+                if wrong && (k == 8_600 || k == 8_650) {
+                    g.attitude.yaw_rad += 5f64.to_radians();
+                }
+                let _ = f.correct(t_ns, &g);
+            }
+            if t > 20.0 {
+                let e = f.estimate().attitude.to_quaternion();
+                worst = worst.max((truth.inverse() * e).angle().to_degrees());
+            }
+        }
+        (*f.counters(), worst)
+    }
+
+    #[test]
+    fn fixes_that_show_an_error_the_model_did_not_allow_widen_it_instead_of_a_reset() {
+        let (off, worst_off) = fly(false, false);
+        let (on, worst_on) = fly(true, false);
+        println!(
+            "not widening {off:?}, worst {worst_off:.2}°; widening {on:?}, worst {worst_on:.2}°"
+        );
+        // Measured: 10 gated and a reset, 3.38° at worst, against 6 widened, 4 gated, no
+        // reset, 2.23°.
+        assert!(off.resets > 0 && off.gps_widened == 0, "{off:?}");
+        assert!(on.resets == 0 && on.gps_widened > 0, "{on:?}");
+        assert!(
+            on.gps_gated * 2 < off.gps_gated && worst_on < worst_off,
+            "{on:?} {off:?}"
+        );
+    }
+
+    #[test]
+    fn a_wrong_fix_the_turn_does_not_explain_stays_gated() {
+        // The body still from 80 s: two fixes 5° off in a row are not what the gyro did.
+        let (on, _) = fly(true, true);
+        let (clean, _) = fly(true, false);
+        assert_eq!(on.gps_gated, clean.gps_gated + 2, "{on:?} {clean:?}");
+        assert_eq!(on.gps_widened, clean.gps_widened, "{on:?} {clean:?}");
+        assert_eq!(on.resets, 0, "{on:?}");
     }
 }
