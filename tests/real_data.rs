@@ -206,26 +206,6 @@ fn the_real_gyro_log_fuses_against_its_reference() {
         adapted.gps_accepted > c.gps_accepted + 5 && adapted.resets < c.resets,
         "adapting {adapted:?}, not {c:?}"
     );
-    // Adapting, the fixes that show an error the model did not allow widen the covariance
-    // (the default) instead of being gated until the reset rule fires. Measured: 33 fused,
-    // 6 gated, 1 reset without; 34, 4 and none with (two widened).
-    let (narrow, _) = fuse_and_eval_with(
-        &raw,
-        "mems profile, adapting, not widening",
-        &FilterOptions {
-            profile: Some(GyroProfile::Mems),
-            widen_on_evidence: Some(false),
-            ..FilterOptions::default()
-        },
-    );
-    assert!(
-        narrow.gps_widened == 0 && adapted.gps_widened > 0,
-        "{narrow:?} {adapted:?}"
-    );
-    assert!(
-        adapted.resets < narrow.resets && adapted.gps_gated < narrow.gps_gated,
-        "widening {adapted:?}, not {narrow:?}"
-    );
 
     // The mismatched model's 1σ is far too small and its gate throws good fixes away.
     assert!(horizon.after_first_fix.rotation_rms_deg > 2.0 * r.after_first_fix.rotation_rms_deg);

@@ -324,9 +324,10 @@ pub struct FilterArgs {
     pub adaptive_noise: Option<bool>,
     /// Adapting the noise, also widen the covariance on the fixes' evidence: a fix beyond
     /// the gate, the second or more in a row while the box turns, widens the covariance by
-    /// what its innovation asks for, up to 10 % of the angle turned since the latest fix
+    /// what its innovation asks for, up to 5 % of the angle turned since the latest fix
     /// fused, and is fused if it then passes the gate (a gyro error the model did not
-    /// allow, corrected instead of left to grow until a reset). On by default;
+    /// allow, corrected instead of left to grow until a reset); not when the run's first
+    /// fix jumped past what the turn explains (a wrong fix). On by default;
     /// `--widen-on-evidence=false` switches it off.
     #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
     pub widen_on_evidence: Option<bool>,

@@ -92,14 +92,15 @@ pub struct Config {
     /// (`--widen-on-evidence`, on by default): a fix beyond the gate, the second or later
     /// in a row while the body turns, scales the filter's covariance by the fading factor
     /// its innovation asks for, `λ = (zᵀz − tr R) / tr P_aa` (at least 1), bounded so that
-    /// the attitude's trace grows by at most `3·(0.1·θ)²`, `θ` the angle turned from fix to
-    /// fix since the latest fix fused (10 % of the turn: more than a MEMS gyro's scale,
-    /// cross-axis and mounting errors together); the fix is fused if it then passes the
-    /// gate (counted in `Counters::gps_widened`), else gated as before. A gyro error the
-    /// model did not allow is then corrected by the fixes that show it, not left to grow
-    /// until the reset rule fires; a fix beyond what the turn explains (a wrong integer, at
-    /// rest or in straight flight) stays gated. Rate-map and slow-error states: not
-    /// widened.
+    /// the attitude's trace grows by at most `3·(0.05·θ)²`, `θ` the angle turned from fix
+    /// to fix since the latest fix fused (5 % of the turn: a MEMS part's scale and
+    /// cross-axis errors and a mounting 2–3° off); the fix is fused if it then passes the
+    /// gate (counted in `Counters::gps_widened`), else gated as before, and only in a run
+    /// whose first fix beyond the gate the turn explained so (a gyro error grows into the
+    /// gate; a wrong fix jumps past it). A gyro error the model did not allow is then
+    /// corrected by the fixes that show it, not left to grow until the reset rule fires;
+    /// a fix beyond what the turn explains (a wrong integer, at rest, in straight flight
+    /// or arriving at once) stays gated. Rate-map and slow-error states: not widened.
     pub widen_on_evidence: bool,
     /// States for the gyro's scale-factor errors (and, with `misalignment`, its cross-axis
     /// couplings), estimated from the fixes while the body turns (`--scale-states`,

@@ -70,9 +70,10 @@ const NIS_RATIO_MAX: f64 = 25.0;
 /// log); down, one.
 const NOISE_STEP: f64 = 1.189_207_115_002_721; // 2^(1/4)
 /// How far a gyro may err per radian turned, as far as widening the covariance on the
-/// fixes' evidence goes (see `Ahrs::widen`): 10 %, ten times the `mems` profile's motion
-/// noise and above any MEMS part's scale, cross-axis and mounting errors together.
-const WIDEN_PER_RAD_TURNED: f64 = 0.1;
+/// fixes' evidence goes (see `Ahrs::widen`): 5 %, five times the `mems` profile's motion
+/// noise: a MEMS part's scale and cross-axis errors (about 1 % each) and a mounting 2–3°
+/// off (the `RepoIMU` T-stick's 5–7 % leak fits within it: its error builds over the turn).
+const WIDEN_PER_RAD_TURNED: f64 = 0.05;
 
 /// Fixes accepted after a reset before the full `reset_after_rejections` applies again.
 const SETTLED_AFTER_FIXES: u64 = 3;
@@ -146,6 +147,8 @@ pub struct Ahrs {
     /// fix since the latest one fused, rad (see `widen`).
     q_at_last_fix: Option<UnitQuaternion<f64>>,
     turned_since_fused: f64,
+    /// Whether the turn explained the first fix of the latest run beyond the gate.
+    run_explained: bool,
     /// The factor the NIS's mean steps, on top of what the gyro's own white noise says.
     nis_factor: f64,
     /// The variance factor on the gyro's random walk and the motion noise (see
@@ -242,6 +245,7 @@ impl Ahrs {
             nis_beyond_gate: 0,
             q_at_last_fix: None,
             turned_since_fused: 0.0,
+            run_explained: false,
             nis_factor: 1.0,
             walk_scale: 1.0,
             white: WhiteNoise::default(),
@@ -793,8 +797,9 @@ impl Ahrs {
     /// innovation asks for (`λ = (zᵀz − tr R) / tr P_aa`, at least 1), bounded by what a
     /// gyro can err by in that turn (`P_aa`'s trace grows by at most `3·(κ θ)²`, `θ` the
     /// angle turned since the latest fused fix, `κ` = [`WIDEN_PER_RAD_TURNED`]). If the fix
-    /// then passes the gate, the widened covariance stands and its inverse innovation
-    /// covariance and NIS are returned; else nothing changes.
+    /// then passes the gate, and the run's first fix beyond it would have passed so
+    /// widened too (a gyro error grows; a wrong fix jumps), the widened covariance stands
+    /// and its inverse innovation covariance and NIS are returned; else nothing changes.
     fn widen(
         &mut self,
         t_ns: u64,
@@ -804,37 +809,48 @@ impl Ahrs {
     ) -> Option<(Matrix3<f64>, f64)> {
         if !self.cfg.widen_on_evidence
             || !self.cfg.adaptive_noise
-            || self.nis_beyond_gate < 2
             || self.gyro_map.is_some()
             || self.slow.is_some()
             || self.frame != ErrorFrame::Body
         {
             return None;
         }
-        let budget = WIDEN_PER_RAD_TURNED * self.turned_since_fused;
-        if budget.is_nan() || budget <= 0.0 {
-            return None;
-        }
         if on_schedule {
             self.fold_covariance(t_ns);
         }
-        let a = self.cov.p.fixed_view::<3, 3>(0, 0).into_owned();
-        let tr = a.trace();
-        if tr.is_nan() || tr <= 0.0 {
+        let widened = self.widened(innovation, r);
+        if self.nis_beyond_gate < 2 {
+            // The run's first fix beyond the gate: a gyro error grows into it, a wrong fix
+            // jumps to it. Only a run whose first fix the turn explains is widened.
+            self.run_explained = widened.is_some();
             return None;
         }
-        let most = 1.0 + 3.0 * budget * budget / tr;
-        let lambda = ((innovation.norm_squared() - r.trace()) / tr).clamp(1.0, most);
-        let s = a * lambda + r;
-        let s_inv = s.try_inverse()?;
-        let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
-        if nis.is_nan() || nis > self.cfg.gate_chi2 {
-            return None;
-        }
+        let (lambda, s_inv, nis) = widened.filter(|_| self.run_explained)?;
         self.cov.p *= lambda;
         self.cov.steady = false;
         self.counters.gps_widened += 1;
         Some((s_inv, nis))
+    }
+
+    /// The fading factor for `innovation` (noise `r`) within the turn's budget (see
+    /// [`Ahrs::widen`]), and the inverse innovation covariance and NIS with it, if the fix
+    /// then passes the gate.
+    fn widened(
+        &self,
+        innovation: &Vector3<f64>,
+        r: &Matrix3<f64>,
+    ) -> Option<(f64, Matrix3<f64>, f64)> {
+        let budget = WIDEN_PER_RAD_TURNED * self.turned_since_fused;
+        let a = self.cov.p.fixed_view::<3, 3>(0, 0).into_owned();
+        let tr = a.trace();
+        if budget.is_nan() || budget <= 0.0 || tr.is_nan() || tr <= 0.0 {
+            return None;
+        }
+        let most = 1.0 + 3.0 * budget * budget / tr;
+        let lambda = ((innovation.norm_squared() - r.trace()) / tr).clamp(1.0, most);
+        let s_inv = (a * lambda + r).try_inverse()?;
+        let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
+        (nis <= self.cfg.gate_chi2).then_some((lambda, s_inv, nis))
     }
 
     /// A fix that failed the gate: counted, and a reset once enough agreeing ones came.
@@ -1702,9 +1718,10 @@ mod widen_tests {
 
     /// 90 s at 100 Hz, turning about z at ±40 °/s (reversing every 4 s) from 20 s to 80 s,
     /// with the gyro's y axis reading 3 % of the z rate (a mounting the model does not
-    /// know: `RepoIMU`'s Test04 leaks 5–7 % of 15–20 °/s); exact fixes at 2 Hz. Then `wrong` two fixes in a row 5° off in yaw, the body
-    /// still. The counters, and the largest attitude error after 20 s, °.
-    fn fly(widen: bool, wrong: bool) -> (Counters, f64) {
+    /// know: `RepoIMU`'s Test04 leaks 5–7 % of 15–20 °/s); exact fixes at 2 Hz, those at
+    /// the samples `wrong` 5° off in yaw. The counters, and the largest attitude error
+    /// after 20 s, °.
+    fn fly(widen: bool, leak: f64, wrong: &[u64]) -> (Counters, f64) {
         let noise: NoiseModel = GyroProfile::Mems.noise_model();
         let mut f = Ahrs::new(Config {
             noise,
@@ -1714,7 +1731,7 @@ mod widen_tests {
             ..Config::default()
         })
         .unwrap();
-        let leak = Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.03, 0.0, 0.0, 1.0);
+        let leak = Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, leak, 0.0, 0.0, 1.0);
         let mut truth = UnitQuaternion::identity();
         let dt = 0.01;
         let mut worst: f64 = 0.0;
@@ -1735,7 +1752,7 @@ mod widen_tests {
             f.propagate(t_ns, &(leak * rate));
             if k % 50 == 0 {
                 let mut g = fix(&truth);
-                if wrong && (k == 8_600 || k == 8_650) {
+                if wrong.contains(&k) {
                     g.attitude.yaw_rad += 5f64.to_radians();
                 }
                 let _ = f.correct(t_ns, &g);
@@ -1750,8 +1767,8 @@ mod widen_tests {
 
     #[test]
     fn fixes_that_show_an_error_the_model_did_not_allow_widen_it_instead_of_a_reset() {
-        let (off, worst_off) = fly(false, false);
-        let (on, worst_on) = fly(true, false);
+        let (off, worst_off) = fly(false, 0.03, &[]);
+        let (on, worst_on) = fly(true, 0.03, &[]);
         println!(
             "not widening {off:?}, worst {worst_off:.2}°; widening {on:?}, worst {worst_on:.2}°"
         );
@@ -1767,11 +1784,22 @@ mod widen_tests {
 
     #[test]
     fn a_wrong_fix_the_turn_does_not_explain_stays_gated() {
+        let (clean, _) = fly(true, 0.03, &[]);
         // The body still from 80 s: two fixes 5° off in a row are not what the gyro did.
-        let (on, _) = fly(true, true);
-        let (clean, _) = fly(true, false);
-        assert_eq!(on.gps_gated, clean.gps_gated + 2, "{on:?} {clean:?}");
-        assert_eq!(on.gps_widened, clean.gps_widened, "{on:?} {clean:?}");
-        assert_eq!(on.resets, 0, "{on:?}");
+        let (still, _) = fly(true, 0.03, &[8_600, 8_650]);
+        assert_eq!(still.gps_gated, clean.gps_gated + 2, "{still:?} {clean:?}");
+        assert_eq!(still.gps_widened, clean.gps_widened, "{still:?} {clean:?}");
+        assert_eq!(still.resets, 0, "{still:?}");
+        // Nor four in a row while it turns at 40 °/s (80° in their 2 s, 5 % of which is
+        // 4°, and less since the latest fix fused when they start), from 50 s on.
+        let (exact, _) = fly(true, 0.0, &[]);
+        let (turning, worst) = fly(true, 0.0, &[5_050, 5_100, 5_150, 5_200]);
+        println!("exact gyro {exact:?}; four wrong while turning: {turning:?}, worst {worst:.2}°");
+        assert!(
+            turning.gps_gated >= exact.gps_gated + 4,
+            "{turning:?} {exact:?}"
+        );
+        assert_eq!(turning.resets, 0, "{turning:?}");
+        assert!(worst < 3.0, "{worst}");
     }
 }
