@@ -318,7 +318,7 @@ pub struct Counters {
     /// GPS fixes rejected by the gate.
     pub gps_gated: u64,
     /// GPS fixes fused only after the covariance was widened on their evidence (also in
-    /// `gps_accepted`; `Config::adaptive_noise`).
+    /// `gps_accepted`; `Config::widen_on_evidence`).
     pub gps_widened: u64,
     /// GPS fixes flagged invalid.
     pub gps_invalid: u64,

@@ -785,11 +785,23 @@ impl Ahrs {
         if self.cfg.adaptive_noise {
             self.adapt_noise(nis);
         }
+        if !self.may_widen() {
+            return;
+        }
         let now = self.quaternion();
         if let Some(prev) = self.q_at_last_fix {
             self.turned_since_fused += rotation_vector(&(prev.inverse() * now)).norm();
         }
         self.q_at_last_fix = Some(now);
+    }
+
+    /// Whether [`Ahrs::widen`] can act in this filter at all.
+    fn may_widen(&self) -> bool {
+        self.cfg.widen_on_evidence
+            && self.cfg.adaptive_noise
+            && self.gyro_map.is_none()
+            && self.slow.is_none()
+            && self.frame == ErrorFrame::Body
     }
 
     /// A fix beyond the gate, the second or later in a row (adapting the noise), while the
@@ -807,12 +819,7 @@ impl Ahrs {
         innovation: &Vector3<f64>,
         r: &Matrix3<f64>,
     ) -> Option<(Matrix3<f64>, f64)> {
-        if !self.cfg.widen_on_evidence
-            || !self.cfg.adaptive_noise
-            || self.gyro_map.is_some()
-            || self.slow.is_some()
-            || self.frame != ErrorFrame::Body
-        {
+        if !self.may_widen() {
             return None;
         }
         if on_schedule {
