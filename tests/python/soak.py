@@ -27,6 +27,7 @@ import math
 import os
 import pty
 import random
+import select
 import signal
 import statistics
 import subprocess
@@ -111,6 +112,32 @@ class Port:
             else:
                 raise
         self.dropped += len(data) - n
+
+    def write_waiting(self, data, stall_s=5.0):
+        """Writes all of `data`, waiting while the pty is full, as a UART with hardware
+        flow control does: the sensor pauses, no byte is lost. (A test's own thread,
+        starved by a loaded host, writes what fell due meanwhile in one burst, which
+        `write` would overrun though the box had read everything it was given.) Bytes for
+        which no room came in `stall_s` (the box no longer reading) count as dropped.
+        Returns the seconds spent waiting for room."""
+        view = memoryview(data)
+        waited = 0.0
+        while view and self.master is not None:
+            try:
+                n = os.write(self.master, view)
+            except OSError as e:
+                if e.errno != errno.EAGAIN:
+                    raise
+                n = 0
+            view = view[n:]
+            if view:
+                t = time.monotonic()
+                _, room, _ = select.select([], [self.master], [], stall_s)
+                waited += time.monotonic() - t
+                if not room:
+                    self.dropped += len(view)
+                    break
+        return waited
 
 
 class Generator(threading.Thread):

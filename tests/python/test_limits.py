@@ -75,40 +75,10 @@ def test_ten_times_the_longest_flight_fuses_and_replays_in_flat_memory(tmp_path)
         assert big < small + 8, f"{what}: {small:.1f} MiB for 2.5 h, {big:.1f} MiB for 25 h"
 
 
-def write_waiting(port, data, stall_s=5.0):
-    """Writes all of `data` to `port` (a soak.Port), waiting while its pty is full, as a
-    UART with hardware flow control does: the sensor pauses, no byte is lost. The test's
-    own thread, starved by a loaded host, writes what fell due meanwhile in one burst,
-    which a pty that merely drops (soak.Port.write) would overrun, though the box had
-    read everything it was given. Bytes for which no room came in `stall_s` (the box no
-    longer reading) count as dropped. Returns the seconds spent waiting for room."""
-    import errno
-    import select
-
-    view = memoryview(data)
-    waited = 0.0
-    while view:
-        try:
-            n = os.write(port.master, view)
-        except OSError as e:
-            if e.errno != errno.EAGAIN:
-                raise
-            n = 0
-        view = view[n:]
-        if view:
-            t = time.monotonic()
-            _, room, _ = select.select([], [port.master], [], stall_s)
-            waited += time.monotonic() - t
-            if not room:
-                port.dropped += len(view)
-                break
-    return waited
-
-
 def record_live(tmp_path, n_ports, secs, write):
     """`live --headless --record` over `n_ports` real ptys (soak.Port, each written with
-    `write_waiting`); `write(t)` gives what is due at `t` s, per port. Returns the ports,
-    every byte each was sent, the recording and the seconds the writer waited for room
+    `Port.write_waiting`); `write(t)` gives what is due at `t` s, per port. Returns the
+    ports, every byte each was sent, the recording and the seconds the writer waited for room
     in a full pty (the box behind its sensors, or the writer's own burst after the host
     paused it)."""
     from soak import Port
@@ -126,7 +96,7 @@ def record_live(tmp_path, n_ports, secs, write):
     t0 = time.monotonic()
     while (t := time.monotonic() - t0) < secs:
         for k, data in write(t).items():
-            waited += write_waiting(ports[k], data)
+            waited += ports[k].write_waiting(data)
             sent[k] += data
         time.sleep(0.0005)
     time.sleep(1.0)  # read to the end
@@ -199,8 +169,8 @@ def test_the_fastest_gyro_is_fused_and_recorded_sample_for_sample(tmp_path):
     """32 kHz of `$GYRO` lines (the fastest output data rate of today's MEMS gyros, the
     ICM-42688-P's; 1.4 MB/s) on one pty for 4 s: every sample fused and recorded, no byte
     dropped (the writer waits for room, as a UART with flow control does: see
-    `write_waiting`). A 921 600-baud UART carries about 2 kHz of these lines: there, the
-    port is the limit."""
+    `soak.Port.write_waiting`). A 921 600-baud UART carries about 2 kHz of these lines:
+    there, the port is the limit."""
     from mcap.reader import make_reader
 
     gyro, n = gyro_lines(32_000)
