@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """`python3 benches/repoimu.py DIR [--trials GLOB] [--profile P ...] [--fuse-arg ARG ...]
-[--consistency] [--trim-from-others]`: RepoIMU's T-stick trials (Szczęsna et al., "Reference data set for
-accuracy evaluation of orientation estimation algorithms for inertial motion capture
-systems", ICCVG 2016; an Xsens-class IMU at 100 Hz waved by hand through every
-orientation, Vicon truth) through `fuse` and `eval`. DIR is a checkout of
+[--consistency] [--floor] [--trim-from-others]`: RepoIMU's T-stick trials (Szczęsna et al.,
+"Reference data set for accuracy evaluation of orientation estimation algorithms for
+inertial motion capture systems", ICCVG 2016; an Xsens-class IMU at 100 Hz waved by hand
+through every orientation, Vicon truth) through `fuse` and `eval`. DIR is a checkout of
 github.com/agnieszkaszczesna/RepoIMU (its `TStick/` folder). The data states no licence, so
 it is not shipped here: the script reads it where it lies. Prints Markdown for
 docs/fusion.md's table of real logs.
@@ -16,7 +16,10 @@ axis at rest (z up), so the body is the IMU turned 180° about x (F = diag(1, �
 Vicon frame is z up as well and is turned the same way into a north-east-down one (its
 heading is arbitrary, which a GPS attitude made from it shares). `--consistency` checks
 those frames, no filter: the gyro integrated over 0.5 s from the truth against the truth
-there, with the quaternion as given and conjugated. `--trim-from-others` calibrates the
+there, with the quaternion as given and conjugated. `--floor`, no filter either: from the
+truth at each fix's instant the gyro integrated for 0.1–0.4 s against the truth then, per
+axis and band of the rate (yaw / pitch / roll rms, °, and the count): what the fixes, made
+from the same truth, cannot tell a filter. `--trim-from-others` calibrates the
 installation as a builder would: each trial fused with `--mounting-states` prints the
 `[gyro] trim_deg` it learnt, and each trial is then fused with the profile alone and an
 aircraft file (`fuse --aircraft`) holding the mean trim its Test's other trials learnt
@@ -147,6 +150,33 @@ def consistency(rows, conjugate, span=50, step=25):
     return math.sqrt(sum(e * e for e in errs) / len(errs)), max(errs)
 
 
+RATE_EDGES_DPS = (0.0, 20.0, 50.0, 100.0)
+
+
+def floor_by_rate(rows, every=50, span=40, step=10):
+    """`--floor`: the gyro integrated from the truth every `every` samples (each fix's
+    instant at 100 Hz), against the truth `step`, 2·`step`, … `span` samples later:
+    {(band of the rate there, `RATE_EDGES_DPS` °/s; samples later): (count, yaw, pitch
+    and roll rms °)}."""
+    sums = {}
+    for s in range(0, len(rows) - span - 1, every):
+        r = ned_from_body(rows[s][1:5])
+        for k in range(s + 1, s + span + 1):
+            dt = rows[k][0] - rows[k - 1][0]
+            r = mul(r, expm([x * dt for x in body_rate(rows[k][8:11])]))
+            if (k - s) % step:
+                continue
+            got, want = euler_deg(r), euler_deg(ned_from_body(rows[k][1:5]))
+            rate = math.degrees(math.sqrt(sum(x * x for x in rows[k][8:11])))
+            band = sum(rate >= e for e in RATE_EDGES_DPS) - 1
+            acc = sums.setdefault((band, k - s), [0, 0.0, 0.0, 0.0])
+            acc[0] += 1
+            for i in range(3):
+                d = (got[i] - want[i] + 180.0) % 360.0 - 180.0
+                acc[1 + i] += d * d
+    return {key: (n, *(math.sqrt(v / n) for v in sq)) for key, (n, *sq) in sums.items()}
+
+
 def learnt_trim(raw, fused, profile, extra):
     """`fuse --mounting-states`' trim for the aircraft file, yaw / pitch / roll °."""
     said = run("fuse", raw, "-o", fused, "--profile", profile, "--mounting-states",
@@ -193,12 +223,26 @@ def main():
     ap.add_argument("--profile", action="append", help="gyro profile (default: mems)")
     ap.add_argument("--fuse-arg", action="append", default=[], help="one more argument for fuse")
     ap.add_argument("--consistency", action="store_true")
+    ap.add_argument("--floor", action="store_true",
+                    help="the gyro from the truth at each fix against the truth, by rate")
     ap.add_argument("--trim-from-others", action="store_true",
                     help="the profile with the trim the Test's other trials learnt")
     args = ap.parse_args()
     files = sorted((args.dir / "TStick").glob(args.trials))
     if not files:
         raise SystemExit(f"{args.dir / 'TStick'}: no {args.trials}")
+    if args.floor:
+        print("| trial | rate at the end, °/s | after 0.1 s | 0.2 s | 0.3 s | 0.4 s |")
+        print("|---|---|---|---|---|---|")
+        for path in files:
+            got = floor_by_rate(read(path))
+            for band, low in enumerate(RATE_EDGES_DPS):
+                high = RATE_EDGES_DPS[band + 1] if band + 1 < len(RATE_EDGES_DPS) else None
+                label = f"{low:.0f}–{high:.0f}" if high else f"≥ {low:.0f}"
+                cells = [" / ".join(f"{x:.2f}" for x in got[band, k][1:]) + f" ({got[band, k][0]})"
+                         if (band, k) in got else "" for k in (10, 20, 30, 40)]
+                print(f"| {path.stem} | {label} | " + " | ".join(cells) + " |")
+        return
     if args.consistency:
         print("| trial | gyro over 0.5 s against the truth, rms / worst ° (quaternion as given) | (conjugated) |")
         print("|---|---|---|")
