@@ -151,7 +151,9 @@ fn a_tumble_calibration_and_the_cross_axis_states_keep_a_realistic_gyro_honest()
 /// d e f / g h i").
 fn learnt(summary: &str) -> [[f64; 3]; 3] {
     let at = summary.find("(rows p, q, r): ").unwrap() + "(rows p, q, r): ".len();
-    let text = summary[at..].lines().next().unwrap();
+    // To the end of the line or the summary's next part, whichever comes first.
+    let line = summary[at..].lines().next().unwrap();
+    let text = line.split("; ").next().unwrap();
     let rows: Vec<Vec<f64>> = text
         .split(" / ")
         .map(|r| {
