@@ -56,6 +56,8 @@ pub struct PassSummary {
     /// With the slow-error states: the fixes' slow error they estimate at the end,
     /// `[yaw, pitch, roll]`, rad.
     pub slow_error: Option<[f64; 3]>,
+    /// With the motion noise adapted per axis: each body axis' variance factor at the end.
+    pub motion_axis_scale: Option<[f64; 3]>,
 }
 
 impl std::fmt::Display for PassSummary {
@@ -129,6 +131,12 @@ impl std::fmt::Display for PassSummary {
                 trim[0],
                 trim[1],
                 trim[2]
+            )?;
+        }
+        if let Some([x, y, z]) = &self.motion_axis_scale {
+            write!(
+                f,
+                "; motion noise per axis at the end ×{x:.2} / ×{y:.2} / ×{z:.2} (variance, x / y / z)"
             )?;
         }
         if let Some(c) = &self.slow_error {
@@ -264,6 +272,7 @@ pub fn pass<W: FnMut(String)>(
         summary.g_sensitivity = f.g_sensitivity_estimate();
         summary.mounting = f.mounting_estimate();
         summary.slow_error = f.slow_error_estimate();
+        summary.motion_axis_scale = f.motion_axis_scale();
     }
     Ok(summary)
 }

@@ -214,3 +214,76 @@ fn the_mems_profile_adapts_its_noise_by_default() {
         );
     }
 }
+
+/// The motion noise adapted per axis (`fuse --adaptive-motion-axes`, off by default): the
+/// aerobatic sequence with its MEMS gyro turned 3° about x against the GPS attitude's
+/// body frame, so that the loops' pitch rate leaks 5 % into the z axis. The filter raises
+/// the motion noise on z above x and y, fuses the fixes with no reset, and says the
+/// factors; without the flag, or without a motion noise (the Horizon profile), it has
+/// none to say.
+#[test]
+fn fuse_adapts_the_motion_noise_per_axis_when_asked_and_says_so() {
+    let dir = common::scratch();
+    let rec = dir.path().join("turned.mcap");
+    common::ok(
+        &common::bin()
+            .args([
+                "sim",
+                "--scenario",
+                "aerobatic",
+                "--gyro",
+                "mems",
+                "--seed",
+                "1",
+            ])
+            .args(["--gyro-mounting-deg", "3,0,0", "-o"])
+            .arg(&rec)
+            .output()
+            .unwrap(),
+    );
+    let (with, said) = common::fused(
+        dir.path(),
+        &rec,
+        &["--profile", "mems", "--adaptive-motion-axes"],
+    );
+    let (without, said_without) = common::fused(dir.path(), &rec, &["--profile", "mems"]);
+    println!(
+        "per axis: {said}\n  rms {:.3}°, inside 1σ {:?}\none factor: {said_without}\n  rms {:.3}°, inside 1σ {:?}",
+        with.after_first_fix.rotation_rms_deg,
+        with.within_1sigma,
+        without.after_first_fix.rotation_rms_deg,
+        without.within_1sigma
+    );
+    let factors: Vec<f64> = said
+        .split("motion noise per axis at the end ")
+        .nth(1)
+        .and_then(|rest| rest.split(" (").next())
+        .unwrap_or_else(|| panic!("no factors in {said}"))
+        .split(" / ")
+        .map(|x| x.trim_start_matches('×').parse().unwrap())
+        .collect();
+    // Measured: ×0.50 / ×0.12 / ×8.00; (640, 6, 0) against (641, 5, 0); rms 0.216°
+    // against 0.229°.
+    assert!(
+        factors[2] > 1.0 && factors[2] > 2.0 * factors[0] && factors[2] > 2.0 * factors[1],
+        "{factors:?}"
+    );
+    let (fused, gated, resets) = common::fix_counts(&said);
+    assert!(fused as f64 >= 0.95 * (fused + gated) as f64, "{said}");
+    assert_eq!(resets, 0, "{said}");
+    assert!(
+        !said_without.contains("motion noise per axis"),
+        "{said_without}"
+    );
+    let (_, horizon) = common::fused(
+        dir.path(),
+        &rec,
+        &[
+            "--profile",
+            "horizon",
+            "--adaptive-noise",
+            "--adaptive-motion-axes",
+        ],
+    );
+    assert!(!horizon.contains("motion noise per axis"), "{horizon}");
+}

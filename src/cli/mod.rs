@@ -331,6 +331,12 @@ pub struct FilterArgs {
     /// `--widen-on-evidence=false` switches it off.
     #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
     pub widen_on_evidence: Option<bool>,
+    /// Adapting the noise, also adapt the motion noise's share of each axis to that
+    /// axis' own innovations (an IMU turned on its mount leaks one axis' turn into
+    /// another: that axis alone then grows faster), within 1/8–8× the model's; the
+    /// summary says the factors. Off by default (docs/fusion.md says why).
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+    pub adaptive_motion_axes: Option<bool>,
     /// Estimate each gyro axis' scale-factor error (three more filter states, learnt while
     /// the aircraft turns: aerobatics, a hand-held box), 1σ 1 % at the start. The
     /// estimates show on `/ahrs/attitude` (`gyro_scale_error`). Not with `--paper`.
@@ -480,6 +486,7 @@ impl FilterArgs {
             estimate_delay: self.estimate_delay,
             adaptive_noise: self.adaptive_noise,
             widen_on_evidence: self.widen_on_evidence,
+            adaptive_motion_axes: self.adaptive_motion_axes,
             rate_map_states,
             motion_noise: self.motion_noise.map(|pct| pct / 100.0),
             motion_noise_own_axis: self.motion_noise_own_axis.map(|pct| pct / 100.0),

@@ -102,6 +102,19 @@ pub struct Config {
     /// a fix beyond what the turn explains (a wrong integer, at rest, in straight flight
     /// or arriving at once) stays gated. Rate-map and slow-error states: not widened.
     pub widen_on_evidence: bool,
+    /// With [`Config::adaptive_noise`] and a motion noise, adapt the motion noise's share
+    /// of each body axis to that axis' own innovations (`--adaptive-motion-axes`; off by
+    /// default): at each fix where the motion noise since the previous one is at least a
+    /// quarter of an axis' `Sᵢᵢ`, that axis' `νᵢ²/Sᵢᵢ` (1 on average when the model fits)
+    /// goes into a running mean over 40 fixes, and an axis whose mean is more than 1.3×
+    /// the three axes' mean has its motion-noise variance stepped up by 2^¼, less than
+    /// 1/1.3× stepped down, within 1/8–8× the model's. The scalar rule sets the level;
+    /// this one the shape, for a gyro whose error in motion shows on one axis more than
+    /// the others (an IMU turned 2–3° on its mount leaks the yaw rate into pitch). Not the
+    /// default: on the simulator's aerobatic sequence with the gyro turned 3° about z it
+    /// raises the wrong axis (docs/fusion.md). The factors:
+    /// [`crate::Ahrs::motion_axis_scale`].
+    pub adaptive_motion_axes: bool,
     /// States for the gyro's scale-factor errors (and, with `misalignment`, its cross-axis
     /// couplings), estimated from the fixes while the body turns (`--scale-states`,
     /// `--misalignment-states`; `crate::filter` module `rate_map`). With them the fixes are
@@ -284,6 +297,7 @@ impl Default for Config {
             estimate_delay: false,
             adaptive_noise: false,
             widen_on_evidence: true,
+            adaptive_motion_axes: false,
             rate_map_states: None,
             motion_noise: 0.0,
             motion_noise_own_axis: None,
@@ -349,6 +363,9 @@ pub struct FilterOptions {
     /// Widen the covariance on the fixes' evidence (see [`Config::widen_on_evidence`]);
     /// `None`: yes.
     pub widen_on_evidence: Option<bool>,
+    /// Adapt the motion noise per axis (see [`Config::adaptive_motion_axes`]); `None`:
+    /// no.
+    pub adaptive_motion_axes: Option<bool>,
     /// Scale-factor (and misalignment) states (see [`Config::rate_map_states`]).
     pub rate_map_states: Option<RateMapStates>,
     /// See [`Config::motion_noise`]; `None`: the profile's ([`GyroProfile::motion_noise`]).
@@ -398,6 +415,7 @@ impl FilterOptions {
             .adaptive_noise
             .unwrap_or_else(|| profile.adapts_noise() && !self.paper);
         cfg.widen_on_evidence = self.widen_on_evidence.unwrap_or(true);
+        cfg.adaptive_motion_axes = self.adaptive_motion_axes.unwrap_or(false);
         cfg.rate_map_states = self.rate_map_states;
         cfg.motion_noise = self.motion_noise.unwrap_or_else(|| profile.motion_noise());
         cfg.motion_noise_own_axis = self.motion_noise_own_axis;

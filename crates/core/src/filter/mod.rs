@@ -69,6 +69,16 @@ const NIS_RATIO_MAX: f64 = 25.0;
 /// (a gyro far noisier in motion than its profile is caught within the fixes of a short
 /// log); down, one.
 const NOISE_STEP: f64 = 1.189_207_115_002_721; // 2^(1/4)
+/// [`Config::adaptive_motion_axes`]: the fixes each axis' mean of `νᵢ²/Sᵢᵢ` runs over
+/// (twice the NIS's: one degree of freedom each, not three), the share of the three
+/// axes' mean beyond which an axis' motion noise steps (and below its inverse), the bound
+/// on its factor either way, and the least share of `Sᵢᵢ` the fix interval's motion noise
+/// must have on an axis for the fix to count there (below it the fix says little about
+/// the motion noise: at a few degrees a second the fixes' own noise fills `Sᵢᵢ`).
+const AXIS_WINDOW_FIXES: f64 = 40.0;
+const AXIS_BAND: f64 = 1.3;
+const AXIS_SCALE_MAX: f64 = 8.0;
+const AXIS_MOTION_SHARE: f64 = 0.25;
 /// How far a gyro may err per radian turned, as far as widening the covariance on the
 /// fixes' evidence goes (see `Ahrs::widen`): 5 %, five times the `mems` profile's motion
 /// noise: a MEMS part's scale and cross-axis errors (about 1 % each) and a mounting 2–3°
@@ -156,6 +166,14 @@ pub struct Ahrs {
     walk_scale: f64,
     /// [`Config::adaptive_noise`]'s measurement of the gyro's white noise.
     white: WhiteNoise,
+    /// [`Config::adaptive_motion_axes`]: each body axis' running mean of `νᵢ²/Sᵢᵢ`, and
+    /// the variance factor on its motion noise.
+    axis_nis: [f64; 3],
+    axis_scale: Vector3<f64>,
+    /// The motion noise's variances the latest fold added, and those of the fold at the
+    /// fix being weighed (zero for a fix on the steady state's schedule), rad².
+    fold_motion_var: Vector3<f64>,
+    fix_motion_var: Vector3<f64>,
     att: Attitude,
     bias: Vector3<f64>,
     cov: Covariance,
@@ -249,6 +267,10 @@ impl Ahrs {
             nis_factor: 1.0,
             walk_scale: 1.0,
             white: WhiteNoise::default(),
+            axis_nis: [1.0; 3],
+            axis_scale: Vector3::repeat(1.0),
+            fold_motion_var: Vector3::zeros(),
+            fix_motion_var: Vector3::zeros(),
             att,
             bias: Vector3::zeros(),
             cov: Covariance {
@@ -501,9 +523,7 @@ impl Ahrs {
         // Prior covariance at the fix: the steady state when on schedule, else propagated
         // (the slow-error states' estimate with it, before the fix is compared with it).
         let on_schedule = self.on_schedule(t_ns, fix.sigma_rad.is_some(), &r_euler, &delay_r);
-        if !on_schedule {
-            self.fold_covariance(t_ns);
-        }
+        self.fold_for_fix(t_ns, on_schedule);
         let (innovation, body_from_euler) = self.fix_innovation(t_ns, &fix.attitude);
         let s = if on_schedule {
             self.steady_prior_attitude + r
@@ -516,7 +536,7 @@ impl Ahrs {
         };
         let s_inv = self.innovation_inverse(&s)?;
         let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
-        self.weigh_evidence(nis);
+        self.weigh_evidence(nis, &innovation, &s);
         // A NaN test ratio fails the gate too; a fix beyond it may still be fused, the
         // covariance widened on its evidence.
         let passes = nis <= self.cfg.gate_chi2;
@@ -781,9 +801,12 @@ impl Ahrs {
     /// What a full fix's test ratio says, before the gate: the noise adapted to it (with
     /// [`Config::adaptive_noise`]), and the angle turned since the previous fix counted
     /// for [`Ahrs::widen`].
-    fn weigh_evidence(&mut self, nis: f64) {
+    fn weigh_evidence(&mut self, nis: f64, innovation: &Vector3<f64>, s: &Matrix3<f64>) {
         if self.cfg.adaptive_noise {
             self.adapt_noise(nis);
+            if self.adapts_motion_axes() {
+                self.adapt_motion_axes(innovation, s);
+            }
         }
         if !self.may_widen() {
             return;
@@ -1302,12 +1325,7 @@ impl Ahrs {
         } else {
             0
         };
-        let most = if self.nis_beyond_gate >= 2 {
-            NIS_RATIO_MAX
-        } else {
-            gate.min(NIS_RATIO_MAX)
-        };
-        let ratio = per_dof.min(most);
+        let ratio = per_dof.min(self.nis_ratio_most());
         self.nis_mean += (ratio - self.nis_mean) / NIS_WINDOW_FIXES;
         let least = if self.force_off_level.is_some()
             && self.gyro_map.as_ref().is_some_and(RateMap::has_g)
@@ -1365,11 +1383,83 @@ impl Ahrs {
         self.cov.steady = false;
     }
 
+    /// The most one fix counts as in the NIS's means, per degree of freedom: the gate
+    /// alone, 25 from the second fix in a row beyond it (see [`Ahrs::adapt_noise`]).
+    fn nis_ratio_most(&self) -> f64 {
+        if self.nis_beyond_gate >= 2 {
+            NIS_RATIO_MAX
+        } else {
+            (self.cfg.gate_chi2 / 3.0).min(NIS_RATIO_MAX)
+        }
+    }
+
+    /// Whether [`Config::adaptive_motion_axes`] acts in this filter: adapting, with a
+    /// motion noise, in the body frame.
+    fn adapts_motion_axes(&self) -> bool {
+        self.cfg.adaptive_noise
+            && self.cfg.adaptive_motion_axes
+            && self.cfg.has_motion_noise()
+            && self.frame == ErrorFrame::Body
+    }
+
+    /// [`Config::adaptive_motion_axes`]: on each axis where the motion noise since the
+    /// previous fix is a real share of `Sᵢᵢ`, this fix's `νᵢ²/Sᵢᵢ` into the axis' running
+    /// mean (counted at most as the NIS's mean counts a fix), and a step of the axis'
+    /// motion-noise factor when its mean stands out of the band about the three axes' mean.
+    fn adapt_motion_axes(&mut self, innovation: &Vector3<f64>, s: &Matrix3<f64>) {
+        let most = self.nis_ratio_most();
+        let mut moved = [false; 3];
+        for (i, mean) in self.axis_nis.iter_mut().enumerate() {
+            let counts = self.fix_motion_var[i] >= AXIS_MOTION_SHARE * s[(i, i)];
+            if !counts {
+                continue;
+            }
+            moved[i] = true;
+            let r = innovation[i] * innovation[i] / s[(i, i)];
+            let r = if r.is_finite() { r.min(most) } else { most };
+            *mean += (r - *mean) / AXIS_WINDOW_FIXES;
+        }
+        let all = self.axis_nis.iter().sum::<f64>() / 3.0;
+        if !(all.is_finite() && all > 0.0) {
+            return;
+        }
+        for ((scale, mean), moved) in self.axis_scale.iter_mut().zip(self.axis_nis).zip(moved) {
+            if !moved {
+                continue;
+            }
+            let share = mean / all;
+            if share > AXIS_BAND {
+                *scale *= NOISE_STEP;
+            } else if share < 1.0 / AXIS_BAND {
+                *scale /= NOISE_STEP;
+            }
+            *scale = scale.clamp(1.0 / AXIS_SCALE_MAX, AXIS_SCALE_MAX);
+        }
+    }
+
+    /// With [`Config::adaptive_motion_axes`] acting, the motion noise's variance factor on
+    /// each body axis `[x, y, z]` (1: the model's); `None` when it does not act.
+    #[must_use]
+    pub fn motion_axis_scale(&self) -> Option<[f64; 3]> {
+        self.adapts_motion_axes().then(|| self.axis_scale.into())
+    }
+
     /// Attitude-error rate map at the current attitude.
     fn rate_map(&self) -> Matrix3<f64> {
         match &self.att {
             Attitude::Euler(e) => euler_rate_matrix(e[1], e[2]),
             Attitude::Quat(_) => Matrix3::identity(),
+        }
+    }
+
+    /// At a fix off the steady state's schedule, the covariance folded to it (and the
+    /// motion noise that fold added kept for [`Ahrs::adapt_motion_axes`]); on schedule,
+    /// nothing (and no motion noise to weigh).
+    fn fold_for_fix(&mut self, t_ns: u64, on_schedule: bool) {
+        self.fix_motion_var = Vector3::zeros();
+        if !on_schedule {
+            self.fold_covariance(t_ns);
+            self.fix_motion_var = self.fold_motion_var;
         }
     }
 
@@ -1384,7 +1474,9 @@ impl Ahrs {
         let (mut phi, mut q) = discrete_model(&self.noise, &self.rrw, &m, dt);
         let now = self.quaternion();
         self.motion_var_per_sec = Vector3::zeros();
+        self.fold_motion_var = Vector3::zeros();
         if let Some(qm) = self.motion_covariance(&now) {
+            self.fold_motion_var = qm.diagonal();
             let mut q_aa = q.fixed_view_mut::<3, 3>(0, 0);
             q_aa += qm;
             self.motion_var_per_sec = qm.diagonal() / dt;
@@ -1450,7 +1542,10 @@ impl Ahrs {
             (None, Some(CrossAxis::Full)) => return None,
             (None, Some(_)) => cross * var,
         };
-        Some(Matrix3::from_diagonal(&per_axis))
+        // 1 on each axis unless `adapt_motion_axes` has stepped it.
+        Some(Matrix3::from_diagonal(
+            &per_axis.component_mul(&self.axis_scale),
+        ))
     }
 
     /// Turned so much since the covariance's time that the motion noise is more than a
@@ -1729,15 +1824,25 @@ mod widen_tests {
     /// the samples `wrong` 5° off in yaw. The counters, and the largest attitude error
     /// after 20 s, °.
     fn fly(widen: bool, leak: f64, wrong: &[u64]) -> (Counters, f64) {
+        let (counters, worst, _) = fly_with(widen, false, leak, wrong);
+        (counters, worst)
+    }
+
+    /// [`fly`], adapting the motion noise per axis or not (`axes`); also the share of the
+    /// samples after 20 s whose pitch error lies inside the reported pitch 1σ, and the
+    /// filter at the end.
+    fn fly_with(widen: bool, axes: bool, leak: f64, wrong: &[u64]) -> (Counters, f64, (f64, Ahrs)) {
         let noise: NoiseModel = GyroProfile::Mems.noise_model();
         let mut f = Ahrs::new(Config {
             noise,
             adaptive_noise: true,
             motion_noise: 0.01,
             widen_on_evidence: widen,
+            adaptive_motion_axes: axes,
             ..Config::default()
         })
         .unwrap();
+        let (mut inside, mut samples) = (0u32, 0u32);
         let leak = Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, leak, 0.0, 0.0, 1.0);
         let mut truth = UnitQuaternion::identity();
         let dt = 0.01;
@@ -1765,11 +1870,51 @@ mod widen_tests {
                 let _ = f.correct(t_ns, &g);
             }
             if t > 20.0 {
-                let e = f.estimate().attitude.to_quaternion();
+                let est = f.estimate();
+                let e = est.attitude.to_quaternion();
                 worst = worst.max((truth.inverse() * e).angle().to_degrees());
+                let pitch_err = est.attitude.pitch_rad - Euler::from_quaternion(&truth).pitch_rad;
+                samples += 1;
+                inside += u32::from(pitch_err.abs() <= est.sigma_rad[1]);
             }
         }
-        (*f.counters(), worst)
+        (
+            *f.counters(),
+            worst,
+            (f64::from(inside) / f64::from(samples), f),
+        )
+    }
+
+    /// [`Config::adaptive_motion_axes`] finds the axis a leak shows on: the turn of
+    /// [`fly`] with the gyro's y axis reading 3, 5 or 7 % of the z rate (either sign) puts
+    /// the motion noise's factor on y at the top of its bound and those on x and z below 1;
+    /// with no leak (exact fixes, no error to see) every factor stays 1. Off by default.
+    #[test]
+    fn the_motion_noise_per_axis_goes_to_the_axis_a_leak_shows_on() {
+        for leak in [0.03, 0.05, -0.05, 0.07] {
+            let (c, _, (inside, f)) = fly_with(true, true, leak, &[]);
+            let (c_off, _, (inside_off, _)) = fly_with(true, false, leak, &[]);
+            let k = f.motion_axis_scale().unwrap();
+            println!(
+                "leak {leak}: factors {k:?}, {c:?}, pitch inside 1σ {inside:.3}; one factor {c_off:?}, {inside_off:.3}"
+            );
+            // Measured: 0.30 (0.12 at 7 %) / 8 / 0.125; pitch inside 1σ 57 → 67 % (3 %),
+            // 67 → 64 % (5 %), 63 → 70 % (7 %).
+            assert!(
+                k[1] >= 4.0 && k[0] < 1.0 && k[2] < 1.0,
+                "leak {leak}: {k:?}"
+            );
+            assert_eq!(c.resets, 0, "leak {leak}: {c:?}");
+        }
+        let (_, _, (_, f)) = fly_with(true, true, 0.0, &[]);
+        assert_eq!(f.motion_axis_scale(), Some([1.0; 3]));
+        let default = Ahrs::new(Config {
+            adaptive_noise: true,
+            motion_noise: 0.01,
+            ..Config::default()
+        })
+        .unwrap();
+        assert_eq!(default.motion_axis_scale(), None);
     }
 
     #[test]
