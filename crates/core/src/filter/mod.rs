@@ -170,9 +170,8 @@ pub struct Ahrs {
     /// the variance factor on its motion noise.
     axis_nis: [f64; 3],
     axis_scale: Vector3<f64>,
-    /// The motion noise's variances the latest fold added, and those of the fold at the
-    /// fix being weighed (zero for a fix on the steady state's schedule), rad².
-    fold_motion_var: Vector3<f64>,
+    /// The motion noise's variances the fold at the fix being weighed added (zero for a
+    /// fix on the steady state's schedule), rad².
     fix_motion_var: Vector3<f64>,
     att: Attitude,
     bias: Vector3<f64>,
@@ -269,7 +268,6 @@ impl Ahrs {
             white: WhiteNoise::default(),
             axis_nis: [1.0; 3],
             axis_scale: Vector3::repeat(1.0),
-            fold_motion_var: Vector3::zeros(),
             fix_motion_var: Vector3::zeros(),
             att,
             bias: Vector3::zeros(),
@@ -1456,31 +1454,31 @@ impl Ahrs {
     /// motion noise that fold added kept for [`Ahrs::adapt_motion_axes`]); on schedule,
     /// nothing (and no motion noise to weigh).
     fn fold_for_fix(&mut self, t_ns: u64, on_schedule: bool) {
-        self.fix_motion_var = Vector3::zeros();
-        if !on_schedule {
-            self.fold_covariance(t_ns);
-            self.fix_motion_var = self.fold_motion_var;
-        }
+        self.fix_motion_var = if on_schedule {
+            Vector3::zeros()
+        } else {
+            self.fold_covariance(t_ns)
+        };
     }
 
-    /// Propagates the covariance from its time to `t_ns` in closed form.
-    fn fold_covariance(&mut self, t_ns: u64) {
+    /// Propagates the covariance from its time to `t_ns` in closed form; the motion
+    /// noise's variances it added, rad².
+    fn fold_covariance(&mut self, t_ns: u64) -> Vector3<f64> {
         let dt = secs_between(t_ns, self.cov.t_ns);
         if dt <= 0.0 {
             self.cov.steady = false;
-            return;
+            return Vector3::zeros();
         }
         let m = self.rate_map();
         let (mut phi, mut q) = discrete_model(&self.noise, &self.rrw, &m, dt);
         let now = self.quaternion();
-        self.motion_var_per_sec = Vector3::zeros();
-        self.fold_motion_var = Vector3::zeros();
+        let mut motion_var = Vector3::zeros();
         if let Some(qm) = self.motion_covariance(&now) {
-            self.fold_motion_var = qm.diagonal();
+            motion_var = qm.diagonal();
             let mut q_aa = q.fixed_view_mut::<3, 3>(0, 0);
             q_aa += qm;
-            self.motion_var_per_sec = qm.diagonal() / dt;
         }
+        self.motion_var_per_sec = motion_var / dt;
         if self.frame == ErrorFrame::Body {
             // Body-frame error rotates with the body: Φ_aa = Rᵀ over the interval; the bias
             // column uses the mean of the start and end rotations.
@@ -1509,6 +1507,7 @@ impl Ahrs {
         }
         self.cov.t_ns = t_ns;
         self.cov.steady = false;
+        motion_var
     }
 
     /// [`Config::motion_noise`]: the attitude covariance the rotation from the
@@ -1824,14 +1823,14 @@ mod widen_tests {
     /// the samples `wrong` 5° off in yaw. The counters, and the largest attitude error
     /// after 20 s, °.
     fn fly(widen: bool, leak: f64, wrong: &[u64]) -> (Counters, f64) {
-        let (counters, worst, _) = fly_with(widen, false, leak, wrong);
+        let (counters, worst, _, _) = fly_with(widen, false, leak, wrong);
         (counters, worst)
     }
 
     /// [`fly`], adapting the motion noise per axis or not (`axes`); also the share of the
     /// samples after 20 s whose pitch error lies inside the reported pitch 1σ, and the
     /// filter at the end.
-    fn fly_with(widen: bool, axes: bool, leak: f64, wrong: &[u64]) -> (Counters, f64, (f64, Ahrs)) {
+    fn fly_with(widen: bool, axes: bool, leak: f64, wrong: &[u64]) -> (Counters, f64, f64, Ahrs) {
         let noise: NoiseModel = GyroProfile::Mems.noise_model();
         let mut f = Ahrs::new(Config {
             noise,
@@ -1881,7 +1880,8 @@ mod widen_tests {
         (
             *f.counters(),
             worst,
-            (f64::from(inside) / f64::from(samples), f),
+            f64::from(inside) / f64::from(samples),
+            f,
         )
     }
 
@@ -1892,8 +1892,8 @@ mod widen_tests {
     #[test]
     fn the_motion_noise_per_axis_goes_to_the_axis_a_leak_shows_on() {
         for leak in [0.03, 0.05, -0.05, 0.07] {
-            let (c, _, (inside, f)) = fly_with(true, true, leak, &[]);
-            let (c_off, _, (inside_off, _)) = fly_with(true, false, leak, &[]);
+            let (c, _, inside, f) = fly_with(true, true, leak, &[]);
+            let (c_off, _, inside_off, _) = fly_with(true, false, leak, &[]);
             let k = f.motion_axis_scale().unwrap();
             println!(
                 "leak {leak}: factors {k:?}, {c:?}, pitch inside 1σ {inside:.3}; one factor {c_off:?}, {inside_off:.3}"
@@ -1906,7 +1906,7 @@ mod widen_tests {
             );
             assert_eq!(c.resets, 0, "leak {leak}: {c:?}");
         }
-        let (_, _, (_, f)) = fly_with(true, true, 0.0, &[]);
+        let (_, _, _, f) = fly_with(true, true, 0.0, &[]);
         assert_eq!(f.motion_axis_scale(), Some([1.0; 3]));
         let default = Ahrs::new(Config {
             adaptive_noise: true,
