@@ -254,14 +254,7 @@ fn fuse_adapts_the_motion_noise_per_axis_when_asked_and_says_so() {
         without.after_first_fix.rotation_rms_deg,
         without.within_1sigma
     );
-    let factors: Vec<f64> = said
-        .split("motion noise per axis at the end ")
-        .nth(1)
-        .and_then(|rest| rest.split(" (").next())
-        .unwrap_or_else(|| panic!("no factors in {said}"))
-        .split(" / ")
-        .map(|x| x.trim_start_matches('×').parse().unwrap())
-        .collect();
+    let factors = common::numbers_after(&said, "motion noise per axis at the end ", '(');
     // Measured: ×0.50 / ×0.12 / ×8.00; (640, 6, 0) against (641, 5, 0); rms 0.216°
     // against 0.229°.
     assert!(

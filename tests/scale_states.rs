@@ -303,14 +303,7 @@ fn fuse_with_mounting_states_says_how_the_gyro_is_mounted() {
         &rec,
         &["--profile", "mems", "--mounting-states"],
     );
-    let learnt: Vec<f64> = said
-        .split("gyro mounting learnt ")
-        .nth(1)
-        .and_then(|rest| rest.split('°').next())
-        .unwrap_or_else(|| panic!("no mounting in {said}"))
-        .split(" / ")
-        .map(|x| x.parse().unwrap())
-        .collect();
+    let learnt = common::numbers_after(&said, "gyro mounting learnt ", '°');
     println!(
         "{said}\nwithout: rms {:?}; with: rms {:?}",
         without.aided.rms_deg, with.aided.rms_deg

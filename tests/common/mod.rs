@@ -88,6 +88,26 @@ pub fn fix_counts(summary: &str) -> (u64, u64, u64) {
     )
 }
 
+/// The numbers a `fuse` summary lists after `label`, `a / b / c` up to `end` (each may
+/// carry a leading `×`).
+///
+/// # Panics
+/// If `summary` does not say `label`, or a number does not parse.
+pub fn numbers_after(summary: &str, label: &str, end: char) -> Vec<f64> {
+    summary
+        .split(label)
+        .nth(1)
+        .and_then(|rest| rest.split(end).next())
+        .unwrap_or_else(|| panic!("no `{label}` in {summary}"))
+        .split(" / ")
+        .map(|x| {
+            let x = x.trim().trim_start_matches('×');
+            x.parse()
+                .unwrap_or_else(|_| panic!("`{x}` after `{label}` in {summary}"))
+        })
+        .collect()
+}
+
 /// Runs `cmd` with `-o target` added, which must fail saying `says` and leave `target`
 /// unwritten (`what` names the case in a failure).
 ///
