@@ -575,6 +575,43 @@ fn a_reset_onto_a_stale_fix_is_undone_by_three_that_agree() {
     assert!(rotation_error_deg(&e, &[75.0, 0.0, 0.0]) < 0.05, "{e:?}");
 }
 
+/// What a port read after a suspend holds: the fixes the receiver sent while the box was
+/// stopped, all in one read and so stamped alike. Only the first is fused (the reset); the
+/// others, no time after it, are too frequent, not fused as fixes of that instant (they
+/// would move the reset toward themselves and make it look settled: then ten fresh fixes
+/// gated, 5 s, before it is undone; the fault soak's suspend took 4–5 s so).
+#[test]
+fn a_burst_of_stale_fixes_after_a_stall_is_one_fix_not_six() {
+    let mut f = Ahrs::new(Config::default()).unwrap();
+    let truth = Euler::from_degrees(75.0, 0.0, 0.0);
+    let step = 10_000_000u64;
+    let mut t = at_rest(&mut f, truth, 30_000, step, 50);
+    assert_eq!(f.mode(), Mode::Aided);
+    t += 3_000_000_000;
+    f.propagate(t, &Vector3::zeros());
+    assert_eq!(f.mode(), Mode::Failed);
+    // Six fixes of the last 3 s (the aircraft turning at 0.9 °/s), read at once.
+    let stale = |k: u32| fix(Euler::from_degrees(72.3 + 0.45 * f64::from(k), 0.0, 0.0));
+    let burst: Vec<_> = (0..6).map(|k| f.correct(t, &stale(k))).collect();
+    assert_eq!(burst[0], Ok(Correction::Reset), "{burst:?}");
+    for b in &burst[1..] {
+        assert!(matches!(b, Err(Rejection::TooFrequent { .. })), "{burst:?}");
+    }
+    assert_eq!(f.counters().gps_too_frequent, 5);
+    // Fresh fixes: the reset rests on one fix, undone by the third that agrees.
+    let mut outcomes = Vec::new();
+    for k in 0..200u64 {
+        t += step;
+        f.propagate(t, &Vector3::zeros());
+        if k % 50 == 49 {
+            outcomes.push(f.correct(t, &fix(truth)));
+        }
+    }
+    assert_eq!(outcomes[2], Ok(Correction::Reset), "{outcomes:?}");
+    let e = f.estimate().attitude.to_degrees_normalized();
+    assert!(rotation_error_deg(&e, &[75.0, 0.0, 0.0]) < 0.05, "{e:?}");
+}
+
 #[test]
 fn nothing_non_finite_comes_out_of_hostile_input() {
     let mut rng = glass_sim::rng::Rng::new(99);

@@ -52,7 +52,8 @@ pub struct Config {
     /// `Counters::gps_too_frequent`): the gain is designed for independent fixes a few a
     /// second, and a receiver that sends 50 a second sends the same error 50 times, which
     /// would make the 1σ shrink far below the error. 0.075 s lets 10 Hz through with margin
-    /// for jitter.
+    /// for jitter. One stamped at the very instant of the previous counts too (a port's
+    /// buffer read at once after a suspend).
     pub min_fix_interval_secs: f64,
     /// How long after the instant it describes a GPS fix reaches the filter, s (the
     /// receiver's latency): a fix stamped `t` is weighed against the attitude at

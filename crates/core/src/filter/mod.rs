@@ -494,8 +494,11 @@ impl Ahrs {
                 .slow_sigma_rad
                 .is_none_or(|s| s.iter().all(|x| x.is_finite() && *x >= 0.0));
         self.admit(t_ns, fix.valid, fix.attitude.is_finite() && sigma_ok)?;
+        // One stamped at the same instant as the previous counts too: a port's buffer read
+        // at once (after a suspend) stamps its lines alike, and each fused as a fix of that
+        // instant would pull the estimate toward itself.
         if let Some(prev) = self.last_fix_ns
-            && t_ns > prev
+            && t_ns >= prev
         {
             let since_secs = secs_between(t_ns, prev);
             if since_secs < self.cfg.min_fix_interval_secs {
