@@ -255,7 +255,7 @@ fn fuse_adapts_the_motion_noise_per_axis_when_asked_and_says_so() {
         without.within_1sigma
     );
     let factors = common::numbers_after(&said, "motion noise per axis at the end ", '(');
-    // Measured: ×0.50 / ×0.12 / ×8.00; (640, 6, 0) against (641, 5, 0); rms 0.216°
+    // Measured: ×1.00 / ×0.13 / ×8.00; (640, 6, 0) against (641, 5, 0); rms 0.216°
     // against 0.229°.
     assert!(
         factors[2] > 1.0 && factors[2] > 2.0 * factors[0] && factors[2] > 2.0 * factors[1],
@@ -279,4 +279,55 @@ fn fuse_adapts_the_motion_noise_per_axis_when_asked_and_says_so() {
         ],
     );
     assert!(!horizon.contains("motion noise per axis"), "{horizon}");
+}
+
+/// The frame the leak enters by: the gyro turned 3° about z, the aerobatic rolls' rate
+/// leaks into y and the loops' into x, while the rolls turn a y error into z between two
+/// fixes. Weighed at the fix, z took the factor (8) and the rms went 0.30 → 0.69°; weighed
+/// in the frame of the interval's middle, against the axes' median, x and y take it and z
+/// does not.
+#[test]
+fn the_per_axis_motion_noise_goes_to_the_axes_the_leak_enters_by() {
+    let dir = common::scratch();
+    let rec = dir.path().join("turned-z.mcap");
+    common::ok(
+        &common::bin()
+            .args([
+                "sim",
+                "--scenario",
+                "aerobatic",
+                "--gyro",
+                "mems",
+                "--seed",
+                "1",
+            ])
+            .args(["--gyro-mounting-deg", "0,0,3", "-o"])
+            .arg(&rec)
+            .output()
+            .unwrap(),
+    );
+    let (with, said) = common::fused(
+        dir.path(),
+        &rec,
+        &["--profile", "mems", "--adaptive-motion-axes"],
+    );
+    let (without, said_without) = common::fused(dir.path(), &rec, &["--profile", "mems"]);
+    let (rms, rms_without) = (
+        with.after_first_fix.rotation_rms_deg,
+        without.after_first_fix.rotation_rms_deg,
+    );
+    println!(
+        "per axis: {said}\n  rms {rms:.3}°\none factor: {said_without}\n  rms {rms_without:.3}°"
+    );
+    let k = common::numbers_after(&said, "motion noise per axis at the end ", '(');
+    // Measured: ×8 / ×8 / ×0.12; (643, 3, 0) against (644, 2, 0); rms 0.322° against
+    // 0.296° (the rule costs this flight 9 %: why it is not the default).
+    assert!(
+        k[2] < 1.0 && k[0] > 4.0 * k[2] && k[1] > 4.0 * k[2],
+        "{k:?}"
+    );
+    let (fused, gated, resets) = common::fix_counts(&said);
+    assert!(fused as f64 >= 0.95 * (fused + gated) as f64, "{said}");
+    assert_eq!(resets, 0, "{said}");
+    assert!(rms < 1.2 * rms_without, "{rms} against {rms_without}");
 }

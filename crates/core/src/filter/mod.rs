@@ -71,7 +71,7 @@ const NIS_RATIO_MAX: f64 = 25.0;
 const NOISE_STEP: f64 = 1.189_207_115_002_721; // 2^(1/4)
 /// [`Config::adaptive_motion_axes`]: the fixes each axis' mean of `νᵢ²/Sᵢᵢ` runs over
 /// (twice the NIS's: one degree of freedom each, not three), the share of the three
-/// axes' mean beyond which an axis' motion noise steps (and below its inverse), the bound
+/// axes' median beyond which an axis' motion noise steps (and below its inverse), the bound
 /// on its factor either way, and the least share of `Sᵢᵢ` the fix interval's motion noise
 /// must have on an axis for the fix to count there (below it the fix says little about
 /// the motion noise: at a few degrees a second the fixes' own noise fills `Sᵢᵢ`).
@@ -173,6 +173,9 @@ pub struct Ahrs {
     /// The motion noise's variances the fold at the fix being weighed added (zero for a
     /// fix on the steady state's schedule), rad².
     fix_motion_var: Vector3<f64>,
+    /// The body's rotation over half the interval folded at the fix being weighed: the
+    /// fix's error axes carried back to the interval's middle.
+    fix_half_turn: Matrix3<f64>,
     att: Attitude,
     bias: Vector3<f64>,
     cov: Covariance,
@@ -269,6 +272,7 @@ impl Ahrs {
             axis_nis: [1.0; 3],
             axis_scale: Vector3::repeat(1.0),
             fix_motion_var: Vector3::zeros(),
+            fix_half_turn: Matrix3::identity(),
             att,
             bias: Vector3::zeros(),
             cov: Covariance {
@@ -1406,9 +1410,16 @@ impl Ahrs {
     /// [`Config::adaptive_motion_axes`]: on each axis where the motion noise since the
     /// previous fix is a real share of `Sᵢᵢ`, this fix's `νᵢ²/Sᵢᵢ` into the axis' running
     /// mean (counted at most as the NIS's mean counts a fix), and a step of the axis'
-    /// motion-noise factor when its mean stands out of the band about the three axes' mean.
+    /// motion-noise factor when its mean stands out of the band about the three axes'
+    /// median. The innovation and `S` are first turned back to the body's axes halfway
+    /// through the interval: a body-frame error turns with the body (`Φ_aa = Rᵀ`), so in
+    /// a fast roll a leak that entered on y shows at the fix on z. The median, not the
+    /// mean: one axis far out (at its bound) must not push the other two down.
     fn adapt_motion_axes(&mut self, innovation: &Vector3<f64>, s: &Matrix3<f64>) {
         let most = self.nis_ratio_most();
+        let h = &self.fix_half_turn;
+        let innovation = h * innovation;
+        let s = h * s * h.transpose();
         let mut moved = [false; 3];
         for (i, mean) in self.axis_nis.iter_mut().enumerate() {
             let counts = self.fix_motion_var[i] >= AXIS_MOTION_SHARE * s[(i, i)];
@@ -1420,15 +1431,16 @@ impl Ahrs {
             let r = if r.is_finite() { r.min(most) } else { most };
             *mean += (r - *mean) / AXIS_WINDOW_FIXES;
         }
-        let all = self.axis_nis.iter().sum::<f64>() / 3.0;
-        if !(all.is_finite() && all > 0.0) {
+        let [a, b, c] = self.axis_nis;
+        let median = a.max(b).min(a.min(b).max(c));
+        if !(median.is_finite() && median > 0.0) {
             return;
         }
         for ((scale, mean), moved) in self.axis_scale.iter_mut().zip(self.axis_nis).zip(moved) {
             if !moved {
                 continue;
             }
-            let share = mean / all;
+            let share = mean / median;
             if share > AXIS_BAND {
                 *scale *= NOISE_STEP;
             } else if share < 1.0 / AXIS_BAND {
@@ -1454,14 +1466,19 @@ impl Ahrs {
     }
 
     /// At a fix off the steady state's schedule, the covariance folded to it (and the
-    /// motion noise that fold added kept for [`Ahrs::adapt_motion_axes`]); on schedule,
-    /// nothing (and no motion noise to weigh).
+    /// motion noise that fold added kept for [`Ahrs::adapt_motion_axes`], with half the
+    /// turn it covered); on schedule, nothing (and no motion noise to weigh).
     fn fold_for_fix(&mut self, t_ns: u64, on_schedule: bool) {
+        let start = self.cov.q_at_t;
         self.fix_motion_var = if on_schedule {
             Vector3::zeros()
         } else {
             self.fold_covariance(t_ns)
         };
+        if self.adapts_motion_axes() {
+            let turned = rotation_vector(&(start.inverse() * self.quaternion()));
+            self.fix_half_turn = quat_exp(&(turned * 0.5)).to_rotation_matrix().into_inner();
+        }
     }
 
     /// Propagates the covariance from its time to `t_ns` in closed form; the motion
@@ -1904,7 +1921,7 @@ mod widen_tests {
             // Measured: 0.30 (0.12 at 7 %) / 8 / 0.125; pitch inside 1σ 57 → 67 % (3 %),
             // 67 → 64 % (5 %), 63 → 70 % (7 %).
             assert!(
-                k[1] >= 4.0 && k[0] < 1.0 && k[2] < 1.0,
+                k[1] >= 4.0 && k[1] >= 4.0 * k[0].max(k[2]),
                 "leak {leak}: {k:?}"
             );
             assert_eq!(c.resets, 0, "leak {leak}: {c:?}");
