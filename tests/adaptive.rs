@@ -215,28 +215,27 @@ fn the_mems_profile_adapts_its_noise_by_default() {
     }
 }
 
-/// The motion noise adapted per axis (`fuse --adaptive-motion-axes`, off by default): the
-/// aerobatic sequence with its MEMS gyro turned 3° about x against the GPS attitude's
-/// body frame, so that the loops' pitch rate leaks 5 % into the z axis. The filter raises
-/// the motion noise on z above x and y, fuses the fixes with no reset, and says the
-/// factors; without the flag, or without a motion noise (the Horizon profile), it has
-/// none to say.
-#[test]
-fn fuse_adapts_the_motion_noise_per_axis_when_asked_and_says_so() {
+/// The aerobatic sequence (seed 1) with its MEMS gyro turned by `mounting_deg` (yaw, pitch,
+/// roll) against the GPS attitude's body frame, fused with `--profile mems` and
+/// `--adaptive-motion-axes`, then without the flag: the reports and summaries, the factors
+/// per axis the first says, and the test's scratch folder with the recording.
+struct Turned {
+    with: Report,
+    said: String,
+    without: Report,
+    said_without: String,
+    factors: Vec<f64>,
+    dir: tempfile::TempDir,
+    rec: std::path::PathBuf,
+}
+
+fn aerobatic_turned(mounting_deg: &str) -> Turned {
     let dir = common::scratch();
     let rec = dir.path().join("turned.mcap");
     common::ok(
         &common::bin()
-            .args([
-                "sim",
-                "--scenario",
-                "aerobatic",
-                "--gyro",
-                "mems",
-                "--seed",
-                "1",
-            ])
-            .args(["--gyro-mounting-deg", "3,0,0", "-o"])
+            .args(["sim", "--scenario", "aerobatic", "--gyro", "mems"])
+            .args(["--seed", "1", "--gyro-mounting-deg", mounting_deg, "-o"])
             .arg(&rec)
             .output()
             .unwrap(),
@@ -248,29 +247,50 @@ fn fuse_adapts_the_motion_noise_per_axis_when_asked_and_says_so() {
     );
     let (without, said_without) = common::fused(dir.path(), &rec, &["--profile", "mems"]);
     println!(
-        "per axis: {said}\n  rms {:.3}°, inside 1σ {:?}\none factor: {said_without}\n  rms {:.3}°, inside 1σ {:?}",
+        "turned {mounting_deg}, per axis: {said}\n  rms {:.3}°, inside 1σ {:?}\none factor: {said_without}\n  rms {:.3}°, inside 1σ {:?}",
         with.after_first_fix.rotation_rms_deg,
         with.within_1sigma,
         without.after_first_fix.rotation_rms_deg,
         without.within_1sigma
     );
     let factors = common::numbers_after(&said, "motion noise per axis at the end ", '(');
-    // Measured: ×1.00 / ×0.13 / ×8.00; (640, 6, 0) against (641, 5, 0); rms 0.216°
-    // against 0.229°.
-    assert!(
-        factors[2] > 1.0 && factors[2] > 2.0 * factors[0] && factors[2] > 2.0 * factors[1],
-        "{factors:?}"
-    );
     let (fused, gated, resets) = common::fix_counts(&said);
     assert!(fused as f64 >= 0.95 * (fused + gated) as f64, "{said}");
     assert_eq!(resets, 0, "{said}");
+    Turned {
+        with,
+        said,
+        without,
+        said_without,
+        factors,
+        dir,
+        rec,
+    }
+}
+
+/// The motion noise adapted per axis (`fuse --adaptive-motion-axes`, off by default): the
+/// gyro turned 3° about x, so that the loops' pitch rate leaks 5 % into the z axis. The
+/// filter raises the motion noise on z above x and y, fuses the fixes with no reset, and
+/// says the factors; without the flag, or without a motion noise (the Horizon profile), it
+/// has none to say.
+#[test]
+fn fuse_adapts_the_motion_noise_per_axis_when_asked_and_says_so() {
+    let t = aerobatic_turned("3,0,0");
+    let k = &t.factors;
+    // Measured: ×1.00 / ×0.13 / ×8.00; (640, 6, 0) against (641, 5, 0); rms 0.216°
+    // against 0.229°.
     assert!(
-        !said_without.contains("motion noise per axis"),
-        "{said_without}"
+        k[2] > 1.0 && k[2] > 2.0 * k[0] && k[2] > 2.0 * k[1],
+        "{k:?}"
+    );
+    assert!(
+        !t.said_without.contains("motion noise per axis"),
+        "{}",
+        t.said_without
     );
     let (_, horizon) = common::fused(
-        dir.path(),
-        &rec,
+        t.dir.path(),
+        &t.rec,
         &[
             "--profile",
             "horizon",
@@ -288,46 +308,21 @@ fn fuse_adapts_the_motion_noise_per_axis_when_asked_and_says_so() {
 /// does not.
 #[test]
 fn the_per_axis_motion_noise_goes_to_the_axes_the_leak_enters_by() {
-    let dir = common::scratch();
-    let rec = dir.path().join("turned-z.mcap");
-    common::ok(
-        &common::bin()
-            .args([
-                "sim",
-                "--scenario",
-                "aerobatic",
-                "--gyro",
-                "mems",
-                "--seed",
-                "1",
-            ])
-            .args(["--gyro-mounting-deg", "0,0,3", "-o"])
-            .arg(&rec)
-            .output()
-            .unwrap(),
-    );
-    let (with, said) = common::fused(
-        dir.path(),
-        &rec,
-        &["--profile", "mems", "--adaptive-motion-axes"],
-    );
-    let (without, said_without) = common::fused(dir.path(), &rec, &["--profile", "mems"]);
-    let (rms, rms_without) = (
-        with.after_first_fix.rotation_rms_deg,
-        without.after_first_fix.rotation_rms_deg,
-    );
-    println!(
-        "per axis: {said}\n  rms {rms:.3}°\none factor: {said_without}\n  rms {rms_without:.3}°"
-    );
-    let k = common::numbers_after(&said, "motion noise per axis at the end ", '(');
+    let t = aerobatic_turned("0,0,3");
+    let k = &t.factors;
     // Measured: ×8 / ×8 / ×0.12; (643, 3, 0) against (644, 2, 0); rms 0.322° against
     // 0.296° (the rule costs this flight 9 %: why it is not the default).
     assert!(
         k[2] < 1.0 && k[0] > 4.0 * k[2] && k[1] > 4.0 * k[2],
         "{k:?}"
     );
-    let (fused, gated, resets) = common::fix_counts(&said);
-    assert!(fused as f64 >= 0.95 * (fused + gated) as f64, "{said}");
-    assert_eq!(resets, 0, "{said}");
-    assert!(rms < 1.2 * rms_without, "{rms} against {rms_without}");
+    let (rms, rms_without) = (
+        t.with.after_first_fix.rotation_rms_deg,
+        t.without.after_first_fix.rotation_rms_deg,
+    );
+    assert!(
+        rms < 1.2 * rms_without,
+        "{rms} against {rms_without}: {}",
+        t.said
+    );
 }

@@ -532,34 +532,54 @@ fn fixes_at_fifty_hertz_are_thinned_to_the_designed_rate() {
     ));
 }
 
+/// The attitude and the gyro's sample interval of [`stalled`] and [`fresh_fixes`].
+const STALL_TRUTH: Euler = Euler {
+    yaw_rad: 75.0_f64.to_radians(),
+    pitch_rad: 0.0,
+    roll_rad: 0.0,
+};
+const STALL_STEP_NS: u64 = 10_000_000;
+
+/// A filter aided at rest at [`STALL_TRUTH`] (fixes at 2 Hz, the gyro at 100 Hz), then a
+/// 3 s stall: a gyro gap, `failed`. The filter and the time after the stall.
+fn stalled() -> (Ahrs, u64) {
+    let mut f = Ahrs::new(Config::default()).unwrap();
+    let mut t = at_rest(&mut f, STALL_TRUTH, 30_000, STALL_STEP_NS, 50);
+    assert_eq!(f.mode(), Mode::Aided);
+    t += 3_000_000_000;
+    f.propagate(t, &Vector3::zeros());
+    assert_eq!(f.mode(), Mode::Failed);
+    (f, t)
+}
+
+/// After [`stalled`]'s stall at `t`: 2 s of the gyro at rest and four fresh fixes of the
+/// truth, 0.5 s apart; what each fix came to.
+fn fresh_fixes(f: &mut Ahrs, mut t: u64) -> Vec<Result<Correction, Rejection>> {
+    let mut outcomes = Vec::new();
+    for k in 0..200u64 {
+        t += STALL_STEP_NS;
+        f.propagate(t, &Vector3::zeros());
+        if k % 50 == 49 {
+            outcomes.push(f.correct(t, &fix(STALL_TRUTH)));
+        }
+    }
+    outcomes
+}
+
 /// After a stall the first fix may be stale (a receiver's buffered line): the filter,
 /// failed, resets onto it. Three fresh fixes that agree with each other then outweigh that
 /// one fix, rather than the ten a settled filter asks for: the box is right again in 1.5 s,
 /// not 5.
 #[test]
 fn a_reset_onto_a_stale_fix_is_undone_by_three_that_agree() {
-    let mut f = Ahrs::new(Config::default()).unwrap();
-    let truth = Euler::from_degrees(75.0, 0.0, 0.0);
-    let step = 10_000_000u64;
-    let mut t = at_rest(&mut f, truth, 30_000, step, 50);
-    assert_eq!(f.mode(), Mode::Aided);
-    // A 3 s stall: a gyro gap, `failed`; the first fix after it is 3 s old, 2.7° off.
-    t += 3_000_000_000;
-    f.propagate(t, &Vector3::zeros());
-    assert_eq!(f.mode(), Mode::Failed);
+    let (mut f, t) = stalled();
+    // The first fix after the stall is 3 s old, 2.7° off.
     assert_eq!(
         f.correct(t, &fix(Euler::from_degrees(72.3, 0.0, 0.0))),
         Ok(Correction::Reset)
     );
     let resets = f.counters().resets;
-    let mut outcomes = Vec::new();
-    for k in 0..200u64 {
-        t += step;
-        f.propagate(t, &Vector3::zeros());
-        if k % 50 == 49 {
-            outcomes.push(f.correct(t, &fix(truth)));
-        }
-    }
+    let outcomes = fresh_fixes(&mut f, t);
     assert!(
         matches!(outcomes[0], Err(Rejection::Gated { .. })),
         "{outcomes:?}"
@@ -582,14 +602,7 @@ fn a_reset_onto_a_stale_fix_is_undone_by_three_that_agree() {
 /// gated, 5 s, before it is undone; the fault soak's suspend took 4–5 s so).
 #[test]
 fn a_burst_of_stale_fixes_after_a_stall_is_one_fix_not_six() {
-    let mut f = Ahrs::new(Config::default()).unwrap();
-    let truth = Euler::from_degrees(75.0, 0.0, 0.0);
-    let step = 10_000_000u64;
-    let mut t = at_rest(&mut f, truth, 30_000, step, 50);
-    assert_eq!(f.mode(), Mode::Aided);
-    t += 3_000_000_000;
-    f.propagate(t, &Vector3::zeros());
-    assert_eq!(f.mode(), Mode::Failed);
+    let (mut f, t) = stalled();
     // Six fixes of the last 3 s (the aircraft turning at 0.9 °/s), read at once.
     let stale = |k: u32| fix(Euler::from_degrees(72.3 + 0.45 * f64::from(k), 0.0, 0.0));
     let burst: Vec<_> = (0..6).map(|k| f.correct(t, &stale(k))).collect();
@@ -599,14 +612,7 @@ fn a_burst_of_stale_fixes_after_a_stall_is_one_fix_not_six() {
     }
     assert_eq!(f.counters().gps_too_frequent, 5);
     // Fresh fixes: the reset rests on one fix, undone by the third that agrees.
-    let mut outcomes = Vec::new();
-    for k in 0..200u64 {
-        t += step;
-        f.propagate(t, &Vector3::zeros());
-        if k % 50 == 49 {
-            outcomes.push(f.correct(t, &fix(truth)));
-        }
-    }
+    let outcomes = fresh_fixes(&mut f, t);
     assert_eq!(outcomes[2], Ok(Correction::Reset), "{outcomes:?}");
     let e = f.estimate().attitude.to_degrees_normalized();
     assert!(rotation_error_deg(&e, &[75.0, 0.0, 0.0]) < 0.05, "{e:?}");
