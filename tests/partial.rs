@@ -386,6 +386,11 @@ fn a_fix_that_cannot_be_weighed_is_refused_not_accepted() {
     assert_eq!(f.counters().gps_unusable, before.gps_unusable + 1);
     assert_eq!(f.counters().gps_accepted, before.gps_accepted);
     assert_eq!(f.estimate(), est, "a refused fix changes nothing");
-    // An ordinary fix after it is fused as before.
+    // An ordinary fix after it (the next one, 0.5 s later: one at the same instant is too
+    // frequent) is fused as before.
+    for _ in 0..10 {
+        t += 50_000_000;
+        f.propagate(t, &Vector3::zeros());
+    }
     assert!(f.correct(t, &fix(None)).is_ok());
 }
