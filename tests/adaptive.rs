@@ -216,9 +216,10 @@ fn the_mems_profile_adapts_its_noise_by_default() {
 }
 
 /// The aerobatic sequence (seed 1) with its MEMS gyro turned by `mounting_deg` (yaw, pitch,
-/// roll) against the GPS attitude's body frame, fused with `--profile mems` and
-/// `--adaptive-motion-axes`, then without the flag: the reports and summaries, the factors
-/// per axis the first says, and the test's scratch folder with the recording.
+/// roll) against the GPS attitude's body frame, fused with `--profile mems` alone (the
+/// motion noise adapted per axis is its default), then with `--adaptive-motion-axes=false`:
+/// the reports and summaries, the factors per axis the first says, and the test's scratch
+/// folder with the recording.
 struct Turned {
     with: Report,
     said: String,
@@ -240,12 +241,12 @@ fn aerobatic_turned(mounting_deg: &str) -> Turned {
             .output()
             .unwrap(),
     );
-    let (with, said) = common::fused(
+    let (with, said) = common::fused(dir.path(), &rec, &["--profile", "mems"]);
+    let (without, said_without) = common::fused(
         dir.path(),
         &rec,
-        &["--profile", "mems", "--adaptive-motion-axes"],
+        &["--profile", "mems", "--adaptive-motion-axes=false"],
     );
-    let (without, said_without) = common::fused(dir.path(), &rec, &["--profile", "mems"]);
     println!(
         "turned {mounting_deg}, per axis: {said}\n  rms {:.3}°, inside 1σ {:?}\none factor: {said_without}\n  rms {:.3}°, inside 1σ {:?}",
         with.after_first_fix.rotation_rms_deg,
@@ -268,13 +269,13 @@ fn aerobatic_turned(mounting_deg: &str) -> Turned {
     }
 }
 
-/// The motion noise adapted per axis (`fuse --adaptive-motion-axes`, off by default): the
+/// The motion noise adapted per axis (`fuse --adaptive-motion-axes`, on by default): the
 /// gyro turned 3° about x, so that the loops' pitch rate leaks 5 % into the z axis. The
 /// filter raises the motion noise on z above x and y, fuses the fixes with no reset, and
-/// says the factors; without the flag, or without a motion noise (the Horizon profile), it
-/// has none to say.
+/// says the factors; switched off, or without a motion noise (the Horizon profile), it has
+/// none to say.
 #[test]
-fn fuse_adapts_the_motion_noise_per_axis_when_asked_and_says_so() {
+fn fuse_adapts_the_motion_noise_per_axis_and_says_so() {
     let t = aerobatic_turned("3,0,0");
     let k = &t.factors;
     // Measured: ×1.00 / ×0.13 / ×8.00; (640, 6, 0) against (641, 5, 0); rms 0.216°

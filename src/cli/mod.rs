@@ -334,7 +334,8 @@ pub struct FilterArgs {
     /// Adapting the noise, also adapt the motion noise's share of each axis to that
     /// axis' own innovations (an IMU turned on its mount leaks one axis' turn into
     /// another: that axis alone then grows faster), within 1/8–8× the model's; the
-    /// summary says the factors. Off by default (docs/fusion.md says why).
+    /// summary says the factors. On by default (it acts only with a motion noise, so with
+    /// the `mems` profile); `--adaptive-motion-axes=false` switches it off.
     #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
     pub adaptive_motion_axes: Option<bool>,
     /// Estimate each gyro axis' scale-factor error (three more filter states, learnt while

@@ -104,8 +104,8 @@ pub struct Config {
     /// or arriving at once) stays gated. Rate-map and slow-error states: not widened.
     pub widen_on_evidence: bool,
     /// With [`Config::adaptive_noise`] and a motion noise, adapt the motion noise's share
-    /// of each body axis to that axis' own innovations (`--adaptive-motion-axes`; off by
-    /// default): at each fix where the motion noise since the previous one is at least a
+    /// of each body axis to that axis' own innovations (`--adaptive-motion-axes`; on by
+    /// default, acting with a motion noise: the `mems` profile's): at each fix where the motion noise since the previous one is at least a
     /// quarter of an axis' `Sᵢᵢ`, that axis' `νᵢ²/Sᵢᵢ` (1 on average when the model fits)
     /// goes into a running mean over 40 fixes (the innovation turned back to the body's
     /// axes halfway through the interval, where the error entered), and an axis whose mean
@@ -113,7 +113,7 @@ pub struct Config {
     /// by 2^¼, less than 1/1.3× stepped down, within 1/8–8× the model's. The scalar rule
     /// sets the level; this one the shape, for a gyro whose error in motion shows on one
     /// axis more than the others (an IMU turned 2–3° on its mount leaks the yaw rate into
-    /// pitch). Not the default: the simulator's aerobatic sequence with the gyro turned 3°
+    /// pitch). Its price on the simulator: the aerobatic sequence with the gyro turned 3°
     /// about z is 9 % worse with it, and the flight so turned 55.0 → 52.5 % inside 1σ in
     /// roll (docs/fusion.md). The factors:
     /// [`crate::Ahrs::motion_axis_scale`].
@@ -300,7 +300,7 @@ impl Default for Config {
             estimate_delay: false,
             adaptive_noise: false,
             widen_on_evidence: true,
-            adaptive_motion_axes: false,
+            adaptive_motion_axes: true,
             rate_map_states: None,
             motion_noise: 0.0,
             motion_noise_own_axis: None,
@@ -367,7 +367,7 @@ pub struct FilterOptions {
     /// `None`: yes.
     pub widen_on_evidence: Option<bool>,
     /// Adapt the motion noise per axis (see [`Config::adaptive_motion_axes`]); `None`:
-    /// no.
+    /// yes.
     pub adaptive_motion_axes: Option<bool>,
     /// Scale-factor (and misalignment) states (see [`Config::rate_map_states`]).
     pub rate_map_states: Option<RateMapStates>,
@@ -418,7 +418,7 @@ impl FilterOptions {
             .adaptive_noise
             .unwrap_or_else(|| profile.adapts_noise() && !self.paper);
         cfg.widen_on_evidence = self.widen_on_evidence.unwrap_or(true);
-        cfg.adaptive_motion_axes = self.adaptive_motion_axes.unwrap_or(false);
+        cfg.adaptive_motion_axes = self.adaptive_motion_axes.unwrap_or(true);
         cfg.rate_map_states = self.rate_map_states;
         cfg.motion_noise = self.motion_noise.unwrap_or_else(|| profile.motion_noise());
         cfg.motion_noise_own_axis = self.motion_noise_own_axis;

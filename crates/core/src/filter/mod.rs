@@ -1908,7 +1908,7 @@ mod widen_tests {
     /// [`Config::adaptive_motion_axes`] finds the axis a leak shows on: the turn of
     /// [`fly`] with the gyro's y axis reading 3, 5 or 7 % of the z rate (either sign) puts
     /// the motion noise's factor on y at the top of its bound and those on x and z below 1;
-    /// with no leak (exact fixes, no error to see) every factor stays 1. Off by default.
+    /// with no leak (exact fixes, no error to see) every factor stays 1. On by default.
     #[test]
     fn the_motion_noise_per_axis_goes_to_the_axis_a_leak_shows_on() {
         for leak in [0.03, 0.05, -0.05, 0.07] {
@@ -1934,7 +1934,13 @@ mod widen_tests {
             ..Config::default()
         })
         .unwrap();
-        assert_eq!(default.motion_axis_scale(), None);
+        assert_eq!(default.motion_axis_scale(), Some([1.0; 3]));
+        let off = Ahrs::new(Config {
+            adaptive_motion_axes: false,
+            ..*default.config()
+        })
+        .unwrap();
+        assert_eq!(off.motion_axis_scale(), None);
     }
 
     #[test]
