@@ -1907,8 +1907,9 @@ mod widen_tests {
 
     /// [`Config::adaptive_motion_axes`] finds the axis a leak shows on: the turn of
     /// [`fly`] with the gyro's y axis reading 3, 5 or 7 % of the z rate (either sign) puts
-    /// the motion noise's factor on y at the top of its bound and those on x and z below 1;
-    /// with no leak (exact fixes, no error to see) every factor stays 1. On by default.
+    /// the motion noise's factor on y at the top of its bound and those on x and z at a
+    /// quarter of it or less; with no leak (exact fixes, no error to see) every factor
+    /// stays 1. On by default.
     #[test]
     fn the_motion_noise_per_axis_goes_to_the_axis_a_leak_shows_on() {
         for leak in [0.03, 0.05, -0.05, 0.07] {
@@ -1918,8 +1919,8 @@ mod widen_tests {
             println!(
                 "leak {leak}: factors {k:?}, {c:?}, pitch inside 1σ {inside:.3}; one factor {c_off:?}, {inside_off:.3}"
             );
-            // Measured: 0.30 (0.12 at 7 %) / 8 / 0.125; pitch inside 1σ 57 → 67 % (3 %),
-            // 67 → 64 % (5 %), 63 → 70 % (7 %).
+            // Measured: 1 / 8 / 1 (3 %), 1 / 8 / 0.71 (5 %), 1 / 8 / 0.25 (7 %); pitch inside
+            // 1σ 57 → 67 % (3 %), 67 → 62 % (5 %), 63 → 73 % (7 %).
             assert!(
                 k[1] >= 4.0 && k[1] >= 4.0 * k[0].max(k[2]),
                 "leak {leak}: {k:?}"
