@@ -312,7 +312,7 @@ fn the_per_axis_motion_noise_goes_to_the_axes_the_leak_enters_by() {
     let t = aerobatic_turned("0,0,3");
     let k = &t.factors;
     // Measured: ×8 / ×8 / ×0.12; (643, 3, 0) against (644, 2, 0); rms 0.322° against
-    // 0.296° (the rule costs this flight 9 %: why it is not the default).
+    // 0.296° (the rule costs this flight 9 %, its price as the `mems` default).
     assert!(
         k[2] < 1.0 && k[0] > 4.0 * k[2] && k[1] > 4.0 * k[2],
         "{k:?}"

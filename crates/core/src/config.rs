@@ -105,17 +105,17 @@ pub struct Config {
     pub widen_on_evidence: bool,
     /// With [`Config::adaptive_noise`] and a motion noise, adapt the motion noise's share
     /// of each body axis to that axis' own innovations (`--adaptive-motion-axes`; on by
-    /// default, acting with a motion noise: the `mems` profile's): at each fix where the motion noise since the previous one is at least a
-    /// quarter of an axis' `Sᵢᵢ`, that axis' `νᵢ²/Sᵢᵢ` (1 on average when the model fits)
-    /// goes into a running mean over 40 fixes (the innovation turned back to the body's
-    /// axes halfway through the interval, where the error entered), and an axis whose mean
-    /// is more than 1.3× the three axes' median has its motion-noise variance stepped up
-    /// by 2^¼, less than 1/1.3× stepped down, within 1/8–8× the model's. The scalar rule
-    /// sets the level; this one the shape, for a gyro whose error in motion shows on one
-    /// axis more than the others (an IMU turned 2–3° on its mount leaks the yaw rate into
-    /// pitch). Its price on the simulator: the aerobatic sequence with the gyro turned 3°
-    /// about z is 9 % worse with it, and the flight so turned 55.0 → 52.5 % inside 1σ in
-    /// roll (docs/fusion.md). The factors:
+    /// default, acting with a motion noise: the `mems` profile's): at each fix where the
+    /// motion noise since the previous one is at least a quarter of an axis' `Sᵢᵢ`, that
+    /// axis' `νᵢ²/Sᵢᵢ` (1 on average when the model fits) goes into a running mean over 40
+    /// fixes (the innovation turned back to the body's axes halfway through the interval,
+    /// where the error entered), and an axis whose mean is more than 1.3× the three axes'
+    /// median has its motion-noise variance stepped up by 2^¼, less than 1/1.3× stepped
+    /// down, within 1/8–8× the model's. The scalar rule sets the level; this one the shape,
+    /// for a gyro whose error in motion shows on one axis more than the others (an IMU
+    /// turned 2–3° on its mount leaks the yaw rate into pitch). Its price on the simulator:
+    /// the aerobatic sequence with the gyro turned 3° about z is 9 % worse with it, and the
+    /// flight so turned 55.0 → 52.5 % inside 1σ in roll (docs/fusion.md). The factors:
     /// [`crate::Ahrs::motion_axis_scale`].
     pub adaptive_motion_axes: bool,
     /// States for the gyro's scale-factor errors (and, with `misalignment`, its cross-axis

@@ -1469,12 +1469,12 @@ impl Ahrs {
     /// motion noise that fold added kept for [`Ahrs::adapt_motion_axes`], with half the
     /// turn it covered); on schedule, nothing (and no motion noise to weigh).
     fn fold_for_fix(&mut self, t_ns: u64, on_schedule: bool) {
+        if on_schedule {
+            self.fix_motion_var = Vector3::zeros();
+            return;
+        }
         let start = self.cov.q_at_t;
-        self.fix_motion_var = if on_schedule {
-            Vector3::zeros()
-        } else {
-            self.fold_covariance(t_ns)
-        };
+        self.fix_motion_var = self.fold_covariance(t_ns);
         if self.adapts_motion_axes() {
             let turned = rotation_vector(&(start.inverse() * self.quaternion()));
             self.fix_half_turn = quat_exp(&(turned * 0.5)).to_rotation_matrix().into_inner();
