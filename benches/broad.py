@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""`python3 benches/broad.py [--outage] [--adaptive] [--fuse-arg ARG ...] [--consistency]`: the two BROAD trials in shared/data/broad (real MEMS
+"""`python3 benches/broad.py [--outage] [--adaptive] [--fuse-arg ARG ...] [--consistency] [--seeds N]`: the two BROAD trials in shared/data/broad (real MEMS
 IMU, optical truth; Laidig et al., Data 6(7):72, 2021, CC BY 4.0) through `fuse` and `eval`,
 with every gyro profile. Prints Markdown for docs/fusion.md's table of real logs.
 
@@ -10,7 +10,10 @@ plus the simulator's GPS noise (0.2 / 0.1 / 0.15° 1σ, seeded), as tests/real_d
 for the Xsens log. `--adaptive` fuses with `--adaptive-noise`; each `--fuse-arg` is passed
 to `fuse` too (`--fuse-arg=--scale-states`). Frames (shared/data/broad/README.md): the body turned 180° about x
 (F = diag(1, −1, −1)), ENU to NED. `--outage` leaves the fixes out from 60 s to 90 s and
-adds a column: how long after the fixes return the filter is `aided` again.
+adds a column: how long after the fixes return the filter is `aided` again. `--seeds N`
+fuses each trial with the `mems` profile alone, N times, each with its own draw of the GPS
+noise (the first the tables' own), and counts the runs that meet every target the issue
+"today's gyros" sets (real_log.meets, rms ≤ 0.3°).
 `--consistency` instead says how well the gyro and the optical truth agree with each other,
 no filter: from each truth sample, the gyro integrated (shifted by the delay that fits
 best) over a span, against the truth at its end, per span and rate.
@@ -26,17 +29,19 @@ import sys
 import tempfile
 from pathlib import Path
 
-from real_log import HEADER, RULE, ROOT, euler_deg, row, start
+from real_log import HEADER, RULE, ROOT, euler_deg, figures, format_row, meets, start
 
 DATA = ROOT.parent / "shared" / "data" / "broad"
 TRIALS = ["05_undisturbed_slow_rotation_with_breaks_B", "07_undisturbed_fast_rotation_B"]
 GPS_SIGMA_DEG = (0.2, 0.1, 0.15)
+# The issue's rotation rms target for BROAD, °.
+RMS_TARGET_DEG = 0.3
 
 
-def convert(trial, out, outage):
+def convert(trial, out, outage, seed=1):
     import h5py
 
-    rng = random.Random(1)
+    rng = random.Random(seed)
     with h5py.File(DATA / f"{trial}.hdf5", "r") as h:
         gyr = h["imu_gyr"][:]
         acc = h["imu_acc"][:]
@@ -172,25 +177,40 @@ def main():
     ap.add_argument("--fuse-arg", action="append", default=[], help="one more argument for fuse")
     ap.add_argument("--consistency", action="store_true",
                     help="the gyro against the truth, no filter (see the module's text)")
+    ap.add_argument("--seeds", type=int, default=1,
+                    help="the mems profile alone, this many draws of the GPS noise each")
     args = ap.parse_args()
     if args.consistency:
         consistency()
         return
+    if args.seeds < 1:
+        raise SystemExit("--seeds: at least 1")
     work = Path(tempfile.mkdtemp(prefix="glass-broad-"))
     again = " aided again after the outage |" if args.outage else ""
     print(HEADER + again)
     print(RULE + ("---|" if args.outage else ""))
+    met = {}
     for trial in TRIALS:
-        raw = work / f"{trial}.mcap"
-        secs = convert(trial, raw, args.outage)
-        for profile in ["horizon", "fog", "mems"]:
-            fused = work / f"{trial}-{profile}.mcap"
-            extra = (["--adaptive-noise"] if args.adaptive else []) + args.fuse_arg
-            print(row(f"{trial[:2]} ({secs:.0f} s)", profile, raw, fused, *extra), end="")
-            if args.outage:
-                s = aided_again_s(fused)
-                print(" never |" if s is None else f" {s:.1f} s |", end="")
-            print()
+        for k in range(args.seeds):
+            raw = work / f"{trial}.mcap"
+            # Seed 1 is the tables' draw of the GPS noise; `--seeds` adds 2, 3, …
+            secs = convert(trial, raw, args.outage, seed=k + 1)
+            for profile in ["horizon", "fog", "mems"] if args.seeds == 1 else ["mems"]:
+                fused = work / f"{trial}-{profile}.mcap"
+                extra = (["--adaptive-noise"] if args.adaptive else []) + args.fuse_arg
+                fig = figures(profile, raw, fused, *extra)
+                name = f"{trial[:2]} ({secs:.0f} s)"
+                if args.seeds > 1:
+                    name += f", GPS noise {k + 1}"
+                    met.setdefault(trial[:2], []).append(meets(fig, RMS_TARGET_DEG))
+                print(format_row(name, profile, fig), end="")
+                if args.outage:
+                    s = aided_again_s(fused)
+                    print(" never |" if s is None else f" {s:.1f} s |", end="")
+                print()
+    if not args.outage:
+        for trial, got in met.items():
+            print(f"\n{trial}, mems: every target met on {sum(got)} of {len(got)} GPS noise seeds")
 
 
 if __name__ == "__main__":

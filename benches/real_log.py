@@ -64,18 +64,44 @@ HEADER = ("| trial | profile | fixes fused | resets | modes (share of samples) |
 RULE = "|---|---|---|---|---|---|---|"
 
 
+def figures(profile, raw, fused, *args):
+    """`fuse` and `eval` on `raw` with `--profile profile` and `args`: the figures a row
+    shows, as a dict."""
+    accepted, gated, resets = fuse(raw, fused, "--profile", profile, *args)
+    rep = json.loads(run("eval", fused, "--json").stdout)
+    after = rep["after_first_fix"]
+    return {"accepted": accepted, "gated": gated, "resets": resets, "modes": rep["modes"],
+            "rms": after["rotation_rms_deg"], "max": after["rotation_max_deg"],
+            "inside": rep.get("within_1sigma") or {}}
+
+
+def meets(fig, rms_limit_deg):
+    """Whether a run meets every target "today's gyros" sets a real log: at least 95 % of
+    its fixes fused, no reset, `aided` reached, the truth inside the 1σ 55–80 % of the time
+    on each axis and the rotation rms within `rms_limit_deg`."""
+    fixes = fig["accepted"] + fig["gated"]
+    inside = [fig["inside"].get(a) for a in ("yaw", "pitch", "roll")]
+    return (fixes > 0 and fig["accepted"] >= 0.95 * fixes and fig["resets"] == 0
+            and fig["modes"].get("aided", 0) > 0
+            and all(v is not None and 0.55 <= v <= 0.80 for v in inside)
+            and fig["rms"] <= rms_limit_deg)
+
+
+def format_row(name, profile, fig):
+    """The table's row (no newline) for `figures`' dict."""
+    total = sum(fig["modes"].values()) or 1
+    modes = ", ".join(f"{k} {100 * v / total:.0f} %" for k, v in
+                      sorted(fig["modes"].items(), key=lambda kv: -kv[1]))
+    inside = fig["inside"]
+    inside_txt = " / ".join(f"{100 * inside.get(a, float('nan')):.1f}"
+                            for a in ("yaw", "pitch", "roll")) if inside else "-"
+    accepted = fig["accepted"]
+    return (f"| {name} | {profile} | {accepted} of {accepted + fig['gated']} | "
+            f"{fig['resets']} | {modes} | {fig['rms']:.2f} / {fig['max']:.2f} | "
+            f"{inside_txt} % |")
+
+
 def row(name, profile, raw, fused, *args):
     """`fuse` and `eval` on `raw` with `--profile profile` and `args`: the table's row (no
     newline)."""
-    accepted, gated, resets = fuse(raw, fused, "--profile", profile, *args)
-    rep = json.loads(run("eval", fused, "--json").stdout)
-    total = sum(rep["modes"].values()) or 1
-    modes = ", ".join(f"{k} {100 * v / total:.0f} %" for k, v in
-                      sorted(rep["modes"].items(), key=lambda kv: -kv[1]))
-    after = rep["after_first_fix"]
-    inside = rep.get("within_1sigma") or {}
-    inside_txt = " / ".join(f"{100 * inside.get(a, float('nan')):.0f}"
-                            for a in ("yaw", "pitch", "roll")) if inside else "-"
-    return (f"| {name} | {profile} | {accepted} of {accepted + gated} | {resets} | "
-            f"{modes} | {after['rotation_rms_deg']:.2f} / {after['rotation_max_deg']:.2f} | "
-            f"{inside_txt} % |")
+    return format_row(name, profile, figures(profile, raw, fused, *args))

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """`python3 benches/repoimu.py DIR [--trials GLOB] [--profile P ...] [--fuse-arg ARG ...]
-[--consistency] [--floor] [--trim-from-others]`: RepoIMU's T-stick trials (Szczęsna et al.,
-"Reference data set for accuracy evaluation of orientation estimation algorithms for
-inertial motion capture systems", ICCVG 2016; an Xsens-class IMU at 100 Hz waved by hand
+[--seeds N] [--consistency] [--floor] [--trim-from-others]`: RepoIMU's T-stick trials
+(Szczęsna et al., "Reference data set for accuracy evaluation of orientation estimation
+algorithms for inertial motion capture systems", ICCVG 2016; an Xsens-class IMU at 100 Hz waved by hand
 through every orientation, Vicon truth) through `fuse` and `eval`. DIR is a checkout of
 github.com/agnieszkaszczesna/RepoIMU (its `TStick/` folder). The data states no licence, so
 it is not shipped here: the script reads it where it lies. Prints Markdown for
@@ -11,9 +11,11 @@ docs/fusion.md's table of real logs.
 Each trial becomes a recording (the official Python `mcap` writer, our schemas):
 `/imu/gyro` and `/imu/accel` at 100 Hz; `/truth/attitude` from the Vicon quaternion every
 sample; `/gps/attitude` at 2 Hz made from it plus the simulator's GPS noise (0.2 / 0.1 /
-0.15° 1σ, seeded), as benches/broad.py does for BROAD. Frames: the IMU reads +g on its z
-axis at rest (z up), so the body is the IMU turned 180° about x (F = diag(1, −1, −1)); the
-Vicon frame is z up as well and is turned the same way into a north-east-down one (its
+0.15° 1σ, seeded), as benches/broad.py does for BROAD. `--seeds N` fuses each trial N
+times, each with its own draw of that noise (the first the trial's own seed), and counts
+the runs that meet every target the issue "today's gyros" sets (real_log.meets, rms ≤
+0.35°). Frames: the IMU reads +g on its z axis at rest (z up), so the body is the IMU
+turned 180° about x (F = diag(1, −1, −1)); the Vicon frame is z up as well and is turned the same way into a north-east-down one (its
 heading is arbitrary, which a GPS attitude made from it shares). `--consistency` checks
 those frames, no filter: the gyro integrated over 0.5 s from the truth against the truth
 there, with the quaternion as given and conjugated. `--floor`, no filter either: from the
@@ -37,10 +39,14 @@ import sys
 import tempfile
 from pathlib import Path
 
-from real_log import HEADER, RULE, euler_deg, row, run, start
+from real_log import HEADER, RULE, euler_deg, figures, format_row, meets, row, run, start
 
 GPS_SIGMA_DEG = (0.2, 0.1, 0.15)
 RATE_HZ = 100.0
+# The issue's rotation rms target for RepoIMU, °.
+RMS_TARGET_DEG = 0.35
+# `--seeds`: the k-th seed of a trial is its own (from its name) plus k times this.
+SEED_STRIDE = 1000
 
 
 def read(path):
@@ -225,6 +231,8 @@ def main():
     ap.add_argument("--consistency", action="store_true")
     ap.add_argument("--floor", action="store_true",
                     help="the gyro from the truth at each fix against the truth, by rate")
+    ap.add_argument("--seeds", type=int, default=1,
+                    help="runs per trial, each with its own draw of the GPS noise")
     ap.add_argument("--trim-from-others", action="store_true",
                     help="the profile with the trim the Test's other trials learnt")
     args = ap.parse_args()
@@ -251,20 +259,35 @@ def main():
             a, b = consistency(rows, False), consistency(rows, True)
             print(f"| {path.stem} | {a[0]:.2f} / {a[1]:.2f} | {b[0]:.2f} / {b[1]:.2f} |")
         return
+    if args.seeds < 1:
+        raise SystemExit("--seeds: at least 1")
     work = Path(tempfile.mkdtemp(prefix="glass-repoimu-"))
     if args.trim_from_others:
+        if args.seeds != 1:
+            raise SystemExit("--seeds: not with --trim-from-others")
         return trimmed(files, work, args.profile or ["mems"], args.fuse_arg)
     print(HEADER)
     print(RULE)
+    met = {}
     for path in files:
-        raw = work / f"{path.stem}.mcap"
-        # The GPS noise's seed from the trial's name, whatever else is run.
-        seed = int("".join(c for c in path.stem if c.isdigit()))
-        secs = convert(read(path), raw, seed)
-        for profile in args.profile or ["mems"]:
-            fused = work / f"{path.stem}-{profile}.mcap"
-            name = f"{path.stem.replace('TStick_', '')} ({secs:.0f} s)"
-            print(row(name, profile, raw, fused, *args.fuse_arg), flush=True)
+        rows = read(path)
+        for k in range(args.seeds):
+            raw = work / f"{path.stem}.mcap"
+            # The GPS noise's seed from the trial's name, whatever else is run; the k-th
+            # of `--seeds` that plus k strides.
+            seed = int("".join(c for c in path.stem if c.isdigit())) + k * SEED_STRIDE
+            secs = convert(rows, raw, seed)
+            for profile in args.profile or ["mems"]:
+                fused = work / f"{path.stem}-{profile}.mcap"
+                name = f"{path.stem.replace('TStick_', '')} ({secs:.0f} s)"
+                if args.seeds > 1:
+                    name += f", GPS noise {k + 1}"
+                fig = figures(profile, raw, fused, *args.fuse_arg)
+                met.setdefault(profile, []).append(meets(fig, RMS_TARGET_DEG))
+                print(format_row(name, profile, fig), flush=True)
+    for profile, got in met.items():
+        print(f"\n{profile}: every target met on {sum(got)} of {len(got)} runs "
+              f"({len(files)} trials × {args.seeds} GPS noise seeds)")
 
 
 if __name__ == "__main__":
