@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""`python3 benches/broad.py [--outage] [--adaptive] [--fuse-arg ARG ...] [--consistency] [--seeds N]`: the two BROAD trials in shared/data/broad (real MEMS
+"""`python3 benches/broad.py [--outage] [--adaptive] [--fuse-arg ARG ...] [--consistency]
+[--seeds N] [--reference-noise]`: the two BROAD trials in shared/data/broad (real MEMS
 IMU, optical truth; Laidig et al., Data 6(7):72, 2021, CC BY 4.0) through `fuse` and `eval`,
 with every gyro profile. Prints Markdown for docs/fusion.md's table of real logs.
 
@@ -13,7 +14,11 @@ to `fuse` too (`--fuse-arg=--scale-states`). Frames (shared/data/broad/README.md
 adds a column: how long after the fixes return the filter is `aided` again. `--seeds N`
 fuses each trial with the `mems` profile alone, N times, each with its own draw of the GPS
 noise (the first the tables' own), and counts the runs that meet every target the issue
-"today's gyros" sets (real_log.meets, rms ≤ 0.3°).
+"today's gyros" sets (real_log.meets, rms ≤ 0.3°). `--reference-noise` measures the
+optical reference's own noise where the IMU lies still (its turn over 20–500 ms less the
+gyro's), then fuses each draw (`--seeds`) with `mems` and gives the 1σ coverage at rest and
+moving, as measured and as a filter exactly as sure as it says would see it against a
+reference that noisy.
 `--consistency` instead says how well the gyro and the optical truth agree with each other,
 no filter: from each truth sample, the gyro integrated (shifted by the delay that fits
 best) over a span, against the truth at its end, per span and rate.
@@ -170,6 +175,118 @@ def consistency():
                   f"{rms(speed >= 0):.3f} / {rms(speed > 300):.3f} / {rms(speed < 50):.3f} |")
 
 
+REST_DPS = 1.0
+REFERENCE_SPANS_S = (0.02, 0.1, 0.5)
+
+
+def log_batch(m):
+    """Rotation vectors of rotation matrices (N, 3, 3), rad."""
+    import numpy as np
+    c = np.clip((np.trace(m, axis1=1, axis2=2) - 1) / 2, -1, 1)
+    th = np.arccos(c)
+    v = np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1]], 1) / 2
+    k = np.where(th > 1e-12, th / np.where(th > 1e-12, np.sin(th), 1.0), 1.0)
+    return v * k[:, None]
+
+
+def reference_noise(trial):
+    """The optical reference's own noise where the IMU lies still (the gyro below REST_DPS
+    over the whole span, its median there taken as the bias): per span of
+    REFERENCE_SPANS_S, the reference's turn over it less the gyro's, per body axis x / y / z,
+    rms / √2 (°): the noise of one reference sample if it is white at that span."""
+    import h5py
+    import numpy as np
+    with h5py.File(DATA / f"{trial}.hdf5", "r") as h:
+        g = h["imu_gyr"][:]
+        quat = h["opt_quat"][:]
+        rate = float(h.attrs["sampling_rate"])
+    gyr = np.stack([g[:, 0], -g[:, 1], -g[:, 2]], 1)
+    rot = rotations(quat)
+    good = np.isfinite(rot).all(axis=(1, 2)) & np.isfinite(gyr).all(axis=1)
+    speed = np.degrees(np.linalg.norm(np.where(good[:, None], gyr, np.inf), axis=1))
+    bias = np.median(gyr[speed < REST_DPS], axis=0)
+    turned = np.concatenate([np.zeros((1, 3)), np.cumsum((gyr - bias) / rate, axis=0)])
+    got = {}
+    for span_s in REFERENCE_SPANS_S:
+        n = int(round(span_s * rate))
+        # The largest speed over each span [i, i + n], by a running maximum of n + 1.
+        most = speed[: len(speed) - n].copy()
+        for k in range(1, n + 1):
+            most = np.maximum(most, speed[k: len(speed) - n + k])
+        starts = np.nonzero(most < REST_DPS)[0]
+        rel = np.einsum("nji,njk->nik", rot[starts], rot[starts + n])
+        d = log_batch(rel) - (turned[starts + n + 1] - turned[starts + 1])
+        got[span_s] = (len(starts), np.degrees(np.sqrt(np.mean(d ** 2, axis=0) / 2)))
+    return got
+
+
+def coverage_against(fused, noise_xyz_deg):
+    """Inside 1σ (yaw / pitch / roll, %) where the truth's pitch is within 30°, at rest and
+    moving (the bias-corrected gyro below or above REST_DPS): as measured, and as a filter
+    exactly as sure as it says would see it against a reference with `noise_xyz_deg` (per
+    body axis, turned into the Euler angles' at each sample's attitude)."""
+    import numpy as np
+    from mcap.reader import make_reader
+    got = {"/truth/attitude": {}, "/imu/gyro": {}, "/ahrs/attitude": {}}
+    with open(fused, "rb") as f:
+        for _, c, m in make_reader(f).iter_messages(topics=list(got)):
+            got[c.topic][m.log_time] = json.loads(m.data)
+    tru, gyr, est = got["/truth/attitude"], got["/imu/gyro"], got["/ahrs/attitude"]
+    ts = [t for t in sorted(est) if t in tru and t in gyr and est[t]["mode"] != "aligning"]
+    wrap = lambda a: (a + 180.0) % 360.0 - 180.0
+    err = np.array([[wrap(est[t]["yaw_deg"] - tru[t]["yaw_deg"]),
+                     est[t]["pitch_deg"] - tru[t]["pitch_deg"],
+                     wrap(est[t]["roll_deg"] - tru[t]["roll_deg"])] for t in ts])
+    sig = np.array([est[t]["sigma_deg"] for t in ts])
+    w = np.array([[gyr[t][k] - est[t][b] for k, b in
+                   (("p_dps", "bias_p_dps"), ("q_dps", "bias_q_dps"), ("r_dps", "bias_r_dps"))]
+                  for t in ts])
+    th = np.radians([tru[t]["pitch_deg"] for t in ts])
+    ph = np.radians([tru[t]["roll_deg"] for t in ts])
+    # Euler errors from body-axis ones: the rows of the Euler-rate map, squared.
+    sx, sy, sz = (np.asarray(noise_xyz_deg) ** 2)
+    ref_var = np.stack([
+        (np.sin(ph) ** 2 * sy + np.cos(ph) ** 2 * sz) / np.cos(th) ** 2,
+        np.cos(ph) ** 2 * sy + np.sin(ph) ** 2 * sz,
+        sx + np.tan(th) ** 2 * (np.sin(ph) ** 2 * sy + np.cos(ph) ** 2 * sz)], 1)
+    erf = np.vectorize(math.erf)
+    level = np.abs(np.degrees(th)) < 30.0
+    rest = np.linalg.norm(w, axis=1) < REST_DPS
+    rows = {}
+    for name, m in (("at rest", level & rest), ("moving", level & ~rest)):
+        inside = 100 * (np.abs(err[m]) <= sig[m]).mean(0)
+        expect = 100 * erf(sig[m] / np.sqrt(2 * (sig[m] ** 2 + ref_var[m]))).mean(0)
+        rows[name] = (int(m.sum()), inside, expect, np.sqrt((sig[m] ** 2).mean(0)),
+                      np.sqrt((err[m] ** 2).mean(0)))
+    return rows
+
+
+def reference(seeds, extra):
+    """`--reference-noise`: the optical reference's noise at rest, then each draw's 1σ
+    coverage at rest and moving against what an exactly honest filter would show."""
+    work = Path(tempfile.mkdtemp(prefix="glass-broad-"))
+    print("| trial | span | spans at rest | reference less gyro, rms / √2, ° (body x / y / z) |")
+    print("|---|---|---|---|")
+    noise = {}
+    for trial in TRIALS:
+        for span_s, (n, v) in reference_noise(trial).items():
+            noise.setdefault(trial, v)
+            print(f"| {trial[:2]} | {1000 * span_s:.0f} ms | {n} | "
+                  + " / ".join(f"{x:.3f}" for x in v) + " |")
+    print()
+    print("| trial | draw | where | samples | inside 1σ, % (yaw / pitch / roll) | an exactly honest filter, % | 1σ rms ° | error rms ° |")
+    print("|---|---|---|---|---|---|---|---|")
+    fmt = lambda v, d: " / ".join(f"{x:.{d}f}" for x in v)
+    for trial in TRIALS:
+        for k in range(seeds):
+            raw, fused = work / f"{trial}.mcap", work / f"{trial}-mems.mcap"
+            convert(trial, raw, False, seed=k + 1)
+            figures("mems", raw, fused, *extra)
+            for name, (n, inside, expect, sig, err) in coverage_against(fused, noise[trial]).items():
+                print(f"| {trial[:2]} | {k + 1} | {name} | {n} | {fmt(inside, 1)} | "
+                      f"{fmt(expect, 1)} | {fmt(sig, 3)} | {fmt(err, 3)} |", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--outage", action="store_true")
@@ -179,7 +296,12 @@ def main():
                     help="the gyro against the truth, no filter (see the module's text)")
     ap.add_argument("--seeds", type=int, default=1,
                     help="the mems profile alone, this many draws of the GPS noise each")
+    ap.add_argument("--reference-noise", action="store_true",
+                    help="the optical reference's own noise at rest, and what it does to the "
+                         "1σ coverage (see the module's text)")
     args = ap.parse_args()
+    if args.reference_noise:
+        return reference(args.seeds, args.fuse_arg)
     if args.consistency:
         consistency()
         return
