@@ -58,6 +58,8 @@ pub struct PassSummary {
     pub slow_error: Option<[f64; 3]>,
     /// With the motion noise adapted per axis: each body axis' variance factor at the end.
     pub motion_axis_scale: Option<[f64; 3]>,
+    /// [`glass_core::Ahrs::motion_level`] at the end.
+    pub motion_level: Option<f64>,
 }
 
 impl std::fmt::Display for PassSummary {
@@ -138,6 +140,9 @@ impl std::fmt::Display for PassSummary {
                 f,
                 "; motion noise per axis at the end ×{x:.2} / ×{y:.2} / ×{z:.2} (variance, x / y / z)"
             )?;
+        }
+        if let Some(level) = self.motion_level {
+            write!(f, "; motion noise level at the end ×{level:.3} (variance)")?;
         }
         if let Some(c) = &self.slow_error {
             write!(
@@ -273,6 +278,7 @@ pub fn pass<W: FnMut(String)>(
         summary.mounting = f.mounting_estimate();
         summary.slow_error = f.slow_error_estimate();
         summary.motion_axis_scale = f.motion_axis_scale();
+        summary.motion_level = f.motion_level();
     }
     Ok(summary)
 }

@@ -338,6 +338,14 @@ pub struct FilterArgs {
     /// the `mems` profile); `--adaptive-motion-axes=false` switches it off.
     #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
     pub adaptive_motion_axes: Option<bool>,
+    /// Adapting the noise, also adapt the motion noise's level apart from the gyro's white
+    /// noise and random walk: fixes taken after a turn that fills at least a quarter of
+    /// the innovation's variance judge the motion noise alone, the others the gyro's noise
+    /// (so turning cannot make the filter too sure of itself at rest); the summary says the
+    /// level. On by default (with a motion noise: the `mems` profile; not with rate-map or
+    /// slow-error states); `--motion-level-apart=false` switches it off.
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+    pub motion_level_apart: Option<bool>,
     /// Estimate each gyro axis' scale-factor error (three more filter states, learnt while
     /// the aircraft turns: aerobatics, a hand-held box), 1σ 1 % at the start. The
     /// estimates show on `/ahrs/attitude` (`gyro_scale_error`). Not with `--paper`.
@@ -488,6 +496,7 @@ impl FilterArgs {
             adaptive_noise: self.adaptive_noise,
             widen_on_evidence: self.widen_on_evidence,
             adaptive_motion_axes: self.adaptive_motion_axes,
+            motion_level_apart: self.motion_level_apart,
             rate_map_states,
             motion_noise: self.motion_noise.map(|pct| pct / 100.0),
             motion_noise_own_axis: self.motion_noise_own_axis.map(|pct| pct / 100.0),

@@ -118,6 +118,18 @@ pub struct Config {
     /// flight so turned 55.0 → 52.5 % inside 1σ in roll (docs/fusion.md). The factors:
     /// [`crate::Ahrs::motion_axis_scale`].
     pub adaptive_motion_axes: bool,
+    /// With [`Config::adaptive_noise`] and a motion noise, and no rate-map or slow-error
+    /// states, adapt the motion noise's level apart from the gyro's (`--motion-level-apart`;
+    /// on by default, acting with a motion noise: the `mems` profile's): a fix where the
+    /// motion noise since the previous one, at the model's level, is at least a quarter of
+    /// `tr S` steps the motion noise's own level by its NIS (the same band, steps, window
+    /// and bounds as the scalar rule), and only the other fixes step the gyro's white noise
+    /// and random walk. With one level for both, a gyro better in motion than the profile
+    /// says has its fixes in motion pull the random walk down with the motion noise, and
+    /// at rest after the turns the filter is too sure of itself (a unit test: the truth
+    /// inside the pitch and roll 1σ 30 % of the time at rest against 69 % apart; 71 % if it
+    /// never turned). The level: [`crate::Ahrs::motion_level`].
+    pub motion_level_apart: bool,
     /// States for the gyro's scale-factor errors (and, with `misalignment`, its cross-axis
     /// couplings), estimated from the fixes while the body turns (`--scale-states`,
     /// `--misalignment-states`; `crate::filter` module `rate_map`). With them the fixes are
@@ -301,6 +313,7 @@ impl Default for Config {
             adaptive_noise: false,
             widen_on_evidence: true,
             adaptive_motion_axes: true,
+            motion_level_apart: true,
             rate_map_states: None,
             motion_noise: 0.0,
             motion_noise_own_axis: None,
@@ -369,6 +382,9 @@ pub struct FilterOptions {
     /// Adapt the motion noise per axis (see [`Config::adaptive_motion_axes`]); `None`:
     /// yes.
     pub adaptive_motion_axes: Option<bool>,
+    /// Adapt the motion noise's level apart (see [`Config::motion_level_apart`]); `None`:
+    /// yes.
+    pub motion_level_apart: Option<bool>,
     /// Scale-factor (and misalignment) states (see [`Config::rate_map_states`]).
     pub rate_map_states: Option<RateMapStates>,
     /// See [`Config::motion_noise`]; `None`: the profile's ([`GyroProfile::motion_noise`]).
@@ -419,6 +435,7 @@ impl FilterOptions {
             .unwrap_or_else(|| profile.adapts_noise() && !self.paper);
         cfg.widen_on_evidence = self.widen_on_evidence.unwrap_or(true);
         cfg.adaptive_motion_axes = self.adaptive_motion_axes.unwrap_or(true);
+        cfg.motion_level_apart = self.motion_level_apart.unwrap_or(true);
         cfg.rate_map_states = self.rate_map_states;
         cfg.motion_noise = self.motion_noise.unwrap_or_else(|| profile.motion_noise());
         cfg.motion_noise_own_axis = self.motion_noise_own_axis;

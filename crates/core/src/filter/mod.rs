@@ -164,6 +164,11 @@ pub struct Ahrs {
     /// The variance factor on the gyro's random walk and the motion noise (see
     /// `adapt_noise`).
     walk_scale: f64,
+    /// [`Config::motion_level_apart`]: the running mean of the NIS (per degree of freedom)
+    /// of the fixes the motion noise fills, and the variance factor on the motion noise
+    /// they step (1 without).
+    motion_nis_mean: f64,
+    motion_level: f64,
     /// [`Config::adaptive_noise`]'s measurement of the gyro's white noise.
     white: WhiteNoise,
     /// [`Config::adaptive_motion_axes`]: each body axis' running mean of `νᵢ²/Sᵢᵢ`, and
@@ -268,6 +273,8 @@ impl Ahrs {
             run_explained: false,
             nis_factor: 1.0,
             walk_scale: 1.0,
+            motion_nis_mean: 1.0,
+            motion_level: 1.0,
             white: WhiteNoise::default(),
             axis_nis: [1.0; 3],
             axis_scale: Vector3::repeat(1.0),
@@ -808,7 +815,14 @@ impl Ahrs {
     /// for [`Ahrs::widen`].
     fn weigh_evidence(&mut self, nis: f64, innovation: &Vector3<f64>, s: &Matrix3<f64>) {
         if self.cfg.adaptive_noise {
-            self.adapt_noise(nis);
+            // Judged on the motion noise at the model's level: as the level steps down, the
+            // fixes it fills must not pass to the gyro's rule.
+            let motion = self.fix_motion_var.sum() / self.motion_level;
+            if self.splits_motion_level() && motion >= AXIS_MOTION_SHARE * s.trace() {
+                self.adapt_motion_level(nis);
+            } else {
+                self.adapt_noise(nis);
+            }
             if self.adapts_motion_axes() {
                 self.adapt_motion_axes(innovation, s);
             }
@@ -1398,6 +1412,58 @@ impl Ahrs {
         }
     }
 
+    /// Whether [`Config::motion_level_apart`] acts in this filter: adapting, with a motion
+    /// noise, in the body frame, with no rate-map or slow-error states (whose learning
+    /// changes what the fixes in motion say, as for `widen`).
+    fn splits_motion_level(&self) -> bool {
+        self.cfg.adaptive_noise
+            && self.cfg.motion_level_apart
+            && self.cfg.has_motion_noise()
+            && self.frame == ErrorFrame::Body
+            && self.gyro_map.is_none()
+            && self.slow.is_none()
+    }
+
+    /// [`Config::motion_level_apart`]: a fix the motion noise fills (at least a quarter of
+    /// `tr S` since the previous fix) into the motion noise's own running NIS mean, and a
+    /// step of its level as [`Ahrs::adapt_noise`] steps the gyro's (the same band, window
+    /// and steps, within the same bounds). The level acts on the next folds' motion
+    /// noise; no gain is designed again (the steady state holds no motion noise).
+    fn adapt_motion_level(&mut self, nis: f64) {
+        let per_dof = if nis.is_finite() {
+            nis / 3.0
+        } else {
+            f64::INFINITY
+        };
+        let gate = self.cfg.gate_chi2 / 3.0;
+        self.nis_beyond_gate = if per_dof > gate {
+            self.nis_beyond_gate.saturating_add(1)
+        } else {
+            0
+        };
+        let ratio = per_dof.min(self.nis_ratio_most());
+        self.motion_nis_mean += (ratio - self.motion_nis_mean) / NIS_WINDOW_FIXES;
+        let step = if self.motion_nis_mean > NIS_BAND.1 {
+            let doublings = (self.motion_nis_mean / NIS_BAND.1)
+                .log2()
+                .floor()
+                .clamp(0.0, 3.0);
+            NOISE_STEP.powf(doublings + 1.0)
+        } else if self.motion_nis_mean < NIS_BAND.0 {
+            1.0 / NOISE_STEP
+        } else {
+            1.0
+        };
+        self.motion_level = (self.motion_level * step).clamp(NOISE_SCALE_MIN, NOISE_SCALE_MAX);
+    }
+
+    /// With [`Config::motion_level_apart`] acting, the motion noise's variance factor on
+    /// top of the gyro's random-walk scale (1: the model's); `None` when it does not act.
+    #[must_use]
+    pub fn motion_level(&self) -> Option<f64> {
+        self.splits_motion_level().then_some(self.motion_level)
+    }
+
     /// Whether [`Config::adaptive_motion_axes`] acts in this filter: adapting, with a
     /// motion noise, in the body frame.
     fn adapts_motion_axes(&self) -> bool {
@@ -1550,13 +1616,16 @@ impl Ahrs {
             Some(CrossAxis::Full) => Vector3::zeros(),
         };
         let c2 = self.cfg.motion_noise * self.cfg.motion_noise;
-        // Adapted with the gyro's random walk (1 without `adaptive_noise`).
-        let var = c2 * self.walk_scale;
+        // Adapted with the gyro's random walk, and with `motion_level_apart` on its own
+        // (both 1 without `adaptive_noise`).
+        let var = c2 * self.walk_scale * self.motion_level;
         let per_axis = match (self.cfg.motion_noise_own_axis, states) {
             // The scale-factor part apart: the turn about the axis itself at its own 1σ;
             // with rate-map states, what they cannot learn of it (a scale that is not one
             // number: another for a turn one way than the other, or at another rate).
-            (Some(o), _) => (cross * c2 + sq * (o * o)).map(|v| v * self.walk_scale),
+            (Some(o), _) => {
+                (cross * c2 + sq * (o * o)).map(|v| v * self.walk_scale * self.motion_level)
+            }
             (None, None) => Vector3::repeat(total) * var,
             (None, Some(CrossAxis::Full)) => return None,
             (None, Some(_)) => cross * var,
@@ -1841,16 +1910,23 @@ mod widen_tests {
     /// with the gyro's y axis reading 3 % of the z rate (a mounting the model does not
     /// know: `RepoIMU`'s Test04 leaks 5–7 % of 15–20 °/s); exact fixes at 2 Hz, those at
     /// the samples `wrong` 5° off in yaw. The counters, and the largest attitude error
-    /// after 20 s, °.
+    /// after 20 s, °. The motion noise adapted neither per axis nor in its level apart:
+    /// widening weighed alone.
     fn fly(widen: bool, leak: f64, wrong: &[u64]) -> (Counters, f64) {
-        let (counters, worst, _, _) = fly_with(widen, false, leak, wrong);
+        let (counters, worst, _, _) = fly_with(widen, false, false, leak, wrong);
         (counters, worst)
     }
 
-    /// [`fly`], adapting the motion noise per axis or not (`axes`); also the share of the
-    /// samples after 20 s whose pitch error lies inside the reported pitch 1σ, and the
-    /// filter at the end.
-    fn fly_with(widen: bool, axes: bool, leak: f64, wrong: &[u64]) -> (Counters, f64, f64, Ahrs) {
+    /// [`fly`], adapting the motion noise per axis or not (`axes`), its level apart or not
+    /// (`level`); also the share of the samples after 20 s whose pitch error lies inside
+    /// the reported pitch 1σ, and the filter at the end.
+    fn fly_with(
+        widen: bool,
+        axes: bool,
+        level: bool,
+        leak: f64,
+        wrong: &[u64],
+    ) -> (Counters, f64, f64, Ahrs) {
         let noise: NoiseModel = GyroProfile::Mems.noise_model();
         let mut f = Ahrs::new(Config {
             noise,
@@ -1858,6 +1934,7 @@ mod widen_tests {
             motion_noise: 0.01,
             widen_on_evidence: widen,
             adaptive_motion_axes: axes,
+            motion_level_apart: level,
             ..Config::default()
         })
         .unwrap();
@@ -1913,8 +1990,8 @@ mod widen_tests {
     #[test]
     fn the_motion_noise_per_axis_goes_to_the_axis_a_leak_shows_on() {
         for leak in [0.03, 0.05, -0.05, 0.07] {
-            let (c, _, inside, f) = fly_with(true, true, leak, &[]);
-            let (c_off, _, inside_off, _) = fly_with(true, false, leak, &[]);
+            let (c, _, inside, f) = fly_with(true, true, true, leak, &[]);
+            let (c_off, _, inside_off, _) = fly_with(true, false, true, leak, &[]);
             let k = f.motion_axis_scale().unwrap();
             println!(
                 "leak {leak}: factors {k:?}, {c:?}, pitch inside 1σ {inside:.3}; one factor {c_off:?}, {inside_off:.3}"
@@ -1927,7 +2004,7 @@ mod widen_tests {
             );
             assert_eq!(c.resets, 0, "leak {leak}: {c:?}");
         }
-        let (_, _, _, f) = fly_with(true, true, 0.0, &[]);
+        let (_, _, _, f) = fly_with(true, true, true, 0.0, &[]);
         assert_eq!(f.motion_axis_scale(), Some([1.0; 3]));
         let default = Ahrs::new(Config {
             adaptive_noise: true,
@@ -1959,6 +2036,11 @@ mod widen_tests {
             on.gps_gated * 2 < off.gps_gated && worst_on < worst_off,
             "{on:?} {off:?}"
         );
+        // With the motion noise's level adapted apart as well (the default): measured 7
+        // widened, 5 gated, no reset, 2.23°.
+        let (both, _, _, _) = fly_with(true, false, true, 0.03, &[]);
+        assert!(both.resets == 0 && both.gps_widened > 0, "{both:?}");
+        assert!(both.gps_gated < off.gps_gated, "{both:?} {off:?}");
     }
 
     #[test]
@@ -1980,5 +2062,119 @@ mod widen_tests {
         );
         assert_eq!(turning.resets, 0, "{turning:?}");
         assert!(worst < 3.0, "{worst}");
+    }
+}
+
+#[cfg(test)]
+mod motion_level_tests {
+    use super::Ahrs;
+    use super::white_noise::tests::gaussian;
+    use crate::attitude::{Euler, quat_exp};
+    use crate::config::Config;
+    use crate::types::GpsAttitude;
+    use crate::{GyroProfile, NoiseModel};
+    use nalgebra::{UnitQuaternion, Vector3};
+
+    /// 300 s at 100 Hz of a gyro with the `mems` profile's white noise and no error in
+    /// motion (so the profile's 1 % motion noise is too large for it): at rest, then (with
+    /// `turn`) from 30 s to 120 s turning at ±60 °/s about z and x in turn (reversing every
+    /// 3 s), then at rest again. Fixes at 2 Hz with the profile's GPS noise. The share of
+    /// the samples from 200 s whose pitch and roll errors lie inside their 1σ, and the
+    /// filter.
+    fn turn_then_rest(level_apart: bool, turn: bool, seed: u64) -> ([f64; 2], Ahrs) {
+        let noise: NoiseModel = GyroProfile::Mems.noise_model();
+        let mut f = Ahrs::new(Config {
+            noise,
+            adaptive_noise: true,
+            motion_noise: 0.01,
+            motion_level_apart: level_apart,
+            ..Config::default()
+        })
+        .unwrap();
+        let mut gauss = gaussian(seed);
+        let dt = 0.01;
+        let arw = noise.gyro_arw_rad_per_sqrt_sec;
+        let mut truth = UnitQuaternion::identity();
+        let (mut inside, mut samples) = ([0u32; 2], 0u32);
+        for k in 1..=30_000u64 {
+            let t = k as f64 * dt;
+            let rate = if turn && (30.0..120.0).contains(&t) {
+                let phase = ((t - 30.0) / 3.0).floor() as i64;
+                let sign = if phase % 2 == 0 { 1.0 } else { -1.0 };
+                let w = sign * 60f64.to_radians();
+                if phase % 4 < 2 {
+                    Vector3::new(0.0, 0.0, w)
+                } else {
+                    Vector3::new(w, 0.0, 0.0)
+                }
+            } else {
+                Vector3::zeros()
+            };
+            truth *= quat_exp(&(rate * dt));
+            let measured = rate + Vector3::from_fn(|i, _| gauss() * arw[i] / dt.sqrt());
+            let t_ns = k * 10_000_000;
+            f.propagate(t_ns, &measured);
+            if k % 50 == 0 {
+                let mut e = Euler::from_quaternion(&truth);
+                e.yaw_rad += gauss() * noise.gps_sigma_rad[0];
+                e.pitch_rad += gauss() * noise.gps_sigma_rad[1];
+                e.roll_rad += gauss() * noise.gps_sigma_rad[2];
+                let fix = GpsAttitude {
+                    attitude: e,
+                    valid: true,
+                    sigma_rad: None,
+                    slow_sigma_rad: None,
+                };
+                let _ = f.correct(t_ns, &fix);
+            }
+            if t >= 200.0 {
+                let est = f.estimate();
+                let want = Euler::from_quaternion(&truth);
+                let err = [
+                    est.attitude.pitch_rad - want.pitch_rad,
+                    est.attitude.roll_rad - want.roll_rad,
+                ];
+                samples += 1;
+                for (i, e) in err.iter().enumerate() {
+                    inside[i] += u32::from(e.abs() <= est.sigma_rad[i + 1]);
+                }
+            }
+        }
+        let share = inside.map(|n| f64::from(n) / f64::from(samples));
+        (share, f)
+    }
+
+    /// [`Config::motion_level_apart`]: the fixes in motion say the motion noise is too
+    /// large and step its own level down; the gyro's noise stays the fixes at rest's to
+    /// judge, so after the turns the filter at rest is as sure as it should be: over three
+    /// seeds the truth lies inside the pitch and roll 1σ 55–80 % of the time, as when it
+    /// never turned. (With one level for both, the same fixes pull the gyro's random walk
+    /// down with the motion noise, to ×0.01–1.08: measured 26–50 %, and 0 % in roll on
+    /// one seed.)
+    #[test]
+    fn the_motion_noise_s_level_apart_keeps_the_filter_honest_at_rest_after_turning() {
+        let mean = |runs: &[[f64; 2]]| runs.iter().flatten().sum::<f64>() / (2 * runs.len()) as f64;
+        let (mut apart, mut one, mut still) = (vec![], vec![], vec![]);
+        for seed in [1, 2, 3] {
+            let (share, f) = turn_then_rest(true, true, seed);
+            let level = f.motion_level().unwrap();
+            println!(
+                "seed {seed}: inside {share:?}, the motion noise's level ×{level:.3}, the gyro's ×{:.3}",
+                f.nis_factor
+            );
+            // Measured: ×0.010–0.011 against ×0.50, ×0.84 and ×1.
+            assert!(level < 0.1, "seed {seed}: {level}");
+            assert!(f.nis_factor >= 0.4, "seed {seed}: {}", f.nis_factor);
+            apart.push(share);
+            one.push(turn_then_rest(false, true, seed).0);
+            still.push(turn_then_rest(true, false, seed).0);
+        }
+        let (apart, one, still) = (mean(&apart), mean(&one), mean(&still));
+        println!(
+            "inside 1σ at rest, mean: apart {apart:.3}, one level {one:.3}, never turned {still:.3}"
+        );
+        // Measured: 0.685, 0.298 and 0.706.
+        assert!((0.55..=0.80).contains(&apart), "{apart}");
+        assert!((0.55..=0.80).contains(&still), "{still}");
     }
 }

@@ -141,12 +141,12 @@ impl WhiteNoise {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::WhiteNoise;
     use nalgebra::Vector3;
 
     /// Gaussian draws, unit variance (a sum of 12 uniforms less 6), from a seed.
-    fn gaussian(seed: u64) -> impl FnMut() -> f64 {
+    pub(in crate::filter) fn gaussian(seed: u64) -> impl FnMut() -> f64 {
         let mut state = seed;
         move || {
             let mut s = 0.0;
