@@ -278,8 +278,8 @@ fn aerobatic_turned(mounting_deg: &str) -> Turned {
 fn fuse_adapts_the_motion_noise_per_axis_and_says_so() {
     let t = aerobatic_turned("3,0,0");
     let k = &t.factors;
-    // Measured: ×0.71 / ×0.12 / ×8.00; (640, 6, 0) against (641, 5, 0); rms 0.227°
-    // against 0.229° (before the motion noise's level apart: ×1.00 / ×0.13 / ×8.00, 0.216°).
+    // Measured: ×1.00 / ×0.13 / ×8.00; (640, 6, 0) against (641, 5, 0); rms 0.216°
+    // against 0.229°.
     assert!(
         k[2] > 1.0 && k[2] > 2.0 * k[0] && k[2] > 2.0 * k[1],
         "{k:?}"
@@ -300,18 +300,18 @@ fn fuse_adapts_the_motion_noise_per_axis_and_says_so() {
         ],
     );
     assert!(!horizon.contains("motion noise per axis"), "{horizon}");
-    // The motion noise's level apart (`--motion-level-apart`, on by default) says its
-    // factor too, and nothing when switched off or without a motion noise.
-    let level = common::numbers_after(&t.said, "motion noise level at the end ", '(');
-    assert!(level.len() == 1 && level[0] > 0.0, "{}", t.said);
+    // The motion noise's level apart (`--motion-level-apart`, off by default) says its
+    // factor too, and nothing when not asked for or without a motion noise.
+    assert!(!t.said.contains("motion noise level"), "{}", t.said);
     assert!(!horizon.contains("motion noise level"), "{horizon}");
-    let (_, off) = common::fused(
+    let (_, apart) = common::fused(
         t.dir.path(),
         &t.rec,
-        &["--profile", "mems", "--motion-level-apart=false"],
+        &["--profile", "mems", "--motion-level-apart"],
     );
-    assert!(!off.contains("motion noise level"), "{off}");
-    assert!(off.contains("motion noise per axis"), "{off}");
+    let level = common::numbers_after(&apart, "motion noise level at the end ", '(');
+    assert!(level.len() == 1 && level[0] > 0.0, "{apart}");
+    assert!(apart.contains("motion noise per axis"), "{apart}");
 }
 
 /// The frame the leak enters by: the gyro turned 3° about z, the aerobatic rolls' rate

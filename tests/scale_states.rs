@@ -509,26 +509,18 @@ fn assert_honest_where(better: &Weighed, worse: &Weighed) {
 /// axis: the 1 % filter, not widening its covariance on the fixes' evidence, gates good
 /// fixes (25 of 646 on this seed) and is far off between them; with the scale-factor
 /// part its size, the fixes are fused, no reset, the error a third of it, and the 1σ
-/// still honest. Both without the motion noise adapted per axis or its level adapted
-/// apart, which the comparison is not about (with the per-axis rule, the own axis at 3 %
-/// resets once on this seed early in the flight: 642 / 4 / 1, 0.150°; with the level
-/// apart, the own axis' run is measured the same). The profile alone as it comes
-/// (widening, adapting per axis and the level apart) gets most of the way there.
+/// still honest. Both without the motion noise adapted per axis, which the comparison
+/// is not about (with it, the own axis at 3 % resets once on this seed early in the
+/// flight: 642 / 4 / 1, 0.150°). The profile alone as it comes (widening and adapting per
+/// axis) gets most of the way there.
 #[test]
 fn the_motion_noise_s_scale_factor_part_apart_takes_a_gyro_whose_scales_are_off() {
     let (dir, rec) = aerobatic_mems(&["--seed", "1", "--scale-error-pct", "3"]);
     let one_factor = "--adaptive-motion-axes=false";
-    let one_level = "--motion-level-apart=false";
     let both = weighed(
         dir.path(),
         &rec,
-        &[
-            "--profile",
-            "mems",
-            "--widen-on-evidence=false",
-            one_factor,
-            one_level,
-        ],
+        &["--profile", "mems", "--widen-on-evidence=false", one_factor],
     );
     let widened = weighed(dir.path(), &rec, &["--profile", "mems"]);
     let apart = weighed(
@@ -540,21 +532,22 @@ fn the_motion_noise_s_scale_factor_part_apart_takes_a_gyro_whose_scales_are_off(
             "--motion-noise-own-axis",
             "3",
             one_factor,
-            one_level,
         ],
     );
     println!("1 % for both: {both:?}\nthe profile: {widened:?}\nown axis 3 %: {apart:?}");
     // Measured: (621, 25, 0), 0.507° → (642, 4, 0), 0.152°, inside 1σ 72 / 73 / 78 %;
-    // the profile (642, 4, 0), 0.188°, 74 / 77 / 75 % (before the level apart: (643, 3,
-    // 0), 0.174°, 71 / 77 / 75 %; widening alone, before the per-axis rule: 0.177°). The
-    // level apart alone, no widening and no per-axis rule: (634, 12, 0), 0.275°.
-    for better in [&apart, &widened] {
-        assert_honest_where(better, &both);
-        assert!(
-            better.rms_deg < 0.5 * both.rms_deg,
-            "{better:?} against {both:?}"
-        );
-    }
+    // the profile (643, 3, 0), 0.174°, 71 / 77 / 75 % (widening alone, before the per-axis
+    // rule was its default: (642, 4, 0), 0.177°, 73 / 77 / 75 %).
+    assert_honest_where(&apart, &both);
+    assert!(
+        apart.rms_deg < 0.5 * both.rms_deg,
+        "{apart:?} against {both:?}"
+    );
+    assert_honest_where(&widened, &both);
+    assert!(
+        widened.rms_deg < 0.5 * both.rms_deg,
+        "{widened:?} against {both:?}"
+    );
 }
 
 /// With scale-factor states, `--motion-noise-own-axis` is what they cannot learn of the

@@ -342,8 +342,8 @@ pub struct FilterArgs {
     /// noise and random walk: fixes taken after a turn that fills at least a quarter of
     /// the innovation's variance judge the motion noise alone, the others the gyro's noise
     /// (so turning cannot make the filter too sure of itself at rest); the summary says the
-    /// level. On by default (with a motion noise: the `mems` profile; not with rate-map or
-    /// slow-error states); `--motion-level-apart=false` switches it off.
+    /// level. Off by default; it acts with a motion noise (the `mems` profile) and without
+    /// rate-map or slow-error states.
     #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
     pub motion_level_apart: Option<bool>,
     /// Estimate each gyro axis' scale-factor error (three more filter states, learnt while

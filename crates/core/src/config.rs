@@ -120,7 +120,8 @@ pub struct Config {
     pub adaptive_motion_axes: bool,
     /// With [`Config::adaptive_noise`] and a motion noise, and no rate-map or slow-error
     /// states, adapt the motion noise's level apart from the gyro's (`--motion-level-apart`;
-    /// on by default, acting with a motion noise: the `mems` profile's): a fix where the
+    /// off by default; it acts only with a motion noise, so with the `mems` profile): a fix
+    /// where the
     /// motion noise since the previous one, at the model's level, is at least a quarter of
     /// `tr S` steps the motion noise's own level by its NIS (the same band, steps, window
     /// and bounds as the scalar rule), and only the other fixes step the gyro's white noise
@@ -128,7 +129,10 @@ pub struct Config {
     /// says has its fixes in motion pull the random walk down with the motion noise, and
     /// at rest after the turns the filter is too sure of itself (a unit test: the truth
     /// inside the pitch and roll 1σ 30 % of the time at rest against 69 % apart; 71 % if it
-    /// never turned). The level: [`crate::Ahrs::motion_level`].
+    /// never turned). Not the default: on the real logs and the simulator's other runs it
+    /// is not better as a whole (`RepoIMU` 31 of 45 runs meet every target against 33, the
+    /// aerobatic sequence with a realistic gyro turned on its mount resets once;
+    /// docs/fusion.md). The level: [`crate::Ahrs::motion_level`].
     pub motion_level_apart: bool,
     /// States for the gyro's scale-factor errors (and, with `misalignment`, its cross-axis
     /// couplings), estimated from the fixes while the body turns (`--scale-states`,
@@ -313,7 +317,7 @@ impl Default for Config {
             adaptive_noise: false,
             widen_on_evidence: true,
             adaptive_motion_axes: true,
-            motion_level_apart: true,
+            motion_level_apart: false,
             rate_map_states: None,
             motion_noise: 0.0,
             motion_noise_own_axis: None,
@@ -383,7 +387,7 @@ pub struct FilterOptions {
     /// yes.
     pub adaptive_motion_axes: Option<bool>,
     /// Adapt the motion noise's level apart (see [`Config::motion_level_apart`]); `None`:
-    /// yes.
+    /// no.
     pub motion_level_apart: Option<bool>,
     /// Scale-factor (and misalignment) states (see [`Config::rate_map_states`]).
     pub rate_map_states: Option<RateMapStates>,
@@ -435,7 +439,7 @@ impl FilterOptions {
             .unwrap_or_else(|| profile.adapts_noise() && !self.paper);
         cfg.widen_on_evidence = self.widen_on_evidence.unwrap_or(true);
         cfg.adaptive_motion_axes = self.adaptive_motion_axes.unwrap_or(true);
-        cfg.motion_level_apart = self.motion_level_apart.unwrap_or(true);
+        cfg.motion_level_apart = self.motion_level_apart.unwrap_or(false);
         cfg.rate_map_states = self.rate_map_states;
         cfg.motion_noise = self.motion_noise.unwrap_or_else(|| profile.motion_noise());
         cfg.motion_noise_own_axis = self.motion_noise_own_axis;

@@ -2036,9 +2036,10 @@ mod widen_tests {
             on.gps_gated * 2 < off.gps_gated && worst_on < worst_off,
             "{on:?} {off:?}"
         );
-        // With the motion noise's level adapted apart as well (the default): measured 7
-        // widened, 5 gated, no reset, 2.23°.
-        let (both, _, _, _) = fly_with(true, false, true, 0.03, &[]);
+        // With the motion noise's level adapted apart as well (`--motion-level-apart`).
+        let (both, worst_both, _, _) = fly_with(true, false, true, 0.03, &[]);
+        println!("widening, the level apart: {both:?}, worst {worst_both:.2}°");
+        // Measured: 7 widened, 5 gated, no reset, 2.23°.
         assert!(both.resets == 0 && both.gps_widened > 0, "{both:?}");
         assert!(both.gps_gated < off.gps_gated, "{both:?} {off:?}");
     }
