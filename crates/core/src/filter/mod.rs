@@ -2150,8 +2150,8 @@ mod motion_level_tests {
     /// judge, so after the turns the filter at rest is as sure as it should be: over three
     /// seeds the truth lies inside the pitch and roll 1σ 55–80 % of the time, as when it
     /// never turned. (With one level for both, the same fixes pull the gyro's random walk
-    /// down with the motion noise, to ×0.01–1.08: measured 26–50 %, and 0 % in roll on
-    /// one seed.)
+    /// down with the motion noise, the noise scale to ×0.01–0.95: measured 26–50 %, and
+    /// 0 % in roll on one seed.)
     #[test]
     fn the_motion_noise_s_level_apart_keeps_the_filter_honest_at_rest_after_turning() {
         let mean = |runs: &[[f64; 2]]| runs.iter().flatten().sum::<f64>() / (2 * runs.len()) as f64;
