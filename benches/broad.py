@@ -146,18 +146,25 @@ def discrepancy(gyr, rot, rate, shift_s, span, starts):
     return angle, speed
 
 
-def consistency():
+def gyro_and_reference(trial):
+    """A trial's gyro in the body's axes (rad/s, (N, 3)), its optical reference as NED ←
+    body rotation matrices ((N, 3, 3), NaN where the cameras lost the markers) and the
+    sampling rate, Hz."""
     import h5py
+    import numpy as np
+    with h5py.File(DATA / f"{trial}.hdf5", "r") as h:
+        g = h["imu_gyr"][:]
+        quat = h["opt_quat"][:]
+        rate = float(h.attrs["sampling_rate"])
+    return np.stack([g[:, 0], -g[:, 1], -g[:, 2]], 1), rotations(quat), rate
+
+
+def consistency():
     import numpy as np
     print("| trial | gyro shift that fits best | span | gyro against the truth, rms ° (all / above 300 °/s / below 50 °/s) |")
     print("|---|---|---|---|")
     for trial in TRIALS:
-        with h5py.File(DATA / f"{trial}.hdf5", "r") as h:
-            g = h["imu_gyr"][:]
-            quat = h["opt_quat"][:]
-            rate = float(h.attrs["sampling_rate"])
-        gyr = np.stack([g[:, 0], -g[:, 1], -g[:, 2]], 1)
-        rot = rotations(quat)
+        gyr, rot, rate = gyro_and_reference(trial)
         good = np.isfinite(rot).all(axis=(1, 2))
         # From 12 s on (after the filter's start), every 7th sample.
         def starts(span):
@@ -194,14 +201,8 @@ def reference_noise(trial):
     over the whole span, its median there taken as the bias): per span of
     REFERENCE_SPANS_S, the reference's turn over it less the gyro's, per body axis x / y / z,
     rms / √2 (°): the noise of one reference sample if it is white at that span."""
-    import h5py
     import numpy as np
-    with h5py.File(DATA / f"{trial}.hdf5", "r") as h:
-        g = h["imu_gyr"][:]
-        quat = h["opt_quat"][:]
-        rate = float(h.attrs["sampling_rate"])
-    gyr = np.stack([g[:, 0], -g[:, 1], -g[:, 2]], 1)
-    rot = rotations(quat)
+    gyr, rot, rate = gyro_and_reference(trial)
     good = np.isfinite(rot).all(axis=(1, 2)) & np.isfinite(gyr).all(axis=1)
     speed = np.degrees(np.linalg.norm(np.where(good[:, None], gyr, np.inf), axis=1))
     bias = np.median(gyr[speed < REST_DPS], axis=0)

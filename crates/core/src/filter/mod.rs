@@ -1329,22 +1329,7 @@ impl Ahrs {
     /// IMU (23–34 % inside 1σ), where errors no state models remain. (With no specific
     /// force the states learn nothing and the whole rule stays.)
     fn adapt_noise(&mut self, nis: f64) {
-        // A fix beyond the gate counts as the gate (per degree of freedom): alone, it says
-        // that it or the filter is off, not by how much (a wrong integer is 5–10° off and
-        // would count as its thousands). Two or more in a row say the filter is: from the
-        // second, each counts as up to 25.
-        let per_dof = if nis.is_finite() {
-            nis / 3.0
-        } else {
-            f64::INFINITY
-        };
-        let gate = self.cfg.gate_chi2 / 3.0;
-        self.nis_beyond_gate = if per_dof > gate {
-            self.nis_beyond_gate.saturating_add(1)
-        } else {
-            0
-        };
-        let ratio = per_dof.min(self.nis_ratio_most());
+        let ratio = self.nis_ratio(nis);
         self.nis_mean += (ratio - self.nis_mean) / NIS_WINDOW_FIXES;
         let least = if self.force_off_level.is_some()
             && self.gyro_map.as_ref().is_some_and(RateMap::has_g)
@@ -1353,15 +1338,13 @@ impl Ahrs {
         } else {
             NOISE_SCALE_MIN
         };
-        let stepped = if self.nis_mean > NIS_BAND.1 && self.nis_factor < NOISE_SCALE_MAX {
-            // One step, and one more for each doubling of the mean past the band's top.
-            let doublings = (self.nis_mean / NIS_BAND.1).log2().floor().clamp(0.0, 3.0);
-            Some(NOISE_STEP.powf(doublings + 1.0))
-        } else if self.nis_mean < NIS_BAND.0 && self.nis_factor > least {
-            Some(1.0 / NOISE_STEP)
-        } else {
-            None
-        };
+        let stepped = band_step(self.nis_mean).filter(|step| {
+            if *step > 1.0 {
+                self.nis_factor < NOISE_SCALE_MAX
+            } else {
+                self.nis_factor > least
+            }
+        });
         let factor = stepped
             .map_or(self.nis_factor, |step| self.nis_factor * step)
             .clamp(least, NOISE_SCALE_MAX);
@@ -1402,6 +1385,26 @@ impl Ahrs {
         self.cov.steady = false;
     }
 
+    /// A full fix's NIS per degree of freedom as the running means count it, and the run of
+    /// fixes beyond the gate counted. A fix beyond the gate counts as the gate: alone, it
+    /// says that it or the filter is off, not by how much (a wrong integer is 5–10° off
+    /// and would count as its thousands). Two or more in a row say the filter is: from the
+    /// second, each counts as up to 25.
+    fn nis_ratio(&mut self, nis: f64) -> f64 {
+        let per_dof = if nis.is_finite() {
+            nis / 3.0
+        } else {
+            f64::INFINITY
+        };
+        let gate = self.cfg.gate_chi2 / 3.0;
+        self.nis_beyond_gate = if per_dof > gate {
+            self.nis_beyond_gate.saturating_add(1)
+        } else {
+            0
+        };
+        per_dof.min(self.nis_ratio_most())
+    }
+
     /// The most one fix counts as in the NIS's means, per degree of freedom: the gate
     /// alone, 25 from the second fix in a row beyond it (see [`Ahrs::adapt_noise`]).
     fn nis_ratio_most(&self) -> f64 {
@@ -1430,30 +1433,9 @@ impl Ahrs {
     /// and steps, within the same bounds). The level acts on the next folds' motion
     /// noise; no gain is designed again (the steady state holds no motion noise).
     fn adapt_motion_level(&mut self, nis: f64) {
-        let per_dof = if nis.is_finite() {
-            nis / 3.0
-        } else {
-            f64::INFINITY
-        };
-        let gate = self.cfg.gate_chi2 / 3.0;
-        self.nis_beyond_gate = if per_dof > gate {
-            self.nis_beyond_gate.saturating_add(1)
-        } else {
-            0
-        };
-        let ratio = per_dof.min(self.nis_ratio_most());
+        let ratio = self.nis_ratio(nis);
         self.motion_nis_mean += (ratio - self.motion_nis_mean) / NIS_WINDOW_FIXES;
-        let step = if self.motion_nis_mean > NIS_BAND.1 {
-            let doublings = (self.motion_nis_mean / NIS_BAND.1)
-                .log2()
-                .floor()
-                .clamp(0.0, 3.0);
-            NOISE_STEP.powf(doublings + 1.0)
-        } else if self.motion_nis_mean < NIS_BAND.0 {
-            1.0 / NOISE_STEP
-        } else {
-            1.0
-        };
+        let step = band_step(self.motion_nis_mean).unwrap_or(1.0);
         self.motion_level = (self.motion_level * step).clamp(NOISE_SCALE_MIN, NOISE_SCALE_MAX);
     }
 
@@ -1759,6 +1741,20 @@ fn euler_variances(a: &Matrix3<f64>, cs: f64, cc: f64, ms: f64, c2: f64) -> [f64
     let pitch = (cc * cc * a[(1, 1)] - 2.0 * cs * cc * a[(1, 2)] + cs * cs * a[(2, 2)]) * inv;
     let roll = a[(0, 0)] - 2.0 * ms * (f1 * a[(0, 1)] + f2 * a[(0, 2)]) + ms * ms * yaw;
     [yaw, pitch, roll]
+}
+
+/// The step a running NIS mean (per degree of freedom) asks of a noise level, a factor on
+/// its variance: above [`NIS_BAND`]'s top one step up, and one more for each doubling of
+/// the mean past it (at most four); below its bottom one step down; inside it none.
+fn band_step(mean: f64) -> Option<f64> {
+    if mean > NIS_BAND.1 {
+        let doublings = (mean / NIS_BAND.1).log2().floor().clamp(0.0, 3.0);
+        Some(NOISE_STEP.powf(doublings + 1.0))
+    } else if mean < NIS_BAND.0 {
+        Some(1.0 / NOISE_STEP)
+    } else {
+        None
+    }
 }
 
 /// 1σ from variances, each held within its angle's range (and there when not finite).
