@@ -34,7 +34,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from real_log import HEADER, RULE, ROOT, euler_deg, figures, format_row, meets, start
+from real_log import HEADER, RULE, ROOT, euler_deg, figures, format_row, fuse, meets, start
 
 DATA = ROOT.parent / "shared" / "data" / "broad"
 TRIALS = ["05_undisturbed_slow_rotation_with_breaks_B", "07_undisturbed_fast_rotation_B"]
@@ -270,8 +270,10 @@ def reference(seeds, extra):
     print("|---|---|---|---|")
     noise = {}
     for trial in TRIALS:
-        for span_s, (n, v) in reference_noise(trial).items():
-            noise.setdefault(trial, v)
+        got = reference_noise(trial)
+        # The shortest span's: the least of the gyro's own error in it.
+        noise[trial] = got[REFERENCE_SPANS_S[0]][1]
+        for span_s, (n, v) in got.items():
             print(f"| {trial[:2]} | {1000 * span_s:.0f} ms | {n} | "
                   + " / ".join(f"{x:.3f}" for x in v) + " |")
     print()
@@ -282,7 +284,7 @@ def reference(seeds, extra):
         for k in range(seeds):
             raw, fused = work / f"{trial}.mcap", work / f"{trial}-mems.mcap"
             convert(trial, raw, False, seed=k + 1)
-            figures("mems", raw, fused, *extra)
+            fuse(raw, fused, "--profile", "mems", *extra)
             for name, (n, inside, expect, sig, err) in coverage_against(fused, noise[trial]).items():
                 print(f"| {trial[:2]} | {k + 1} | {name} | {n} | {fmt(inside, 1)} | "
                       f"{fmt(expect, 1)} | {fmt(sig, 3)} | {fmt(err, 3)} |", flush=True)

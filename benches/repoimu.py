@@ -2,10 +2,10 @@
 """`python3 benches/repoimu.py DIR [--trials GLOB] [--profile P ...] [--fuse-arg ARG ...]
 [--seeds N] [--consistency] [--floor] [--trim-from-others]`: RepoIMU's T-stick trials
 (Szczęsna et al., "Reference data set for accuracy evaluation of orientation estimation
-algorithms for inertial motion capture systems", ICCVG 2016; an Xsens-class IMU at 100 Hz waved by hand
-through every orientation, Vicon truth) through `fuse` and `eval`. DIR is a checkout of
-github.com/agnieszkaszczesna/RepoIMU (its `TStick/` folder). The data states no licence, so
-it is not shipped here: the script reads it where it lies. Prints Markdown for
+algorithms for inertial motion capture systems", ICCVG 2016; an Xsens-class IMU at 100 Hz
+waved by hand through every orientation, Vicon truth) through `fuse` and `eval`. DIR is a
+checkout of github.com/agnieszkaszczesna/RepoIMU (its `TStick/` folder). The data states no
+licence, so it is not shipped here: the script reads it where it lies. Prints Markdown for
 docs/fusion.md's table of real logs.
 
 Each trial becomes a recording (the official Python `mcap` writer, our schemas):
@@ -15,17 +15,17 @@ sample; `/gps/attitude` at 2 Hz made from it plus the simulator's GPS noise (0.2
 times, each with its own draw of that noise (the first the trial's own seed), and counts
 the runs that meet every target the issue "today's gyros" sets (real_log.meets, rms ≤
 0.35°). Frames: the IMU reads +g on its z axis at rest (z up), so the body is the IMU
-turned 180° about x (F = diag(1, −1, −1)); the Vicon frame is z up as well and is turned the same way into a north-east-down one (its
-heading is arbitrary, which a GPS attitude made from it shares). `--consistency` checks
-those frames, no filter: the gyro integrated over 0.5 s from the truth against the truth
-there, with the quaternion as given and conjugated. `--floor`, no filter either: from the
-truth at each fix's instant the gyro integrated for 0.1–0.4 s against the truth then, per
-axis and band of the rate (yaw / pitch / roll rms, °, and the count): what the fixes, made
-from the same truth, cannot tell a filter. `--trim-from-others` calibrates the
-installation as a builder would: each trial fused with `--mounting-states` prints the
-`[gyro] trim_deg` it learnt, and each trial is then fused with the profile alone and an
-aircraft file (`fuse --aircraft`) holding the mean trim its Test's other trials learnt
-(never its own).
+turned 180° about x (F = diag(1, −1, −1)); the Vicon frame is z up as well and is turned
+the same way into a north-east-down one (its heading is arbitrary, which a GPS attitude
+made from it shares). `--consistency` checks those frames, no filter: the gyro integrated
+over 0.5 s from the truth against the truth there, with the quaternion as given and
+conjugated. `--floor`, no filter either: from the truth at each fix's instant the gyro
+integrated for 0.1–0.4 s against the truth then, per axis and band of the rate (yaw / pitch
+/ roll rms, °, and the count): what the fixes, made from the same truth, cannot tell a
+filter. `--trim-from-others` calibrates the installation as a builder would: each trial
+fused with `--mounting-states` prints the `[gyro] trim_deg` it learnt, and each trial is
+then fused with the profile alone and an aircraft file (`fuse --aircraft`) holding the mean
+trim its Test's other trials learnt (never its own).
 
 Needs the Python `mcap` package (pip) and a release build.
 """

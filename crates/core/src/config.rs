@@ -121,11 +121,10 @@ pub struct Config {
     /// With [`Config::adaptive_noise`] and a motion noise, and no rate-map or slow-error
     /// states, adapt the motion noise's level apart from the gyro's (`--motion-level-apart`;
     /// off by default; it acts only with a motion noise, so with the `mems` profile): a fix
-    /// where the
-    /// motion noise since the previous one, at the model's level, is at least a quarter of
-    /// `tr S` steps the motion noise's own level by its NIS (the same band, steps, window
-    /// and bounds as the scalar rule), and only the other fixes step the gyro's white noise
-    /// and random walk. With one level for both, a gyro better in motion than the profile
+    /// where the motion noise since the previous one, at the model's level, is at least a
+    /// quarter of `tr S` steps the motion noise's own level by its NIS (the same band,
+    /// steps, window and bounds as the scalar rule), and only the other fixes step the
+    /// gyro's white noise and random walk. With one level for both, a gyro better in motion than the profile
     /// says has its fixes in motion pull the random walk down with the motion noise, and
     /// at rest after the turns the filter is too sure of itself (a unit test: the truth
     /// inside the pitch and roll 1σ 30 % of the time at rest against 69 % apart; 71 % if it

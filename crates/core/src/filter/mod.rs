@@ -817,8 +817,9 @@ impl Ahrs {
         if self.cfg.adaptive_noise {
             // Judged on the motion noise at the model's level: as the level steps down, the
             // fixes it fills must not pass to the gyro's rule.
-            let motion = self.fix_motion_var.sum() / self.motion_level;
-            if self.splits_motion_level() && motion >= AXIS_MOTION_SHARE * s.trace() {
+            if self.splits_motion_level()
+                && self.fix_motion_var.sum() / self.motion_level >= AXIS_MOTION_SHARE * s.trace()
+            {
                 self.adapt_motion_level(nis);
             } else {
                 self.adapt_noise(nis);
@@ -1600,14 +1601,13 @@ impl Ahrs {
         let c2 = self.cfg.motion_noise * self.cfg.motion_noise;
         // Adapted with the gyro's random walk, and with `motion_level_apart` on its own
         // (both 1 without `adaptive_noise`).
-        let var = c2 * self.walk_scale * self.motion_level;
+        let level = self.walk_scale * self.motion_level;
+        let var = c2 * level;
         let per_axis = match (self.cfg.motion_noise_own_axis, states) {
             // The scale-factor part apart: the turn about the axis itself at its own 1σ;
             // with rate-map states, what they cannot learn of it (a scale that is not one
             // number: another for a turn one way than the other, or at another rate).
-            (Some(o), _) => {
-                (cross * c2 + sq * (o * o)).map(|v| v * self.walk_scale * self.motion_level)
-            }
+            (Some(o), _) => (cross * c2 + sq * (o * o)).map(|v| v * level),
             (None, None) => Vector3::repeat(total) * var,
             (None, Some(CrossAxis::Full)) => return None,
             (None, Some(_)) => cross * var,
@@ -1986,8 +1986,8 @@ mod widen_tests {
     #[test]
     fn the_motion_noise_per_axis_goes_to_the_axis_a_leak_shows_on() {
         for leak in [0.03, 0.05, -0.05, 0.07] {
-            let (c, _, inside, f) = fly_with(true, true, true, leak, &[]);
-            let (c_off, _, inside_off, _) = fly_with(true, false, true, leak, &[]);
+            let (c, _, inside, f) = fly_with(true, true, false, leak, &[]);
+            let (c_off, _, inside_off, _) = fly_with(true, false, false, leak, &[]);
             let k = f.motion_axis_scale().unwrap();
             println!(
                 "leak {leak}: factors {k:?}, {c:?}, pitch inside 1σ {inside:.3}; one factor {c_off:?}, {inside_off:.3}"
@@ -2000,7 +2000,7 @@ mod widen_tests {
             );
             assert_eq!(c.resets, 0, "leak {leak}: {c:?}");
         }
-        let (_, _, _, f) = fly_with(true, true, true, 0.0, &[]);
+        let (_, _, _, f) = fly_with(true, true, false, 0.0, &[]);
         assert_eq!(f.motion_axis_scale(), Some([1.0; 3]));
         let default = Ahrs::new(Config {
             adaptive_noise: true,
