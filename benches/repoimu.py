@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """`python3 benches/repoimu.py DIR [--trials GLOB] [--profile P ...] [--fuse-arg ARG ...]
-[--seeds N] [--consistency] [--floor] [--trim-from-others]`: RepoIMU's T-stick trials
+[--seeds N] [--consistency] [--floor] [--response] [--trim-from-others]`: RepoIMU's T-stick trials
 (Szczęsna et al., "Reference data set for accuracy evaluation of orientation estimation
 algorithms for inertial motion capture systems", ICCVG 2016; an Xsens-class IMU at 100 Hz
 waved by hand through every orientation, Vicon truth) through `fuse` and `eval`. DIR is a
@@ -22,7 +22,10 @@ over 0.5 s from the truth against the truth there, with the quaternion as given 
 conjugated. `--floor`, no filter either: from the truth at each fix's instant the gyro
 integrated for 0.1–0.4 s against the truth then, per axis and band of the rate (yaw / pitch
 / roll rms, °, and the count): what the fixes, made from the same truth, cannot tell a
-filter. `--trim-from-others` calibrates the installation as a builder would: each trial
+filter. `--response`, no filter: the truth's body rate (from consecutive Vicon samples)
+against the gyro's, per body axis and band of frequency: the gain `|H|` of the truth over
+the gyro (their cross-spectrum over the gyro's own, Hann windows of 256 samples, half
+overlapping) and the lag that H's phase makes. `--trim-from-others` calibrates the installation as a builder would: each trial
 fused with `--mounting-states` prints the `[gyro] trim_deg` it learnt, and each trial is
 then fused with the profile alone and an aircraft file (`fuse --aircraft`) holding the mean
 trim its Test's other trials learnt (never its own).
@@ -183,6 +186,43 @@ def floor_by_rate(rows, every=50, span=40, step=10):
     return {key: (n, *(math.sqrt(v / n) for v in sq)) for key, (n, *sq) in sums.items()}
 
 
+RESPONSE_BANDS_HZ = ((0.1, 0.5), (0.5, 1.0), (1.0, 2.0), (2.0, 3.0), (3.0, 5.0), (5.0, 8.0),
+                     (8.0, 12.0))
+
+
+def response(rows, seg=256):
+    """`--response`: for each body axis, [(|H|, lag ms)] per `RESPONSE_BANDS_HZ` band, H the
+    truth's body rate over the gyro's. A gyro sample is the mean rate over the interval
+    ending at it, as the truth's rate from the two samples that bound that interval is."""
+    import numpy as np
+
+    t = np.array([r[0] for r in rows])
+    m = np.array([ned_from_body(r[1:5]) for r in rows])
+    gyro = np.array([body_rate(r[8:11]) for r in rows])[1:]
+    d = np.einsum("kji,kjl->kil", m[:-1], m[1:])  # R_kᵀ R_k+1
+    v = np.stack([d[:, 2, 1] - d[:, 1, 2], d[:, 0, 2] - d[:, 2, 0], d[:, 1, 0] - d[:, 0, 1]], -1) / 2
+    s = np.linalg.norm(v, axis=1, keepdims=True)
+    v = np.where(s > 1e-12, v / np.maximum(s, 1e-300) * np.arcsin(np.minimum(s, 1.0)), v)
+    truth = v / np.diff(t)[:, None]
+    dt = float(np.median(np.diff(t)))
+    f = np.fft.rfftfreq(seg, dt)
+    win = np.hanning(seg)
+    out = []
+    for axis in range(3):
+        sxy, sxx = 0.0, 0.0
+        for s0 in range(0, len(truth) - seg, seg // 2):
+            x = np.fft.rfft(gyro[s0:s0 + seg, axis] * win)
+            y = np.fft.rfft(truth[s0:s0 + seg, axis] * win)
+            sxy, sxx = sxy + np.conj(x) * y, sxx + np.abs(x) ** 2
+        bands = []
+        for low, high in RESPONSE_BANDS_HZ:
+            sel = (f >= low) & (f < high)
+            h = sxy[sel].sum() / sxx[sel].sum()
+            bands.append((abs(h), -np.angle(h) / (2 * math.pi * f[sel].mean()) * 1e3))
+        out.append(bands)
+    return out
+
+
 def learnt_trim(raw, fused, profile, extra):
     """`fuse --mounting-states`' trim for the aircraft file, yaw / pitch / roll °."""
     said = run("fuse", raw, "-o", fused, "--profile", profile, "--mounting-states",
@@ -231,6 +271,8 @@ def main():
     ap.add_argument("--consistency", action="store_true")
     ap.add_argument("--floor", action="store_true",
                     help="the gyro from the truth at each fix against the truth, by rate")
+    ap.add_argument("--response", action="store_true",
+                    help="the truth's body rate over the gyro's, per axis and frequency band")
     ap.add_argument("--seeds", type=int, default=1,
                     help="runs per trial, each with its own draw of the GPS noise")
     ap.add_argument("--trim-from-others", action="store_true",
@@ -250,6 +292,15 @@ def main():
                 cells = [" / ".join(f"{x:.2f}" for x in got[band, k][1:]) + f" ({got[band, k][0]})"
                          if (band, k) in got else "" for k in (10, 20, 30, 40)]
                 print(f"| {path.stem} | {label} | " + " | ".join(cells) + " |")
+        return
+    if args.response:
+        heads = " | ".join(f"{lo:g}–{hi:g} Hz" for lo, hi in RESPONSE_BANDS_HZ)
+        print(f"| trial | body axis | truth over gyro, gain (lag ms): {heads} |")
+        print("|---|---|" + "---|" * len(RESPONSE_BANDS_HZ))
+        for path in files:
+            for axis, bands in zip("xyz", response(read(path))):
+                cells = " | ".join(f"{g:.3f} ({lag:+.1f})" for g, lag in bands)
+                print(f"| {path.stem} | {axis} | {cells} |")
         return
     if args.consistency:
         print("| trial | gyro over 0.5 s against the truth, rms / worst ° (quaternion as given) | (conjugated) |")
