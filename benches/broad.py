@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """`python3 benches/broad.py [--outage] [--adaptive] [--fuse-arg ARG ...] [--consistency]
-[--seeds N] [--reference-noise]`: the two BROAD trials in shared/data/broad (real MEMS
+[--seeds N] [--reference-noise] [--response]`: the two BROAD trials in shared/data/broad (real MEMS
 IMU, optical truth; Laidig et al., Data 6(7):72, 2021, CC BY 4.0) through `fuse` and `eval`,
 with every gyro profile. Prints Markdown for docs/fusion.md's table of real logs.
 
@@ -21,7 +21,10 @@ moving, as measured and as a filter exactly as sure as it says would see it agai
 reference that noisy.
 `--consistency` instead says how well the gyro and the optical truth agree with each other,
 no filter: from each truth sample, the gyro integrated (shifted by the delay that fits
-best) over a span, against the truth at its end, per span and rate.
+best) over a span, against the truth at its end, per span and rate. `--response`, no
+filter either: the optical reference's body rate against the gyro's per axis and band of
+frequency (real_log.rate_response: the gain, the lag, and the rms angle the gain alone
+makes).
 
 Needs h5py (pip) and a release build.
 """
@@ -34,7 +37,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from real_log import HEADER, RULE, ROOT, euler_deg, figures, format_row, fuse, meets, start
+from real_log import (HEADER, RULE, ROOT, euler_deg, figures, format_row, fuse, meets,
+                      print_response, rate_response, start)
 
 DATA = ROOT.parent / "shared" / "data" / "broad"
 TRIALS = ["05_undisturbed_slow_rotation_with_breaks_B", "07_undisturbed_fast_rotation_B"]
@@ -182,6 +186,17 @@ def consistency():
                   f"{rms(speed >= 0):.3f} / {rms(speed > 300):.3f} / {rms(speed < 50):.3f} |")
 
 
+def response(trial):
+    """`--response`: real_log.rate_response of the optical reference's body rate (from each
+    pair of samples; windows across a lost marker left out) against the gyro's."""
+    import numpy as np
+    gyr, rot, rate = gyro_and_reference(trial)
+    good = np.isfinite(rot).all(axis=(1, 2))
+    turn = np.einsum("kji,kjl->kil", rot[:-1], rot[1:])
+    usable = good[:-1] & good[1:]
+    return rate_response(gyr[1:], log_batch(np.nan_to_num(turn)) * rate, rate, 512, usable)
+
+
 REST_DPS = 1.0
 REFERENCE_SPANS_S = (0.02, 0.1, 0.5)
 
@@ -299,10 +314,15 @@ def main():
                     help="the gyro against the truth, no filter (see the module's text)")
     ap.add_argument("--seeds", type=int, default=1,
                     help="the mems profile alone, this many draws of the GPS noise each")
+    ap.add_argument("--response", action="store_true",
+                    help="the optical reference's body rate over the gyro's, per axis and "
+                         "frequency band (see the module's text)")
     ap.add_argument("--reference-noise", action="store_true",
                     help="the optical reference's own noise at rest, and what it does to the "
                          "1σ coverage (see the module's text)")
     args = ap.parse_args()
+    if args.response:
+        return print_response([(trial[:2], response(trial)) for trial in TRIALS])
     if args.reference_noise:
         return reference(args.seeds, args.fuse_arg)
     if args.consistency:

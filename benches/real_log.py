@@ -105,3 +105,74 @@ def row(name, profile, raw, fused, *args):
     """`fuse` and `eval` on `raw` with `--profile profile` and `args`: the table's row (no
     newline)."""
     return format_row(name, profile, figures(profile, raw, fused, *args))
+
+
+RESPONSE_BANDS_HZ = ((0.1, 1.0), (1.0, 2.0), (2.0, 3.0), (3.0, 5.0), (5.0, 8.0), (8.0, 12.0),
+                     (12.0, 20.0), (20.0, 40.0))
+
+
+# The least squared coherence of a frequency bin that `rate_response`'s angle counts.
+COHERENT = 0.8
+
+
+def rate_response(gyro, truth, rate_hz, seg, usable=None):
+    """The truth's body rate over the gyro's, per body axis (both (N, 3), rad/s, each
+    sample the mean rate over the interval before it): their cross-spectrum over the
+    gyro's own (Hann windows of `seg` samples, half overlapping; a window with a sample
+    not `usable` is left out), so the truth's own noise does not bias it. Returns, per
+    axis, [(gain, lag ms)] per `RESPONSE_BANDS_HZ` band below Nyquist, the lag the band's
+    phase makes (the truth's behind the gyro's: negative where the gyro lags); the one lag that fits 1–12 Hz best (ms); and the rms angle, °, the gain
+    alone (that lag taken out) puts between the two from 1 Hz up, where the two are
+    coherent (`COHERENT`; elsewhere the gyro's own noise biases the gain low): the gain's
+    error times the gyro's spectrum, integrated."""
+    import numpy as np
+
+    f = np.fft.rfftfreq(seg, 1.0 / rate_hz)
+    win = np.hanning(seg)
+    out = []
+    for axis in range(3):
+        sxy, sxx, syy, n = 0.0, 0.0, 0.0, 0
+        for s0 in range(0, len(truth) - seg, seg // 2):
+            if usable is not None and not usable[s0:s0 + seg].all():
+                continue
+            x = np.fft.rfft(gyro[s0:s0 + seg, axis] * win)
+            y = np.fft.rfft(truth[s0:s0 + seg, axis] * win)
+            sxy, sxx, n = sxy + np.conj(x) * y, sxx + np.abs(x) ** 2, n + 1
+            syy = syy + np.abs(y) ** 2
+        bands = []
+        for low, high in RESPONSE_BANDS_HZ:
+            sel = (f >= low) & (f < high)
+            if high > rate_hz / 2 or not sel.any():
+                continue
+            h = sxy[sel].sum() / sxx[sel].sum()
+            bands.append((abs(h), -np.angle(h) / (2 * math.pi * f[sel].mean()) * 1e3))
+        # Per bin, smoothed over five bins; the lag that leaves the least phase 1–12 Hz.
+        k = np.ones(5) / 5
+        smooth = [np.convolve(a, k, "same") for a in (sxy, sxx, syy)]
+        h = smooth[0] / smooth[1]
+        coherent = np.abs(smooth[0]) ** 2 >= COHERENT * smooth[1] * smooth[2]
+        fit = (f >= 1.0) & (f < 12.0)
+        lags = np.arange(-10.0, 10.01, 0.1)
+        lag = min(lags, key=lambda d: np.sum(
+            sxx[fit] * np.abs(h[fit] * np.exp(-2j * math.pi * f[fit] * d * 1e-3) - np.abs(h[fit])) ** 2))
+        h = h * np.exp(-2j * math.pi * f * lag * 1e-3)
+        # Mean square of the gyro's rate per bin (Parseval over the windowed segments).
+        power = sxx / n / (win ** 2).sum()
+        power[1:-1] *= 2
+        up = (f >= 1.0) & coherent
+        angle = np.sqrt(np.sum(np.abs(h[up] - 1) ** 2 * power[up] / (2 * math.pi * f[up]) ** 2) / seg)
+        out.append((bands, -lag, math.degrees(angle)))
+    return out
+
+
+def print_response(rows):
+    """`--response`'s table: rows of (trial, rate_response's result)."""
+    bands = max((len(axes[0][0]) for _, axes in rows), default=0)
+    heads = " | ".join(f"{lo:g}–{hi:g} Hz" for lo, hi in RESPONSE_BANDS_HZ[:bands])
+    print(f"| trial | body axis | truth over gyro, gain (the truth's lag, ms): {heads} | lag that fits 1–12 Hz | rms ° the gain alone makes, from 1 Hz where coherent |")
+    print("|---|---|" + "---|" * bands + "---|---|")
+    for trial, axes in rows:
+        for name, (got, lag, angle) in zip("xyz", axes):
+            cells = " | ".join(f"{g:.3f} ({d:+.1f})" for g, d in got)
+            cells += " |" * (bands - len(got))
+            print(f"| {trial} | {name} | {cells} | {lag:+.1f} ms | {angle:.3f} |")

@@ -23,9 +23,10 @@ conjugated. `--floor`, no filter either: from the truth at each fix's instant th
 integrated for 0.1–0.4 s against the truth then, per axis and band of the rate (yaw / pitch
 / roll rms, °, and the count): what the fixes, made from the same truth, cannot tell a
 filter. `--response`, no filter: the truth's body rate (from consecutive Vicon samples)
-against the gyro's, per body axis and band of frequency: the gain `|H|` of the truth over
-the gyro (their cross-spectrum over the gyro's own, Hann windows of 256 samples, half
-overlapping) and the lag that H's phase makes. `--trim-from-others` calibrates the installation as a builder would: each trial
+against the gyro's, per body axis and band of frequency (real_log.rate_response): the
+gain of the truth over the gyro, the lag its phase makes, and the rms angle the gain
+alone puts between the two; then each trial fused once (`mems`, its own seed) and its roll
+error set against `k·ω̇ₓ`, the angle that x's gain, fitted as 1 + a·f², makes (k = a/4π²). `--trim-from-others` calibrates the installation as a builder would: each trial
 fused with `--mounting-states` prints the `[gyro] trim_deg` it learnt, and each trial is
 then fused with the profile alone and an aircraft file (`fuse --aircraft`) holding the mean
 trim its Test's other trials learnt (never its own).
@@ -42,7 +43,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from real_log import HEADER, RULE, euler_deg, figures, format_row, meets, row, run, start
+from real_log import (HEADER, RESPONSE_BANDS_HZ, RULE, euler_deg, figures, format_row, fuse,
+                      meets, print_response, rate_response, row, run, start)
 
 GPS_SIGMA_DEG = (0.2, 0.1, 0.15)
 RATE_HZ = 100.0
@@ -186,14 +188,9 @@ def floor_by_rate(rows, every=50, span=40, step=10):
     return {key: (n, *(math.sqrt(v / n) for v in sq)) for key, (n, *sq) in sums.items()}
 
 
-RESPONSE_BANDS_HZ = ((0.1, 0.5), (0.5, 1.0), (1.0, 2.0), (2.0, 3.0), (3.0, 5.0), (5.0, 8.0),
-                     (8.0, 12.0))
-
-
-def response(rows, seg=256):
-    """`--response`: for each body axis, [(|H|, lag ms)] per `RESPONSE_BANDS_HZ` band, H the
-    truth's body rate over the gyro's. A gyro sample is the mean rate over the interval
-    ending at it, as the truth's rate from the two samples that bound that interval is."""
+def response(rows):
+    """`--response`: real_log.rate_response of the truth's body rate (from each pair of
+    Vicon samples) against the gyro's."""
     import numpy as np
 
     t = np.array([r[0] for r in rows])
@@ -203,23 +200,45 @@ def response(rows, seg=256):
     v = np.stack([d[:, 2, 1] - d[:, 1, 2], d[:, 0, 2] - d[:, 2, 0], d[:, 1, 0] - d[:, 0, 1]], -1) / 2
     s = np.linalg.norm(v, axis=1, keepdims=True)
     v = np.where(s > 1e-12, v / np.maximum(s, 1e-300) * np.arcsin(np.minimum(s, 1.0)), v)
-    truth = v / np.diff(t)[:, None]
-    dt = float(np.median(np.diff(t)))
-    f = np.fft.rfftfreq(seg, dt)
-    win = np.hanning(seg)
+    return rate_response(gyro, v / np.diff(t)[:, None], RATE_HZ, 256)
+
+
+def shake_gain(bands):
+    """`a` of the gain fitted as 1 + a·f² (least squares over the bands from 2 to 12 Hz, at
+    each band's middle): rate_response's bands of one axis."""
+    pairs = [((lo + hi) / 2, g) for (lo, hi), (g, _) in zip(RESPONSE_BANDS_HZ, bands)
+             if lo >= 2.0 and hi <= 12.0]
+    return sum((g - 1) * f * f for f, g in pairs) / sum(f ** 4 for f, _ in pairs)
+
+
+def roll_against_shake(fused, k):
+    """The fused run's roll error against `k·ω̇ₓ`, the angle a gain of 1 + a·f² on the
+    truth's x rate (k = a/4π²) puts between the truth and the gyro, where the filter is not
+    `aligning` and the truth's pitch within 60°: for every such sample and for those at
+    ≥ 100 °/s about x, (roll error rms, k·ω̇ₓ rms, their correlation, the factor on k·ω̇ₓ
+    that fits the error best, the error's rms less that fit), °; None for fewer than two
+    such samples."""
+    import numpy as np
+    from mcap.reader import make_reader
+    got = {"/truth/attitude": {}, "/imu/gyro": {}, "/ahrs/attitude": {}}
+    with open(fused, "rb") as f:
+        for _, c, m in make_reader(f).iter_messages(topics=list(got)):
+            got[c.topic][m.log_time] = json.loads(m.data)
+    tru, gyr, est = got["/truth/attitude"], got["/imu/gyro"], got["/ahrs/attitude"]
+    ts = [t for t in sorted(gyr) if t in tru and t in est]
+    p = np.array([gyr[t]["p_dps"] for t in ts])
+    wdot = np.gradient(p, np.array(ts) * 1e-9)
+    err = np.array([(est[t]["roll_deg"] - tru[t]["roll_deg"] + 180.0) % 360.0 - 180.0 for t in ts])
+    use = np.array([est[t]["mode"] != "aligning" and abs(tru[t]["pitch_deg"]) < 60.0 for t in ts])
     out = []
-    for axis in range(3):
-        sxy, sxx = 0.0, 0.0
-        for s0 in range(0, len(truth) - seg, seg // 2):
-            x = np.fft.rfft(gyro[s0:s0 + seg, axis] * win)
-            y = np.fft.rfft(truth[s0:s0 + seg, axis] * win)
-            sxy, sxx = sxy + np.conj(x) * y, sxx + np.abs(x) ** 2
-        bands = []
-        for low, high in RESPONSE_BANDS_HZ:
-            sel = (f >= low) & (f < high)
-            h = sxy[sel].sum() / sxx[sel].sum()
-            bands.append((abs(h), -np.angle(h) / (2 * math.pi * f[sel].mean()) * 1e3))
-        out.append(bands)
+    for sel in (use, use & (np.abs(p) >= 100.0)):
+        if sel.sum() < 2:
+            out.append(None)
+            continue
+        e, x = err[sel], k * wdot[sel]
+        b = float(np.dot(e, x) / np.dot(x, x))
+        rms = lambda v: float(np.sqrt(np.mean(v ** 2)))
+        out.append((rms(e), rms(x), float(np.corrcoef(e, x)[0, 1]), b, rms(e - b * x)))
     return out
 
 
@@ -294,13 +313,22 @@ def main():
                 print(f"| {path.stem} | {label} | " + " | ".join(cells) + " |")
         return
     if args.response:
-        heads = " | ".join(f"{lo:g}–{hi:g} Hz" for lo, hi in RESPONSE_BANDS_HZ)
-        print(f"| trial | body axis | truth over gyro, gain (lag ms): {heads} |")
-        print("|---|---|" + "---|" * len(RESPONSE_BANDS_HZ))
-        for path in files:
-            for axis, bands in zip("xyz", response(read(path))):
-                cells = " | ".join(f"{g:.3f} ({lag:+.1f})" for g, lag in bands)
-                print(f"| {path.stem} | {axis} | {cells} |")
+        got = [(path.stem, response(read(path))) for path in files]
+        print_response(got)
+        print()
+        print("| trial | x gain fitted as 1 + a·f², a (s²) | k = a/4π² (s²) | roll error rms ° | k·ω̇ₓ rms ° | correlation | fitted factor on k·ω̇ₓ | left rms ° | the same at ≥ 100 °/s: roll error / k·ω̇ₓ / left rms ° |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        work = Path(tempfile.mkdtemp(prefix="glass-repoimu-"))
+        for path, (_, axes) in zip(files, got):
+            raw, fused = work / "raw.mcap", work / "fused.mcap"
+            convert(read(path), raw, int("".join(c for c in path.stem if c.isdigit())))
+            fuse(raw, fused, "--profile", "mems")
+            a = shake_gain(axes[0][0])
+            k = a / (4 * math.pi ** 2)
+            every, fast = roll_against_shake(fused, k)
+            at_fast = "—" if fast is None else f"{fast[0]:.3f} / {fast[1]:.3f} / {fast[4]:.3f}"
+            print(f"| {path.stem} | {a:.5f} | {k:.2e} | {every[0]:.3f} | {every[1]:.3f} | "
+                  f"{every[2]:.2f} | {every[3]:.2f} | {every[4]:.3f} | {at_fast} |")
         return
     if args.consistency:
         print("| trial | gyro over 0.5 s against the truth, rms / worst ° (quaternion as given) | (conjugated) |")
