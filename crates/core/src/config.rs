@@ -124,14 +124,15 @@ pub struct Config {
     /// where the motion noise since the previous one, at the model's level, is at least a
     /// quarter of `tr S` steps the motion noise's own level by its NIS (the same band,
     /// steps, window and bounds as the scalar rule), and only the other fixes step the
-    /// gyro's white noise and random walk. With one level for both, a gyro better in motion than the profile
+    /// gyro's white noise and random walk; the motion noise is then the model's times its
+    /// own level alone. With one level for both, a gyro better in motion than the profile
     /// says has its fixes in motion pull the random walk down with the motion noise, and
     /// at rest after the turns the filter is too sure of itself (a unit test: the truth
     /// inside the pitch and roll 1σ 30 % of the time at rest against 69 % apart; 71 % if it
-    /// never turned). Not the default: on the real logs and the simulator's other runs it
-    /// is not better as a whole (`RepoIMU` 31 of 45 runs meet every target against 33, the
-    /// aerobatic sequence with a realistic gyro turned on its mount resets once;
-    /// docs/fusion.md). The level: [`crate::Ahrs::motion_level`].
+    /// never turned). Not the default: it meets BROAD's slow trial on 4 of 5 draws of the
+    /// GPS noise (1 without), but on `RepoIMU`, whose mounting leaks, 22 of 45 runs meet
+    /// every target against 33, and the simulator's flight with a realistic gyro turned on
+    /// its mount resets once (docs/fusion.md). The level: [`crate::Ahrs::motion_level`].
     pub motion_level_apart: bool,
     /// States for the gyro's scale-factor errors (and, with `misalignment`, its cross-axis
     /// couplings), estimated from the fixes while the body turns (`--scale-states`,

@@ -1440,8 +1440,8 @@ impl Ahrs {
         self.motion_level = (self.motion_level * step).clamp(NOISE_SCALE_MIN, NOISE_SCALE_MAX);
     }
 
-    /// With [`Config::motion_level_apart`] acting, the motion noise's variance factor on
-    /// top of the gyro's random-walk scale (1: the model's); `None` when it does not act.
+    /// With [`Config::motion_level_apart`] acting, the motion noise's variance factor (1:
+    /// the model's; the gyro's random-walk scale is not in it); `None` when it does not act.
     #[must_use]
     pub fn motion_level(&self) -> Option<f64> {
         self.splits_motion_level().then_some(self.motion_level)
@@ -1599,9 +1599,14 @@ impl Ahrs {
             Some(CrossAxis::Full) => Vector3::zeros(),
         };
         let c2 = self.cfg.motion_noise * self.cfg.motion_noise;
-        // Adapted with the gyro's random walk, and with `motion_level_apart` on its own
-        // (both 1 without `adaptive_noise`).
-        let level = self.walk_scale * self.motion_level;
+        // Adapted with the gyro's random walk, or with `motion_level_apart` by its own level
+        // alone: a gyro level the fixes at rest raised (a leak in slow turns) no longer
+        // drives the motion level down to its bound (both 1 without `adaptive_noise`).
+        let level = if self.splits_motion_level() {
+            self.motion_level
+        } else {
+            self.walk_scale
+        };
         let var = c2 * level;
         let per_axis = match (self.cfg.motion_noise_own_axis, states) {
             // The scale-factor part apart: the turn about the axis itself at its own 1σ;
@@ -2032,12 +2037,22 @@ mod widen_tests {
             on.gps_gated * 2 < off.gps_gated && worst_on < worst_off,
             "{on:?} {off:?}"
         );
-        // With the motion noise's level adapted apart as well (`--motion-level-apart`).
-        let (both, worst_both, _, _) = fly_with(true, false, true, 0.03, &[]);
-        println!("widening, the level apart: {both:?}, worst {worst_both:.2}°");
-        // Measured: 7 widened, 5 gated, no reset, 2.23°.
-        assert!(both.resets == 0 && both.gps_widened > 0, "{both:?}");
-        assert!(both.gps_gated < off.gps_gated, "{both:?} {off:?}");
+        // With the motion noise's level adapted apart as well (`--motion-level-apart`): the
+        // fixes in the turns raise the motion noise's own level to the leak's size, so none
+        // is gated and none needs widening.
+        let (both, worst_both, _, f) = fly_with(true, false, true, 0.03, &[]);
+        let level = f.motion_level().unwrap();
+        println!("widening, the level apart: {both:?}, worst {worst_both:.2}°, level ×{level:.2}");
+        // Measured: none widened or gated, no reset, 0.69°, the level ×3.36 (with the level
+        // on top of the gyro's: 7 widened, 5 gated, 2.23°).
+        assert!(
+            both.resets == 0 && both.gps_gated < off.gps_gated,
+            "{both:?} {off:?}"
+        );
+        assert!(
+            worst_both < worst_on && level > 1.0,
+            "{worst_both} {worst_on} {level}"
+        );
     }
 
     #[test]
