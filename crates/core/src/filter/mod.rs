@@ -161,13 +161,12 @@ pub struct Ahrs {
     run_explained: bool,
     /// The factor the NIS's mean steps, on top of what the gyro's own white noise says.
     nis_factor: f64,
-    /// The variance factor on the gyro's random walk and the motion noise (see
-    /// `adapt_noise`).
-    walk_scale: f64,
     /// [`Config::motion_level_apart`]: the running mean of the NIS (per degree of freedom)
-    /// of the fixes the motion noise fills, and the variance factor on the motion noise
-    /// they step (1 without).
+    /// of the fixes the motion noise fills.
     motion_nis_mean: f64,
+    /// The variance factor on the motion noise: the gyro's random-walk scale (see
+    /// `adapt_noise`), or with [`Config::motion_level_apart`] its own level, which the
+    /// fixes in motion step alone (1 without `adaptive_noise`).
     motion_level: f64,
     /// [`Config::adaptive_noise`]'s measurement of the gyro's white noise.
     white: WhiteNoise,
@@ -272,7 +271,6 @@ impl Ahrs {
             turned_since_fused: 0.0,
             run_explained: false,
             nis_factor: 1.0,
-            walk_scale: 1.0,
             motion_nis_mean: 1.0,
             motion_level: 1.0,
             white: WhiteNoise::default(),
@@ -1375,7 +1373,11 @@ impl Ahrs {
             return;
         };
         self.noise_scale = scale;
-        self.walk_scale = walk;
+        // With the level apart, a gyro level the fixes at rest raised (a leak in slow turns)
+        // must not reach the motion noise: it drove the motion level down to its bound.
+        if !self.splits_motion_level() {
+            self.motion_level = walk;
+        }
         self.nis_factor = factor;
         self.noise = noise;
         self.rrw = noise.design_rrw();
@@ -1599,14 +1601,8 @@ impl Ahrs {
             Some(CrossAxis::Full) => Vector3::zeros(),
         };
         let c2 = self.cfg.motion_noise * self.cfg.motion_noise;
-        // Adapted with the gyro's random walk, or with `motion_level_apart` by its own level
-        // alone: a gyro level the fixes at rest raised (a leak in slow turns) no longer
-        // drives the motion level down to its bound (both 1 without `adaptive_noise`).
-        let level = if self.splits_motion_level() {
-            self.motion_level
-        } else {
-            self.walk_scale
-        };
+        // Adapted with the gyro's random walk or its own level (see `motion_level`).
+        let level = self.motion_level;
         let var = c2 * level;
         let per_axis = match (self.cfg.motion_noise_own_axis, states) {
             // The scale-factor part apart: the turn about the axis itself at its own 1σ;
