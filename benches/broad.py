@@ -37,8 +37,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from real_log import (HEADER, RULE, ROOT, euler_deg, figures, format_row, fuse, meets,
-                      print_response, rate_response, start)
+from real_log import (HEADER, RULE, ROOT, euler_deg, figures, format_row, fuse,
+                      fused_messages, log_batch, meets, print_response, rate_response, start)
 
 DATA = ROOT.parent / "shared" / "data" / "broad"
 TRIALS = ["05_undisturbed_slow_rotation_with_breaks_B", "07_undisturbed_fast_rotation_B"]
@@ -201,16 +201,6 @@ REST_DPS = 1.0
 REFERENCE_SPANS_S = (0.02, 0.1, 0.5)
 
 
-def log_batch(m):
-    """Rotation vectors of rotation matrices (N, 3, 3), rad."""
-    import numpy as np
-    c = np.clip((np.trace(m, axis1=1, axis2=2) - 1) / 2, -1, 1)
-    th = np.arccos(c)
-    v = np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1]], 1) / 2
-    k = np.where(th > 1e-12, th / np.where(th > 1e-12, np.sin(th), 1.0), 1.0)
-    return v * k[:, None]
-
-
 def reference_noise(trial):
     """The optical reference's own noise where the IMU lies still (the gyro below REST_DPS
     over the whole span, its median there taken as the bias): per span of
@@ -242,12 +232,7 @@ def coverage_against(fused, noise_xyz_deg):
     exactly as sure as it says would see it against a reference with `noise_xyz_deg` (per
     body axis, turned into the Euler angles' at each sample's attitude)."""
     import numpy as np
-    from mcap.reader import make_reader
-    got = {"/truth/attitude": {}, "/imu/gyro": {}, "/ahrs/attitude": {}}
-    with open(fused, "rb") as f:
-        for _, c, m in make_reader(f).iter_messages(topics=list(got)):
-            got[c.topic][m.log_time] = json.loads(m.data)
-    tru, gyr, est = got["/truth/attitude"], got["/imu/gyro"], got["/ahrs/attitude"]
+    tru, gyr, est = fused_messages(fused)
     ts = [t for t in sorted(est) if t in tru and t in gyr and est[t]["mode"] != "aligning"]
     wrap = lambda a: (a + 180.0) % 360.0 - 180.0
     err = np.array([[wrap(est[t]["yaw_deg"] - tru[t]["yaw_deg"]),

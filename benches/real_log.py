@@ -107,6 +107,27 @@ def row(name, profile, raw, fused, *args):
     return format_row(name, profile, figures(profile, raw, fused, *args))
 
 
+def log_batch(m):
+    """Rotation vectors of rotation matrices (N, 3, 3), rad."""
+    import numpy as np
+    c = np.clip((np.trace(m, axis1=1, axis2=2) - 1) / 2, -1, 1)
+    th = np.arccos(c)
+    v = np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1]], 1) / 2
+    k = np.where(th > 1e-12, th / np.where(th > 1e-12, np.sin(th), 1.0), 1.0)
+    return v * k[:, None]
+
+
+def fused_messages(fused):
+    """A fused recording's truth, gyro and estimate: three dicts of the decoded messages by
+    log time."""
+    from mcap.reader import make_reader
+    got = {"/truth/attitude": {}, "/imu/gyro": {}, "/ahrs/attitude": {}}
+    with open(fused, "rb") as f:
+        for _, c, m in make_reader(f).iter_messages(topics=list(got)):
+            got[c.topic][m.log_time] = json.loads(m.data)
+    return got["/truth/attitude"], got["/imu/gyro"], got["/ahrs/attitude"]
+
+
 RESPONSE_BANDS_HZ = ((0.1, 1.0), (1.0, 2.0), (2.0, 3.0), (3.0, 5.0), (5.0, 8.0), (8.0, 12.0),
                      (12.0, 20.0), (20.0, 40.0))
 

@@ -44,7 +44,8 @@ import tempfile
 from pathlib import Path
 
 from real_log import (HEADER, RESPONSE_BANDS_HZ, RULE, euler_deg, figures, format_row, fuse,
-                      meets, print_response, rate_response, row, run, start)
+                      fused_messages, log_batch, meets, print_response, rate_response, row,
+                      run, start)
 
 GPS_SIGMA_DEG = (0.2, 0.1, 0.15)
 RATE_HZ = 100.0
@@ -196,11 +197,8 @@ def response(rows):
     t = np.array([r[0] for r in rows])
     m = np.array([ned_from_body(r[1:5]) for r in rows])
     gyro = np.array([body_rate(r[8:11]) for r in rows])[1:]
-    d = np.einsum("kji,kjl->kil", m[:-1], m[1:])  # R_kᵀ R_k+1
-    v = np.stack([d[:, 2, 1] - d[:, 1, 2], d[:, 0, 2] - d[:, 2, 0], d[:, 1, 0] - d[:, 0, 1]], -1) / 2
-    s = np.linalg.norm(v, axis=1, keepdims=True)
-    v = np.where(s > 1e-12, v / np.maximum(s, 1e-300) * np.arcsin(np.minimum(s, 1.0)), v)
-    return rate_response(gyro, v / np.diff(t)[:, None], RATE_HZ, 256)
+    turn = log_batch(np.einsum("kji,kjl->kil", m[:-1], m[1:]))  # R_kᵀ R_k+1
+    return rate_response(gyro, turn / np.diff(t)[:, None], RATE_HZ, 256)
 
 
 def shake_gain(bands):
@@ -219,12 +217,7 @@ def roll_against_shake(fused, k):
     that fits the error best, the error's rms less that fit), °; None for fewer than two
     such samples."""
     import numpy as np
-    from mcap.reader import make_reader
-    got = {"/truth/attitude": {}, "/imu/gyro": {}, "/ahrs/attitude": {}}
-    with open(fused, "rb") as f:
-        for _, c, m in make_reader(f).iter_messages(topics=list(got)):
-            got[c.topic][m.log_time] = json.loads(m.data)
-    tru, gyr, est = got["/truth/attitude"], got["/imu/gyro"], got["/ahrs/attitude"]
+    tru, gyr, est = fused_messages(fused)
     ts = [t for t in sorted(gyr) if t in tru and t in est]
     p = np.array([gyr[t]["p_dps"] for t in ts])
     wdot = np.gradient(p, np.array(ts) * 1e-9)
